@@ -1,0 +1,205 @@
+"""The paper's three benchmarks: parameters -> Scene -> run in an engine -> observable vs references.
+
+A benchmark takes an engine *by name* and never imports one. :func:`run_case` is the one entry point:
+
+>>> from fiberdem.benchmarks import run_case
+>>> case = run_case("taut-string", engine="native", n_particles=13)   # doctest: +SKIP
+>>> case["measured"]["period"], case["rel_error"]["period"]            # doctest: +SKIP
+
+Each case result (a plain dict, JSON-ready) holds ``benchmark``, ``engine``, ``engine_version``,
+``params`` (every resolved parameter), ``measured``, ``reference`` (the paper's reference) and
+``rel_error``, ``reference_discrete`` and ``rel_error_discrete`` (the exact reference of the
+discrete model, so that discretisation and model reduction can be told apart), ``dt``, ``steps``,
+``wall_s``, ``loop_s``, ``integrator``, ``fiberdem_version``, ``git_commit`` and ``run_dir``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..errors import ParameterError, UnknownNameError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One benchmark parameter: name, default, unit, meaning and allowed values.
+
+    ``kind`` is ``int``, ``float`` or ``str``; ``low``/``high`` bound numbers (``low_open`` /
+    ``high_open`` make a bound exclusive); ``choices`` lists the allowed strings. A default of
+    ``None`` means "engine's or benchmark's own choice" (documented in ``doc``).
+    """
+
+    name: str
+    default: object
+    unit: str
+    doc: str
+    kind: type = float
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple = ()
+    optional: bool = False
+
+    def allowed(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        what = "an integer" if self.kind is int else "a number"
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        s = what + (" " + " and ".join(parts) if parts else "")
+        return s + (" (or unset)" if self.optional else "")
+
+    def convert(self, value):
+        """Parse and check ``value`` (a string from the command line or a Python value)."""
+        if value is None or (self.optional and isinstance(value, str) and value.lower() in ("", "none", "auto")):
+            if self.optional or self.default is None:
+                return None
+            raise ParameterError(self.name, value, self.allowed())
+        if self.kind is str:
+            v = str(value)
+            if self.choices and v not in self.choices:
+                raise ParameterError(self.name, v, self.allowed())
+            return v
+        try:
+            if self.kind is int:
+                if isinstance(value, float) and not value.is_integer():
+                    raise ValueError
+                v = int(float(value)) if isinstance(value, str) and "." in value else int(value)
+            else:
+                v = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(self.name, value, self.allowed()) from None
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ParameterError(self.name, value, self.allowed())
+        if self.low is not None and (v < self.low or (self.low_open and v == self.low)):
+            raise ParameterError(self.name, v, self.allowed())
+        if self.high is not None and (v > self.high or (self.high_open and v == self.high)):
+            raise ParameterError(self.name, v, self.allowed())
+        return v
+
+
+#: Parameters every benchmark takes (the run controls).
+COMMON = (
+    Param("integrator", None, "", "symplectic-euler or velocity-verlet; unset: the engine's own "
+          "(native and YADE: symplectic-euler, LIGGGHTS: velocity-verlet)", str,
+          choices=("symplectic-euler", "velocity-verlet"), optional=True),
+    Param("dt", None, "s", "time step; unset: dt_fraction times the scene's smallest period",
+          float, low=0.0, low_open=True, optional=True),
+    Param("dt_fraction", 0.1, "", "time step as a fraction of the smallest period (paper: 1/10; "
+          "stable up to 1/pi)", float, low=0.0, low_open=True),
+)
+
+
+class Benchmark:
+    """Base class: a benchmark defines ``name``, ``title``, ``params`` and the three steps
+    :meth:`build`, :meth:`plan`, :meth:`measure`, plus :meth:`references`."""
+
+    name: str = ""
+    title: str = ""
+    params: tuple = ()
+
+    def all_params(self):
+        return tuple(self.params) + COMMON
+
+    def resolve(self, overrides: dict) -> dict:
+        """Every parameter resolved: defaults, then ``overrides`` (parsed and range-checked)."""
+        known = {p.name: p for p in self.all_params()}
+        for name in overrides:
+            if name not in known:
+                raise UnknownNameError(f"parameter of {self.name}", name, known)
+        out = {}
+        for name, p in known.items():
+            out[name] = p.convert(overrides[name]) if name in overrides else p.default
+        self.check(out)
+        return out
+
+    def check(self, p: dict) -> None:
+        """Cross-parameter checks (after each parameter's own range)."""
+
+    def build(self, p: dict):
+        raise NotImplementedError
+
+    def plan(self, scene, p: dict) -> dict:
+        """The run: ``{"dt": ..., "steps": ..., "record_every": ...}``."""
+        raise NotImplementedError
+
+    def measure(self, result, scene, p: dict) -> dict:
+        raise NotImplementedError
+
+    def references(self, p: dict) -> tuple[dict, dict]:
+        """``(reference, reference_discrete)``, dicts with the keys of :meth:`measure`."""
+        raise NotImplementedError
+
+    def rel_error(self, measured: dict, reference: dict, p: dict) -> dict:
+        return {k: (measured[k] - reference[k]) / abs(reference[k]) for k in measured}
+
+
+def _registry():
+    from .hanging_chain import HangingChain
+    from .rigid_impact import RigidImpact
+    from .taut_string import TautString
+
+    return {b.name: b for b in (RigidImpact(), TautString(), HangingChain())}
+
+
+BENCHMARKS = ("rigid-impact", "taut-string", "hanging-chain")
+
+
+def get_benchmark(name: str) -> Benchmark:
+    reg = _registry()
+    if name not in reg:
+        raise UnknownNameError("benchmark", name, reg)
+    return reg[name]
+
+
+def steps_for(duration: float, dt: float) -> int:
+    return max(1, int(math.ceil(duration / dt - 1e-9)))
+
+
+def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stability: bool = True,
+             **overrides) -> dict:
+    """Build, run and measure one case of ``benchmark`` in ``engine``; see the module docstring."""
+    from .. import __version__
+    from ..engines import get_engine
+    from ..provenance import git_commit
+
+    bench = get_benchmark(benchmark)
+    p = bench.resolve(overrides)
+    eng = get_engine(engine)
+    scene = bench.build(p)
+    plan = bench.plan(scene, p)
+    integrator = p["integrator"] or eng.default_integrator
+    result = eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=integrator,
+                     record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability)
+    measured = bench.measure(result, scene, p)
+    reference, discrete = bench.references(p)
+    params = dict(p)
+    params["integrator"] = result.integrator
+    return {
+        "benchmark": bench.name,
+        "engine": engine,
+        "engine_version": result.engine_version,
+        "integrator": result.integrator,
+        "params": params,
+        "measured": measured,
+        "reference": reference,
+        "rel_error": bench.rel_error(measured, reference, p),
+        "reference_discrete": discrete,
+        "rel_error_discrete": bench.rel_error(measured, discrete, p),
+        "dt": result.dt,
+        "steps": result.steps,
+        "wall_s": result.wall_s,
+        "loop_s": result.loop_s,
+        "us_per_step": result.us_per_step,
+        "fiberdem_version": __version__,
+        "git_commit": git_commit(),
+        "run_dir": result.run_dir,
+    }
+
+
+__all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "get_benchmark", "run_case"]

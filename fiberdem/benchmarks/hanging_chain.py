@@ -1,0 +1,102 @@
+"""``hanging-chain``: a CFF string hanging under gravity, fixed at the top, against Bessel modes
+(Sec. 3.2, Eq. 19-21).
+
+Scene. N equal spheres of mass rho a on a vertical line below the fixed top sphere at (0, 0), spacing
+a; gravity g along -y. The bond above sphere j carries the weight of the spheres below it,
+T_j = (N-1-j) m g, and its rest length is compensated for that static stretch
+(:func:`fiberdem.physics.bond_for_tension`), so the chain hangs at exactly spacing a (NOTES.md: an
+uncompensated chain has a floor of about +25/kappa %, kappa = EA/(rho g L)).
+
+Length L of the reference (``length_convention``):
+- ``edge`` (default): L = (N - 1/2) a, from the top centre to the bottom edge of the last sphere of
+  diameter a; the discrete-vs-continuous error is then second order (-0.06 % for mode 4 at N = 49).
+- ``span``: L = (N - 1) a, the centre span (the paper's reading); the error is first order, about
+  +25/N % in every mode.
+The parameter ``length`` is L; the spacing follows from it.
+
+Start: at rest, displaced horizontally by A J0(k_n sqrt(x/L)) (Eq. 20, x measured up from the free
+end, A = amplitude L at the bottom; NOTES.md: keep A near 1e-3 L, at 1e-2 L mode 4 is off by -1.2 %).
+The J0 shape also excites other discrete modes; the observable is the projection of the horizontal
+displacements on the exact discrete mode shape, whose period comes from its zero crossings (zero
+crossings of one particle are biased by up to 0.9 %).
+
+References: Eq. 21, T_n = 4 pi / k_n sqrt(L/g) (:func:`fiberdem.analytic.hanging_string_period`);
+the discrete chain's exact eigenperiod (:func:`fiberdem.analytic.hanging_chain_periods`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import analytic, physics
+from ..errors import ParameterError
+from ..scene import Scene
+from . import Benchmark, Param, steps_for
+from ._signal import period_from_zero_crossings
+
+
+def spacing(p) -> float:
+    n = p["n_particles"]
+    return p["length"] / ((n - 0.5) if p["length_convention"] == "edge" else (n - 1))
+
+
+class HangingChain(Benchmark):
+    name = "hanging-chain"
+    title = "String hanging under gravity vs Bessel modes (Eq. 21)"
+    params = (
+        Param("n_particles", 25, "", "spheres including the fixed top one (paper: 13..97)", int, low=3),
+        Param("length", 1.0, "m", "string length L of the reference (see length_convention)",
+              low=0.0, low_open=True),
+        Param("linear_density", 0.1, "kg/m", "mass per length rho", low=0.0, low_open=True),
+        Param("axial_stiffness", 500.0, "N", "axial rigidity EA (unstretched)", low=0.0, low_open=True),
+        Param("gravity", 9.81, "m/s^2", "gravitational acceleration g", low=0.0, low_open=True),
+        Param("amplitude", 1e-3, "L", "bottom displacement of the J0 start, as a fraction of L",
+              low=0.0, high=0.05, low_open=True),
+        Param("mode", 1, "", "mode number n (1..4 in the paper)", int, low=1),
+        Param("length_convention", "edge", "", "which L the reference uses: edge = (N-1/2) a, "
+              "span = (N-1) a", str, choices=("edge", "span")),
+        Param("cycles", 10.0, "", "run length in periods of the mode", low=2.0),
+    )
+
+    def check(self, p):
+        n = p["n_particles"]
+        if p["mode"] > min(n - 1, 8):
+            raise ParameterError("mode", p["mode"], f"1 <= mode <= {min(n - 1, 8)} for n_particles = {n}")
+        weight = p["linear_density"] * p["gravity"] * p["length"]
+        if p["axial_stiffness"] <= 2 * weight:
+            raise ParameterError("axial_stiffness", p["axial_stiffness"],
+                                 f"axial_stiffness > 2 rho g L = {2 * weight:.4g} N (the string's weight "
+                                 "would stretch it by more than half)")
+
+    def build(self, p):
+        n = p["n_particles"]
+        a = spacing(p)
+        m = p["linear_density"] * a
+        g = p["gravity"]
+        tension = (n - 1 - np.arange(n - 1)) * m * g  # bond j -> j+1 holds spheres j+1 .. n-1
+        k, rest = physics.bond_for_tension(p["axial_stiffness"], a, tension)
+        height = p["length"] - a * np.arange(n)  # above the free end of the reference string
+        shape = analytic.hanging_string_shape(np.maximum(height, 0.0), p["length"], p["mode"])
+        pos = np.stack([p["amplitude"] * p["length"] * shape, -a * np.arange(n)], axis=1)
+        pos[0, 0] = 0.0
+        fixed = np.zeros(n, bool)
+        fixed[0] = True
+        scene = Scene(gravity=np.array([0.0, -g]))
+        scene.add_flexible_fiber(pos, radius=a / 2, mass=m, stiffness=k, rest_length=rest, fixed=fixed)
+        return scene
+
+    def plan(self, scene, p):
+        dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
+        period = self.references(p)[1]["period"]
+        steps = steps_for(p["cycles"] * period, dt)
+        return {"dt": dt, "steps": steps, "record_every": max(1, int(period / (80 * dt)))}
+
+    def measure(self, result, scene, p):
+        _, shapes = analytic.hanging_chain_modes(p["n_particles"], spacing(p), p["gravity"], p["mode"])
+        q = result.x[:, :, 0] @ shapes[p["mode"] - 1]
+        return {"period": period_from_zero_crossings(result.t, q)}
+
+    def references(self, p):
+        ref = analytic.hanging_string_period(p["length"], p["gravity"], p["mode"])
+        disc = analytic.hanging_chain_periods(p["n_particles"], spacing(p), p["gravity"], p["mode"])[-1]
+        return {"period": float(ref)}, {"period": float(disc)}

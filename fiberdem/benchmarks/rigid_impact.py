@@ -1,0 +1,141 @@
+"""``rigid-impact``: a rigid fiber hitting a fixed frictionless plate (Sec. 3.1, Eq. 14-15, Table 1).
+
+Scene. A rigid fiber of N touching spheres of diameter d and mass m_p (Table 1: N = 5, d = 0.0106 m,
+m_p = 0.0886 kg), its axis at angle beta from the y axis, the lower end on the -x side; the span
+L = (N-1) d is used consistently (NOTES.md: Table 1's 0.0425 m is not 4 d). Member inertia
+2/5 m r^2 (solid spheres, as the paper's 1/10 m d^2; ``member=disk`` for 1/2 m r^2), so the fiber's
+inertia is Eq. 11 corrected (10.5 m_p d^2 for Table 1). The plate is the line y = 0; no gravity; the
+lower sphere starts touching it with the CM y-velocity V- (Table 1: -2.0 m/s) and no rotation.
+
+Contact law (Eq. 2, 6, 7): k_n from Eq. 7 with the particle mass and the allowed overlap
+``max_overlap`` x r (paper: 1 %); damping from Eq. 6 with the ``damping_mass``: ``particle`` (the
+paper's reading: the bar's restitution comes out 0.954 for 0.9 at beta = 0) or ``effective``,
+1/(1/M + h^2/I) at the lever arm h = (L/2) sin beta, which makes the restitution exact. The end of a
+contact is ``tensile``: ``tail`` (Eq. 2 as written) or ``cutoff``. Frictionless (k_s = 0).
+
+Observable: the CM y-velocity V+ and angular velocity omega+ at the end of the *first* contact (for
+beta > 38 deg the far end touches later), read from the recorded member states: the contact has
+ended at the first record after it began at which no sphere overlaps the plate (after that the
+fiber flies free until its far end lands, so the values are exact there).
+
+Reference: Eq. 14-15 with the model's own inertia (:func:`fiberdem.analytic.rigid_impact`). Errors:
+V+ relative to |V-| (V+ changes sign near 43 deg); omega+ relative to |omega+| of the reference, or
+to |V-|/(L/2) where that is zero (beta = 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import analytic, physics
+from ..errors import OutputError
+from ..scene import ContactLaw, Scene
+from . import Benchmark, Param, steps_for
+
+
+def contact_mass(p) -> tuple[float, float, float]:
+    """(M, I, h): the fiber's mass (kg), inertia (kg m^2) and the contact lever arm (m)."""
+    n, d, mp = p["n_particles"], p["diameter"], p["particle_mass"]
+    M = n * mp
+    inertia = analytic.rigid_fiber_inertia(n, d, mp, p["member"])
+    h = 0.5 * (n - 1) * d * math.sin(math.radians(p["angle_deg"]))
+    return M, inertia, h
+
+
+class RigidImpact(Benchmark):
+    name = "rigid-impact"
+    title = "Rigid fiber hitting a plate vs Eq. 14-15 (Table 1)"
+    params = (
+        Param("n_particles", 5, "", "spheres in the fiber (Table 1: 5)", int, low=2),
+        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=0.0, low_open=True),
+        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=0.0, low_open=True),
+        Param("restitution", 0.9, "", "coefficient of restitution e (Table 1: 0.9)", low=0.0, high=1.0,
+              low_open=True),
+        Param("velocity", -2.0, "m/s", "CM y-velocity before impact V-, negative towards the plate "
+              "(Table 1: -2.0)", high=0.0, high_open=True),
+        Param("angle_deg", 0.0, "deg", "angle beta between the y axis and the fiber (paper: 0..85)",
+              low=0.0, high=90.0, high_open=True),
+        Param("max_overlap", 0.01, "r", "allowed overlap as a fraction of the radius (Eq. 7; paper 1 %)",
+              low=0.0, high=0.5, low_open=True),
+        Param("damping_mass", "particle", "", "mass in Eq. 6: particle (paper) or effective "
+              "(1/(1/M + h^2/I), exact restitution)", str, choices=("particle", "effective")),
+        Param("tensile", "tail", "", "end of contact: tail (Eq. 2 as written) or cutoff (no tensile "
+              "force)", str, choices=("tail", "cutoff")),
+        Param("member", "sphere", "", "member inertia: sphere (2/5 m r^2, paper) or disk (1/2 m r^2)",
+              str, choices=("sphere", "disk")),
+        Param("run_time", None, "s", "simulated time; unset: twice the longest possible contact",
+              low=0.0, low_open=True, optional=True),
+    )
+
+    def contact_law(self, p) -> ContactLaw:
+        r = p["diameter"] / 2
+        kn = physics.stiffness_for_overlap(p["particle_mass"], p["velocity"], p["max_overlap"] * r,
+                                           p["restitution"])
+        M, inertia, h = contact_mass(p)
+        m = p["particle_mass"] if p["damping_mass"] == "particle" else physics.effective_mass(M, inertia, h)
+        cn = physics.damping_coefficient(kn, p["restitution"], m)
+        return ContactLaw(stiffness=kn, damping=cn, tensile=p["tensile"], sphere_sphere=False)
+
+    def build(self, p):
+        n, d = p["n_particles"], p["diameter"]
+        beta = math.radians(p["angle_deg"])
+        # lower sphere (member 0) touching y = 0: its centre at height r
+        cy = d / 2 + 0.5 * (n - 1) * d * math.cos(beta)
+        scene = Scene(contact=self.contact_law(p))
+        scene.add_rigid_fiber((0.0, cy), beta, n, d, p["particle_mass"], velocity=(0.0, p["velocity"]),
+                              member=p["member"])
+        scene.add_wall((0.0, 0.0), (0.0, 1.0))
+        return scene
+
+    def plan(self, scene, p):
+        dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
+        if p["run_time"] is None:
+            c = scene.contact
+            M = contact_mass(p)[0]
+            wn = math.sqrt(c.stiffness / M)
+            zeta = min(c.damping / (2 * math.sqrt(c.stiffness * M)), 0.999)
+            run_time = 2.0 * math.pi / (wn * math.sqrt(1 - zeta**2))
+        else:
+            run_time = p["run_time"]
+        return {"dt": dt, "steps": steps_for(run_time, dt), "record_every": 1}
+
+    def measure(self, result, scene, p):
+        fib = scene.rigid_fibers[0]
+        idx = fib.members
+        m = scene.spheres.mass[idx]
+        r = scene.spheres.radius[idx]
+        wall = scene.walls[0]
+        y = result.x[:, idx, :] @ wall.normal - wall.point @ wall.normal
+        touching = (r[None, :] - y > 0).any(axis=1)
+        start = np.argmax(touching)
+        if not touching[start]:
+            raise OutputError("the fiber never touched the plate within run_time")
+        after = np.nonzero(~touching[start:])[0]
+        if len(after) == 0:
+            raise OutputError("the first contact had not ended at the end of the run; increase run_time")
+        k = start + after[0]
+        vcm = (m[:, None] * result.v[k, idx, :]).sum(0) / m.sum()
+        rel = result.x[k, idx[-1]] - result.x[k, idx[0]]
+        dv = result.v[k, idx[-1]] - result.v[k, idx[0]]
+        omega = (rel[0] * dv[1] - rel[1] * dv[0]) / (rel @ rel)
+        return {"velocity_after": float(vcm[1]), "angular_velocity_after": float(omega)}
+
+    def references(self, p):
+        M, inertia, _ = contact_mass(p)
+        L = (p["n_particles"] - 1) * p["diameter"]
+        v, w = analytic.rigid_impact(M, inertia, L, p["angle_deg"], p["restitution"], p["velocity"])
+        ref = {"velocity_after": float(v), "angular_velocity_after": float(w)}
+        return ref, dict(ref)
+
+    def rel_error(self, measured, reference, p):
+        L = (p["n_particles"] - 1) * p["diameter"]
+        v0 = abs(p["velocity"])
+        w_ref = reference["angular_velocity_after"]
+        w_scale = abs(w_ref) if abs(w_ref) > 1e-9 * v0 / L else v0 / (L / 2)
+        return {
+            "velocity_after": (measured["velocity_after"] - reference["velocity_after"]) / v0,
+            "angular_velocity_after": (measured["angular_velocity_after"] - w_ref) / w_scale,
+        }
+

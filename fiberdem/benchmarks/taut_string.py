@@ -1,0 +1,105 @@
+"""``taut-string``: a CFF string fixed at both ends against the Duffing equation (Sec. 3.2, Eq. 16-18).
+
+Scene. N spheres on the x axis from 0 to L, spacing a = L/(N-1); the two end spheres fixed, the N-2
+free ones of mass rho a each (NOTES.md: giving the fixed ends mass biases the period by +1..4 %);
+N-1 bonds of k = (EA + T0)/a and rest length a EA/(EA + T0) (:func:`fiberdem.physics.bond_for_tension`:
+EA referred to the unstretched length, so the Duffing coefficient is EA/(4 T0) exactly); no dashpots
+(NOTES.md: dashpots with e = 0.1 shift the frequency by -1.6 % at A = 0.1 L). No gravity, no contacts.
+
+Start: at rest on y = A sin(m pi x / L), the spheres placed at equal chord lengths along the curve
+(equal-length segments: equal tension, no longitudinal wave launched by the start).
+
+Observable: the modal coordinate q(t) = sum_j y_j(t) sin(m pi j / (N-1)); its period over many
+cycles from the zero crossings (:func:`~fiberdem.benchmarks._signal.period_from_zero_crossings`).
+
+References: the paper's Duffing equation (Eq. 17) in closed form
+(:func:`fiberdem.analytic.taut_string_period`); the exact linear period of the beaded string
+(:func:`fiberdem.analytic.beaded_string_period`), exact for the discrete model at small amplitude.
+
+Defaults: L = 1 m, rho = 0.01 kg/m, T0 = 10 N, EA = 200 N (EA/T0 = 20: A = 0.1 L raises the
+frequency by 17 %), N = 25, A = 0.01 L, mode 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import analytic, physics
+from ..errors import ParameterError
+from ..scene import Scene
+from . import Benchmark, Param, steps_for
+from ._signal import period_from_zero_crossings
+
+
+def equal_chord_sine(n: int, length: float, amplitude: float, mode: int, tol: float = 1e-13):
+    """(n, 2) points on y = amplitude sin(mode pi x / length) from (0, 0) to (length, 0) whose n-1
+    chords are all equal (to ``tol`` relative), by repeated chord-length reparametrisation."""
+    x = np.linspace(0.0, length, n)
+    k = mode * np.pi / length
+    for _ in range(500):
+        y = amplitude * np.sin(k * x)
+        c = np.hypot(np.diff(x), np.diff(y))
+        if np.ptp(c) <= tol * c.mean():
+            break
+        cum = np.concatenate([[0.0], np.cumsum(c)])
+        # move each interior point to the chord-arc position it should have
+        target = np.linspace(0.0, cum[-1], n)
+        x = np.interp(target, cum, x)
+        x[0], x[-1] = 0.0, length
+    y = amplitude * np.sin(k * x)
+    y[[0, -1]] = 0.0
+    return np.stack([x, y], axis=1)
+
+
+class TautString(Benchmark):
+    name = "taut-string"
+    title = "String fixed at both ends vs the Duffing equation (Eq. 17)"
+    params = (
+        Param("n_particles", 25, "", "spheres including both fixed ends (paper: 13..49)", int, low=3),
+        Param("length", 1.0, "m", "string length L", low=0.0, low_open=True),
+        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=0.0, low_open=True),
+        Param("tension", 10.0, "N", "prestress T0", low=0.0, low_open=True),
+        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=0.0, low_open=True),
+        Param("amplitude", 0.01, "L", "initial amplitude A as a fraction of L (paper: 0.001..0.1)",
+              low=0.0, high=0.5, low_open=True),
+        Param("mode", 1, "", "mode number m of the sinusoidal start", int, low=1),
+        Param("cycles", 20.0, "", "run length in periods of the Duffing reference", low=2.0),
+    )
+
+    def check(self, p):
+        if p["mode"] > p["n_particles"] - 2:
+            raise ParameterError("mode", p["mode"], f"1 <= mode <= n_particles - 2 = {p['n_particles'] - 2}")
+        if p["amplitude"] * p["mode"] > 0.5:
+            raise ParameterError("amplitude", p["amplitude"],
+                                 f"amplitude <= 0.5/mode = {0.5 / p['mode']:.3g} (fraction of L): a larger "
+                                 "slope folds the string beyond the Kirchhoff model")
+
+    def build(self, p):
+        n, L = p["n_particles"], p["length"]
+        a = L / (n - 1)
+        k, rest = physics.bond_for_tension(p["axial_stiffness"], a, p["tension"])
+        pos = equal_chord_sine(n, L, p["amplitude"] * L, p["mode"])
+        fixed = np.zeros(n, bool)
+        fixed[[0, -1]] = True
+        scene = Scene()
+        scene.add_flexible_fiber(pos, radius=a / 2, mass=p["linear_density"] * a, stiffness=k,
+                                 rest_length=rest, fixed=fixed)
+        return scene
+
+    def plan(self, scene, p):
+        dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
+        period = self.references(p)[0]["period"]
+        steps = steps_for(p["cycles"] * period, dt)
+        return {"dt": dt, "steps": steps, "record_every": max(1, int(period / (80 * dt)))}
+
+    def measure(self, result, scene, p):
+        n = p["n_particles"]
+        phi = np.sin(p["mode"] * np.pi * np.arange(n) / (n - 1))
+        q = result.x[:, :, 1] @ phi
+        return {"period": period_from_zero_crossings(result.t, q)}
+
+    def references(self, p):
+        L, rho, T0 = p["length"], p["linear_density"], p["tension"]
+        ref = analytic.taut_string_period(L, rho, T0, p["axial_stiffness"], p["amplitude"] * L, p["mode"])
+        disc = analytic.beaded_string_period(p["n_particles"], L, rho, T0, p["mode"])
+        return {"period": float(ref)}, {"period": float(disc)}

@@ -1,0 +1,121 @@
+"""The command line: ``fiberdem list | run | study | bench``.
+
+User mistakes (a bad parameter, an unknown name, an unstable dt, a missing or failing engine) print
+one line on stderr and exit non-zero; a traceback means a bug.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+def _jsonable(obj):
+    """Replace non-finite floats by None (JSON has no NaN) and numpy scalars by Python numbers."""
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _parse_sets(items):
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            from .errors import ParameterError
+
+            raise ParameterError("--set", item, "NAME=VALUE")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def cmd_list(args) -> int:
+    from .benchmarks import BENCHMARKS, COMMON, get_benchmark
+    from .engines import ENGINES, get_engine
+
+    for name in BENCHMARKS:
+        b = get_benchmark(name)
+        print(f"{name}: {b.title}")
+        for p in b.params:
+            unit = f" [{p.unit}]" if p.unit else ""
+            print(f"  {p.name:<18} = {p.default!s:<10}{unit:<9} {p.doc}")
+        print()
+    print("common to all benchmarks:")
+    for p in COMMON:
+        unit = f" [{p.unit}]" if p.unit else ""
+        print(f"  {p.name:<18} = {p.default!s:<10}{unit:<9} {p.doc}")
+    print()
+    print("engines:")
+    for name in ENGINES:
+        try:
+            eng = get_engine(name)
+            state = "available" if eng.available() else "not installed"
+        except ImportError:
+            state = "adapter not installed"
+        print(f"  {name:<10} {state}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .benchmarks import run_case
+
+    case = run_case(args.benchmark, engine=args.engine, run_dir=args.run_dir, **_parse_sets(args.set))
+    if args.json:
+        print(json.dumps(_jsonable(case)))
+    else:
+        print(f"{case['benchmark']} in {case['engine']} ({case['engine_version']}), "
+              f"{case['integrator']}, dt = {case['dt']:.4g} s, {case['steps']} steps, "
+              f"{case['wall_s']:.2f} s")
+        for k, v in case["measured"].items():
+            print(f"  {k:<24} {v:+.8g}   reference {case['reference'][k]:+.8g}   "
+                  f"rel. error {case['rel_error'][k]:+.3e}   vs discrete model {case['rel_error_discrete'][k]:+.3e}")
+    return 0
+
+
+def main(argv=None) -> int:
+    from .errors import FiberdemError
+
+    parser = argparse.ArgumentParser(prog="fiberdem", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_list = sub.add_parser("list", help="benchmarks, their parameters (defaults, units) and engines")
+    p_list.set_defaults(func=cmd_list)
+    p_run = sub.add_parser("run", help="run one case of a benchmark")
+    p_run.add_argument("benchmark")
+    p_run.add_argument("--engine", default="native")
+    p_run.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter")
+    p_run.add_argument("--json", action="store_true", help="print one JSON object")
+    p_run.add_argument("--run-dir", default=None, help="folder for an external engine's run")
+    p_run.set_defaults(func=cmd_run)
+    try:
+        from . import study as _study  # noqa: F401
+    except ImportError:
+        _study = None
+    if _study is not None and hasattr(_study, "add_cli"):
+        _study.add_cli(sub)
+    try:
+        from . import bench as _bench  # noqa: F401
+    except ImportError:
+        _bench = None
+    if _bench is not None and hasattr(_bench, "add_cli"):
+        _bench.add_cli(sub)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except FiberdemError as exc:
+        print(f"fiberdem: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("fiberdem: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""The native engine: runs a :class:`~fiberdem.scene.Scene` with compiled (numba) kernels.
+
+Contract of :func:`run`: the scene is validated and its arrays copied (the scene is not changed);
+``steps`` steps of ``dt`` are taken with the chosen integrator; the state is recorded every
+``record_every`` steps; the run stops with :class:`~fiberdem.errors.InstabilityError` (giving the dt
+used and a stable one) as soon as the state is non-finite or the energy grows without bound, so a
+result never holds a NaN. A scene computes only what it holds: no contact search without a contact
+law or anything to touch, no gravity term without gravity, no tangential history when frictionless,
+and each rigid fiber is integrated as one body.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InstabilityError, SceneError
+from ..scene import Scene
+from . import _kernels as K
+from .base import INTEGRATORS, RunResult, check_integrator
+
+NAME = "native"
+default_integrator = "symplectic-euler"
+supported_integrators = INTEGRATORS
+
+#: Energy growth, in units of the scene's energy scale, that counts as "without bound".
+ENERGY_GROWTH = 10.0
+
+
+def available() -> bool:
+    return True
+
+
+def version() -> str:
+    import numba
+
+    return f"fiberdem-native {__version__} (numba {numba.__version__})"
+
+
+class _State:
+    """The scene as the flat arrays the kernels take (copies: the scene is never modified)."""
+
+    def __init__(self, scene: Scene):
+        sp = scene.spheres
+        n = sp.n
+        self.x = sp.position.astype(float).copy()
+        self.v = sp.velocity.astype(float).copy()
+        self.w = sp.angular_velocity.astype(float).copy()
+        self.r = sp.radius.astype(float).copy()
+        self.m = sp.mass.astype(float).copy()
+        self.inertia = sp.inertia.astype(float).copy()
+        self.body = scene.body_of()
+        self.free = (~sp.fixed) & (self.body < 0)
+        nr = len(scene.rigid_fibers)
+        self.X = np.zeros((nr, 2))
+        self.V = np.zeros((nr, 2))
+        self.th = np.zeros(nr)
+        self.W = np.zeros(nr)
+        self.M = np.zeros(nr)
+        self.I = np.zeros(nr)
+        self.loc = np.zeros((n, 2))
+        for b, fib in enumerate(scene.rigid_fibers):
+            self.X[b] = fib.center(sp)
+            self.V[b] = fib.velocity
+            self.W[b] = fib.angular_velocity
+            self.M[b] = fib.mass(sp)
+            self.I[b] = fib.inertia(sp)
+            self.loc[fib.members] = self.x[fib.members] - self.X[b]
+        bd = scene.bonds
+        self.bi, self.bj = bd.i.astype(np.int64), bd.j.astype(np.int64)
+        self.bk, self.b0, self.bc = (a.astype(float).copy() for a in (bd.stiffness, bd.rest_length, bd.damping))
+        nw = len(scene.walls)
+        self.wp = np.array([w.point for w in scene.walls], float).reshape(nw, 2)
+        self.wn = np.array([w.normal for w in scene.walls], float).reshape(nw, 2)
+        c = scene.contact
+        use_contacts = scene.needs_contacts
+        g = scene.gravity
+        use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
+        use_tangential = bool(use_contacts and not c.frictionless)
+        n_slots = 8 if (use_tangential and c.sphere_sphere) else 0
+        self.params = np.array([
+            c.stiffness if c else 0.0, c.damping if c else 0.0,
+            c.tangential_stiffness if c else 0.0, c.friction if c else 0.0,
+            1.0 if (c and c.tensile == "cutoff") else 0.0,
+            1.0 if (use_contacts and c.sphere_sphere) else 0.0,
+            float(g[0]) if use_gravity else 0.0, float(g[1]) if use_gravity else 0.0,
+        ])
+        self.flags = np.array([use_contacts, use_gravity, use_tangential, n_slots], np.int64)
+        # bonded partners never touch: CSR exclusion lists
+        partners = [[] for _ in range(n)]
+        for i, j in zip(self.bi, self.bj):
+            partners[i].append(j)
+            partners[j].append(i)
+        self.excl_ptr = np.zeros(n + 1, np.int64)
+        self.excl_ptr[1:] = np.cumsum([len(p) for p in partners])
+        self.excl_idx = np.array([j for p in partners for j in p], np.int64)
+        self.whist = np.zeros((n, nw))
+        self.shist_j = -np.ones((n, max(n_slots, 1)), np.int64)
+        self.shist_xi = np.zeros((n, max(n_slots, 1)))
+        self.f = np.zeros((n, 2))
+        self.tq = np.zeros(n)
+        self.FB = np.zeros((nr, 2))
+        self.TB = np.zeros(nr)
+        self.counters = np.zeros(2, np.int64)
+
+    def energy(self) -> float:
+        return K.energy(self.x, self.v, self.w, self.r, self.m, self.inertia, self.free, self.body,
+                        self.X, self.V, self.W, self.M, self.I, self.bi, self.bj, self.bk, self.b0,
+                        self.wp, self.wn, self.params, self.flags)
+
+    def energy_scale(self) -> float:
+        """A scale of the scene's energy (J): kinetic plus elastic energy at the start, plus the work
+        gravity could do across the scene's extent."""
+        scale = abs(self.energy())
+        if self.flags[1]:
+            extent = float(np.ptp(self.x, axis=0).max() + 2 * self.r.max())
+            g = math.hypot(self.params[6], self.params[7])
+            scale += float(self.m.sum()) * g * extent
+        return max(scale, 1e-300)
+
+
+def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+        run_dir=None, check_stability: bool = True) -> RunResult:
+    """Run ``scene`` for ``steps`` steps of ``dt`` seconds; see the module docstring.
+
+    Parameters
+    ----------
+    scene : Scene
+    dt : float, s; refused beyond ``scene.stable_dt()`` unless ``check_stability`` is False
+    steps : int >= 0
+    integrator : ``"symplectic-euler"`` (default) or ``"velocity-verlet"``
+    record_every : int, record every this many steps (0: only the initial and the final state)
+    run_dir : ignored (the native engine writes no files)
+    """
+    t_start = time.perf_counter()
+    scene.validate()
+    integrator = check_integrator(integrator or default_integrator)
+    if not (isinstance(steps, (int, np.integer)) and steps >= 0):
+        raise SceneError("steps", steps, "an integer >= 0")
+    if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
+        raise SceneError("record_every", record_every, "an integer >= 0")
+    limit = scene.stable_dt()
+    scene.resolve_dt(dt=dt, check=check_stability)
+    s = _State(scene)
+    n = scene.n_spheres
+    n_rec = (steps // record_every + 1) if record_every > 0 else 2
+    out_x = np.zeros((n_rec, n, 2))
+    out_v = np.zeros((n_rec, n, 2))
+    out_w = np.zeros((n_rec, n))
+    e0 = s.energy()
+    e_scale = s.energy_scale()
+    check_every = max(1, min(1000, steps // 10 or 1))
+    final_x, final_v, final_w = out_x[-1:], out_v[-1:], out_w[-1:]
+    if record_every == 0:  # record 0 = initial state, record 1 = final state
+        out_x[0], out_v[0], out_w[0] = s.x, s.v, s.w
+    t_loop = time.perf_counter()
+    status, step = K.run(
+        s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
+        s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, s.excl_ptr, s.excl_idx,
+        s.whist, s.shist_j, s.shist_xi, s.f, s.tq, s.FB, s.TB,
+        float(dt), int(steps), 0 if integrator == "symplectic-euler" else 1, int(record_every),
+        out_x if record_every > 0 else final_x, out_v if record_every > 0 else final_v,
+        out_w if record_every > 0 else final_w, int(check_every), e0, e_scale, ENERGY_GROWTH,
+        s.counters)
+    loop_s = time.perf_counter() - t_loop
+    if status != K.STATUS_OK:
+        reason = "non-finite state" if status == K.STATUS_NONFINITE else (
+            f"energy grew by more than {ENERGY_GROWTH:g} times its scale")
+        stable = limit if dt > limit else 0.5 * dt
+        raise InstabilityError(float(dt), 0.9 * stable if dt > limit else stable, int(step), reason)
+    if record_every > 0:
+        t = np.arange(n_rec) * record_every * dt
+    else:
+        t = np.array([0.0, steps * dt])
+    return RunResult(
+        engine=NAME, engine_version=version(), integrator=integrator, dt=float(dt), steps=int(steps),
+        t=t, x=out_x, v=out_v, w=out_w, wall_s=time.perf_counter() - t_start, loop_s=loop_s,
+        counters={"contact_searches": int(s.counters[0]), "contact_evaluations": int(s.counters[1]),
+                  "contacts_enabled": bool(s.flags[0]), "gravity_enabled": bool(s.flags[1]),
+                  "rigid_bodies": len(scene.rigid_fibers)},
+    )

@@ -1,0 +1,109 @@
+"""Exceptions, by phase (the model is ASE's ``calculators/calculator.py`` and HOOMD-blue's ``error.py``).
+
+- :class:`ParameterError` (and its subclass :class:`SceneError`): bad input, raised *before* a run.
+- :class:`InstabilityError`: the native integration went unstable *during* a run.
+- :class:`EngineError`, :class:`EngineNotFoundError`: an external engine failed or is missing.
+- :class:`OutputError`: an engine's output could not be read *after* a run.
+
+Every message is one line that names the parameter (or engine), the allowed range and the value
+received, and says what to do. The command line prints ``str(error)`` and exits non-zero; a
+traceback is shown only for bugs, never for these.
+"""
+
+from __future__ import annotations
+
+
+class FiberdemError(Exception):
+    """Base of every error a user can cause or an engine can report."""
+
+    exit_code = 2
+
+
+class ParameterError(FiberdemError, ValueError):
+    """A parameter is outside its allowed range (raised before any run).
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name as the user spells it (``n_particles``, ``dt``, ...).
+    value : object
+        The value received.
+    allowed : str
+        The allowed range in words, for example ``"an integer >= 3"``.
+    hint : str, optional
+        What to do instead.
+    """
+
+    def __init__(self, name: str, value, allowed: str, hint: str = ""):
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        msg = f"`{name}` = {value!r} is not allowed: expected {allowed}"
+        if hint:
+            msg += f"; {hint}"
+        super().__init__(msg)
+
+
+class SceneError(ParameterError):
+    """A scene field is invalid (raised by :meth:`fiberdem.scene.Scene.validate`)."""
+
+
+class UnknownNameError(FiberdemError, KeyError):
+    """An unknown benchmark, engine or parameter name."""
+
+    def __init__(self, kind: str, name: str, known):
+        self.kind, self.name = kind, name
+        known = sorted(known)
+        msg = f"unknown {kind} `{name}`: expected one of {', '.join(known)}"
+        import difflib
+
+        close = difflib.get_close_matches(name, known, n=1)
+        if close:
+            msg += f" (perhaps you meant `{close[0]}`?)"
+        super().__init__(msg)
+
+    def __str__(self):  # KeyError would quote the message
+        return self.args[0]
+
+
+class InstabilityError(FiberdemError, RuntimeError):
+    """The integration went unstable: a non-finite state or energy growing without bound.
+
+    Attributes ``dt`` (the step used, s), ``dt_stable`` (a step that is stable for this scene, s),
+    ``step`` (the step at which the instability was seen) and ``reason``.
+    """
+
+    exit_code = 3
+
+    def __init__(self, dt: float, dt_stable: float, step: int, reason: str):
+        self.dt, self.dt_stable, self.step, self.reason = dt, dt_stable, step, reason
+        super().__init__(
+            f"the run went unstable at step {step} ({reason}) with `dt` = {dt:.4g} s; "
+            f"a stable step for this scene is dt <= {dt_stable:.4g} s: use a smaller dt or dt_fraction"
+        )
+
+
+class EngineNotFoundError(FiberdemError):
+    """An external engine is not installed."""
+
+    exit_code = 4
+
+
+class EngineError(FiberdemError, RuntimeError):
+    """An external engine failed during a run; the message quotes its error line.
+
+    Attribute ``run_dir`` is the kept folder with the input and the log.
+    """
+
+    exit_code = 5
+
+    def __init__(self, engine: str, quote: str, run_dir=None):
+        self.engine, self.quote, self.run_dir = engine, quote, run_dir
+        where = f" (run folder kept: {run_dir})" if run_dir else ""
+        super().__init__(f"{engine} failed: {quote}{where}")
+
+
+class OutputError(FiberdemError, RuntimeError):
+    """An engine's output is missing, truncated or unreadable."""
+
+    exit_code = 6

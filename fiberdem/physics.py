@@ -1,0 +1,125 @@
+"""Force laws (Eq. 2-8) and parameter rules (Eq. 6, 7, 18) as small pure functions.
+
+The compiled kernels of the native engine (:mod:`fiberdem.engines._kernels`) are lifted versions of
+the force laws here and are tested against them. All quantities SI; 2D (the out-of-plane axis z).
+
+Sign conventions. For a contact between sphere i and body j, ``n`` is the unit vector from the
+centre of i towards j (Eq. 4) and ``overlap`` alpha = r_i + r_j - |x_j - x_i| (Eq. 3), positive in
+contact. The relative velocity at the contact point is (Eq. 5, with the sign corrected in NOTES.md)
+
+    dv_c = (v_j + w_j x (-r_j n)) - (v_i + w_i x (r_i n)),
+
+so ``dv_c . n < 0`` while the bodies approach.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .analytic import effective_mass  # noqa: F401  (re-exported: the damping mass of a rigid body)
+from .errors import ParameterError
+
+
+# -- force laws ---------------------------------------------------------------------------------
+def normal_force(overlap: float, normal_velocity: float, stiffness: float, damping: float,
+                 cutoff: bool = False) -> float:
+    """Damped linear spring, Eq. 2: the repulsive normal force magnitude on i (N).
+
+    ``F_n,ji = [-k_n alpha + v_n (dv_c . n)] n``, i.e. a repulsion ``f = k_n alpha - v_n (dv_c . n)``
+    along -n. ``overlap`` alpha (m), ``normal_velocity`` = dv_c . n (m/s), ``stiffness`` k_n (N/m),
+    ``damping`` v_n (N s/m). Returns 0 out of contact (alpha <= 0).
+
+    End of a contact: with ``cutoff=False`` (the "tail", Eq. 2 as written) the force acts while
+    alpha > 0 and may be tensile (attractive) near the end, when the dashpot pulls; this is the
+    convention under which Eq. 6 gives the restitution exactly. With ``cutoff=True`` the force is
+    clipped at 0 (YADE's viscoelastic law, LIGGGHTS ``limitForce on``): the contact then releases
+    earlier and the restitution comes out slightly higher.
+    """
+    if overlap <= 0.0:
+        return 0.0
+    f = stiffness * overlap - damping * normal_velocity
+    if cutoff and f < 0.0:
+        return 0.0
+    return f
+
+
+def tangential_force(history: float, tangential_velocity: float, dt: float, normal: float,
+                     stiffness: float, friction: float) -> tuple[float, float]:
+    """Tangential spring with Coulomb slip and contact history, Eq. 8 (2D: one tangential axis).
+
+    The spring extension ``history`` xi (m) integrates the tangential relative velocity at the
+    contact point since the contact began (t_0 of Eq. 8): xi <- xi + (dv_c . s) dt. The force on i
+    is k_s xi along s (it drags i along with j); when |k_s xi| >= mu_s |F_n| the element slides and
+    the extension is reset so that the force equals the sliding friction mu_s |F_n| (Eq. 8, second
+    line). ``tangential_velocity`` (m/s), ``dt`` (s), ``normal`` |F_n| (N), ``stiffness`` k_s (N/m),
+    ``friction`` mu_s. Returns ``(force, new_history)``.
+    """
+    xi = history + tangential_velocity * dt
+    f = stiffness * xi
+    limit = friction * abs(normal)
+    if abs(f) >= limit:
+        f = math.copysign(limit, f) if f != 0.0 else 0.0
+        xi = f / stiffness if stiffness > 0 else 0.0
+    return f, xi
+
+
+def bond_force(length: float, rest_length: float, length_rate: float, stiffness: float,
+               damping: float) -> float:
+    """Linear spring (and optional dashpot) between two fiber particles (Sec. 2.3.2): the tension
+    T = k (l - l0) + c dl/dt (N), positive when stretched; it pulls i towards j. No compression cut:
+    a bond resists compression as well. ``length`` l, ``rest_length`` l0 (m), ``length_rate`` (m/s),
+    ``stiffness`` k (N/m), ``damping`` c (N s/m)."""
+    return stiffness * (length - rest_length) + damping * length_rate
+
+
+# -- parameter rules ----------------------------------------------------------------------------
+def _check_restitution(restitution):
+    if not (isinstance(restitution, (int, float)) and 0.0 < restitution <= 1.0):
+        raise ParameterError("restitution", restitution, "0 < restitution <= 1")
+
+
+def beta(restitution: float) -> float:
+    """beta = pi / ln(e) of Eq. 6 (negative for e < 1; -inf for e = 1)."""
+    _check_restitution(restitution)
+    return -math.inf if restitution == 1.0 else math.pi / math.log(restitution)
+
+
+def damping_coefficient(stiffness: float, restitution: float, mass: float) -> float:
+    """Eq. 6: the normal dashpot v_n = sqrt(4 m k_n / (1 + beta^2)) (N s/m) that gives the
+    restitution ``restitution`` for a linear contact of ``stiffness`` k_n (N/m) on a body of
+    ``mass`` m (kg).
+
+    The damping mass decides what the restitution applies to. The paper's reading is the particle
+    mass (m' of the two colliding particles); for a rigid fiber touching at lever arm h the normal
+    motion of the contact point has the effective mass 1/(1/M + h^2/I)
+    (:func:`fiberdem.analytic.effective_mass`), and only that choice makes the bar's restitution
+    exact (NOTES.md: particle mass gives 0.954 instead of 0.9 at beta = 0).
+    """
+    b = beta(restitution)
+    if math.isinf(b):
+        return 0.0
+    return math.sqrt(4.0 * mass * stiffness / (1.0 + b * b))
+
+
+def stiffness_for_overlap(mass: float, velocity: float, max_overlap: float, restitution: float) -> float:
+    """Eq. 7: the normal stiffness k_n (N/m) that limits the overlap to ``max_overlap`` (m) when a
+    body of ``mass`` m' (kg) hits at ``velocity`` V (m/s):
+    k_n = m' [V / max_overlap * exp(-atan(beta)/beta)]^2 (the paper's 0.01 r_min is
+    ``max_overlap`` = 0.01 r_min). For e = 1 the exponential factor is 1 (undamped)."""
+    b = beta(restitution)
+    factor = 1.0 if math.isinf(b) else math.exp(-math.atan(b) / b)
+    return mass * (abs(velocity) / max_overlap * factor) ** 2
+
+
+def bond_for_tension(axial_stiffness: float, spacing: float, tension: float) -> tuple[float, float]:
+    """Eq. 18 corrected (NOTES.md), per bond: the spring constant and rest length of a bond of a
+    string of axial rigidity EA (N) that holds the tension ``tension`` T (N) at the centre spacing
+    ``spacing`` a (m).
+
+    EA is referred to the unstretched length, as for a real string: k l0 = EA (springs in series),
+    and k (a - l0) = T. Hence k = (EA + T)/a and l0 = a EA/(EA + T). With this choice the cubic
+    coefficient of the Kirchhoff reduction, which involves k l0 (NOTES.md), is exactly EA/(4 T0) of
+    Eq. 17. Returns ``(k, l0)``.
+    """
+    k = (axial_stiffness + tension) / spacing
+    return k, spacing * axial_stiffness / (axial_stiffness + tension)

@@ -1,0 +1,466 @@
+"""The engine-neutral scene: plain, validated data that every engine reads.
+
+A :class:`Scene` is spheres moving in the x-y plane (SI units throughout), grouped into
+
+- **rigid fibers** (RF, paper Sec. 2.3.1): member spheres that move as one rigid body
+  (Eq. 9-11, with the inertia corrected as in NOTES.md: the sum uses the particle mass);
+- **flexible fibers** (CFF, Sec. 2.3.2): chains of spheres joined by linear springs
+  (:class:`Bonds`: per-bond stiffness, rest length and optional dashpot; no bending, no tangential
+  spring); prestress comes from rest lengths shorter than the spacing;
+- free or fixed single spheres;
+
+plus planar **walls** (lines in the plane: a point and a unit normal pointing into the allowed
+half-plane), **gravity** (a 2-vector or ``None``) and the **contact law** (:class:`ContactLaw`, or
+``None`` for a scene in which nothing touches: then no engine searches for contacts).
+
+The native engine, the LIGGGHTS adapter and the YADE adapter all translate this object; it imports
+no engine. Coordinates: x horizontal, y vertical (gravity along -y), the out-of-plane axis z;
+angular velocities are about +z (counter-clockwise positive).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SceneError
+
+#: Moment of inertia factor of a member about its own centre, I = c m r^2.
+MEMBER_INERTIA = {"sphere": 2.0 / 5.0, "disk": 1.0 / 2.0}
+
+
+def _vec2(name, value, n=None):
+    a = np.array(value, dtype=float)
+    if n is None:
+        if a.shape != (2,):
+            raise SceneError(name, value, "a 2-vector (x, y)")
+    else:
+        a = a.reshape(n, 2) if a.size == 2 * n else a
+        if a.shape != (n, 2):
+            raise SceneError(name, f"array of shape {a.shape}", f"an array of shape ({n}, 2)")
+    if not np.all(np.isfinite(a)):
+        raise SceneError(name, value, "finite numbers")
+    return a
+
+
+@dataclass
+class Spheres:
+    """All spheres of a scene, as arrays over the n spheres.
+
+    Attributes
+    ----------
+    position : (n, 2) float, m
+    velocity : (n, 2) float, m/s
+    angular_velocity : (n,) float, rad/s about +z
+    radius : (n,) float, m
+    mass : (n,) float, kg
+    inertia : (n,) float, kg m^2 (about the sphere's own centre)
+    fixed : (n,) bool: a fixed sphere never moves (it still exerts bond and contact forces)
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    radius: np.ndarray
+    mass: np.ndarray
+    inertia: np.ndarray
+    fixed: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.radius)
+
+    @classmethod
+    def empty(cls) -> "Spheres":
+        z = np.zeros(0)
+        return cls(np.zeros((0, 2)), np.zeros((0, 2)), z, z, z, z, np.zeros(0, bool))
+
+    def append(self, position, velocity, radius, mass, inertia, fixed, angular_velocity=None) -> np.ndarray:
+        """Append spheres (arrays broadcast to the number of positions); return their indices."""
+        pos = np.atleast_2d(np.asarray(position, float))
+        k = len(pos)
+        vel = np.broadcast_to(np.asarray(velocity, float), (k, 2))
+        w = np.zeros(k) if angular_velocity is None else np.broadcast_to(angular_velocity, (k,))
+        start = self.n
+        self.position = np.vstack([self.position, pos])
+        self.velocity = np.vstack([self.velocity, vel])
+        self.angular_velocity = np.concatenate([self.angular_velocity, w])
+        self.radius = np.concatenate([self.radius, np.broadcast_to(radius, (k,))])
+        self.mass = np.concatenate([self.mass, np.broadcast_to(mass, (k,))])
+        self.inertia = np.concatenate([self.inertia, np.broadcast_to(inertia, (k,))])
+        self.fixed = np.concatenate([self.fixed, np.broadcast_to(np.asarray(fixed, bool), (k,))])
+        return np.arange(start, start + k)
+
+
+@dataclass
+class Bonds:
+    """Linear springs between sphere centres (the CFF model, Sec. 2.3.2), arrays over the bonds.
+
+    The force on sphere i is ``F = [k (l - rest_length) + damping * dl/dt] * e_ij`` with l the
+    centre distance and e_ij the unit vector from i to j; tension is positive. No bending and no
+    tangential spring (paper: "No tangential springs are included between intra-fiber particles").
+
+    Attributes
+    ----------
+    i, j : (nb,) int, sphere indices
+    stiffness : (nb,) float, N/m
+    rest_length : (nb,) float, m
+    damping : (nb,) float, N s/m (0: no dashpot)
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    stiffness: np.ndarray
+    rest_length: np.ndarray
+    damping: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.i)
+
+    @classmethod
+    def empty(cls) -> "Bonds":
+        z = np.zeros(0)
+        return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), z, z, z)
+
+    def append(self, i, j, stiffness, rest_length, damping=0.0) -> None:
+        i = np.atleast_1d(np.asarray(i, np.int64))
+        k = len(i)
+        self.i = np.concatenate([self.i, i])
+        self.j = np.concatenate([self.j, np.atleast_1d(np.asarray(j, np.int64))])
+        for name in ("stiffness", "rest_length", "damping"):
+            v = {"stiffness": stiffness, "rest_length": rest_length, "damping": damping}[name]
+            setattr(self, name, np.concatenate([getattr(self, name), np.broadcast_to(np.asarray(v, float), (k,))]))
+
+
+@dataclass
+class RigidFiber:
+    """A rigid fiber (RF, Sec. 2.3.1): member spheres that move as one body.
+
+    Attributes
+    ----------
+    members : (N,) int, indices of the member spheres, in order along the axis
+    velocity : (2,) float, m/s, centre-of-mass velocity
+    angular_velocity : float, rad/s about +z
+    member : ``"sphere"`` or ``"disk"``, the inertia convention of the members (recorded so that
+        adapters can choose an engine mode that reproduces it)
+    """
+
+    members: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: float = 0.0
+    member: str = "sphere"
+
+    def mass(self, spheres: Spheres) -> float:
+        """Eq. 10: the sum of the member masses (kg)."""
+        return float(spheres.mass[self.members].sum())
+
+    def center(self, spheres: Spheres) -> np.ndarray:
+        m = spheres.mass[self.members]
+        return (m[:, None] * spheres.position[self.members]).sum(0) / m.sum()
+
+    def inertia(self, spheres: Spheres) -> float:
+        """Eq. 11 corrected (NOTES.md): sum of I_n + m_n |x_n - x_cm|^2 (kg m^2), with the particle
+        mass m_n (not the fiber mass). For N=5 spheres of Table 1, 10.5 m_p d^2."""
+        r = spheres.position[self.members] - self.center(spheres)
+        return float((spheres.inertia[self.members] + spheres.mass[self.members] * (r**2).sum(1)).sum())
+
+
+@dataclass
+class FlexibleFiber:
+    """A completely flexible fiber (CFF): an ordered chain of spheres joined by bonds.
+
+    Attributes: ``particles`` (N,) sphere indices in chain order; ``bonds`` (N-1,) bond indices.
+    """
+
+    particles: np.ndarray
+    bonds: np.ndarray
+
+
+@dataclass
+class Wall:
+    """A planar wall: the line through ``point`` (m) with unit ``normal`` pointing into the allowed
+    half-plane. A sphere of radius r at x overlaps it by ``r - (x - point) . normal``."""
+
+    point: np.ndarray
+    normal: np.ndarray
+
+
+@dataclass
+class ContactLaw:
+    """The damped linear spring contact law (Eq. 2-8), with absolute coefficients.
+
+    Attributes
+    ----------
+    stiffness : float, N/m, normal spring k_n (Eq. 2; Eq. 7 gives it from the allowed overlap)
+    damping : float, N s/m, normal dashpot v_n (Eq. 2; Eq. 6 gives it from the restitution and a
+        damping mass, see :func:`fiberdem.physics.damping_coefficient`)
+    tangential_stiffness : float, N/m, k_s of Eq. 8 (0: frictionless, no tangential force at all)
+    friction : float, Coulomb coefficient mu_s of Eq. 8
+    tensile : ``"tail"`` or ``"cutoff"``: the force at the end of a contact. ``"tail"`` is Eq. 2 as
+        written: the force is applied while the overlap is positive, so the dashpot may pull at the
+        end of a contact (this makes the restitution of Eq. 6 exact). ``"cutoff"`` clips the normal
+        force at zero (YADE's viscoelastic law; LIGGGHTS ``limitForce on``).
+    sphere_sphere : bool, whether spheres of different bodies also touch each other (walls always
+        do); spheres of one rigid fiber and bonded neighbours never do.
+    """
+
+    stiffness: float
+    damping: float = 0.0
+    tangential_stiffness: float = 0.0
+    friction: float = 0.0
+    tensile: str = "tail"
+    sphere_sphere: bool = True
+
+    @property
+    def frictionless(self) -> bool:
+        return self.tangential_stiffness == 0.0 or self.friction == 0.0
+
+
+@dataclass
+class Scene:
+    """Spheres, rigid fibers, flexible fibers, walls, gravity and the contact law (SI, 2D).
+
+    Build it with the ``add_*`` methods; call :meth:`validate` (engines do) before a run.
+    """
+
+    spheres: Spheres = field(default_factory=Spheres.empty)
+    bonds: Bonds = field(default_factory=Bonds.empty)
+    rigid_fibers: list = field(default_factory=list)
+    flexible_fibers: list = field(default_factory=list)
+    walls: list = field(default_factory=list)
+    gravity: np.ndarray | None = None
+    contact: ContactLaw | None = None
+
+    # -- builders -----------------------------------------------------------------------------
+    def add_sphere(self, position, radius, mass, velocity=(0.0, 0.0), fixed=False, member="sphere"):
+        """Add one sphere; return its index. Inertia c m r^2 with c from ``member``."""
+        c = MEMBER_INERTIA[member]
+        return int(self.spheres.append(position, velocity, radius, mass, c * mass * radius**2, fixed)[0])
+
+    def add_rigid_fiber(self, center, angle, n_particles, diameter, particle_mass,
+                        velocity=(0.0, 0.0), angular_velocity=0.0, member="sphere") -> RigidFiber:
+        """Add a rigid fiber of ``n_particles`` touching spheres of ``diameter`` (m) and
+        ``particle_mass`` (kg) each, centred at ``center`` (m), its axis at ``angle`` (rad) from the
+        +y axis towards +x (Eq. 9: x_n = x_i + d [(n-1) - (N-1)/2] e_i; member 0 is the lower end,
+        on the -x side when angle > 0)."""
+        if member not in MEMBER_INERTIA:
+            raise SceneError("member", member, "'sphere' or 'disk'")
+        e = np.array([math.sin(angle), math.cos(angle)])
+        s = diameter * (np.arange(n_particles) - 0.5 * (n_particles - 1))
+        pos = np.asarray(center, float) + s[:, None] * e
+        v = np.asarray(velocity, float)
+        rel = pos - np.asarray(center, float)
+        vel = v + angular_velocity * np.stack([-rel[:, 1], rel[:, 0]], axis=1)
+        r = diameter / 2
+        idx = self.spheres.append(pos, vel, r, particle_mass, MEMBER_INERTIA[member] * particle_mass * r**2,
+                                  False, angular_velocity)
+        fiber = RigidFiber(idx, v.copy(), float(angular_velocity), member)
+        self.rigid_fibers.append(fiber)
+        return fiber
+
+    def add_flexible_fiber(self, positions, radius, mass, stiffness, rest_length, damping=0.0,
+                           fixed=False, velocities=(0.0, 0.0)) -> FlexibleFiber:
+        """Add a chain of spheres at ``positions`` ((N, 2), m) joined in order by N-1 linear springs
+        of ``stiffness`` (N/m), ``rest_length`` (m) and ``damping`` (N s/m), each scalar or per bond;
+        ``fixed`` scalar or (N,) bool; ``mass`` (kg) and ``radius`` (m) scalar or (N,)."""
+        positions = np.atleast_2d(np.asarray(positions, float))
+        r = np.broadcast_to(np.asarray(radius, float), (len(positions),))
+        m = np.broadcast_to(np.asarray(mass, float), (len(positions),))
+        idx = self.spheres.append(positions, velocities, r, m, MEMBER_INERTIA["sphere"] * m * r**2, fixed)
+        b0 = self.bonds.n
+        self.bonds.append(idx[:-1], idx[1:], stiffness, rest_length, damping)
+        fiber = FlexibleFiber(idx, np.arange(b0, self.bonds.n))
+        self.flexible_fibers.append(fiber)
+        return fiber
+
+    def add_wall(self, point, normal) -> Wall:
+        n = np.asarray(normal, float)
+        wall = Wall(np.asarray(point, float), n / np.linalg.norm(n))
+        self.walls.append(wall)
+        return wall
+
+    # -- derived quantities -------------------------------------------------------------------
+    @property
+    def n_spheres(self) -> int:
+        return self.spheres.n
+
+    def body_of(self) -> np.ndarray:
+        """(n,) int: the rigid fiber each sphere belongs to, -1 for a sphere that moves alone."""
+        body = -np.ones(self.n_spheres, np.int64)
+        for b, fib in enumerate(self.rigid_fibers):
+            body[fib.members] = b
+        return body
+
+    @property
+    def needs_contacts(self) -> bool:
+        """Whether any engine has to search for contacts: a contact law is set and something can
+        touch (a wall, or sphere-sphere contacts between different bodies)."""
+        if self.contact is None or self.n_spheres == 0:
+            return False
+        return bool(self.walls) or (self.contact.sphere_sphere and self.n_spheres > 1)
+
+    def max_frequency(self, exact: bool | None = None) -> float:
+        """Largest angular frequency omega_max (rad/s) of the linearised scene.
+
+        Bonds: the largest eigenfrequency of M^-1 K for the bond network linearised at the current
+        positions (axial k plus the geometric stiffness T/l of tensioned bonds), over the free
+        spheres; exact (dense or sparse eigensolver) when ``exact`` (default for up to 20000 free
+        spheres), otherwise the Gershgorin bound (an upper bound, so a safe step).
+        Contacts: sqrt(k_n / m') with m' the smallest sphere mass for walls and half of it for
+        sphere-sphere contacts (one contact; the paper's "smallest period" rule).
+        """
+        omega2 = 0.0
+        sp, b = self.spheres, self.bonds
+        if b.n:
+            omega2 = max(omega2, self._bond_omega2(exact))
+        if self.needs_contacts:
+            c = self.contact
+            movable = ~sp.fixed
+            m = float(sp.mass[movable].min()) if movable.any() else float(sp.mass.min())
+            m_eff = m / 2 if (c.sphere_sphere and self.n_spheres > 1) else m
+            omega2 = max(omega2, c.stiffness / m_eff)
+            if c.tangential_stiffness > 0:
+                r = sp.radius[movable] if movable.any() else sp.radius
+                inert = sp.inertia[movable] if movable.any() else sp.inertia
+                omega2 = max(omega2, float((c.tangential_stiffness * (1 / m + r**2 / inert)).max()))
+        return math.sqrt(omega2)
+
+    def _bond_omega2(self, exact):
+        import scipy.sparse as sps
+
+        sp, b = self.spheres, self.bonds
+        n = sp.n
+        d = sp.position[b.j] - sp.position[b.i]
+        length = np.linalg.norm(d, axis=1)
+        e = d / length[:, None]
+        tension = np.maximum(b.stiffness * (length - b.rest_length), 0.0)
+        g = tension / length
+        # 2x2 block of each bond: k e e^T + g (I - e e^T)
+        blk = (b.stiffness - g)[:, None, None] * e[:, :, None] * e[:, None, :] + g[:, None, None] * np.eye(2)
+        free = ~sp.fixed
+        if self.rigid_fibers:  # members of a rigid fiber: treat as free point masses (an upper bound)
+            pass
+        rows, cols, vals = [], [], []
+        for a, c, s in ((b.i, b.i, 1.0), (b.j, b.j, 1.0), (b.i, b.j, -1.0), (b.j, b.i, -1.0)):
+            for p in range(2):
+                for q in range(2):
+                    rows.append(2 * a + p)
+                    cols.append(2 * c + q)
+                    vals.append(s * blk[:, p, q])
+        K = sps.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n))
+        dof = np.repeat(free, 2)
+        minv = 1.0 / np.sqrt(np.repeat(sp.mass, 2))
+        A = sps.diags(minv) @ K @ sps.diags(minv)
+        A = A[dof][:, dof]
+        if A.shape[0] == 0:
+            return 0.0
+        n_free = int(free.sum())
+        if exact is None:
+            exact = n_free <= 20000
+        if not exact:
+            return float(abs(A).sum(axis=1).max())
+        if A.shape[0] <= 400:
+            return float(np.linalg.eigvalsh(A.toarray()).max())
+        from scipy.sparse.linalg import eigsh
+
+        return float(eigsh(A.tocsc(), k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0])
+
+    def smallest_period(self) -> float:
+        """2 pi / omega_max (s): the paper's "smallest period of motion" (Sec. 2.4)."""
+        w = self.max_frequency()
+        return math.inf if w == 0 else 2 * math.pi / w
+
+    def stable_dt(self) -> float:
+        """The stability limit of the explicit integrators, omega_max dt = 2 (s), i.e. T_min / pi."""
+        w = self.max_frequency()
+        return math.inf if w == 0 else 2.0 / w
+
+    def resolve_dt(self, dt: float | None = None, dt_fraction: float | None = None,
+                   check: bool = True) -> float:
+        """The time step (s): ``dt`` if given, else ``dt_fraction`` times :meth:`smallest_period`
+        (the paper uses 1/10). With ``check``, a step beyond :meth:`stable_dt` is refused."""
+        t_min = self.smallest_period()
+        limit = self.stable_dt()
+        if dt is not None:
+            if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+                raise SceneError("dt", dt, "a positive time step in seconds")
+            if check and dt > limit:
+                raise SceneError("dt", dt, f"dt <= {limit:.4g} s, the stability limit of this scene "
+                                 f"(omega_max dt = 2)", f"use dt <= {limit:.4g}")
+            return float(dt)
+        if dt_fraction is None:
+            dt_fraction = 0.1
+        if not (math.isfinite(dt_fraction) and dt_fraction > 0):
+            raise SceneError("dt_fraction", dt_fraction, "a positive fraction of the smallest period")
+        if not math.isfinite(t_min):
+            raise SceneError("dt_fraction", dt_fraction, "a scene with a finite smallest period",
+                             "this scene has no springs or contacts: give dt explicitly")
+        max_frac = limit / t_min
+        if check and dt_fraction > max_frac:
+            raise SceneError("dt_fraction", dt_fraction, f"0 < dt_fraction <= {max_frac:.4g} "
+                             "(1/pi: the stability limit omega_max dt = 2)",
+                             f"use dt_fraction <= {max_frac:.4g}")
+        return float(dt_fraction * t_min)
+
+    # -- validation ---------------------------------------------------------------------------
+    def validate(self) -> "Scene":
+        """Check every field; raise :class:`~fiberdem.errors.SceneError` naming the first bad one."""
+        sp = self.spheres
+        n = sp.n
+        if n == 0:
+            raise SceneError("spheres", 0, "at least one sphere")
+        _vec2("spheres.position", sp.position, n)
+        _vec2("spheres.velocity", sp.velocity, n)
+        for name in ("radius", "mass", "inertia"):
+            a = getattr(sp, name)
+            if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a <= 0):
+                bad = a[~(np.isfinite(a) & (a > 0))][:1]
+                raise SceneError(f"spheres.{name}", bad.tolist() or a.shape, "positive finite values")
+        if not np.all(np.isfinite(sp.angular_velocity)):
+            raise SceneError("spheres.angular_velocity", "non-finite", "finite values")
+        b = self.bonds
+        if b.n:
+            if np.any((b.i < 0) | (b.i >= n) | (b.j < 0) | (b.j >= n) | (b.i == b.j)):
+                raise SceneError("bonds.i/j", "out-of-range index", f"indices of two different spheres in 0..{n - 1}")
+            for name in ("stiffness", "rest_length"):
+                a = getattr(b, name)
+                if not np.all(np.isfinite(a)) or np.any(a <= 0):
+                    raise SceneError(f"bonds.{name}", float(a[~(np.isfinite(a) & (a > 0))][0]), "positive finite values")
+            if not np.all(np.isfinite(b.damping)) or np.any(b.damping < 0):
+                raise SceneError("bonds.damping", float(b.damping.min()), "finite values >= 0")
+            dist = np.linalg.norm(sp.position[b.j] - sp.position[b.i], axis=1)
+            if np.any(dist == 0):
+                raise SceneError("bonds", "coincident sphere centres", "bonded spheres at distinct positions")
+        body = self.body_of()
+        for k, fib in enumerate(self.rigid_fibers):
+            if fib.member not in MEMBER_INERTIA:
+                raise SceneError(f"rigid_fibers[{k}].member", fib.member, "'sphere' or 'disk'")
+            if len(fib.members) < 1:
+                raise SceneError(f"rigid_fibers[{k}].members", 0, "at least one member sphere")
+            if np.any(sp.fixed[fib.members]):
+                raise SceneError(f"rigid_fibers[{k}]", "a fixed member", "free member spheres")
+        if len(self.rigid_fibers) and np.bincount(body[body >= 0]).sum() != sum(len(f.members) for f in self.rigid_fibers):
+            raise SceneError("rigid_fibers", "overlapping member lists", "each sphere in at most one rigid fiber")
+        if b.n and self.rigid_fibers and np.any((body[b.i] >= 0) | (body[b.j] >= 0)):
+            raise SceneError("bonds", "a bond to a rigid fiber member", "bonds between free spheres only")
+        for k, w in enumerate(self.walls):
+            _vec2(f"walls[{k}].point", w.point)
+            _vec2(f"walls[{k}].normal", w.normal)
+            if abs(np.linalg.norm(w.normal) - 1) > 1e-12:
+                raise SceneError(f"walls[{k}].normal", w.normal.tolist(), "a unit vector")
+        if self.gravity is not None:
+            self.gravity = _vec2("gravity", self.gravity)
+        c = self.contact
+        if c is not None:
+            if not (math.isfinite(c.stiffness) and c.stiffness > 0):
+                raise SceneError("contact.stiffness", c.stiffness, "a positive stiffness in N/m")
+            for name in ("damping", "tangential_stiffness", "friction"):
+                v = getattr(c, name)
+                if not (math.isfinite(v) and v >= 0):
+                    raise SceneError(f"contact.{name}", v, "a finite value >= 0")
+            if c.tensile not in ("tail", "cutoff"):
+                raise SceneError("contact.tensile", c.tensile, "'tail' or 'cutoff'")
+        return self
