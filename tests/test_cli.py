@@ -1,0 +1,60 @@
+"""The command line as a user meets it: JSON output and one-line errors with a non-zero exit."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+FIBERDEM = [sys.executable, "-m", "fiberdem.cli"]
+
+
+def run(*args):
+    return subprocess.run(FIBERDEM + list(args), capture_output=True, text=True, timeout=120)
+
+
+def test_list_names_benchmarks_parameters_and_engines():
+    out = run("list")
+    assert out.returncode == 0
+    for word in ("rigid-impact", "taut-string", "hanging-chain", "n_particles", "damping_mass",
+                 "axial_stiffness", "length_convention", "native", "liggghts", "yade", "[m/s]"):
+        assert word in out.stdout
+
+
+def test_run_json():
+    out = run("run", "taut-string", "--set", "n_particles=13", "--json")
+    assert out.returncode == 0, out.stderr
+    case = json.loads(out.stdout)
+    for key in ("benchmark", "engine", "params", "measured", "reference", "rel_error", "dt", "steps", "wall_s"):
+        assert key in case
+    assert case["params"]["n_particles"] == 13 and case["engine"] == "native"
+    assert abs(case["rel_error"]["period"]) < 0.02
+
+
+def test_run_rigid_impact_json_keys():
+    out = run("run", "rigid-impact", "--set", "angle_deg=30", "--json")
+    case = json.loads(out.stdout)
+    assert set(case["measured"]) == {"velocity_after", "angular_velocity_after"}
+
+
+@pytest.mark.parametrize("args, name", [
+    (["run", "taut-string", "--set", "n_particles=1"], "n_particles"),
+    (["run", "rigid-impact", "--set", "particle_mass=-0.1"], "particle_mass"),
+    (["run", "taut-string", "--set", "length=0"], "length"),
+    (["run", "hanging-chain", "--set", "axial_stiffness=-5"], "axial_stiffness"),
+    (["run", "taut-string", "--set", "dt=-1e-5"], "dt"),
+    (["run", "rigid-impact", "--set", "restitution=1.5"], "restitution"),
+    (["run", "rigid-impact", "--set", "restitution=0"], "restitution"),
+    (["run", "taut-string", "--set", "amplitude=0.9"], "amplitude"),
+    (["run", "taut-string", "--set", "dt=0.01"], "dt"),
+    (["run", "taut-string", "--set", "n_particles=abc"], "n_particles"),
+    (["run", "taut-string", "--set", "foo=1"], "foo"),
+    (["run", "taut-strin"], "taut-strin"),
+    (["run", "taut-string", "--engine", "lammps"], "lammps"),
+])
+def test_bad_input_one_line_no_traceback(args, name):
+    out = run(*args)
+    assert out.returncode != 0
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert "Traceback" not in out.stderr and f"`{name}`" in lines[0]
