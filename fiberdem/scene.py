@@ -45,6 +45,16 @@ def _vec2(name, value, n=None):
     return a
 
 
+def check_dt(dt, limit: float) -> float:
+    """``dt`` (s) if it is a positive number not beyond ``limit`` (the stability limit, s)."""
+    if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
+        raise SceneError("dt", dt, "a positive time step in seconds")
+    if dt > limit:
+        raise SceneError("dt", dt, f"dt <= {limit:.4g} s, the stability limit of this scene "
+                         "(omega_max dt = 2)", f"use dt <= {limit:.4g}")
+    return float(dt)
+
+
 @dataclass
 class Spheres:
     """All spheres of a scene, as arrays over the n spheres.
@@ -382,15 +392,11 @@ class Scene:
                    check: bool = True) -> float:
         """The time step (s): ``dt`` if given, else ``dt_fraction`` times :meth:`smallest_period`
         (the paper uses 1/10). With ``check``, a step beyond :meth:`stable_dt` is refused."""
-        t_min = self.smallest_period()
-        limit = self.stable_dt()
+        w = self.max_frequency()
+        t_min = math.inf if w == 0 else 2 * math.pi / w
+        limit = math.inf if w == 0 else 2.0 / w
         if dt is not None:
-            if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-                raise SceneError("dt", dt, "a positive time step in seconds")
-            if check and dt > limit:
-                raise SceneError("dt", dt, f"dt <= {limit:.4g} s, the stability limit of this scene "
-                                 f"(omega_max dt = 2)", f"use dt <= {limit:.4g}")
-            return float(dt)
+            return check_dt(dt, limit if check else math.inf)
         if dt_fraction is None:
             dt_fraction = 0.1
         if not (math.isfinite(dt_fraction) and dt_fraction > 0):

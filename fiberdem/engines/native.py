@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InstabilityError, SceneError
-from ..scene import Scene
+from ..scene import Scene, check_dt
 from . import _kernels as K
 from .base import INTEGRATORS, RunResult, check_integrator
 
@@ -143,7 +143,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
         raise SceneError("record_every", record_every, "an integer >= 0")
     limit = scene.stable_dt()
-    scene.resolve_dt(dt=dt, check=check_stability)
+    dt = check_dt(dt, limit if check_stability else math.inf)
     s = _State(scene)
     n = scene.n_spheres
     n_rec = (steps // record_every + 1) if record_every > 0 else 2
