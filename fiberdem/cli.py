@@ -115,6 +115,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("fiberdem: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `fiberdem list | head`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":
