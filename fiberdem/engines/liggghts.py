@@ -1,0 +1,561 @@
+"""The LIGGGHTS adapter: Scene -> deck (as data) -> files -> run ``liggghts`` -> parse -> RunResult.
+
+Write, execute, read (the shape of ASE's ``calculators/genericfileio.py``): :func:`build_deck`
+returns the input deck as an ordered list of ``(command, args)`` stages, :func:`write_inputs`
+turns it into ``in.fiberdem`` plus the data file ``data.fiberdem`` (and ``rigid.fiberdem``, the
+rigid bodies' mass, centre and inertia, when the scene has rigid fibers), :func:`run` executes
+LIGGGHTS-PUBLIC 3.8.0 in a kept run folder and reads the dump back. The executable is named in one
+place, :data:`EXECUTABLE`.
+
+How the scene maps to LIGGGHTS (units ``si``: the scene is SI already, nothing is converted):
+
+- **Plane.** A 3D box (``boundary m m m``) with every sphere in z = 0; ``fix setforce NULL NULL 0.0``
+  zeroes the z force of every atom (``fix enforce2d`` refuses a 3D box). All forces then lie in the
+  plane, so every torque is along z; rigid bodies are further held by ``force * on on off`` and
+  ``torque * off off on``.
+- **Spheres.** ``atom_style hybrid granular molecular``; LIGGGHTS takes a diameter and a density and
+  makes the mass 4/3 pi r^3 rho, so the density written is m / (4/3 pi r^3) (:func:`density_for`).
+  That product can miss the mass by an ulp (measured: 0.00041666666666666669 for the taut string's
+  0.00041666666666666664 kg, and no density gives it exactly), so the deck then sets the masses with
+  ``set group ... mass``; :func:`run` reads the atoms' masses back and refuses a run whose masses
+  differ from the scene's in any bit. Fixed spheres are left out of the
+  integration (they keep their position and velocity and still exert forces).
+- **Bonds (CFF springs).** ``bond_style harmonic``, whose energy is K (r - r0)^2 (the 1/2 is inside K),
+  so **K = k/2** for the scene's spring of stiffness k (force k (r - r0)); one bond type per distinct
+  (k, rest length). Harmonic bonds have no dashpot: a scene with bond damping raises
+  :class:`~fiberdem.errors.ParameterError`.
+- **Rigid fibers.** ``fix rigid molecule`` (one body per fiber, molecule ID = fiber index + 1) with
+  ``infile rigid.fiberdem`` giving each body's mass, centre of mass and inertia tensor computed from
+  the scene (sum of the members' own inertia, 2/5 m r^2 for ``sphere`` members and 1/2 m r^2 for
+  ``disk`` members, plus m d^2), so the body's inertia equals :meth:`RigidFiber.inertia` whatever the
+  member convention. The body is integrated by LAMMPS' velocity-Verlet with a Richardson-iterated
+  quaternion (the native engine rotates by exactly W dt; the difference is third order in W dt).
+- **Contacts.** Granular model ``hooke/stiffness`` with ``absolute_damping on``: the normal force is
+  k_n delta - gamma_n v_n with k_n and the absolute gamma_n given directly (``fix property/global kn``
+  and ``gamman_abs``), i.e. the scene's law, not a restitution converted with a mass of LIGGGHTS'
+  choosing. Frictionless contacts use ``tangential no_history`` with ``gammat_abs`` 0 and friction 0
+  (no tangential force at all); frictional ones ``tangential history`` with kt = k_s and the Coulomb
+  coefficient (not cross-checked against the native engine: no benchmark uses friction).
+  ``contact.tensile``: ``tail`` = ``limitForce off`` (LIGGGHTS' default, Eq. 2 as written);
+  ``cutoff`` = ``limitForce on`` (the normal force is clipped at 0). Walls are ``fix wall/gran ...
+  primitive type 1 xplane|yplane POS``: only walls whose normal is +-x or +-y can be represented
+  (LIGGGHTS' primitive planes act from both sides; a sphere stays on the scene's side). Sphere-sphere
+  contacts (``pair_style gran``) only when ``contact.sphere_sphere`` and there are spheres of
+  different bodies; bonded neighbours are excluded by ``special_bonds lj/coul 0.0 1.0 1.0`` and the
+  members of one rigid fiber by ``neigh_modify exclude molecule``. Without contacts the deck says
+  ``pair_style none`` and holds no granular command.
+- **Integration.** ``fix nve/sphere`` (velocity Verlet; velocity-dependent forces see the half-step
+  velocity, as in the native engine's velocity-verlet) on the free spheres, ``fix rigid`` on the
+  members. Gravity ``fix gravity`` only when the scene has gravity.
+- **Recording.** ``dump custom`` of ``id x y vx vy omegaz`` sorted by id at full precision (%.17g)
+  every ``record_every`` steps (0: the first and the last state); a second dump writes the masses at
+  step 0. The "Loop time" of the log is :attr:`RunResult.loop_s` (it includes the dump's output
+  time). LIGGGHTS runs with ``-screen`` and ``-log`` files, because with stdout a pipe an ERROR
+  followed by an MPI abort can leave stdout empty.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import (EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError,
+                      SceneError)
+from ..scene import MEMBER_INERTIA, Scene
+from .base import RunResult, check_integrator
+
+NAME = "liggghts"
+#: The LIGGGHTS executable (a name on PATH or a path): the one place it is named.
+EXECUTABLE = "liggghts"
+INSTALL_COMMAND = "apt-get install -y liggghts"
+default_integrator = "velocity-verlet"
+supported_integrators = ("velocity-verlet",)
+
+DECK = "in.fiberdem"
+DATA = "data.fiberdem"
+RIGID = "rigid.fiberdem"
+DUMP = "dump.fiberdem"
+MASSES = "mass.fiberdem"
+LOG = "log.fiberdem"
+SCREEN = "screen.fiberdem"
+
+#: Columns of the recording dump, in order.
+DUMP_COLUMNS = ("id", "x", "y", "vx", "vy", "omegaz")
+
+
+def _num(x) -> str:
+    """A float as the shortest text that reads back to the same double."""
+    x = float(x)
+    if x == 0.0:
+        return "0"
+    return repr(x)
+
+
+# -- the executable ---------------------------------------------------------------------------
+def executable() -> str:
+    """The full path of the LIGGGHTS executable, or :class:`EngineNotFoundError` (one line with the
+    install command)."""
+    path = shutil.which(EXECUTABLE)
+    if path is None:
+        raise EngineNotFoundError(
+            f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL_COMMAND} (as root)")
+    return path
+
+
+def available() -> bool:
+    return shutil.which(EXECUTABLE) is not None
+
+
+_VERSIONS: dict = {}
+
+
+def version() -> str:
+    """``"LIGGGHTS-PUBLIC 3.8.0"``, read from ``liggghts -h`` (run in a scratch folder: LIGGGHTS
+    writes a log file into its working directory)."""
+    exe = executable()
+    if exe not in _VERSIONS:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = subprocess.run([exe, "-h", "-log", "none"], cwd=tmp, capture_output=True,
+                                 text=True, errors="replace", timeout=60)
+        m = re.search(r"LIGGGHTS-PUBLIC\s+[0-9][0-9.]*", out.stdout + out.stderr)
+        if m is None:
+            raise OutputError(f"cannot read a version from `{exe} -h`: {(out.stdout + out.stderr)[:200]!r}")
+        _VERSIONS[exe] = " ".join(m.group(0).split())
+    return _VERSIONS[exe]
+
+
+# -- scene -> LIGGGHTS quantities -------------------------------------------------------------
+def density_for(mass: float, radius: float) -> float:
+    """The density (kg/m^3) of a sphere of ``mass`` (kg) and ``radius`` (m): m / (4/3 pi r^3).
+    LIGGGHTS' product 4 pi / 3 r^3 rho can miss the mass by an ulp (no density hits every mass
+    exactly), so the deck then sets the mass itself with ``set group ... mass`` (exact)."""
+    return mass / (4.0 / 3.0 * math.pi * radius**3)
+
+
+def _wall_primitive(wall, k: int) -> tuple[str, float]:
+    """(``xplane``|``yplane``, position) of an axis-aligned wall, else ParameterError."""
+    nx, ny = (float(c) for c in wall.normal)
+    if abs(ny) == 1.0 and nx == 0.0:
+        return "yplane", float(wall.point[1])
+    if abs(nx) == 1.0 and ny == 0.0:
+        return "xplane", float(wall.point[0])
+    raise ParameterError(f"walls[{k}].normal", [nx, ny], "a normal along +-x or +-y (the LIGGGHTS "
+                         "adapter writes walls as primitive xplane/yplane walls)",
+                         "rotate the scene so that its walls are axis-aligned")
+
+
+def _uses_sphere_contacts(scene: Scene) -> bool:
+    c = scene.contact
+    if not scene.needs_contacts or not c.sphere_sphere or scene.n_spheres < 2:
+        return False
+    body = scene.body_of()
+    # spheres of one rigid fiber never touch each other: is there any pair of different bodies?
+    labels = np.where(body >= 0, body, -1 - np.arange(scene.n_spheres))
+    return len(np.unique(labels)) > 1
+
+
+def _bond_types(scene: Scene):
+    """(types (nb,) int from 1, list of (k, rest_length)) with one type per distinct pair."""
+    b = scene.bonds
+    table, types = {}, np.zeros(b.n, np.int64)
+    for q in range(b.n):
+        key = (float(b.stiffness[q]), float(b.rest_length[q]))
+        if key not in table:
+            table[key] = len(table) + 1
+        types[q] = table[key]
+    return types, list(table)
+
+
+def _check_representable(scene: Scene) -> None:
+    b = scene.bonds
+    if b.n and np.any(b.damping != 0):
+        raise ParameterError("bonds.damping", float(b.damping.max()), "0 for the LIGGGHTS adapter "
+                             "(bond_style harmonic has no dashpot)", "set the bond damping to 0 or "
+                             "use the native engine")
+    for k, w in enumerate(scene.walls):
+        _wall_primitive(w, k)
+    c = scene.contact
+    if scene.needs_contacts and not c.frictionless:
+        body = scene.body_of()
+        sp = scene.spheres
+        free = (body < 0) & ~sp.fixed
+        c_sphere = MEMBER_INERTIA["sphere"] * sp.mass * sp.radius**2
+        bad = free & ~np.isclose(sp.inertia, c_sphere, rtol=1e-12, atol=0)
+        if np.any(bad):
+            raise ParameterError("spheres.inertia", float(sp.inertia[bad][0]),
+                                 "2/5 m r^2 for free spheres of a frictional scene (LIGGGHTS' "
+                                 "nve/sphere uses a solid sphere's inertia)")
+
+
+def _molecules(scene: Scene) -> np.ndarray:
+    """(n,) molecule IDs: fiber index + 1 for rigid-fiber members, a unique ID for every other
+    sphere (so that ``neigh_modify exclude molecule`` only excludes pairs inside one rigid body)."""
+    body = scene.body_of()
+    nr = len(scene.rigid_fibers)
+    return np.where(body >= 0, body + 1, nr + 1 + np.arange(scene.n_spheres))
+
+
+def _rigid_bodies(scene: Scene):
+    """Rows (id, mass, xcm, ycm, zcm, ixx, iyy, izz, ixy, ixz, iyz) of the rigid fibers: the
+    inertia tensor about the centre of mass in the box axes, each member a point mass plus its own
+    isotropic inertia (scene.spheres.inertia), so that izz = RigidFiber.inertia exactly."""
+    sp = scene.spheres
+    rows = []
+    for b, fib in enumerate(scene.rigid_fibers):
+        idx = fib.members
+        m = sp.mass[idx]
+        c = fib.center(sp)
+        r = sp.position[idx] - c
+        own = sp.inertia[idx]
+        ixx = float((own + m * r[:, 1] ** 2).sum())
+        iyy = float((own + m * r[:, 0] ** 2).sum())
+        izz = fib.inertia(sp)
+        ixy = float(-(m * r[:, 0] * r[:, 1]).sum())
+        rows.append((b + 1, fib.mass(sp), float(c[0]), float(c[1]), 0.0, ixx, iyy, izz, ixy, 0.0, 0.0))
+    return rows
+
+
+def _ids(idx) -> str:
+    return " ".join(str(int(i) + 1) for i in idx)
+
+
+# -- the deck as data -------------------------------------------------------------------------
+def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[tuple[str, str]]:
+    """The LIGGGHTS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
+    ``("#", text)``). ``dt`` (s), ``steps``, ``record_every`` (0: first and last state only).
+    The deck reads :data:`DATA` (and :data:`RIGID`) from its own folder and writes :data:`DUMP` and
+    :data:`MASSES` there."""
+    scene.validate()
+    _check_representable(scene)
+    sp = scene.spheres
+    n = sp.n
+    body = scene.body_of()
+    free = (body < 0) & ~sp.fixed
+    members = body >= 0
+    contacts = scene.needs_contacts
+    pair = _uses_sphere_contacts(scene)
+    c = scene.contact
+    g = scene.gravity
+    use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
+    deck: list[tuple[str, str]] = [
+        ("#", "fiberdem scene: %d spheres, %d bonds, %d rigid fibers, %d walls, gravity %s, contacts %s"
+         % (n, scene.bonds.n, len(scene.rigid_fibers), len(scene.walls), "on" if use_gravity else "off",
+            "on" if contacts else "off")),
+        ("units", "si"),
+        ("atom_style", "hybrid granular molecular"),
+        ("atom_modify", "map array sort 0 0"),
+        ("boundary", "m m m"),
+        ("newton", "off"),
+        ("processors", "1 1 1"),
+    ]
+    if scene.bonds.n:
+        deck.append(("bond_style", "harmonic"))
+        if pair:
+            deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
+    if not pair:
+        deck.append(("pair_style", "none"))
+    deck.append(("read_data", DATA))
+    # the scene's masses bit for bit (the data file's density only gets within an ulp)
+    masses = {}
+    for i, m in enumerate(sp.mass):
+        masses.setdefault(float(m), []).append(i)
+    if len(masses) == 1:
+        deck.append(("set", f"group all mass {_num(next(iter(masses)))}"))
+    else:
+        for k, (m, idx) in enumerate(masses.items()):
+            deck += [("group", f"mass{k} id {_ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
+    skin = float(sp.radius.max())
+    deck += [("neighbor", f"{_num(skin)} bin"), ("neigh_modify", "delay 0 every 1 check yes")]
+    if free.any():
+        deck.append(("group", f"free id {_ids(np.nonzero(free)[0])}"))
+    if members.any():
+        deck.append(("group", f"rigid id {_ids(np.nonzero(members)[0])}"))
+    if contacts:
+        frictionless = c.frictionless
+        kt = 0.0 if frictionless else c.tangential_stiffness
+        mu = 0.0 if frictionless else c.friction
+        deck += [
+            ("#", "contact law: k_n and the absolute damping gamma_n of the scene (hooke/stiffness, absolute_damping on)"),
+            ("fix", f"kn all property/global kn peratomtypepair 1 {_num(c.stiffness)}"),
+            ("fix", f"kt all property/global kt peratomtypepair 1 {_num(kt)}"),
+            ("fix", f"gn all property/global gamman_abs peratomtypepair 1 {_num(c.damping)}"),
+            ("fix", "gt all property/global gammat_abs peratomtypepair 1 0"),
+            ("fix", f"mu all property/global coefficientFriction peratomtypepair 1 {_num(mu)}"),
+        ]
+        tangential = "no_history" if frictionless else "history"
+        model = (f"model hooke/stiffness tangential {tangential}")
+        keys = f"absolute_damping on limitForce {'on' if c.tensile == 'cutoff' else 'off'}" + (
+            "" if frictionless else " tangential_damping off")
+        if pair:
+            deck.append(("pair_style", f"gran {model} {keys}"))
+            deck.append(("pair_coeff", "* *"))
+            if members.any():
+                deck.append(("neigh_modify", "exclude molecule rigid"))
+        for k, wall in enumerate(scene.walls):
+            style, pos = _wall_primitive(wall, k)
+            deck.append(("fix", f"wall{k} all wall/gran {model} primitive type 1 {style} {_num(pos)} {keys}"))
+    if use_gravity:
+        gv = np.asarray(g, float)
+        mag = float(np.hypot(gv[0], gv[1]))
+        deck.append(("fix", f"gravity all gravity {_num(mag)} vector {_num(gv[0] / mag)} {_num(gv[1] / mag)} 0"))
+    deck.append(("#", "planar motion: no force along z"))
+    deck.append(("fix", "planar all setforce NULL NULL 0.0"))
+    if free.any():
+        deck.append(("fix", "integrate free nve/sphere"))
+    if members.any():
+        # after every force fix, so that its set-up sums their forces
+        deck.append(("fix", f"bodies rigid rigid molecule infile {RIGID} force * on on off torque * off off on"))
+    deck.append(("timestep", _num(dt)))
+    every = record_every if record_every > 0 else max(steps, 1)
+    deck += [
+        ("dump", f"record all custom {every} {DUMP} {' '.join(DUMP_COLUMNS)}"),
+        ("dump_modify", 'record sort id format "%d %.17g %.17g %.17g %.17g %.17g"'),
+        ("dump", f"masses all custom {steps + 1} {MASSES} id mass"),
+        ("dump_modify", 'masses sort id format "%d %.17g"'),
+        ("thermo", str(max(steps, 1))),
+        ("run", str(int(steps))),
+    ]
+    return deck
+
+
+def deck_text(deck) -> str:
+    lines = []
+    for command, args in deck:
+        lines.append(f"# {args}" if command == "#" else f"{command} {args}".rstrip())
+    return "\n".join(lines) + "\n"
+
+
+def data_text(scene: Scene) -> str:
+    """The LIGGGHTS data file of ``scene`` (Atoms: ``id type x y z diameter density molecule``;
+    Velocities: ``id vx vy vz wx wy wz``; Bond Coeffs ``type K r0`` with K = k/2; Bonds)."""
+    sp = scene.spheres
+    n = sp.n
+    lo = sp.position.min(0) - sp.radius.max()
+    hi = sp.position.max(0) + sp.radius.max()
+    margin = 0.5 * float((hi - lo).max())
+    lo, hi = lo - margin, hi + margin
+    zr = 2.0 * float(sp.radius.max())
+    types, table = _bond_types(scene)
+    mol = _molecules(scene)
+    out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
+    if scene.bonds.n:
+        out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
+    out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi", f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
+            f"{_num(-zr)} {_num(zr)} zlo zhi", "", "Atoms", ""]
+    for i in range(n):
+        r = float(sp.radius[i])
+        out.append(f"{i + 1} 1 {_num(sp.position[i, 0])} {_num(sp.position[i, 1])} 0 {_num(2 * r)} "
+                   f"{_num(density_for(float(sp.mass[i]), r))} {int(mol[i])}")
+    out += ["", "Velocities", ""]
+    for i in range(n):
+        out.append(f"{i + 1} {_num(sp.velocity[i, 0])} {_num(sp.velocity[i, 1])} 0 0 0 "
+                   f"{_num(sp.angular_velocity[i])}")
+    if scene.bonds.n:
+        out += ["", "Bond Coeffs", ""]
+        for t, (k, rest) in enumerate(table, start=1):
+            out.append(f"{t} {_num(k / 2.0)} {_num(rest)}")  # harmonic: E = K (r - r0)^2, K = k/2
+        out += ["", "Bonds", ""]
+        b = scene.bonds
+        for q in range(b.n):
+            out.append(f"{q + 1} {int(types[q])} {int(b.i[q]) + 1} {int(b.j[q]) + 1}")
+    return "\n".join(out) + "\n"
+
+
+def rigid_text(scene: Scene) -> str:
+    rows = _rigid_bodies(scene)
+    out = ["# fix rigid infile: id mass xcm ycm zcm ixx iyy izz ixy ixz iyz (SI; from the scene)", str(len(rows))]
+    for row in rows:
+        out.append(" ".join([str(row[0])] + [_num(v) for v in row[1:]]))
+    return "\n".join(out) + "\n"
+
+
+def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int) -> dict:
+    """Write the deck (:data:`DECK`), the data file (:data:`DATA`) and, with rigid fibers, the
+    bodies' file (:data:`RIGID`) into ``folder``; return ``{"deck": path, "data": path[, "rigid":
+    path]}``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    deck = build_deck(scene, dt, steps, record_every)
+    paths = {"deck": folder / DECK, "data": folder / DATA}
+    paths["deck"].write_text(deck_text(deck))
+    paths["data"].write_text(data_text(scene))
+    if scene.rigid_fibers:
+        paths["rigid"] = folder / RIGID
+        paths["rigid"].write_text(rigid_text(scene))
+    return paths
+
+
+# -- reading the output -----------------------------------------------------------------------
+def _error_line(folder: Path, *texts) -> str | None:
+    sources = list(texts)
+    for name in (SCREEN, LOG):
+        p = folder / name
+        if p.exists():
+            sources.append(p.read_text(errors="replace"))
+    for text in sources:
+        for line in (text or "").splitlines():
+            if line.lstrip().startswith("ERROR"):
+                return line.strip()
+    return None
+
+
+def read_dump(path, n: int, columns=DUMP_COLUMNS):
+    """Read a ``dump custom`` file of ``n`` atoms sorted by id: ``(steps (n_rec,) int, values
+    (n_rec, n, len(columns)) float)``; :class:`OutputError` on a missing, truncated or
+    inconsistent file."""
+    path = Path(path)
+    if not path.exists():
+        raise OutputError(f"LIGGGHTS wrote no dump file {path}")
+    text = path.read_text(errors="replace")
+    blocks = text.split("ITEM: TIMESTEP\n")
+    if blocks[0].strip():
+        raise OutputError(f"{path}: does not start with 'ITEM: TIMESTEP'")
+    steps, values = [], []
+    header = "ITEM: ATOMS " + " ".join(columns)
+    for k, block in enumerate(blocks[1:]):
+        lines = block.split("\n")
+        try:
+            step = int(lines[0])
+            count = int(lines[2])
+        except (IndexError, ValueError):
+            raise OutputError(f"{path}: record {k} is truncated or unreadable") from None
+        if count != n:
+            raise OutputError(f"{path}: record {k} (step {step}) holds {count} atoms, expected {n}")
+        if len(lines) < 8 + n or lines[7].strip() != header:
+            raise OutputError(f"{path}: record {k} (step {step}) is truncated or has columns "
+                              f"{lines[7].strip() if len(lines) > 7 else '?'!r}, expected {header!r}")
+        rows = lines[8:8 + n]
+        try:
+            a = np.array(" ".join(rows).split(), dtype=float).reshape(n, len(columns))
+        except ValueError:
+            raise OutputError(f"{path}: record {k} (step {step}) is truncated") from None
+        if not np.array_equal(a[:, 0], np.arange(1, n + 1)):
+            raise OutputError(f"{path}: record {k} (step {step}) is not sorted by atom id")
+        steps.append(step)
+        values.append(a)
+    if not steps:
+        raise OutputError(f"{path}: no record")
+    return np.array(steps), np.array(values)
+
+
+def loop_time(log_text: str) -> float:
+    m = re.search(r"Loop time of ([0-9.eE+-]+) on", log_text)
+    if m is None:
+        raise OutputError("the LIGGGHTS log has no 'Loop time' line: the run did not finish")
+    return float(m.group(1))
+
+
+# -- run --------------------------------------------------------------------------------------
+def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+        run_dir=None, check_stability: bool = True) -> RunResult:
+    """Run ``scene`` in LIGGGHTS for ``steps`` steps of ``dt`` seconds (the contract of
+    :func:`fiberdem.engines.native.run`): the state of every sphere in scene order at steps 0,
+    ``record_every``, 2 ``record_every``, ... (``record_every`` = 0: the first and the last state).
+
+    ``run_dir``: the folder for the inputs, the log and the dump (kept); default a new folder under
+    ``results/runs/liggghts/``. Raises :class:`EngineNotFoundError` without LIGGGHTS,
+    :class:`EngineError` (quoting LIGGGHTS' ERROR line, run folder kept) when it fails,
+    :class:`OutputError` when its output is truncated, :class:`InstabilityError` for a non-finite
+    state.
+    """
+    t_start = time.perf_counter()
+    scene.validate()
+    integrator = check_integrator(integrator or default_integrator, supported_integrators)
+    if not (isinstance(steps, (int, np.integer)) and steps >= 0):
+        raise SceneError("steps", steps, "an integer >= 0")
+    if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
+        raise SceneError("record_every", record_every, "an integer >= 0")
+    scene.resolve_dt(dt=dt, check=check_stability)
+    exe = executable()
+    eng_version = version()
+    if run_dir is None:
+        from ..paths import new_run_dir
+
+        run_dir = new_run_dir(NAME, "case")
+    folder = Path(run_dir)
+    write_inputs(scene, folder, dt, int(steps), int(record_every))
+    for name in (DUMP, MASSES, LOG, SCREEN):
+        (folder / name).unlink(missing_ok=True)
+    proc = subprocess.run([exe, "-in", DECK, "-log", LOG, "-screen", SCREEN], cwd=folder,
+                          stdin=subprocess.DEVNULL, capture_output=True)
+    # after an ERROR, LIGGGHTS 3.8 can write stray bytes behind the message: decode leniently
+    stdout = proc.stdout.decode(errors="replace")
+    stderr = proc.stderr.decode(errors="replace")
+    err = _error_line(folder, stdout, stderr)
+    if err is not None or proc.returncode != 0:
+        if err is None:
+            tail = (stderr or stdout or "").strip().splitlines()[-1:] or ["no output"]
+            err = f"exit status {proc.returncode}: {tail[0]}"
+        raise EngineError(NAME, err, str(folder))
+    log_path = folder / LOG
+    log = log_path.read_text(errors="replace") if log_path.exists() else ""
+    loop_s = loop_time(log)
+    n = scene.n_spheres
+    rec_steps, vals = read_dump(folder / DUMP, n)
+    if record_every > 0:
+        expected = np.arange(0, steps + 1, record_every)
+    else:
+        expected = np.array([0, steps]) if steps > 0 else np.array([0])
+    if len(rec_steps) != len(expected) or not np.array_equal(rec_steps, expected):
+        raise OutputError(f"{folder / DUMP}: recorded steps {rec_steps[:3].tolist()}... "
+                          f"({len(rec_steps)} records), expected {len(expected)} records "
+                          f"{expected[:3].tolist()}...: the run is truncated")
+    _, mass = read_dump(folder / MASSES, n, ("id", "mass"))
+    got = mass[0, :, 1]
+    bad = got != scene.spheres.mass
+    if np.any(bad):
+        i = int(np.nonzero(bad)[0][0])
+        raise EngineError(NAME, f"atom {i + 1} has mass {got[i]!r} kg in LIGGGHTS, the scene "
+                          f"{scene.spheres.mass[i]!r} kg", str(folder))
+    if record_every == 0 and steps == 0:
+        vals = np.concatenate([vals, vals])
+    x = vals[:, :, 1:3].copy()
+    v = vals[:, :, 3:5].copy()
+    w = vals[:, :, 5].copy()
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
+        k = int(np.nonzero(~np.isfinite(vals).all(axis=(1, 2)))[0][0])
+        stable = scene.stable_dt()
+        raise InstabilityError(float(dt), 0.5 * min(dt, stable), int(expected[min(k, len(expected) - 1)]),
+                               "non-finite state in the LIGGGHTS dump")
+    t = (expected if not (record_every == 0 and steps == 0) else np.array([0, 0])) * float(dt)
+    return RunResult(
+        engine=NAME, engine_version=eng_version, integrator=integrator, dt=float(dt), steps=int(steps),
+        t=t.astype(float), x=x, v=v, w=w, wall_s=time.perf_counter() - t_start, loop_s=loop_s,
+        counters={"contacts_enabled": bool(scene.needs_contacts),
+                  "sphere_contacts_enabled": _uses_sphere_contacts(scene),
+                  "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
+                  "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n)},
+        run_dir=str(folder),
+    )
+
+
+# -- reference inputs -------------------------------------------------------------------------
+def write_reference_inputs(root=None) -> list[Path]:
+    """Write the deck and data file of each benchmark's default case into
+    ``root/<benchmark>/`` (default ``reference_inputs/liggghts``); return the folders. Runnable by
+    hand: ``cd reference_inputs/liggghts/taut-string && liggghts -in in.fiberdem``."""
+    from ..benchmarks import BENCHMARKS, get_benchmark
+    from ..paths import REFERENCE_INPUTS
+
+    root = Path(root) if root is not None else REFERENCE_INPUTS / NAME
+    folders = []
+    for name in BENCHMARKS:
+        b = get_benchmark(name)
+        p = b.resolve({})
+        scene = b.build(p)
+        plan = b.plan(scene, p)
+        folder = root / name
+        write_inputs(scene, folder, plan["dt"], plan["steps"], plan["record_every"])
+        folders.append(folder)
+    return folders
+
+
+__all__ = ["NAME", "available", "version", "default_integrator", "supported_integrators", "run",
+           "build_deck", "write_inputs", "write_reference_inputs", "read_dump", "density_for"]
