@@ -1,0 +1,584 @@
+"""The YADE engine: Scene -> a plain YADE Python script -> run in module mode -> parsed result.
+
+YADE (Debian ``yade``, 2023.02a) belongs to the system Python: the generated script is run with
+:data:`PYTHON` (``/usr/bin/python3``) in a separate process and imports YADE as a module
+(``sys.path.insert(0, YADE_PY); import yade``). The ``yade`` launcher is never used: it opens a
+Python TCP prompt (ports 9000+) and an XML-RPC server (21000+) on all interfaces at every start.
+The child runs with ``OMP_NUM_THREADS=1`` (two OpenMP threads on a small scene were 20x slower), in
+its own run folder (kept: the script, its log ``yade.log`` and its result ``result.npz``).
+
+How the scene maps to YADE (SI throughout, no unit conversion; the plane is z = 0):
+
+- **Spheres** ``utils.sphere`` with the scene's mass and inertia written into ``state.mass`` and
+  ``state.inertia`` (the material density plays no role). The planar constraint is
+  ``blockedDOFs = "zXY"`` (no z translation, rotation about z only); a fixed sphere is
+  ``blockedDOFs = "xyzXYZ"`` with zero velocity.
+- **Rigid fibers** are clumps (``O.bodies.appendClumped``). YADE computes a clump's mass, centre and
+  inertia from its members' *volumes and densities* (a member's ``state.mass`` is ignored), so each
+  member gets a material of density m / (4/3 pi r^3); YADE then sums the members' 2/5 m r^2 with the
+  parallel-axis rule (exact: the members touch without overlapping) and turns the clump to its
+  principal axes (z is one of them for a planar clump). The script checks that the clump's mass,
+  centre and inertia about z equal the scene's (Eq. 10, Eq. 11 corrected) to 1e-12 relative and stops
+  otherwise. ``member="disk"`` (1/2 m r^2): YADE's sum would use 2/5 m r^2, so the script sets the
+  clump's principal moment about z, the only one that acts in the plane, to the scene's value. The
+  clump gets the fiber's CM velocity, its angular velocity and the matching angular momentum
+  ``angMom = I w`` (the variable YADE integrates for aspherical bodies).
+- **Contacts** ``ViscElMat`` with ``kn``, ``cn`` given explicitly, ``ks = cs = 0``, ``frictionAngle = 0``
+  (frictionless). ``Ip2_ViscElMat_ViscElMat_ViscElPhys`` combines the two materials' values in series,
+  ``1/(1/a + 1/b)``, so each material carries **twice** the contact value (a wall is made of the same
+  material). ``Law2_ScGeom_ViscElPhys_Basic``: ``F = kn delta + cn v_n`` while ``delta >= 0`` and
+  **clipped at zero** when the dashpot would pull: this is the scene's ``tensile = "cutoff"``. A scene
+  asking for ``"tail"`` runs with the cutoff all the same (YADE has no law with the tail; the
+  difference is reported in ``RunResult.counters["contact_tensile"]`` and a warning): compare with
+  ``tensile="cutoff"`` in both engines. Walls are ``utils.wall`` (axis-aligned lines only; the sense
+  is the scene's allowed half-plane); a collider runs only when the scene needs contacts; sphere-sphere
+  contacts are switched off through the collider's ``avoidSelfInteractionMask`` when the contact law
+  has ``sphere_sphere = False``. Members of one clump never touch each other.
+- **Bonds** (flexible fibers) are cohesive interactions created by hand
+  (``utils.createInteraction``) with ``CohFrictMat(isCohesive=True, momentRotationLaw=False)``,
+  huge cohesion, ``frictionAngle = 0``, ``Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True)``
+  and ``Law2_ScGeom6D_CohFrictPhys_CohesionMoment``. Per bond ``phys.kn = k``, ``phys.ks = 0`` and
+  ``phys.unp = r_i + r_j - l0``: the law's normal force ``kn (delta - unp)`` with
+  ``delta = r_i + r_j - l`` is then the scene's ``-k (l - l0)`` (compression positive), a linear spring of
+  rest length ``l0`` that resists tension and compression alike (measured: a bond at 10 N prestress
+  carries 10.000000000000023 N = k (a - l0)). YADE's cohesive law has no dashpot: a bond with
+  ``damping > 0`` is refused (:class:`~fiberdem.errors.ParameterError`).
+- **Gravity** ``NewtonIntegrator(gravity=(gx, gy, 0))`` only when the scene has gravity;
+  ``damping = 0`` always (YADE's default numerical damping 0.2 would be a different model).
+
+Integrator. YADE's ``NewtonIntegrator`` is the leapfrog ``v(t+dt/2) = v(t-dt/2) + dt F(x(t))/m``,
+``x(t+dt) = x(t) + dt v(t+dt/2)``, with velocity-dependent forces evaluated with the stored velocity.
+It is the native engine's ``symplectic-euler`` step for step, once the stored velocity is read as
+the native v_n: the scene's initial velocity is written unchanged into ``state.vel`` (YADE then
+treats it as v(-dt/2)), and the recorded velocities are YADE's stored ones. Rigid-body rotation of a
+clump uses YADE's default ``exactAsphericalRot`` quaternion update: about the principal z axis it
+gives ``w`` exactly and the angle to O((w dt)^3) per step.
+
+Recording. A ``PyRunner`` placed *first* in ``O.engines`` with ``iterPeriod = record_every`` sees the
+state after ``O.iter`` steps, at steps record_every, 2 record_every, ...; the initial and (when a
+multiple) the final state are recorded around ``O.run``. ``loop_s`` is the time around
+``O.run(steps, True)`` measured inside the script (recording included, start-up and set-up not).
+
+Scenes the adapter refuses (:class:`~fiberdem.errors.ParameterError`, before any run): frictional
+contacts, bonds with dashpots, bonds together with a contact law, walls that are not axis-aligned.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import subprocess
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError, SceneError
+from ..scene import Scene
+from .base import RunResult, check_integrator
+
+NAME = "yade"
+default_integrator = "symplectic-euler"
+supported_integrators = ("symplectic-euler",)
+
+#: The system Python that can import YADE (the project's venv cannot).
+PYTHON = "/usr/bin/python3"
+#: YADE's module folder (Debian package ``yade``, double precision).
+YADE_PY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
+#: The one-line install hint of :class:`~fiberdem.errors.EngineNotFoundError`.
+INSTALL = "apt-get install -y yade"
+
+SCRIPT = "script.py"
+LOG = "yade.log"
+RESULT = "result.npz"
+
+#: Relative tolerance of the script's check of the clump mass and inertia against the scene's.
+CLUMP_RTOL = 1e-12
+#: Lines of the log quoted by :class:`~fiberdem.errors.EngineError`.
+QUOTE_LINES = 6
+
+
+def available() -> bool:
+    """Whether :data:`PYTHON` exists and YADE's module folder :data:`YADE_PY` holds ``yade``."""
+    return os.access(PYTHON, os.X_OK) and os.path.isfile(os.path.join(YADE_PY, "yade", "__init__.py"))
+
+
+def _not_found() -> EngineNotFoundError:
+    return EngineNotFoundError(
+        f"YADE not found: {PYTHON} cannot import yade from {YADE_PY}; install it with `{INSTALL}`")
+
+
+@functools.lru_cache(maxsize=None)
+def _probe_version(python: str, yade_py: str) -> str:
+    code = f"import sys; sys.path.insert(0, {yade_py!r}); import yade.config as c; print(c.version)"
+    out = subprocess.run([python, "-c", code], capture_output=True, text=True, timeout=120,
+                         env=_child_env(), stdin=subprocess.DEVNULL)
+    lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
+    if out.returncode != 0 or not lines:
+        raise EngineError(NAME, _last_lines(out.stderr or out.stdout))
+    return f"YADE {lines[-1].strip()}"
+
+
+def version() -> str:
+    """``"YADE 2023.02a"`` (asks the system Python once per process)."""
+    if not available():
+        raise _not_found()
+    return _probe_version(PYTHON, YADE_PY)
+
+
+def _child_env() -> dict:
+    env = dict(os.environ)
+    env["OMP_NUM_THREADS"] = "1"
+    for var in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV"):  # the venv's settings are not the system Python's
+        env.pop(var, None)
+    return env
+
+
+def _last_lines(text: str, n: int = QUOTE_LINES) -> str:
+    lines = [ln.rstrip() for ln in text.splitlines() if ln.strip()]
+    return " | ".join(lines[-n:]) if lines else "(no output)"
+
+
+# -- scene -> data ----------------------------------------------------------------------------------
+def _f(x) -> str:
+    """A float as the shortest literal that reads back exactly."""
+    return repr(float(x))
+
+
+def _wall_axis(k: int, wall) -> tuple[int, float, int]:
+    """(axis, position along it, sense) of an axis-aligned scene wall."""
+    n = np.asarray(wall.normal, float)
+    for axis in (0, 1):
+        other = 1 - axis
+        if n[other] == 0.0 and abs(n[axis]) == 1.0:
+            return axis, float(wall.point[axis]), int(np.sign(n[axis]))
+    raise ParameterError(f"walls[{k}].normal", n.tolist(), "an axis-aligned unit normal (+-x or +-y): "
+                         "YADE's Wall is a plane normal to a coordinate axis",
+                         "rotate the scene so that its walls are axis-aligned, or use the native engine")
+
+
+def _check_scene(scene: Scene) -> None:
+    """Refuse, before any run, what the adapter cannot represent."""
+    c = scene.contact
+    if scene.needs_contacts and not c.frictionless:
+        raise ParameterError("contact.tangential_stiffness", c.tangential_stiffness,
+                             "0 or friction = 0 (the YADE adapter maps frictionless contacts only)",
+                             "use the native engine for frictional contacts")
+    b = scene.bonds
+    if b.n and np.any(b.damping != 0):
+        raise ParameterError("bonds.damping", float(b.damping.max()),
+                             "0: YADE's cohesive law (Law2_ScGeom6D_CohFrictPhys_CohesionMoment) has no "
+                             "dashpot", "use undamped bonds or the native engine")
+    if b.n and scene.needs_contacts:
+        raise ParameterError("contact", "a contact law in a scene with bonds",
+                             "bonds or contacts, not both (the YADE adapter maps bonds to CohFrictMat and "
+                             "contacts to ViscElMat, which do not interact)", "use the native engine")
+    for k, w in enumerate(scene.walls):
+        _wall_axis(k, w)
+
+
+def scene_data(scene: Scene) -> dict:
+    """The scene as the plain data the script holds (lists of numbers)."""
+    sp = scene.spheres
+    body = scene.body_of()
+    rows = []
+    for i in range(sp.n):
+        fixed = bool(sp.fixed[i])
+        vel = (0.0, 0.0) if fixed else tuple(sp.velocity[i])
+        w = 0.0 if fixed else float(sp.angular_velocity[i])
+        if body[i] >= 0:
+            w = float(scene.rigid_fibers[body[i]].angular_velocity)
+        rows.append((float(sp.position[i, 0]), float(sp.position[i, 1]), float(vel[0]), float(vel[1]), w,
+                     float(sp.radius[i]), float(sp.mass[i]), float(sp.inertia[i]), fixed))
+    fibers = [([int(m) for m in f.members], (float(f.velocity[0]), float(f.velocity[1])),
+               float(f.angular_velocity), f.mass(sp), f.inertia(sp), f.member) for f in scene.rigid_fibers]
+    bd = scene.bonds
+    bonds = [(int(bd.i[k]), int(bd.j[k]), float(bd.stiffness[k]), float(bd.rest_length[k])) for k in range(bd.n)]
+    walls = [_wall_axis(k, w) for k, w in enumerate(scene.walls)] if scene.needs_contacts else []
+    g = scene.gravity
+    gravity = None if g is None or not np.any(np.asarray(g) != 0) else (float(g[0]), float(g[1]))
+    c = scene.contact
+    contact = None
+    if scene.needs_contacts:
+        contact = {"kn": float(c.stiffness), "cn": float(c.damping), "sphere_sphere": bool(c.sphere_sphere),
+                   "tensile": c.tensile}
+    return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "gravity": gravity,
+            "contact": contact}
+
+
+def _rows(rows, fmt) -> str:
+    return "".join(f"\n    {fmt(r)}," for r in rows)
+
+
+def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
+    """The YADE script (text) that runs ``scene`` for ``steps`` steps of ``dt`` seconds, recording every
+    ``record_every`` steps (0: the initial and the final state) into ``result.npz`` beside itself."""
+    scene.validate()
+    _check_scene(scene)
+    d = scene_data(scene)
+    sp_rows = _rows(d["spheres"], lambda r: "(" + ", ".join(_f(x) for x in r[:8]) + f", {r[8]!r})")
+    fib_rows = _rows(d["fibers"], lambda f: f"({list(f[0])!r}, ({_f(f[1][0])}, {_f(f[1][1])}), {_f(f[2])}, "
+                                            f"{_f(f[3])}, {_f(f[4])}, {f[5]!r})")
+    bond_rows = _rows(d["bonds"], lambda b: f"({b[0]}, {b[1]}, {_f(b[2])}, {_f(b[3])})")
+    wall_rows = _rows(d["walls"], lambda w: f"({w[0]}, {_f(w[1])}, {w[2]})")
+    g = d["gravity"]
+    gravity = "None" if g is None else f"({_f(g[0])}, {_f(g[1])})"
+    c = d["contact"]
+    contact = "None" if c is None else (f"{{'kn': {_f(c['kn'])}, 'cn': {_f(c['cn'])}, "
+                                        f"'sphere_sphere': {c['sphere_sphere']!r}}}")
+    n = scene.n_spheres
+    def count(k, what):
+        return f"{k} {what}" + ("" if k == 1 else "s")
+
+    summary = (f"{count(n, 'sphere')}, {count(len(d['fibers']), 'rigid fiber')} (clumps), "
+               f"{count(len(d['bonds']), 'bond')}, {count(len(d['walls']), 'wall')}, gravity {'on' if g else 'off'}, contacts "
+               f"{'on (ViscElMat, normal force cut at zero)' if c else 'off (no collider)'}")
+    tail_note = ""
+    if c is not None and c["tensile"] == "tail":
+        tail_note = ("\nThe scene asks for contact.tensile = 'tail'; YADE's viscoelastic law cuts the tensile\n"
+                     "force off, so this script runs the 'cutoff' convention.\n")
+    return _TEMPLATE.format(
+        version=__version__, summary=summary, tail_note=tail_note, python=PYTHON, yade_py=YADE_PY,
+        dt=_f(dt), steps=int(steps), record_every=int(record_every), spheres=sp_rows, fibers=fib_rows,
+        bonds=bond_rows, walls=wall_rows, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
+        result=RESULT,
+    )
+
+
+def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int) -> dict:
+    """Write the script into ``folder``; return the paths ``{"script", "log", "result"}`` (the last
+    two are written by the run)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    text = build_script(scene, dt, steps, record_every)
+    script = folder / SCRIPT
+    script.write_text(text)
+    return {"script": script, "log": folder / LOG, "result": folder / RESULT}
+
+
+def write_reference_inputs(root=None) -> list[Path]:
+    """Write ``root/<benchmark>/script.py`` for each benchmark's default case (``root``: default
+    ``reference_inputs/yade``); return the folders. Runnable by hand:
+    ``cd reference_inputs/yade/taut-string && OMP_NUM_THREADS=1 /usr/bin/python3 script.py``."""
+    from ..benchmarks import BENCHMARKS, get_benchmark
+    from ..paths import REFERENCE_INPUTS
+
+    root = Path(root) if root is not None else REFERENCE_INPUTS / NAME
+    folders = []
+    for name in BENCHMARKS:
+        b = get_benchmark(name)
+        p = b.resolve({})
+        scene = b.build(p)
+        plan = b.plan(scene, p)
+        write_inputs(scene, root / name, plan["dt"], plan["steps"], plan["record_every"])
+        folders.append(root / name)
+    return folders
+
+
+# -- run -------------------------------------------------------------------------------------------
+def _new_run_dir(label: str) -> Path:
+    from ..paths import new_run_dir
+
+    for _ in range(20):  # two threads may pick the same name in the same second: retry
+        try:
+            return new_run_dir(NAME, label)
+        except FileExistsError:
+            continue
+    return new_run_dir(NAME, label)
+
+
+def _label(scene: Scene) -> str:
+    if scene.rigid_fibers:
+        return "rigid"
+    if scene.bonds.n:
+        return "chain"
+    return "case"
+
+
+def execute(folder, timeout: float | None = None) -> subprocess.CompletedProcess:
+    """Run ``folder/script.py`` with :data:`PYTHON` (``OMP_NUM_THREADS=1``, cwd = folder), stdout and
+    stderr into ``folder/yade.log``; raise :class:`EngineError` quoting the log if it fails."""
+    folder = Path(folder)
+    with open(folder / LOG, "w") as log:
+        try:
+            proc = subprocess.run([PYTHON, SCRIPT], cwd=folder, stdout=log, stderr=subprocess.STDOUT,
+                                  stdin=subprocess.DEVNULL, env=_child_env(), timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise EngineError(NAME, f"the script ran longer than {timeout} s", str(folder)) from None
+    if proc.returncode != 0:
+        text = (folder / LOG).read_text(errors="replace")
+        how = f"exit status {proc.returncode}" if proc.returncode > 0 else f"killed by signal {-proc.returncode}"
+        raise EngineError(NAME, f"{how}: {_last_lines(text)}", str(folder))
+    return proc
+
+
+def read_result(folder, n_spheres: int, steps: int, record_every: int) -> dict:
+    """Read ``folder/result.npz``; raise :class:`OutputError` if it is missing, unreadable or short."""
+    path = Path(folder) / RESULT
+    if not path.is_file():
+        raise OutputError(f"YADE wrote no {RESULT} in {folder} (see {LOG} there)")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is an OutputError
+        raise OutputError(f"{path} is unreadable ({exc}); see {LOG} beside it") from None
+    n_rec = (steps // record_every + 1) if record_every > 0 else 2
+    expect_steps = np.arange(n_rec) * record_every if record_every > 0 else np.array([0, steps])
+    for key, shape in (("x", (n_rec, n_spheres, 2)), ("v", (n_rec, n_spheres, 2)), ("w", (n_rec, n_spheres)),
+                       ("steps", (n_rec,))):
+        if key not in data or data[key].shape != shape:
+            got = data[key].shape if key in data else "missing"
+            raise OutputError(f"{path}: `{key}` has shape {got}, expected {shape} (truncated run?)")
+    if not np.array_equal(data["steps"], expect_steps):
+        raise OutputError(f"{path}: recorded steps {data['steps'][:3].tolist()}... differ from the expected "
+                          f"{expect_steps[:3].tolist()}... (truncated run?)")
+    return data
+
+
+def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+        run_dir=None, check_stability: bool = True) -> RunResult:
+    """Run ``scene`` in YADE for ``steps`` steps of ``dt`` seconds (same contract as the native
+    engine's ``run``: the state of every sphere, in scene order, every ``record_every`` steps, or the
+    initial and final state when 0). The run folder (``run_dir``, or a new one under
+    ``results/runs/yade/``) keeps the script, its log and its result.
+    """
+    t_start = time.perf_counter()
+    scene.validate()
+    integrator = check_integrator(integrator or default_integrator, supported_integrators)
+    if not (isinstance(steps, (int, np.integer)) and steps >= 0):
+        raise SceneError("steps", steps, "an integer >= 0")
+    if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
+        raise SceneError("record_every", record_every, "an integer >= 0")
+    scene.resolve_dt(dt=dt, check=check_stability)
+    _check_scene(scene)
+    if not available():
+        raise _not_found()
+    folder = Path(run_dir) if run_dir is not None else _new_run_dir(_label(scene))
+    write_inputs(scene, folder, dt, int(steps), int(record_every))
+    execute(folder)
+    data = read_result(folder, scene.n_spheres, int(steps), int(record_every))
+    x, v, w = data["x"], data["v"], data["w"]
+    finite = np.isfinite(x).all(axis=(1, 2)) & np.isfinite(v).all(axis=(1, 2)) & np.isfinite(w).all(axis=1)
+    if not finite.all():
+        bad = int(np.argmin(finite))
+        limit = scene.stable_dt()
+        stable = 0.9 * limit if dt > limit else 0.5 * dt
+        raise InstabilityError(float(dt), stable, int(data["steps"][bad]), "non-finite state in YADE")
+    counters = {"contacts_enabled": bool(scene.needs_contacts),
+                "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
+                "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n),
+                "clump_mass": data["clump_mass"].tolist(), "clump_inertia_z": data["clump_inertia"].tolist()}
+    if scene.needs_contacts:
+        counters["contact_tensile"] = "cutoff"
+        if scene.contact.tensile == "tail":
+            counters["contact_tensile_requested"] = "tail"
+            warnings.warn("YADE's viscoelastic law cuts off the tensile contact force: the scene's "
+                          "contact.tensile = 'tail' ran as 'cutoff' (compare with tensile='cutoff')",
+                          stacklevel=2)
+    rec_steps = data["steps"].astype(np.int64)
+    return RunResult(
+        engine=NAME, engine_version=f"YADE {data['yade_version'].item()}", integrator=integrator,
+        dt=float(dt), steps=int(steps), t=rec_steps * float(dt), x=x, v=v, w=w,
+        wall_s=time.perf_counter() - t_start, loop_s=float(data["loop_s"]), counters=counters,
+        run_dir=str(folder),
+    )
+
+
+_TEMPLATE = '''\
+#!/usr/bin/python3
+"""A YADE script generated by fiberdem {version} (fiberdem.engines.yade) from an engine-neutral scene.
+
+Scene: {summary}.
+{tail_note}
+Run it by hand from its folder (YADE as a module of the system Python; never the `yade` launcher,
+which opens network servers):
+
+    OMP_NUM_THREADS=1 {python} script.py
+
+It writes {result} beside itself: steps (n_rec,), x (n_rec, n, 2) m, v (n_rec, n, 2) m/s,
+w (n_rec, n) rad/s for every sphere in scene order, loop_s (s, time around O.run), yade_version,
+clump_mass (kg) and clump_inertia (kg m^2, about z) of each clump. SI units, the plane is z = 0.
+"""
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))  # before `from yade import *`, which rebinds __file__
+sys.path.insert(0, {yade_py!r})
+from yade import *  # noqa: E402,F401,F403  (O and the engine and functor classes)
+import math  # noqa: E402
+import time  # noqa: E402  (imported after the star import, which must not shadow them)
+import numpy as np  # noqa: E402
+import yade.config  # noqa: E402
+from yade import utils  # noqa: E402
+from yade.minieigenHP import Matrix3, Vector3  # noqa: E402
+
+# -- run ----------------------------------------------------------------------------------------------
+DT = {dt}  # s
+STEPS = {steps}
+RECORD_EVERY = {record_every}  # 0: only the initial and the final state
+
+# -- scene ----------------------------------------------------------------------------------------------
+# one row per sphere: x (m), y (m), vx (m/s), vy (m/s), wz (rad/s), radius (m), mass (kg),
+# inertia about its centre (kg m^2), fixed
+SPHERES = [{spheres}
+]
+# rigid fibers -> clumps: member sphere indices, CM velocity (m/s), angular velocity (rad/s),
+# the scene's mass (kg) and inertia about z (kg m^2) that the clump must reproduce, member kind
+RIGID_FIBERS = [{fibers}
+]
+# bonds (normal-only linear springs): i, j, stiffness k (N/m), rest length l0 (m)
+BONDS = [{bonds}
+]
+# walls: axis (0: x, 1: y), position along the axis (m), sense (+1/-1: the side the spheres are on)
+WALLS = [{walls}
+]
+GRAVITY = {gravity}  # (gx, gy) m/s^2, or None
+# contact law of a contact: normal stiffness kn (N/m), normal dashpot cn (N s/m); frictionless
+CONTACT = {contact}
+CLUMP_RTOL = {clump_rtol!r}
+
+# -- materials --------------------------------------------------------------------------------------------
+MATERIALS = {{}}
+
+
+def material(density=1000.0):
+    """The scene's material at a density (kg/m^3). Free spheres get their mass written directly;
+    clump members need the density that gives their mass, since YADE computes a clump's mass,
+    centre and inertia from its members' volumes and densities."""
+    if density not in MATERIALS:
+        if CONTACT is not None:
+            # ViscElMat combines two materials in series, 1/(1/a + 1/b): each carries twice the contact value
+            mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=0.0, cs=0.0, frictionAngle=0.0,
+                            density=density)
+        else:
+            # bonds: cohesive, no moments, unbreakable; kn and unp are set per bond below
+            mat = CohFrictMat(isCohesive=True, momentRotationLaw=False, normalCohesion=1e100,
+                              shearCohesion=1e100, frictionAngle=0.0, poisson=0.0, density=density)
+        MATERIALS[density] = O.materials.append(mat)
+    return MATERIALS[density]
+
+
+SPHERE_MASK, WALL_MASK = 2, 3  # with avoidSelfInteractionMask = 2: spheres touch walls only
+
+
+def sphere_body(row, member=False):
+    x, y, vx, vy, wz, radius, mass, inertia, fixed = row
+    density = mass / (4.0 / 3.0 * math.pi * radius**3) if member else 1000.0
+    b = utils.sphere((x, y, 0.0), radius, material=material(density))
+    b.state.mass = mass
+    b.state.inertia = Vector3(inertia, inertia, inertia)
+    b.state.vel = Vector3(vx, vy, 0.0)  # leapfrog: read as v(-dt/2), i.e. the symplectic Euler v_0
+    b.state.angVel = Vector3(0.0, 0.0, wz)
+    b.state.blockedDOFs = "xyzXYZ" if fixed else "zXY"  # the plane z = 0, rotation about z only
+    if CONTACT is not None and not CONTACT["sphere_sphere"]:
+        b.mask = SPHERE_MASK
+    return b
+
+
+# -- bodies, in scene order (sphere i -> body IDS[i]) ------------------------------------------------------
+IDS = [None] * len(SPHERES)
+CLUMPS = []
+fiber_of = {{m: k for k, f in enumerate(RIGID_FIBERS) for m in f[0]}}
+for i, row in enumerate(SPHERES):
+    if IDS[i] is not None:
+        continue
+    if i not in fiber_of:
+        IDS[i] = O.bodies.append(sphere_body(row))
+        continue
+    members, vel, wz, mass, inertia_z, kind = RIGID_FIBERS[fiber_of[i]]
+    cid, mids = O.bodies.appendClumped([sphere_body(SPHERES[m], member=True) for m in members])
+    for m, mid in zip(members, mids):
+        IDS[m] = mid
+    c = O.bodies[cid].state
+    R = c.ori.toRotationMatrix()  # YADE turned the clump to its principal axes; z is one of them
+    axis_z = max(range(3), key=lambda a: abs(R[2, a]))  # the local axis along the global z
+    if kind == "disk":
+        # members of inertia 1/2 m r^2: YADE's sum uses 2/5 m r^2, so set the one moment that acts
+        # in the plane (about z) to the scene's value
+        inertia = c.inertia
+        inertia[axis_z] = inertia_z
+        c.inertia = inertia
+    inertia_global = R * Matrix3(c.inertia[0], 0, 0, 0, c.inertia[1], 0, 0, 0, c.inertia[2]) * R.transpose()
+    centre = sum((SPHERES[m][6] * Vector3(SPHERES[m][0], SPHERES[m][1], 0.0) for m in members), Vector3.Zero) / mass
+    if (abs(c.mass - mass) > CLUMP_RTOL * mass or abs(inertia_global[2, 2] - inertia_z) > CLUMP_RTOL * inertia_z
+            or (c.pos - centre).norm() > CLUMP_RTOL * sum(SPHERES[m][5] for m in members)):
+        raise RuntimeError(f"clump {{cid}}: YADE's mass {{c.mass!r}} kg, inertia {{inertia_global[2, 2]!r}} kg m^2 "
+                           f"and centre {{c.pos}} differ from the scene's {{mass!r}}, {{inertia_z!r}}, {{centre}}")
+    c.vel = Vector3(vel[0], vel[1], 0.0)
+    c.angVel = Vector3(0.0, 0.0, wz)
+    c.angMom = inertia_global * c.angVel  # YADE integrates the angular momentum of aspherical bodies
+    c.blockedDOFs = "zXY"
+    CLUMPS.append((cid, inertia_global[2, 2]))
+for axis, position, sense in WALLS:
+    w = utils.wall(position, axis, sense=sense, material=material())
+    w.mask = WALL_MASK
+    O.bodies.append(w)
+
+# -- engines ----------------------------------------------------------------------------------------------
+N = len(SPHERES)
+N_REC = STEPS // RECORD_EVERY + 1 if RECORD_EVERY > 0 else 2
+X = np.full((N_REC, N, 2), np.nan)
+V = np.full((N_REC, N, 2), np.nan)
+W = np.full((N_REC, N), np.nan)
+REC_STEPS = np.full(N_REC, -1, dtype=np.int64)
+STATES = [O.bodies[i].state for i in IDS]
+n_recorded = 0
+
+
+def record():
+    """Store the state after O.iter steps (a PyRunner first in O.engines runs before the step)."""
+    global n_recorded
+    k = n_recorded
+    X[k] = [(s.pos[0], s.pos[1]) for s in STATES]
+    V[k] = [(s.vel[0], s.vel[1]) for s in STATES]
+    W[k] = [s.angVel[2] for s in STATES]
+    REC_STEPS[k] = O.iter
+    n_recorded += 1
+
+
+engines = [PyRunner(command="record()", iterPeriod=RECORD_EVERY)] if RECORD_EVERY > 0 else []
+engines.append(ForceResetter())
+if CONTACT is not None:
+    engines.append(InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()],
+                                         avoidSelfInteractionMask=0 if CONTACT["sphere_sphere"] else SPHERE_MASK))
+    engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+                                   [Ip2_ViscElMat_ViscElMat_ViscElPhys()],
+                                   [Law2_ScGeom_ViscElPhys_Basic()]))
+elif BONDS:
+    engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D()],
+                                   [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True)],
+                                   [Law2_ScGeom6D_CohFrictPhys_CohesionMoment()]))
+newton = NewtonIntegrator(damping=0.0)  # no numerical damping
+if GRAVITY is not None:
+    newton.gravity = Vector3(GRAVITY[0], GRAVITY[1], 0.0)
+engines.append(newton)
+O.engines = engines
+O.dt = DT
+
+# bonds: force kn (delta - unp) with delta = r_i + r_j - l, i.e. a spring of rest length l0 = r_i + r_j - unp
+for i, j, k, rest in BONDS:
+    inter = utils.createInteraction(IDS[i], IDS[j])
+    inter.phys.kn = k
+    inter.phys.ks = 0.0
+    inter.phys.unp = SPHERES[i][5] + SPHERES[j][5] - rest
+
+# -- run --------------------------------------------------------------------------------------------------
+record()
+t0 = time.perf_counter()
+O.run(STEPS, True)
+loop_s = time.perf_counter() - t0
+if RECORD_EVERY == 0 or STEPS % RECORD_EVERY == 0:
+    record()
+if n_recorded != N_REC:
+    raise RuntimeError(f"recorded {{n_recorded}} states, expected {{N_REC}}")
+tmp = os.path.join(HERE, "result.tmp.npz")
+np.savez(tmp, steps=REC_STEPS, x=X, v=V, w=W, loop_s=np.float64(loop_s),
+         yade_version=np.str_(yade.config.version),
+         clump_mass=np.array([O.bodies[c].state.mass for c, _ in CLUMPS], float),
+         clump_inertia=np.array([iz for _, iz in CLUMPS], float))
+os.replace(tmp, os.path.join(HERE, {result!r}))
+print(f"fiberdem: {{STEPS}} steps in {{loop_s:.3f}} s ({{1e6 * loop_s / max(STEPS, 1):.2f}} us/step), "
+      f"{{N_REC}} records written to {result}")
+'''

@@ -1,0 +1,307 @@
+"""The YADE adapter against the native engine, its safety (no servers), its errors, its reference inputs.
+
+Every test needs YADE importable from /usr/bin/python3 (Debian ``yade``): marked ``yade``; where CI
+is, they run and never skip (a missing YADE fails them with the install command).
+
+Agreement. On identical discrete scenes (symplectic Euler = YADE's leapfrog, the same dt, the same
+end-of-contact convention ``tensile="cutoff"``), YADE and the native engine compute the same
+numbers up to round-off. Measured (YADE 2023.02a, this adapter): taut-string and hanging-chain
+periods identical to the last printed digit (relative difference 0 to 1e-15, N = 13..25);
+rigid-impact V+ within 7e-14 |V-| and omega+ within 5e-12 rad/s over beta = 0..85 deg, except where
+the fiber starts at *exactly* zero overlap (beta = 70, 85 deg in floating point): YADE counts a contact
+of zero overlap (Ig2_Wall_Sphere_ScGeom keeps |dist| <= r, Law2 acts while delta >= 0) so its dashpot
+pushes at step 0, the native engine needs delta > 0; the difference is then 8.1e-3 |V-|, and it
+vanishes (3e-14) when the native fiber starts 1e-17 m lower. The bounds below are therefore
+round-off bounds (1e-9), far inside the acceptance (periods 1e-4 relative, velocities 1e-3 |V-|).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fiberdem.benchmarks import get_benchmark, run_case
+from fiberdem.engines import get_engine
+from fiberdem.engines import yade
+from fiberdem.errors import EngineError, EngineNotFoundError, ParameterError
+from fiberdem.scene import ContactLaw, Scene
+
+pytestmark = pytest.mark.yade
+
+#: Round-off bound of the engine agreement (measured <= 1e-14; see the module docstring).
+ROUNDOFF = 1e-9
+
+
+@pytest.fixture(autouse=True)
+def _results(tmp_path, monkeypatch):
+    """Run folders under the test's temporary folder; YADE must be there (fail, never skip)."""
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path / "results"))
+    assert yade.available(), f"YADE is not installed: `{yade.INSTALL}` (the yade tests never skip)"
+
+
+def _both(benchmark, **params):
+    a = run_case(benchmark, engine="native", **params)
+    b = run_case(benchmark, engine="yade", **params)
+    return a, b
+
+
+# -- (a) agreement on identical discrete scenes ----------------------------------------------------------
+@pytest.mark.parametrize("benchmark,params", [
+    ("taut-string", {"n_particles": 13}),
+    ("taut-string", {"n_particles": 13, "amplitude": 0.1}),
+    ("hanging-chain", {"n_particles": 13, "mode": 2, "cycles": 4}),
+])
+def test_periods_agree_with_native(benchmark, params):
+    a, b = _both(benchmark, **params)
+    assert b["engine_version"].startswith("YADE ")
+    assert a["steps"] == b["steps"] and a["dt"] == b["dt"]
+    rel = abs(b["measured"]["period"] - a["measured"]["period"]) / a["measured"]["period"]
+    assert rel <= ROUNDOFF, (f"{benchmark} {params}: YADE period {b['measured']['period']!r} vs native "
+                             f"{a['measured']['period']!r} (relative {rel:.2e}; acceptance 1e-4)")
+
+
+@pytest.mark.parametrize("angle", [0.0, 40.0, 80.0])
+def test_rigid_impact_agrees_with_native(angle):
+    a, b = _both("rigid-impact", angle_deg=angle, tensile="cutoff")
+    v0 = abs(a["params"]["velocity"])
+    L = (a["params"]["n_particles"] - 1) * a["params"]["diameter"]
+    dv = abs(b["measured"]["velocity_after"] - a["measured"]["velocity_after"]) / v0
+    dw = abs(b["measured"]["angular_velocity_after"] - a["measured"]["angular_velocity_after"]) * (L / 2) / v0
+    assert dv <= ROUNDOFF and dw <= ROUNDOFF, (
+        f"beta = {angle}: YADE V+ {b['measured']['velocity_after']!r}, w+ {b['measured']['angular_velocity_after']!r}"
+        f" vs native {a['measured']['velocity_after']!r}, {a['measured']['angular_velocity_after']!r} "
+        f"(|dV|/|V-| = {dv:.2e}, |dw| L/2/|V-| = {dw:.2e}; acceptance 1e-3)")
+
+
+def test_zero_overlap_start_is_a_contact_in_yade():
+    """At beta = 70 deg the lower sphere starts at exactly zero overlap (in floating point): YADE's
+    dashpot acts at step 0, the native engine's does not (it needs overlap > 0). Starting the native
+    fiber 1e-17 m lower (a positive overlap of round-off size) reproduces YADE to round-off."""
+    b = get_benchmark("rigid-impact")
+    p = b.resolve({"angle_deg": 70.0, "tensile": "cutoff"})
+    out = {}
+    for name, shift in (("yade", 0.0), ("native", 0.0), ("native-lowered", -1e-17)):
+        scene = b.build(p)
+        if name == "yade":
+            y0 = scene.spheres.position[0, 1]
+            assert scene.spheres.radius[0] - y0 == 0.0, "the premise: exactly zero overlap at the start"
+        scene.spheres.position[:, 1] += shift
+        plan = b.plan(scene, p)
+        res = get_engine(name.split("-")[0]).run(scene, dt=plan["dt"], steps=plan["steps"], record_every=1)
+        out[name] = b.measure(res, scene, p)["velocity_after"]
+    v0 = abs(p["velocity"])
+    # measured: 8.1e-3 |V-| apart, and 3e-14 |V-| once the native fiber starts overlapping
+    assert abs(out["yade"] - out["native"]) / v0 > 5e-3, out
+    assert abs(out["yade"] - out["native-lowered"]) / v0 <= ROUNDOFF, out
+
+
+def test_spinning_disk_clump_agrees_with_native():
+    """A free rigid fiber of disk members, translating and spinning (no contacts): the clump's inertia
+    (disk members) and its initial angular momentum are the scene's. YADE's quaternion update of
+    aspherical bodies turns by the angle to O((w dt)^3 / 12) per step, here 3e-10 rad after 400
+    steps: member positions agree to that times the half length."""
+    scene = Scene()
+    fib = scene.add_rigid_fiber((0.0, 0.0), 0.3, 5, 0.0106, 0.0886, velocity=(0.5, -0.2),
+                                angular_velocity=40.0, member="disk")
+    dt, steps = 2e-5, 400
+    a = get_engine("native").run(scene, dt=dt, steps=steps, record_every=100)
+    b = yade.run(scene, dt=dt, steps=steps, record_every=100)
+    np.testing.assert_allclose(b.counters["clump_inertia_z"], [fib.inertia(scene.spheres)], rtol=1e-12)
+    half = 2 * 0.0106
+    angle_error = steps * (40.0 * dt) ** 3 / 12
+    np.testing.assert_allclose(b.x, a.x, rtol=0, atol=10 * angle_error * half + 1e-15)
+    np.testing.assert_allclose(b.w, a.w, rtol=1e-12)
+    np.testing.assert_allclose(b.v, a.v, rtol=0, atol=10 * angle_error * half * 40.0 + 1e-13)
+    np.testing.assert_array_equal(b.t, a.t)
+
+
+# -- (b) no listening socket --------------------------------------------------------------------------
+def _listening_inodes() -> set[str]:
+    inodes = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            if len(f) > 9 and f[3] == "0A":  # state LISTEN
+                inodes.add(f[9])
+    return inodes
+
+
+def _descendants(pid: int) -> set[int]:
+    children = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(d.name))
+    out, todo = set(), [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            if c not in out:
+                out.add(c)
+                todo.append(c)
+    return out
+
+
+def _socket_inodes(pid: int) -> set[str]:
+    out = set()
+    try:
+        for fd in Path(f"/proc/{pid}/fd").iterdir():
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                out.add(target[8:-1])
+    except OSError:
+        pass
+    return out
+
+
+def test_no_listening_socket_during_a_run():
+    """Poll, while the YADE child runs, the listening TCP sockets (/proc/net/tcp, tcp6) and the
+    sockets the child holds: none of the child's is listening (the `yade` launcher would open ports
+    9000+ and 21000+). Sockets of other processes (other sessions) are reported, not asserted."""
+    before = _listening_inodes()
+    seen_child, owned_listening, new_anywhere = set(), set(), set()
+    done = threading.Event()
+
+    def poll():
+        while not done.is_set():
+            listening = _listening_inodes()
+            new_anywhere.update(listening - before)
+            for pid in _descendants(os.getpid()):
+                seen_child.add(pid)
+                owned_listening.update(_socket_inodes(pid) & listening)
+            time.sleep(0.01)
+
+    t = threading.Thread(target=poll)
+    t.start()
+    try:
+        case = run_case("hanging-chain", engine="yade", n_particles=13, cycles=20)
+    finally:
+        done.set()
+        t.join()
+    assert case["measured"]["period"] > 0
+    assert seen_child, "the poller never saw the YADE child process"
+    assert not owned_listening, f"the YADE run opened listening sockets (inodes {sorted(owned_listening)})"
+    print(f"listening sockets that appeared elsewhere during the run: {len(new_anywhere)}")
+
+
+# -- (c) two cases at once --------------------------------------------------------------------------------
+def test_two_cases_run_at_once():
+    results, errors = {}, []
+
+    def go(key, benchmark, params):
+        try:
+            results[key] = run_case(benchmark, engine="yade", **params)
+        except Exception as exc:  # noqa: BLE001 - reported below
+            errors.append(repr(exc))
+
+    jobs = [("taut", "taut-string", {"n_particles": 13}), ("chain", "hanging-chain", {"n_particles": 13})]
+    threads = [threading.Thread(target=go, args=j) for j in jobs]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    assert results["taut"]["run_dir"] != results["chain"]["run_dir"]
+    for key, benchmark, params in jobs:
+        native = run_case(benchmark, engine="native", **params)
+        assert results[key]["measured"]["period"] == pytest.approx(native["measured"]["period"], rel=ROUNDOFF)
+
+
+# -- (d) failures ---------------------------------------------------------------------------------------
+def _small_scene():
+    b = get_benchmark("taut-string")
+    p = b.resolve({"n_particles": 5, "cycles": 2})
+    scene = b.build(p)
+    return scene, b.plan(scene, p)
+
+
+@pytest.mark.parametrize("attr", ["PYTHON", "YADE_PY"])
+def test_missing_yade_is_one_line_with_the_install_command(monkeypatch, attr):
+    monkeypatch.setattr(yade, attr, "/nonexistent/yade-test")
+    assert not yade.available()
+    scene, plan = _small_scene()
+    with pytest.raises(EngineNotFoundError) as err:
+        yade.run(scene, dt=plan["dt"], steps=10)
+    msg = str(err.value)
+    assert "apt-get install -y yade" in msg and "\n" not in msg
+    with pytest.raises(EngineNotFoundError):
+        yade.version()
+
+
+def test_script_exception_quotes_the_log_and_keeps_the_folder(monkeypatch, tmp_path):
+    original = yade.build_script
+    monkeypatch.setattr(yade, "build_script",
+                        lambda *a, **k: original(*a, **k) + "\nraise RuntimeError('injected failure 4711')\n")
+    scene, plan = _small_scene()
+    with pytest.raises(EngineError) as err:
+        yade.run(scene, dt=plan["dt"], steps=10, run_dir=tmp_path / "failed")
+    assert "injected failure 4711" in str(err.value) and "RuntimeError" in str(err.value)
+    assert err.value.run_dir == str(tmp_path / "failed")
+    assert (tmp_path / "failed" / "script.py").is_file() and (tmp_path / "failed" / "yade.log").is_file()
+
+
+def test_unrepresentable_scenes_are_refused_before_a_run(tmp_path):
+    scene, plan = _small_scene()
+    scene.bonds.damping[:] = 0.1
+    with pytest.raises(ParameterError, match="bonds.damping"):
+        yade.run(scene, dt=plan["dt"], steps=10, run_dir=tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+    s = Scene(contact=ContactLaw(stiffness=1e5))
+    s.add_sphere((0.0, 0.02), 0.01, 0.01)
+    s.add_wall((0.0, 0.0), (1.0, 1.0))
+    with pytest.raises(ParameterError, match="walls"):
+        yade.build_script(s, 1e-5, 10, 1)
+
+
+# -- (e) reference inputs -------------------------------------------------------------------------------
+def test_reference_inputs_regenerate_identically(tmp_path):
+    yade.write_reference_inputs(tmp_path)
+    ref = Path(yade.__file__).resolve().parents[2] / "reference_inputs" / "yade"
+    for name in ("rigid-impact", "taut-string", "hanging-chain"):
+        new = (tmp_path / name / "script.py").read_text()
+        old = (ref / name / "script.py").read_text()
+        assert new == old, (f"reference_inputs/yade/{name}/script.py is stale: regenerate with "
+                            "`python -c 'from fiberdem.engines import yade; yade.write_reference_inputs()'`")
+
+
+@pytest.mark.parametrize("name", ["rigid-impact", "taut-string", "hanging-chain"])
+def test_reference_scripts_run_by_hand(name, tmp_path):
+    """Copy the reference script, run it as a user would, and measure its result like the benchmark."""
+    ref = Path(yade.__file__).resolve().parents[2] / "reference_inputs" / "yade" / name / "script.py"
+    shutil.copy(ref, tmp_path / "script.py")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.run([yade.PYTHON, "script.py"], cwd=tmp_path, capture_output=True, text=True,
+                          env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    b = get_benchmark(name)
+    p = b.resolve({})
+    scene = b.build(p)
+    plan = b.plan(scene, p)
+    data = yade.read_result(tmp_path, scene.n_spheres, plan["steps"], plan["record_every"])
+    from fiberdem.engines.base import RunResult
+
+    res = RunResult("yade", "", "symplectic-euler", plan["dt"], plan["steps"], data["steps"] * plan["dt"],
+                    data["x"], data["v"], data["w"])
+    measured = b.measure(res, scene, p)
+    native = b.measure(get_engine("native").run(scene, **plan), scene, p)
+    for key in measured:  # rigid-impact default is tensile=tail (the script runs cutoff): same at beta=0
+        scale = abs(p["velocity"]) if name == "rigid-impact" else abs(native[key])
+        assert abs(measured[key] - native[key]) <= ROUNDOFF * max(scale, 1.0), (key, measured, native)
+    assert math.isfinite(float(data["loop_s"]))
