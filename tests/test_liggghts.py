@@ -8,8 +8,10 @@ README's "LIGGGHTS engine" section for the sweep): the taut-string and hanging-c
 trajectories agree to the last printed digit (relative period difference 0 to 1e-15: both engines
 run the same velocity-Verlet on the same springs); the rigid-impact post-impact velocity agrees to
 about 6e-8 |V-| (0 at beta = 0), the residue of LAMMPS' Richardson-iterated quaternion update versus
-the native exact rotation by W dt. The bounds held below are the issue's acceptance bounds (1e-4
-relative period, 1e-3 |V-|), far above those figures.
+the native exact rotation by W dt, except where the fiber starts at exactly zero overlap (beta = 70
+and 85 deg: 4.1e-3 |V-|; see test_contact_at_exactly_zero_overlap_is_the_only_rigid_impact_difference).
+The bounds held below are the issue's acceptance bounds (1e-4 relative period, 1e-3 |V-|), far above
+those figures.
 """
 
 from __future__ import annotations
@@ -76,6 +78,41 @@ def test_post_impact_velocity_agrees_with_native(angle):
     half = 0.5 * (nat["params"]["n_particles"] - 1) * nat["params"]["diameter"]
     assert abs(lig["measured"]["angular_velocity_after"] - nat["measured"]["angular_velocity_after"]) <= (
         VELOCITY_ATOL * v_minus / half), (lig["measured"], nat["measured"])
+
+
+def test_contact_at_exactly_zero_overlap_is_the_only_rigid_impact_difference():
+    """The one convention that differs (measured, LIGGGHTS 3.8.0): a primitive wall acts on a sphere
+    at *exactly* zero overlap (distance == r), the native law (Eq. 2, ``physics.normal_force``)
+    only at overlap > 0. A sphere starting exactly in touch with approach speed |v| therefore gets
+    the dashpot's half kick cn |v| dt / (2 m) at step 0 in LIGGGHTS only. In rigid-impact this tie
+    happens when the lowest sphere's rounded height is exactly r (beta = 70 and 85 deg; at 0..40 the
+    rounding gives +8.7e-19 m of overlap, at 43 and 50 deg -8.7e-19 m) and is worth 4.1e-3 |V-| in
+    V+; break the tie by 1e-15 m either way and beta = 70 agrees to 4e-8 |V-| again."""
+    from fiberdem.engines import native
+
+    kn, cn, m, r, v, dt = 1e5, 2.0, 0.01, 0.01, 1.0, 1e-5
+    for y, touching in ((r, True), (math.nextafter(r, 1.0), False)):
+        scene = Scene(contact=ContactLaw(stiffness=kn, damping=cn, sphere_sphere=False))
+        scene.add_sphere((0.0, y), r, m, velocity=(0.0, -v))
+        scene.add_wall((0.0, 0.0), (0.0, 1.0))
+        rn = native.run(scene, dt=dt, steps=1, integrator="velocity-verlet")
+        rl = liggghts.run(scene, dt=dt, steps=1)
+        # the half kick e0, less what it takes off the second half kick (the slower sphere sees a
+        # smaller dashpot force, -cn dt/2m e0, and a smaller overlap, -kn dt^2/2m e0)
+        e0 = cn * v * dt / (2 * m)
+        extra = e0 * (1 - cn * dt / (2 * m) - kn * dt**2 / (2 * m)) if touching else 0.0
+        np.testing.assert_allclose(rl.v[-1, 0, 1] - rn.v[-1, 0, 1], extra, rtol=1e-4, atol=1e-12)
+
+    b = get_benchmark("rigid-impact")
+    p = b.resolve({"angle_deg": 70.0})
+    for shift in (-1e-15, 1e-15):  # a definite overlap (or gap) of 1e-15 m: no tie
+        scene = b.build(p)
+        scene.spheres.position[:, 1] += shift
+        plan = b.plan(scene, p)
+        vn = b.measure(native.run(scene, dt=plan["dt"], steps=plan["steps"], integrator="velocity-verlet"),
+                       scene, p)["velocity_after"]
+        vl = b.measure(liggghts.run(scene, dt=plan["dt"], steps=plan["steps"]), scene, p)["velocity_after"]
+        assert abs(vl - vn) <= VELOCITY_ATOL * abs(p["velocity"]), (shift, vn, vl)
 
 
 def test_trajectories_and_result_shape_match_native():

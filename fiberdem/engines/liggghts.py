@@ -68,7 +68,7 @@ import numpy as np
 
 from ..errors import (EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError,
                       SceneError)
-from ..scene import MEMBER_INERTIA, Scene
+from ..scene import MEMBER_INERTIA, Scene, check_dt
 from .base import RunResult, check_integrator
 
 NAME = "liggghts"
@@ -472,7 +472,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
         raise SceneError("steps", steps, "an integer >= 0")
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
         raise SceneError("record_every", record_every, "an integer >= 0")
-    scene.resolve_dt(dt=dt, check=check_stability)
+    dt = check_dt(dt, scene.stable_dt() if check_stability else math.inf)
     exe = executable()
     eng_version = version()
     if run_dir is None:
