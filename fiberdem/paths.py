@@ -33,3 +33,79 @@ def new_run_dir(engine: str, label: str = "case") -> Path:
         path = base.with_name(f"{base.name}-{k}")
     path.mkdir(parents=True)
     return path
+
+
+# --- the study (issue 5): one root per kind of run, so QUICK=1 results never mix with full ones ----
+#
+#   <study root>/                       results/ (full study) or results/quick/ (QUICK=1)
+#     engines/<engine>.status           which engines are available (rewritten only when it changes)
+#     raw/<sweep>/<variant>/<case>.json one finished case (never edited, only derived from)
+#     raw/<sweep>/<engine>.done         stamp: every case of that sweep in that engine's variants has
+#                                       a file (or the engine is missing: the stamp says why)
+#     tables/<name>.csv                 tidy tables: <sweep>.csv, analytic-<sweep>.csv, agreement.csv,
+#                                       engines.csv
+#     figures/<name>.png
+#     reports/<name>.html               executed notebooks of studies/<name>.py
+#
+# The Makefile's study section spells the same layout (STUDY, RAW, TABLES, FIGURES, REPORTS);
+# tests/test_study.py checks that the two agree.
+
+SWEEPS = Path(__file__).resolve().parent / "sweeps"
+NOTEBOOKS = REPO / "studies"
+DOCS_FIGURES = REPO / "docs" / "figures"
+
+
+def study_root(quick: bool = False) -> Path:
+    """``results/`` for the full study, ``results/quick/`` for the QUICK=1 subset."""
+    return results() / "quick" if quick else results()
+
+
+def sweep_file(sweep: str) -> Path:
+    return SWEEPS / f"{sweep}.toml"
+
+
+def engine_status(engine: str, quick: bool = False) -> Path:
+    return study_root(quick) / "engines" / f"{engine}.status"
+
+
+def raw(sweep: str, variant: str, quick: bool = False) -> Path:
+    """Folder of the case files of one sweep in one engine variant."""
+    return study_root(quick) / "raw" / sweep / variant
+
+
+def case_file(sweep: str, variant: str, case_id: str, quick: bool = False) -> Path:
+    return raw(sweep, variant, quick) / f"{case_id}.json"
+
+
+def sweep_stamp(sweep: str, engine: str, quick: bool = False) -> Path:
+    """Make's unit of a sweep: written when every case of the engine's variants has its file."""
+    return study_root(quick) / "raw" / sweep / f"{engine}.done"
+
+
+def tables(quick: bool = False) -> Path:
+    return study_root(quick) / "tables"
+
+
+def table(name: str, quick: bool = False) -> Path:
+    return tables(quick) / f"{name}.csv"
+
+
+def figures(quick: bool = False) -> Path:
+    return study_root(quick) / "figures"
+
+
+def figure(name: str, quick: bool = False) -> Path:
+    return figures(quick) / f"{name}.png"
+
+
+def reports(quick: bool = False) -> Path:
+    return study_root(quick) / "reports"
+
+
+def report(name: str, quick: bool = False) -> Path:
+    return reports(quick) / f"{name}.html"
+
+
+def notebook(name: str) -> Path:
+    """The jupytext percent-format source ``studies/<name>.py`` of a report."""
+    return NOTEBOOKS / f"{name}.py"
