@@ -1,0 +1,301 @@
+"""The study's figures, drawn from the tables only (matplotlib, Agg backend).
+
+:data:`FIGURES` maps each figure's name (its file ``figures/<name>.png``) to the function that draws
+it from a :class:`Tables` accessor; add a figure by adding a function and an entry (and its name to
+``STUDY_FIGURES`` in the Makefile; a test checks that the two lists agree). Every engine variant that
+has rows is drawn; engine colours and variant markers are the same in every figure.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .. import paths  # noqa: E402
+from . import tables as _tables  # noqa: E402
+
+ENGINE_COLOR = {"native": "C0", "liggghts": "C3", "yade": "C2"}
+VARIANT_MARKER = {"": "o", "vv": "s", "cutoff": "^"}
+ENGINE_MARKER = {"native": "o", "liggghts": "D", "yade": "v"}
+
+
+def style(variant: str, engine: str) -> dict:
+    """Colour by engine; marker by engine (and by suffix for native variants); hollow for suffixes."""
+    suffix = variant.split("-", 1)[1] if "-" in variant else ""
+    marker = VARIANT_MARKER.get(suffix, "x") if engine == "native" else ENGINE_MARKER.get(engine, "x")
+    return {"color": ENGINE_COLOR.get(engine, "k"), "marker": marker,
+            "markerfacecolor": "none" if suffix else ENGINE_COLOR.get(engine, "k")}
+
+
+class Tables:
+    """Lazy access to the written tables of one study root."""
+
+    def __init__(self, quick: bool = False):
+        self.quick = quick
+        self._cache: dict[str, pd.DataFrame] = {}
+
+    def __getitem__(self, name: str) -> pd.DataFrame:
+        if name not in self._cache:
+            path = paths.table(name, self.quick)
+            self._cache[name] = _tables.read(name, self.quick) if path.exists() else pd.DataFrame()
+        return self._cache[name]
+
+    def ok(self, name: str) -> pd.DataFrame:
+        df = self[name]
+        return df[df["status"] == "ok"] if not df.empty else df
+
+
+def _variants(df: pd.DataFrame):
+    """(variant, engine, integrator) in a stable order: native first."""
+    if df.empty:
+        return []
+    v = df[["variant", "engine", "integrator"]].drop_duplicates()
+    order = {"native": 0, "liggghts": 1, "yade": 2}
+    v = v.assign(k=v["engine"].map(order).fillna(9)).sort_values(["k", "variant"])
+    return list(v[["variant", "engine", "integrator"]].itertuples(index=False, name=None))
+
+
+def _label(variant, engine, integrator) -> str:
+    return f"{variant} ({integrator})"
+
+
+def _empty_note(ax, what: str):
+    ax.text(0.5, 0.5, f"no {what} yet", transform=ax.transAxes, ha="center", va="center", color="0.4")
+
+
+def _failed_note(fig, df: pd.DataFrame):
+    if not df.empty and (df["status"] != "ok").any():
+        bad = df[df["status"] != "ok"]
+        n = bad[["variant", "case_id"]].drop_duplicates().shape[0]
+        fig.text(0.01, 0.005, f"{n} failed cases not drawn (see the table's status/message)", fontsize=7,
+                 color="C3")
+
+
+def freq_error(df: pd.DataFrame) -> pd.Series:
+    """Relative frequency error f/f_ref - 1 = T_ref/T - 1, from the period columns."""
+    return df["reference"] / df["measured"] - 1.0
+
+
+# --- Fig. 7 and 8: rigid impact -------------------------------------------------------------------
+
+
+def _rigid(t: Tables, quantity: str, ylabel: str, figno: int):
+    df = t["rigid-impact"]
+    ok = t.ok("rigid-impact")
+    ana = t["analytic-rigid-impact"]
+    masses = ["particle", "effective"]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True, height_ratios=[3, 2])
+    for j, dm in enumerate(masses):
+        top, bot = axes[0, j], axes[1, j]
+        if not ana.empty:
+            a = ana[ana["quantity"] == quantity].sort_values("angle_deg")
+            top.plot(a["angle_deg"], a["reference"], "k-", lw=1, label="Eq. 14-15 (exact)")
+        sel = ok[(ok["quantity"] == quantity) & (ok["damping_mass"] == dm)] if not ok.empty else ok
+        if sel.empty:
+            _empty_note(bot, "results")
+        for variant, engine, integ in _variants(sel):
+            s = sel[sel["variant"] == variant].sort_values("angle_deg")
+            st = style(variant, engine)
+            top.plot(s["angle_deg"], s["measured"], ls="none", ms=5, label=_label(variant, engine, integ), **st)
+            bot.plot(s["angle_deg"], 100 * s["rel_error"], ls="-", lw=0.8, ms=4, **st)
+        top.set_title(f"damping mass in Eq. 6: {dm}")
+        top.set_ylabel(ylabel)
+        bot.axhline(0, color="0.6", lw=0.5)
+        for lim in (2, -2):
+            bot.axhline(lim, color="0.6", lw=0.5, ls=":")
+        bot.set_xlabel(r"initial angle $\beta$ (deg)")
+        bot.set_ylabel("error (%)" + (r" of $|V^-|$" if quantity == "velocity_after" else ""))
+        top.grid(alpha=0.3)
+        bot.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"Fig. {figno}: rigid fiber after the impact (dotted: the paper's 2 %)")
+    _failed_note(fig, df)
+    fig.tight_layout()
+    return fig
+
+
+def fig07_velocity(t: Tables):
+    return _rigid(t, "velocity_after", r"$V^+_{y,CM}$ (m/s)", 7)
+
+
+def fig08_angular_velocity(t: Tables):
+    return _rigid(t, "angular_velocity_after", r"$\dot\theta^+_z$ (rad/s)", 8)
+
+
+# --- Fig. 10 and error vs amplitude: taut string ---------------------------------------------------
+
+
+def _panels(n: int, **kw):
+    fig, axes = plt.subplots(1, max(n, 1), figsize=(3.6 * max(n, 1) + 1, 4), sharey=True, squeeze=False, **kw)
+    return fig, axes[0]
+
+
+def fig10_string_frequency(t: Tables):
+    df = t["taut-string"]
+    ok = t.ok("taut-string")
+    vs = _variants(ok)
+    fig, axes = _panels(len(vs))
+    if not vs:
+        _empty_note(axes[0], "results")
+    amps = sorted(ok["amplitude"].unique()) if not ok.empty else []
+    cmap = plt.get_cmap("viridis")
+    for ax, (variant, engine, integ) in zip(axes, vs):
+        s = ok[ok["variant"] == variant]
+        for i, amp in enumerate(amps):
+            a = s[s["amplitude"] == amp].sort_values("n_particles")
+            ax.plot(a["n_particles"], 100 * freq_error(a).abs(), "-", marker=style(variant, engine)["marker"],
+                    color=cmap(i / max(len(amps) - 1, 1)), ms=4, label=f"A = {amp:g} L")
+        ax.axhline(2, color="0.5", ls=":", lw=0.8)
+        ax.set_yscale("log")
+        ax.set_xlabel("particles N")
+        ax.set_title(_label(variant, engine, integ), fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("|frequency error| vs Duffing, Eq. 17 (%)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Fig. 10: taut string, frequency error vs N (dotted: the paper's 2 %)")
+    _failed_note(fig, df)
+    fig.tight_layout()
+    return fig
+
+
+def string_error_vs_amplitude(t: Tables):
+    df = t["taut-string"]
+    ok = t.ok("taut-string")
+    ana = t["analytic-taut-string"]
+    vs = _variants(ok)
+    fig, axes = _panels(len(vs))
+    if not vs:
+        _empty_note(axes[0], "results")
+    ns = sorted(ok["n_particles"].unique()) if not ok.empty else []
+    cmap = plt.get_cmap("plasma")
+    for ax, (variant, engine, integ) in zip(axes, vs):
+        s = ok[ok["variant"] == variant]
+        for i, n in enumerate(ns):
+            c = cmap(0.85 * i / max(len(ns) - 1, 1))
+            a = s[s["n_particles"] == n].sort_values("amplitude")
+            ax.plot(a["amplitude"], 100 * freq_error(a).abs(), "-", marker=style(variant, engine)["marker"],
+                    color=c, ms=4, label=f"N = {n}")
+            if not ana.empty:
+                r = ana[ana["n_particles"] == n].sort_values("amplitude")
+                # the beaded string's exact linear frequency vs Duffing: the model reduction alone
+                ax.plot(r["amplitude"], 100 * (r["reference"] / r["reference_discrete"] - 1).abs(), ":", color=c,
+                        lw=0.8)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("initial amplitude A / L")
+        ax.set_title(_label(variant, engine, integ), fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("|frequency error| vs Duffing, Eq. 17 (%)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Taut string: frequency error vs amplitude (dotted: linear beaded string vs Duffing)")
+    _failed_note(fig, df)
+    fig.tight_layout()
+    return fig
+
+
+# --- Fig. 12: hanging chain ------------------------------------------------------------------------
+
+
+def fig12_hanging_period(t: Tables):
+    df = t["hanging-chain"]
+    ok = t.ok("hanging-chain")
+    ana = t["analytic-hanging-chain"]
+    vs = _variants(ok)
+    convs = ["span", "edge"]
+    fig, axes = plt.subplots(2, max(len(vs), 1), figsize=(3.6 * max(len(vs), 1) + 1, 7), sharey=True,
+                             sharex=True, squeeze=False)
+    if not vs:
+        _empty_note(axes[0, 0], "results")
+    for j, (variant, engine, integ) in enumerate(vs):
+        for i, conv in enumerate(convs):
+            ax = axes[i, j]
+            s = ok[(ok["variant"] == variant) & (ok["length_convention"] == conv)]
+            for mode in sorted(ok["mode"].unique()):
+                c = f"C{int(mode) - 1}"
+                a = s[s["mode"] == mode].sort_values("n_particles")
+                ax.plot(a["n_particles"], 100 * a["rel_error"].abs(), "-", marker=style(variant, engine)["marker"],
+                        color=c, ms=4, label=f"mode {mode}")
+                if not ana.empty:
+                    r = ana[(ana["mode"] == mode) & (ana["length_convention"] == conv)].sort_values("n_particles")
+                    ax.plot(r["n_particles"], 100 * r["discrete_vs_reference"].abs(), ":", color=c, lw=0.8)
+            ax.axhline(5, color="0.5", ls=":", lw=0.8)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_title(f"{_label(variant, engine, integ)}, L = {'(N-1) a' if conv == 'span' else '(N-1/2) a'}",
+                         fontsize=8)
+            ax.grid(alpha=0.3, which="both")
+            if i == 1:
+                ax.set_xlabel("particles N")
+        for i in range(2):
+            axes[i, 0].set_ylabel("|period error| vs Eq. 21 (%)")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 12: hanging chain, period error vs N (dotted: exact discrete chain vs Eq. 21; 5 % line)")
+    _failed_note(fig, df)
+    fig.tight_layout()
+    return fig
+
+
+# --- cross-engine agreement ------------------------------------------------------------------------
+
+
+def cross_engine_agreement(t: Tables):
+    ag = t["agreement"]
+    benches = ["rigid-impact", "taut-string", "hanging-chain"]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
+    for ax, bench in zip(axes, benches):
+        a = ag[ag["benchmark"] == bench] if not ag.empty else ag
+        ax.set_title(bench)
+        if a.empty:
+            _empty_note(ax, "external-engine results")
+            continue
+        for k, ((variant, native_variant, quantity), g) in enumerate(a.groupby(["variant", "native_variant",
+                                                                               "quantity"], sort=True)):
+            engine = g["engine"].iloc[0]
+            st = style(variant, engine)
+            if quantity == "angular_velocity_after":
+                st["markerfacecolor"] = "none"
+            d = 100 * g["difference"].abs()
+            x = np.arange(len(g))
+            ax.plot(x, np.maximum(d, 1e-8), ls="none", ms=4, label=f"{variant} vs {native_variant}: {quantity}", **st)
+        ax.set_yscale("log")
+        ax.set_xlabel("case (sweep order)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=6)
+    axes[0].set_ylabel("|engine - native| (% of the error scale)")
+    fig.suptitle("Cross-engine agreement: each external engine vs native with the same integrator and "
+                 "parameters (floored at 1e-8 %)")
+    fig.tight_layout()
+    return fig
+
+
+FIGURES = {
+    "fig07-velocity": fig07_velocity,
+    "fig08-angular-velocity": fig08_angular_velocity,
+    "fig10-string-frequency": fig10_string_frequency,
+    "fig12-hanging-period": fig12_hanging_period,
+    "string-error-vs-amplitude": string_error_vs_amplitude,
+    "cross-engine-agreement": cross_engine_agreement,
+}
+
+
+def draw(name: str, quick: bool = False, tables: Tables | None = None):
+    """Draw figure ``name`` from the tables and save it (atomically) to :func:`fiberdem.paths.figure`."""
+    import os
+
+    from ..errors import UnknownNameError
+
+    if name not in FIGURES:
+        raise UnknownNameError("figure", name, FIGURES)
+    fig = FIGURES[name](tables or Tables(quick))
+    out = paths.figure(name, quick)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.tmp.png")
+    fig.savefig(tmp, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    os.replace(tmp, out)
+    return out
+

@@ -1,0 +1,362 @@
+"""The sweep runner: cases -> an executor -> one JSON file per finished case.
+
+- **Unit of work: the case file** ``results/raw/<sweep>/<variant>/<case-id>.json``, written
+  atomically (a temporary file in the same folder, then :func:`os.replace`) by the process that
+  collects results, so a file is either complete or absent, whatever interrupts the run.
+- **Resume**: a case whose file exists with status ``ok`` or ``failed`` is not run again; ``error``
+  (a bug, not a physical failure) is retried, and so is ``failed`` with ``retry_failed``.
+- **Failures are data**: a :class:`~fiberdem.errors.FiberdemError` (unstable dt, engine failure,
+  unreadable output) or a non-finite measurement becomes a record with ``status = "failed"`` and
+  the one-line message; any other exception (a bug) becomes ``status = "error"`` with its traceback,
+  the other cases still run, and the runner reports the count and exits non-zero.
+- **Executors** map :func:`run_one` over case specs (plain dicts): :class:`SerialExecutor`
+  (``jobs = 1``), :class:`LocalExecutor` (a process pool of ``jobs`` workers, the default) and
+  :class:`DaskExecutor` (a ``dask.distributed`` scheduler address; optional dependency). Workers
+  only compute; they never write, so a remote cluster needs no shared file system.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+import traceback
+from pathlib import Path
+
+from .. import paths
+from ..errors import FiberdemError, ParameterError
+from .sweeps import Case, load
+
+#: case-file statuses: ``ok`` measured; ``failed`` the physics or an engine failed (message says
+#: why; kept); ``error`` a bug (traceback; retried on the next run)
+STATUSES = ("ok", "failed", "error")
+
+#: How to get an external engine (scripts/install_engines.sh does it as root).
+INSTALL = {
+    "liggghts": "sudo apt-get install -y liggghts (or `make engines` as root)",
+    "yade": "sudo apt-get install -y yade (or `make engines` as root)",
+}
+
+
+def jsonable(obj):
+    """Non-finite floats -> None (JSON has no NaN), numpy scalars/arrays -> Python numbers/lists."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if hasattr(obj, "tolist") and not isinstance(obj, (str, bytes)):
+        return jsonable(obj.tolist())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def engine_status(engine: str) -> dict:
+    """``{"engine", "available", "version", "reason", "install"}`` for one engine (never raises)."""
+    from ..engines import ENGINES, get_engine
+
+    out = {"engine": engine, "available": False, "version": "", "reason": "", "install": INSTALL.get(engine, "")}
+    try:
+        mod = get_engine(engine)
+    except ImportError as exc:
+        out["reason"] = f"its adapter {ENGINES[engine]} is not installed ({exc})"
+        return out
+    try:
+        ok = bool(mod.available())
+    except Exception as exc:  # noqa: BLE001 - an adapter's probe must not stop the study
+        out["reason"] = f"{engine}.available() raised {type(exc).__name__}: {exc}"
+        return out
+    if not ok:
+        out["reason"] = f"the {engine} executable or module was not found"
+        return out
+    out["available"] = True
+    try:
+        out["version"] = str(mod.version())
+    except Exception as exc:  # noqa: BLE001
+        out["version"] = f"unknown ({type(exc).__name__}: {exc})"
+    return out
+
+
+def missing_line(status: dict) -> str:
+    """The one line that says an engine is missing, why, and how to install it."""
+    hint = f"; install: {status['install']}" if status.get("install") else ""
+    return f"{status['engine']}: not run, {status['reason']}{hint}"
+
+
+def _references(benchmark: str, overrides: dict):
+    """(resolved params, reference, reference_discrete) without running, or Nones."""
+    from ..benchmarks import get_benchmark
+
+    try:
+        bench = get_benchmark(benchmark)
+        p = bench.resolve(overrides)
+        ref, disc = bench.references(p)
+        return p, ref, disc
+    except Exception:  # noqa: BLE001 - best effort, for a failure record
+        return None, None, None
+
+
+def run_one(spec: dict) -> dict:
+    """Run one case spec (:meth:`Case.spec`) and return its record; never raises a
+    :class:`FiberdemError` or a bug's exception (both become records)."""
+    from .. import __version__
+    from ..benchmarks import run_case
+    from ..provenance import git_commit
+
+    t0 = time.perf_counter()
+    base = {k: spec[k] for k in ("sweep", "variant", "case_id", "point", "overrides")}
+    try:
+        case = run_case(spec["benchmark"], engine=spec["engine"], **spec["overrides"])
+        bad = [f"{k} = {v!r}" for part in ("measured", "rel_error") for k, v in case[part].items()
+               if not (isinstance(v, (int, float)) and math.isfinite(v))]
+        if bad:
+            raise FiberdemError(f"the run gave a non-finite result: {', '.join(bad)}")
+        return jsonable({**base, **case, "status": "ok", "message": ""})
+    except (FiberdemError, Exception) as exc:  # noqa: BLE001
+        p, ref, disc = _references(spec["benchmark"], spec["overrides"])
+        try:
+            from ..engines import get_engine
+
+            version = str(get_engine(spec["engine"]).version())
+        except Exception:  # noqa: BLE001
+            version = ""
+        bug = not isinstance(exc, FiberdemError)
+        rec = {**base, "benchmark": spec["benchmark"], "engine": spec["engine"], "engine_version": version,
+               "integrator": (p or {}).get("integrator") or "", "params": p or spec["overrides"],
+               "measured": None, "reference": ref, "reference_discrete": disc,
+               "status": "error" if bug else "failed",
+               "message": (f"{type(exc).__name__}: {exc}" if bug else str(exc)).splitlines()[0] if str(exc)
+               else type(exc).__name__,
+               "error_type": type(exc).__name__, "wall_s": time.perf_counter() - t0,
+               "fiberdem_version": __version__, "git_commit": git_commit()}
+        if bug:
+            rec["traceback"] = traceback.format_exc()
+        return jsonable(rec)
+
+
+def write_atomic(path: Path, record: dict) -> None:
+    """Write ``record`` as JSON to ``path``: a temporary file in the same folder, flushed and
+    fsynced, then :func:`os.replace` (atomic on POSIX): readers see the old file or the new one."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(record, fh, indent=1, sort_keys=True, allow_nan=False)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def read_record(path: Path) -> dict | None:
+    try:
+        with open(path) as fh:
+            return json.load(fh)
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def is_done(path: Path, retry_failed: bool = False) -> bool:
+    rec = read_record(path)
+    if rec is None:
+        return False
+    return rec.get("status") == "ok" or (rec.get("status") == "failed" and not retry_failed)
+
+
+# --- executors -------------------------------------------------------------------------------------
+
+
+class SerialExecutor:
+    """Runs the specs one after the other in this process."""
+
+    name = "serial"
+
+    def map_unordered(self, fn, specs):
+        for spec in specs:
+            yield spec, fn(spec)
+
+    def close(self):
+        pass
+
+
+class LocalExecutor:
+    """A local process pool of ``jobs`` workers (spawned processes: each imports fiberdem afresh)."""
+
+    name = "local"
+
+    def __init__(self, jobs: int):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+
+    def map_unordered(self, fn, specs):
+        from concurrent.futures import as_completed
+
+        futures = {self.pool.submit(fn, s): s for s in specs}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+    def close(self):
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskExecutor:
+    """The cases sent to a ``dask.distributed`` scheduler at ``address`` (``tcp://host:port``).
+    The workers need fiberdem (and the engines) installed; they return records, this process writes."""
+
+    name = "dask"
+
+    def __init__(self, address: str):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ParameterError("--executor", "dask", "local (dask.distributed is not installed)",
+                                 "pip install 'fiberdem[dask]' or use --executor local") from None
+        if not address:
+            raise ParameterError("--scheduler", address, "a scheduler address such as tcp://127.0.0.1:8786")
+        self.client = Client(address, timeout=30)
+
+    def map_unordered(self, fn, specs):
+        from distributed import as_completed
+
+        futures = {}
+        for s in specs:
+            fut = self.client.submit(fn, s, pure=False, key=f"fiberdem-{s['sweep']}-{s['variant']}-{s['case_id']}")
+            futures[fut.key] = (fut, s)
+        for fut in as_completed([f for f, _ in futures.values()]):
+            yield futures[fut.key][1], fut.result()
+
+    def close(self):
+        self.client.close()
+
+
+def make_executor(kind: str = "local", jobs: int = 1, scheduler: str | None = None):
+    if kind == "dask":
+        return DaskExecutor(scheduler)
+    if kind != "local":
+        raise ParameterError("--executor", kind, "local or dask")
+    if jobs < 1:
+        raise ParameterError("--jobs", jobs, "an integer >= 1")
+    return SerialExecutor() if jobs == 1 else LocalExecutor(jobs)
+
+
+# --- progress --------------------------------------------------------------------------------------
+
+
+class Progress:
+    """Prints ``[label] done/total cases (...) elapsed, estimate`` at most every ``every`` s."""
+
+    def __init__(self, label: str, total: int, skipped: int, stream=None, every: float = 5.0):
+        self.label, self.total, self.skipped = label, total, skipped
+        self.new = self.failed = self.errors = 0
+        self.stream = stream or sys.stderr
+        self.every = every
+        self.t0 = time.perf_counter()
+        self.last = -math.inf
+        self.t_first = self.t0
+
+    def line(self) -> str:
+        now = time.perf_counter()
+        el = now - self.t0
+        done = self.skipped + self.new
+        todo = self.total - done
+        # the rate after the first result (the first one also pays for the workers' start-up)
+        est = (f", about {(now - self.t_first) / (self.new - 1) * todo:.0f} s left"
+               if self.new > 1 and todo and now > self.t_first else "")
+        fails = f", {self.failed} failed" if self.failed else ""
+        errs = f", {self.errors} errors (bugs)" if self.errors else ""
+        return (f"[{self.label}] {done}/{self.total} cases ({self.skipped} already done{fails}{errs}), "
+                f"elapsed {el:.1f} s{est}")
+
+    def update(self, status: str) -> None:
+        self.new += 1
+        if self.new == 1:
+            self.t_first = time.perf_counter()
+        self.failed += status == "failed"
+        self.errors += status == "error"
+        now = time.perf_counter()
+        if now - self.last >= self.every or self.skipped + self.new == self.total:
+            self.last = now
+            print(self.line(), file=self.stream, flush=True)
+
+
+# --- the runner ------------------------------------------------------------------------------------
+
+
+def run_sweep(sweep: str, *, variants=None, engines=None, quick: bool = False, jobs: int = 1,
+              executor: str = "local", scheduler: str | None = None, retry_failed: bool = False,
+              stream=None) -> dict:
+    """Run every case of ``sweep`` not yet done, in each variant whose engine is available.
+
+    ``variants`` / ``engines`` restrict to those labels / engine names. Returns
+    ``{"ran", "skipped", "failed", "errors", "missing": {engine: one-line reason}}``; writes the stamp
+    :func:`fiberdem.paths.sweep_stamp` of each engine whose variants are all complete (every case
+    has a file with status ok or failed) or which is missing.
+    """
+    stream = stream or sys.stderr
+    sw = load(sweep)
+    labels = [v for v in sw.variants if (variants is None or v in variants)
+              and (engines is None or sw.variants[v].engine in engines)]
+    if not labels:
+        raise ParameterError("--variant/--engine", variants or engines, f"variants of {sweep}: {', '.join(sw.variants)}")
+    summary = {"ran": 0, "skipped": 0, "failed": 0, "errors": 0, "missing": {}}
+    status_cache: dict[str, dict] = {}
+    todo: list[Case] = []
+    per_label: dict[str, list[Case]] = {}
+    for label in labels:
+        engine = sw.variants[label].engine
+        if engine not in status_cache:
+            status_cache[engine] = engine_status(engine)
+        st = status_cache[engine]
+        cases = sw.cases(quick=quick, variants=[label])
+        if not st["available"]:
+            summary["missing"][engine] = missing_line(st)
+            print(f"[{sweep}/{label}] {len(cases)} cases {missing_line(st)}", file=stream, flush=True)
+            stamp = paths.sweep_stamp(sweep, engine, quick)
+            stamp.parent.mkdir(parents=True, exist_ok=True)
+            stamp.write_text(f"missing: {missing_line(st)}\n")
+            continue
+        per_label[label] = cases
+        todo += [c for c in cases if not is_done(paths.case_file(sweep, label, c.case_id, quick), retry_failed)]
+    total = sum(len(c) for c in per_label.values())
+    skipped = total - len(todo)
+    summary["skipped"] = skipped
+    if not per_label:
+        return summary
+    what = ", ".join(per_label)
+    prog = Progress(f"{sweep}{' quick' if quick else ''}: {what}", total, skipped, stream)
+    if not todo:
+        print(prog.line() + ": nothing to do", file=stream, flush=True)
+    else:
+        ex = make_executor(executor, min(jobs, len(todo)) if executor == "local" else jobs, scheduler)
+        print(f"[{sweep}] running {len(todo)} of {total} cases with the {ex.name} executor"
+              + (f" ({jobs} workers)" if ex.name == "local" else ""), file=stream, flush=True)
+        try:
+            for spec, rec in ex.map_unordered(run_one, [c.spec() for c in todo]):
+                write_atomic(paths.case_file(sweep, spec["variant"], spec["case_id"], quick), rec)
+                summary["ran"] += 1
+                summary["failed"] += rec["status"] == "failed"
+                summary["errors"] += rec["status"] == "error"
+                if rec["status"] != "ok":
+                    print(f"[{sweep}/{spec['variant']}] {spec['case_id']}: {rec['status']}: {rec['message']}",
+                          file=stream, flush=True)
+                prog.update(rec["status"])
+        finally:
+            ex.close()
+    # the stamp of an engine: every case of every variant of that engine has its file
+    for engine in {sw.variants[label].engine for label in per_label}:
+        cases = [c for c in sw.cases(quick=quick) if c.engine == engine]
+        if all(is_done(paths.case_file(sweep, c.variant, c.case_id, quick)) for c in cases):
+            paths.sweep_stamp(sweep, engine, quick).write_text(f"{len(cases)} cases\n")
+    return summary

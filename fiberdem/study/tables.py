@@ -1,0 +1,194 @@
+"""Tidy tables derived from the case files (never edited by hand, never recomputing a case).
+
+``tables/<sweep>.csv``: one row per case, engine variant and measured quantity (``quantity`` is
+``period`` for the strings, ``velocity_after`` and ``angular_velocity_after`` for the rigid impact):
+the columns of :data:`LEADING`, every parameter of the benchmark, then :data:`VALUES` and
+:data:`TRAILING`. A failed case keeps its row(s), with ``status = "failed"``, the message, its
+references and empty measured values, so a missing number always says why. Rows come in the order
+of the sweep file (variants, then the grid, last axis fastest), so two runs give identical tables
+apart from :data:`TIMING`.
+
+``tables/analytic-<sweep>.csv``: the benchmark's references on the sweep's fine ``[analytic.grid]``.
+``tables/agreement.csv``: each external-engine row next to the native row with identical parameters
+(integrator included). ``tables/engines.csv``: which engines ran, which are missing and why.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pandas as pd
+
+from .. import paths
+from ..benchmarks import get_benchmark
+from .runner import read_record
+from .sweeps import load, sweep_names
+
+LEADING = ("sweep", "variant", "case_id", "benchmark", "engine", "engine_version", "integrator", "status",
+           "message")
+VALUES = ("quantity", "measured", "reference", "rel_error", "reference_discrete", "rel_error_discrete")
+TRAILING = ("dt", "steps", "wall_s", "loop_s", "us_per_step", "fiberdem_version", "git_commit")
+#: columns that differ between two runs of the same cases
+TIMING = ("wall_s", "loop_s", "us_per_step")
+
+
+def param_names(benchmark: str) -> list[str]:
+    """The benchmark's parameters (``integrator`` is a leading column: the one actually used)."""
+    return [p.name for p in get_benchmark(benchmark).all_params() if p.name != "integrator"]
+
+
+def param_column(name: str) -> str:
+    """The column of parameter ``name``: its name, or ``param_<name>`` where a result column has
+    that name (``param_dt`` is the requested step, empty when dt_fraction set it; ``dt`` the one used)."""
+    return f"param_{name}" if name in (*LEADING, *VALUES, *TRAILING) else name
+
+
+def columns(benchmark: str) -> list[str]:
+    return [*LEADING, *map(param_column, param_names(benchmark)), *VALUES, *TRAILING]
+
+
+def _quantities(rec: dict) -> list[str]:
+    for part in ("measured", "reference"):
+        if rec.get(part):
+            return list(rec[part])
+    return [""]
+
+
+def sweep_table(sweep: str, quick: bool = False, stream=None) -> pd.DataFrame:
+    """The tidy table of one sweep from its case files (cases without a file are left out and
+    counted on ``stream``)."""
+    stream = stream or sys.stderr
+    sw = load(sweep)
+    names = param_names(sw.benchmark)
+    rows, absent = [], {}
+    for case in sw.cases(quick=quick):
+        rec = read_record(paths.case_file(sweep, case.variant, case.case_id, quick))
+        if rec is None:
+            absent[case.variant] = absent.get(case.variant, 0) + 1
+            continue
+        params = rec.get("params") or {}
+        for q in _quantities(rec):
+            row = {k: rec.get(k) for k in (*LEADING, *TRAILING)}
+            row.update(sweep=sweep, variant=case.variant, case_id=case.case_id)
+            row.update({param_column(k): params.get(k) for k in names})
+            row["quantity"] = q
+            for part in VALUES[1:]:
+                row[part] = (rec.get(part) or {}).get(q)
+            rows.append(row)
+    for variant, n in absent.items():
+        print(f"[tables {sweep}] {variant}: {n} cases have no result (engine missing or not run yet)",
+              file=stream)
+    df = pd.DataFrame(rows, columns=columns(sw.benchmark))
+    df["message"] = df["message"].fillna("")
+    return df
+
+
+def analytic_table(sweep: str) -> pd.DataFrame:
+    """The references of the benchmark on the sweep's ``[analytic.grid]`` (no engine runs)."""
+    sw = load(sweep)
+    bench = get_benchmark(sw.benchmark)
+    names = param_names(sw.benchmark)
+    rows = []
+    for point in sw.analytic_points():
+        p = bench.resolve(point)
+        ref, disc = bench.references(p)
+        errs = bench.rel_error(disc, ref, p)
+        for q in ref:
+            rows.append({"benchmark": sw.benchmark, **{param_column(k): p[k] for k in names}, "quantity": q,
+                         "reference": ref[q], "reference_discrete": disc[q], "discrete_vs_reference": errs[q]})
+    return pd.DataFrame(rows, columns=["benchmark", *map(param_column, names), "quantity", "reference", "reference_discrete",
+                                       "discrete_vs_reference"])
+
+
+def agreement_table(quick: bool = False) -> pd.DataFrame:
+    """External-engine rows beside the native row with identical parameters (integrator and the
+    variant's overrides included), from the sweep tables. ``difference`` = rel_error - rel_error of
+    native: the two engines' difference in the benchmark's own error scale."""
+    out = []
+    for sweep in sweep_names():
+        path = paths.table(sweep, quick)
+        if not path.exists():
+            continue
+        df = pd.read_csv(path, keep_default_na=False, na_values=[""])
+        df = df[df["status"] == "ok"]
+        if df.empty:
+            continue
+        bench = df["benchmark"].iloc[0]
+        keys = [*map(param_column, param_names(bench)), "integrator", "quantity"]
+        native = df[df["engine"] == "native"]
+        other = df[df["engine"] != "native"]
+        if native.empty or other.empty:
+            continue
+        nat = native[[*keys, "variant", "measured", "rel_error"]].rename(
+            columns={"variant": "native_variant", "measured": "measured_native", "rel_error": "rel_error_native"})
+        m = other.merge(nat, on=keys, how="inner")
+        m["difference"] = m["rel_error"] - m["rel_error_native"]
+        m["case"] = m["case_id"].str.rsplit("__", n=1).str[0]
+        out.append(m[["sweep", "benchmark", "engine", "variant", "native_variant", "integrator", "case",
+                      "quantity", "measured", "measured_native", "reference", "rel_error", "rel_error_native",
+                      "difference"]])
+    cols = ["sweep", "benchmark", "engine", "variant", "native_variant", "integrator", "case", "quantity",
+            "measured", "measured_native", "reference", "rel_error", "rel_error_native", "difference"]
+    return pd.concat(out, ignore_index=True)[cols] if out else pd.DataFrame(columns=cols)
+
+
+def engines_table(quick: bool = False) -> pd.DataFrame:
+    """The engine status files (written by ``fiberdem study probe``), one row per engine."""
+    from ..engines import ENGINES
+    from .runner import engine_status
+
+    rows = []
+    for engine in ENGINES:
+        path = paths.engine_status(engine, quick)
+        try:
+            rows.append(json.loads(path.read_text()))
+        except (OSError, json.JSONDecodeError):
+            rows.append(engine_status(engine))
+    return pd.DataFrame(rows, columns=["engine", "available", "version", "reason", "install"])
+
+
+def write_csv(df: pd.DataFrame, path) -> None:
+    """Write ``df`` to ``path`` atomically (temporary file, then rename)."""
+    import os
+    import tempfile
+
+    path = paths.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        df.to_csv(tmp, index=False, lineterminator="\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def table_names() -> list[str]:
+    sweeps = sweep_names()
+    return [*sweeps, *[f"analytic-{s}" for s in sweeps if load(s).analytic_grid], "agreement", "engines"]
+
+
+def build(name: str, quick: bool = False) -> pd.DataFrame:
+    """Build and write the table ``name`` (see :func:`table_names`); returns it."""
+    if name == "agreement":
+        df = agreement_table(quick)
+    elif name == "engines":
+        df = engines_table(quick)
+    elif name.startswith("analytic-"):
+        df = analytic_table(name[len("analytic-"):])
+    else:
+        df = sweep_table(name, quick)
+    write_csv(df, paths.table(name, quick))
+    return df
+
+
+def read(name: str, quick: bool = False) -> pd.DataFrame:
+    """A written table (empty strings stay strings, empty numbers are NaN)."""
+    df = pd.read_csv(paths.table(name, quick))
+    for col in ("message", "reason", "version", "install"):
+        if col in df:
+            df[col] = df[col].fillna("")
+    return df
