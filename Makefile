@@ -28,3 +28,91 @@ test: setup  ## run the whole test suite (engine tests included)
 
 test-fast: $(STAMP)  ## the native-engine tests only
 	$(PY) -m pytest -q -m "not liggghts and not yade and not slow"
+
+# ==== The study (issue 5): a DAG of file targets ==================================================
+# raw case files -> tables -> figures -> reports; every file is made by one rule, raw results are
+# never edited, only derived from. The layout is fiberdem/paths.py's (tests/test_study.py checks that
+# the two agree):
+#   $(STUDY)/engines/<engine>.status    engine availability; rewritten only when it changes
+#   $(STUDY)/raw/<sweep>/<variant>/*.json one file per finished case (the unit of work)
+#   $(STUDY)/raw/<sweep>/<engine>.done  stamp: every case of the sweep in that engine has its file
+#   $(STUDY)/tables/*.csv  $(STUDY)/figures/*.png  $(STUDY)/reports/*.html
+# STUDY is results/ for the full study and results/quick/ for QUICK=1, so the two never mix.
+# A rerun skips finished cases (an interrupted sweep resumes); raw results are not recomputed when
+# the engines' code changes: delete $(STUDY)/raw/<sweep>/<variant>/ for that. Failed cases are kept
+# (status and message in the tables); RETRY_FAILED=1 runs them again.
+# To extend: a sweep is a TOML file in fiberdem/sweeps/ (picked up here, its engines from its
+# [variants.<engine>[-suffix]] tables); a figure is a function in fiberdem/study/figures.py plus its
+# name in STUDY_FIGURES; a report is a notebook studies/<name>.py (picked up here).
+.PHONY: study study-docs study-clean FORCE
+FORCE:
+
+RESULTS ?= $(or $(FIBERDEM_RESULTS),results)
+QUICK ?=
+is_quick := $(filter 1 yes true,$(QUICK))
+STUDY := $(RESULTS)$(if $(is_quick),/quick)
+QFLAG := $(if $(is_quick),--quick)
+FD = FIBERDEM_RESULTS=$(abspath $(RESULTS)) $(VENV)/bin/fiberdem
+NPROC := $(shell nproc 2>/dev/null || echo 1)
+# worker processes per sweep target: JOBS, else all cores, or 1 each under make -jN (recursive: read
+# when the recipe runs, where MAKEFLAGS holds -jN)
+STUDY_JOBS = $(or $(JOBS),$(if $(filter -j%,$(MAKEFLAGS)),1,$(NPROC)))
+
+SWEEPS := $(basename $(notdir $(wildcard fiberdem/sweeps/*.toml)))
+sweep_variants = $(shell sed -n 's/^\[variants\.\([A-Za-z0-9_-]*\)\].*/\1/p' fiberdem/sweeps/$(1).toml)
+sweep_engines = $(sort $(foreach v,$(call sweep_variants,$(1)),$(firstword $(subst -, ,$(v)))))
+has_analytic = $(shell grep -q '^\[analytic' fiberdem/sweeps/$(1).toml && echo yes)
+STUDY_ENGINES := native liggghts yade
+STUDY_FIGURES := fig07-velocity fig08-angular-velocity fig10-string-frequency fig12-hanging-period \
+                 string-error-vs-amplitude cross-engine-agreement
+README_FIGURE := fig10-string-frequency
+
+ENGINE_STATUS := $(STUDY_ENGINES:%=$(STUDY)/engines/%.status)
+RAW_STAMPS := $(foreach s,$(SWEEPS),$(foreach e,$(call sweep_engines,$(s)),$(STUDY)/raw/$(s)/$(e).done))
+SWEEP_TABLES := $(SWEEPS:%=$(STUDY)/tables/%.csv)
+ANALYTIC_TABLES := $(foreach s,$(SWEEPS),$(if $(call has_analytic,$(s)),$(STUDY)/tables/analytic-$(s).csv))
+STUDY_TABLES := $(SWEEP_TABLES) $(ANALYTIC_TABLES) $(STUDY)/tables/agreement.csv $(STUDY)/tables/engines.csv
+FIGURE_FILES := $(STUDY_FIGURES:%=$(STUDY)/figures/%.png)
+REPORTS := $(patsubst studies/%.py,$(STUDY)/reports/%.html,$(wildcard studies/*.py))
+TABLE_SRC := fiberdem/study/tables.py fiberdem/study/sweeps.py fiberdem/study/runner.py
+
+study: setup $(STUDY_TABLES) $(FIGURE_FILES) $(REPORTS)  ## the cross-validation study: sweeps in every engine, tables, figures, HTML reports (QUICK=1: small subset under results/quick/; JOBS=N workers)
+	@echo "study done: $(STUDY)/reports/ ($(notdir $(REPORTS)))"
+
+# which engines are there: runs every time, rewrites a status file only when it changes, so a sweep
+# reruns when its engine appears (and says once per run which engines are missing, and why)
+$(ENGINE_STATUS) &: FORCE | setup
+	@$(FD) study probe --write $(QFLAG)
+
+# one sweep in one engine (all its variants); the runner skips the cases that already have a file
+define study_sweep_rules
+$(STUDY)/raw/$(1)/$(2).done: fiberdem/sweeps/$(1).toml $(STUDY)/engines/$(2).status $(if $(RETRY_FAILED),FORCE)
+	$$(FD) study run $(1) --engine $(2) --jobs $$(STUDY_JOBS) $(QFLAG) $(if $(RETRY_FAILED),--retry-failed)
+endef
+$(foreach s,$(SWEEPS),$(foreach e,$(call sweep_engines,$(s)),$(eval $(call study_sweep_rules,$(s),$(e)))))
+
+define study_table_rules
+$(STUDY)/tables/$(1).csv: fiberdem/sweeps/$(1).toml $(filter $(STUDY)/raw/$(1)/%,$(RAW_STAMPS)) $(TABLE_SRC)
+	@$$(FD) study tables $(1) $(QFLAG)
+$(STUDY)/tables/analytic-$(1).csv: fiberdem/sweeps/$(1).toml $(TABLE_SRC) fiberdem/analytic.py
+	@$$(FD) study tables analytic-$(1) $(QFLAG)
+endef
+$(foreach s,$(SWEEPS),$(eval $(call study_table_rules,$(s))))
+
+$(STUDY)/tables/agreement.csv: $(SWEEP_TABLES) $(TABLE_SRC)
+	@$(FD) study tables agreement $(QFLAG)
+
+$(STUDY)/tables/engines.csv: $(ENGINE_STATUS) $(TABLE_SRC)
+	@$(FD) study tables engines $(QFLAG)
+
+$(FIGURE_FILES) &: $(STUDY_TABLES) fiberdem/study/figures.py
+	@$(FD) study figures $(STUDY_FIGURES) $(QFLAG)
+
+$(STUDY)/reports/%.html: studies/%.py $(STUDY_TABLES) $(FIGURE_FILES) fiberdem/study/claims.py fiberdem/study/reports.py
+	@$(FD) study report $* $(QFLAG)
+
+study-docs: $(RESULTS)/figures/$(README_FIGURE).png  ## copy the README's figure from the full study into docs/figures/
+	@mkdir -p docs/figures && cp $< docs/figures/ && echo "docs/figures/$(README_FIGURE).png"
+
+study-clean:  ## remove the study's tables, figures, reports and stamps (keeps the case files)
+	rm -rf $(STUDY)/tables $(STUDY)/figures $(STUDY)/reports $(STUDY)/engines $(RAW_STAMPS)
