@@ -305,3 +305,23 @@ def test_reference_inputs_run_by_hand(name, tmp_path):
     plan = b.plan(b.build(p), p)
     steps, _ = liggghts.read_dump(folder / liggghts.DUMP, b.build(p).n_spheres)
     assert steps[-1] == plan["steps"] - plan["steps"] % plan["record_every"]
+
+
+@pytest.mark.parametrize("tensile", ["tail", "cutoff"])
+def test_sphere_sphere_contact_and_limit_force_agree_with_native(tensile):
+    """pair_style gran hooke/stiffness (absolute damping) between two free spheres in an oblique,
+    frictionless collision; ``cutoff`` is ``limitForce on``. Measured: identical to 1e-15 m/s, and
+    tail and cutoff differ by 1e-2 m/s here, so the test tells them apart."""
+    from fiberdem.engines import native
+
+    scene = Scene(contact=ContactLaw(stiffness=1e5, damping=3.0, tensile=tensile))
+    scene.add_sphere((0.0, 0.0), 0.01, 0.01, velocity=(1.0, 0.0))
+    scene.add_sphere((0.0200001, 0.003), 0.01, 0.02, velocity=(-0.5, 0.0))
+    rn = native.run(scene, dt=2e-5, steps=400, integrator="velocity-verlet")
+    rl = liggghts.run(scene, dt=2e-5, steps=400)
+    assert "limitForce " + ("on" if tensile == "cutoff" else "off") in (
+        open(f"{rl.run_dir}/{liggghts.DECK}").read())
+    np.testing.assert_allclose(rl.v, rn.v, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rl.x, rn.x, rtol=0, atol=1e-15)
+    v_after = {"tail": -0.78485075, "cutoff": -0.79410632}[tensile]  # measured, both engines
+    np.testing.assert_allclose(rl.v[-1, 0, 0], v_after, atol=1e-8)

@@ -42,7 +42,8 @@ How the scene maps to LIGGGHTS (units ``si``: the scene is SI already, nothing i
   (LIGGGHTS' primitive planes act from both sides; a sphere stays on the scene's side). Sphere-sphere
   contacts (``pair_style gran``) only when ``contact.sphere_sphere`` and there are spheres of
   different bodies; bonded neighbours are excluded by ``special_bonds lj/coul 0.0 1.0 1.0`` and the
-  members of one rigid fiber by ``neigh_modify exclude molecule``. Without contacts the deck says
+  members of one rigid fiber by ``neigh_modify exclude molecule`` (``communicate single vel yes``:
+  pair gran needs the ghosts' velocities). Without contacts the deck says
   ``pair_style none`` and holds no granular command.
 - **Integration.** ``fix nve/sphere`` (velocity Verlet; velocity-dependent forces see the half-step
   velocity, as in the native engine's velocity-verlet) on the free spheres, ``fix rigid`` on the
@@ -261,6 +262,8 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
             deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
     if not pair:
         deck.append(("pair_style", "none"))
+    if pair:
+        deck.append(("communicate", "single vel yes"))  # pair gran needs the ghosts' velocities
     deck.append(("read_data", DATA))
     # the scene's masses bit for bit (the data file's density only gets within an ulp)
     masses = {}
