@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help setup engines test test-fast study bench clean-results
+.PHONY: help setup engines test test-fast study bench clean-results reference-inputs
 
 help:  ## list the targets
 	@grep -hE '^[a-zA-Z0-9_.-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | sort
@@ -116,3 +116,6 @@ study-docs: $(RESULTS)/figures/$(README_FIGURE).png  ## copy the README's figure
 
 study-clean:  ## remove the study's tables, figures, reports and stamps (keeps the case files)
 	rm -rf $(STUDY)/tables $(STUDY)/figures $(STUDY)/reports $(STUDY)/engines $(RAW_STAMPS)
+
+reference-inputs: $(STAMP)  ## regenerate reference_inputs/ (LIGGGHTS decks, YADE scripts) of the default cases
+	$(PY) scripts/make_reference_inputs.py

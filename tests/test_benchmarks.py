@@ -14,7 +14,7 @@ ANGLES = list(range(0, 90, 5))
 
 
 def test_rigid_impact_accurate_settings_within_0p1_percent():
-    # effective-mass damping, 0.1 % overlap, dt = T/1000: measured max |dV|/|V-| = 4.7e-4 and
+    # effective-mass damping, 0.1 % overlap, dt = T/1000: measured max |dV|/|V-| = 3.9e-4 and
     # max |d omega|/omega = 7.5e-4 over beta = 0..85 deg (bound 1e-3: issue 2)
     for beta in ANGLES:
         c = run_case("rigid-impact", angle_deg=beta, damping_mass="effective", max_overlap=0.001,
@@ -25,14 +25,14 @@ def test_rigid_impact_accurate_settings_within_0p1_percent():
 
 def test_rigid_impact_particle_damping_mass_gives_restitution_0954():
     # NOTES.md: with Eq. 6 on the particle mass the bar's restitution is 0.954, not 0.9, at every dt
-    # (measured 0.95397 at dt = T/2000)
+    # (measured 0.95401 at dt = T/2000)
     c = run_case("rigid-impact", angle_deg=0, dt_fraction=0.0005)
     assert c["measured"]["velocity_after"] / 2.0 == pytest.approx(0.954, abs=1e-3)
 
 
 def test_rigid_impact_paper_settings_errors_near_the_papers():
-    # the paper's 1 % overlap and dt = T/10 with effective-mass damping: measured max errors 1.7 %
-    # (V+) and 2.3 % (omega+), the paper's "maximum of approximately 2 %" (a contact resolved in
+    # the paper's 1 % overlap and dt = T/10 with effective-mass damping: measured max errors 1.4 %
+    # (V+) and 1.6 % (omega+), the paper's "maximum of approximately 2 %" (a contact resolved in
     # only 5-11 steps: the error jumps between neighbouring angles)
     errs = [run_case("rigid-impact", angle_deg=b, damping_mass="effective")["rel_error"] for b in ANGLES]
     dv = np.abs([e["velocity_after"] for e in errs])

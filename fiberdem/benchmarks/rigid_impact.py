@@ -5,7 +5,9 @@ m_p = 0.0886 kg), its axis at angle beta from the y axis, the lower end on the -
 L = (N-1) d is used consistently (NOTES.md: Table 1's 0.0425 m is not 4 d). Member inertia
 2/5 m r^2 (solid spheres, as the paper's 1/10 m d^2; ``member=disk`` for 1/2 m r^2), so the fiber's
 inertia is Eq. 11 corrected (10.5 m_p d^2 for Table 1). The plate is the line y = 0; no gravity; the
-lower sphere starts touching it with the CM y-velocity V- (Table 1: -2.0 m/s) and no rotation.
+lower sphere starts a definite gap of half the allowed overlap above it (so that no engine's
+rounding decides whether the first step is already in contact: a linear dashpot's force jumps to
+v_n |V-| at the onset), with the CM y-velocity V- (Table 1: -2.0 m/s) and no rotation.
 
 Contact law (Eq. 2, 6, 7): k_n from Eq. 7 with the particle mass and the allowed overlap
 ``max_overlap`` x r (paper: 1 %); damping from Eq. 6 with the ``damping_mass``: ``particle`` (the
@@ -30,7 +32,7 @@ import math
 import numpy as np
 
 from .. import analytic, physics
-from ..errors import OutputError
+from ..errors import OutputError, ParameterError
 from ..scene import ContactLaw, Scene
 from . import Benchmark, Param, steps_for
 
@@ -81,8 +83,9 @@ class RigidImpact(Benchmark):
     def build(self, p):
         n, d = p["n_particles"], p["diameter"]
         beta = math.radians(p["angle_deg"])
-        # lower sphere (member 0) touching y = 0: its centre at height r
-        cy = d / 2 + 0.5 * (n - 1) * d * math.cos(beta)
+        # lower sphere (member 0) a gap of half the allowed overlap above y = 0
+        gap = 0.5 * p["max_overlap"] * d / 2
+        cy = d / 2 + gap + 0.5 * (n - 1) * d * math.cos(beta)
         scene = Scene(contact=self.contact_law(p))
         scene.add_rigid_fiber((0.0, cy), beta, n, d, p["particle_mass"], velocity=(0.0, p["velocity"]),
                               member=p["member"])
@@ -116,6 +119,19 @@ class RigidImpact(Benchmark):
         if len(after) == 0:
             raise OutputError("the first contact had not ended at the end of the run; increase run_time")
         k = start + after[0]
+        # Eq. 14-15 assume one contact point: refuse a first contact that two spheres share (only
+        # within about 0.5 deg of 90 deg, when the gap d cos(beta) of the next sphere is within reach
+        # of the contact; issue 6)
+        hit = np.nonzero((r[None, :] - y[start:k] > 0).any(axis=0))[0]
+        if len(hit) > 1:
+            gap = p["diameter"] * math.cos(math.radians(p["angle_deg"]))
+            raise ParameterError(
+                "angle_deg", p["angle_deg"],
+                "an angle at which one sphere at a time touches the plate (Eq. 14-15 assume one contact "
+                f"point; here spheres {', '.join(map(str, hit))} touched during the first contact, the gap "
+                f"d cos(beta) = {gap:.3g} m of the next sphere being within the contact's reach)",
+                f"use a smaller angle_deg, or a smaller max_overlap (now {p['max_overlap']:g}) so that the "
+                "contact stays shallower than that gap")
         vcm = (m[:, None] * result.v[k, idx, :]).sum(0) / m.sum()
         rel = result.x[k, idx[-1]] - result.x[k, idx[0]]
         dv = result.v[k, idx[-1]] - result.v[k, idx[0]]

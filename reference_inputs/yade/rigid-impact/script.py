@@ -37,11 +37,11 @@ RECORD_EVERY = 1  # 0: only the initial and the final state
 # one row per sphere: x (m), y (m), vx (m/s), vy (m/s), wz (rad/s), radius (m), mass (kg),
 # inertia about its centre (kg m^2), fixed
 SPHERES = [
-    (0.0, 0.005299999999999999, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (0.0, 0.015899999999999997, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (0.0, 0.0265, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (0.0, 0.0371, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (0.0, 0.0477, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
+    (0.0, 0.005326500000000001, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
+    (0.0, 0.015926500000000003, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
+    (0.0, 0.0265265, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
+    (0.0, 0.0371265, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
+    (0.0, 0.047726500000000005, 0.0, -2.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
 ]
 # rigid fibers -> clumps: member sphere indices, CM velocity (m/s), angular velocity (rad/s),
 # the scene's mass (kg) and inertia about z (kg m^2) that the clump must reproduce, member kind
