@@ -68,7 +68,8 @@ def test_periods_agree_with_native(benchmark, params):
     np.testing.assert_allclose(lig["measured"]["period"], nat["measured"]["period"], rtol=PERIOD_RTOL)
 
 
-@pytest.mark.parametrize("angle", [0.0, 40.0, 80.0])
+# 70 and 85 deg: where a start exactly in touch used to tie (see the next test); measured 6.4e-8 |V-|
+@pytest.mark.parametrize("angle", [0.0, 40.0, 70.0, 80.0, 85.0])
 def test_post_impact_velocity_agrees_with_native(angle):
     nat, lig = _both("rigid-impact", angle_deg=angle)
     v_minus = abs(nat["params"]["velocity"])
@@ -85,7 +86,8 @@ def test_contact_at_exactly_zero_overlap_is_the_only_rigid_impact_difference():
     at *exactly* zero overlap (distance == r), the native law (Eq. 2, ``physics.normal_force``)
     only at overlap > 0. A sphere starting exactly in touch with approach speed |v| therefore gets
     the dashpot's half kick cn |v| dt / (2 m) at step 0 in LIGGGHTS only. In rigid-impact this tie
-    happens when the lowest sphere's rounded height is exactly r (beta = 70 and 85 deg; at 0..40 the
+    happened, when the fiber started touching the plate, where the lowest sphere's rounded height was
+    exactly r (beta = 70 and 85 deg; at 0..40 the
     rounding gives +8.7e-19 m of overlap, at 43 and 50 deg -8.7e-19 m) and is worth 4.1e-3 |V-| in
     V+; break the tie by 1e-15 m either way and beta = 70 agrees to 4e-8 |V-| again."""
     from fiberdem.engines import native
