@@ -81,6 +81,8 @@ def sweep_table(sweep: str, quick: bool = False, stream=None) -> pd.DataFrame:
               file=stream)
     df = pd.DataFrame(rows, columns=columns(sw.benchmark))
     df["message"] = df["message"].fillna("")
+    for col in (*VALUES[1:], *TRAILING[:-2]):
+        df[col] = pd.to_numeric(df[col])
     return df
 
 
@@ -190,5 +192,5 @@ def read(name: str, quick: bool = False) -> pd.DataFrame:
     df = pd.read_csv(paths.table(name, quick))
     for col in ("message", "reason", "version", "install"):
         if col in df:
-            df[col] = df[col].fillna("")
+            df[col] = df[col].astype(object).fillna("")
     return df
