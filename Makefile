@@ -119,3 +119,35 @@ study-clean:  ## remove the study's tables, figures, reports and stamps (keeps t
 
 reference-inputs: $(STAMP)  ## regenerate reference_inputs/ (LIGGGHTS decks, YADE scripts) of the default cases
 	$(PY) scripts/make_reference_inputs.py
+
+# ==== Issue 6: speed against accuracy, and stability at the extremes ===============================
+# fiberdem/tradeoff.py runs the sweeps of fiberdem/sweeps/tradeoff/ (study format; a subfolder, so the
+# generic sweeps above do not pick them up) with CPU times; fiberdem/stability.py the stable-dt
+# bisection, the stability map and the extremes. Both skip what already has a raw file under
+# $(STUDY)/raw/tradeoff/ and $(STUDY)/raw/stability/, and rerun when an engine appears.
+.PHONY: study-tradeoff
+TRADEOFF_BENCHMARKS := rigid-impact taut-string hanging-chain
+TRADEOFF_SRC := fiberdem/tradeoff.py $(wildcard fiberdem/sweeps/tradeoff/*.toml) fiberdem/study/runner.py
+TRADEOFF_TABLES := $(STUDY)/tables/tradeoff.csv $(STUDY)/tables/tradeoff_cheapest.csv
+TRADEOFF_FIGURES := $(TRADEOFF_BENCHMARKS:%=$(STUDY)/figures/tradeoff-%.png)
+STABILITY_OUT := $(STUDY)/tables/stability.csv $(STUDY)/tables/stable_dt.csv \
+                 $(STUDY)/tables/stability_map.csv $(STUDY)/figures/stability_map.png
+ISSUE6_PY = FIBERDEM_RESULTS=$(abspath $(RESULTS)) $(PY)
+
+$(STUDY)/raw/tradeoff.done: $(TRADEOFF_SRC) $(ENGINE_STATUS)
+	$(ISSUE6_PY) -m fiberdem.tradeoff run --jobs $(STUDY_JOBS) $(QFLAG)
+	@touch $@
+
+$(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) &: $(STUDY)/raw/tradeoff.done fiberdem/tradeoff.py
+	@$(ISSUE6_PY) -m fiberdem.tradeoff tables $(QFLAG)
+	@$(ISSUE6_PY) -m fiberdem.tradeoff figures $(QFLAG)
+
+$(STABILITY_OUT) &: fiberdem/stability.py $(ENGINE_STATUS) fiberdem/benchmarks/rigid_impact.py
+	$(ISSUE6_PY) -m fiberdem.stability --jobs $(STUDY_JOBS) $(QFLAG)
+
+# the report studies/tradeoff.py (built by the pattern rule above) also reads these
+$(STUDY)/reports/tradeoff.html: $(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) $(STABILITY_OUT)
+
+study-tradeoff: setup $(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) $(STABILITY_OUT)  ## issue 6 alone: speed/accuracy tables and Pareto figures, stable dt, stability map, extremes (QUICK=1)
+
+study: study-tradeoff

@@ -189,9 +189,9 @@ def stable_fraction(benchmark: str, params: dict, variant: str, lo: float = 0.8,
 #: (string N = 3..1000, EA/T0 = 1..1e6, A = 1e-5 L; chain N = 3, 193; both integrators), which is
 #: the predicted nonlinear shift of the EA/T0 = 1e6 row; the others are below 3e-7
 TOL_DISCRETE = 1e-5
-#: Eq. 14-15 at dt = T_min/1000, 0.01 % overlap, effective damping mass: measured worst 4.2e-4
+#: Eq. 14-15 at dt = T_min/1000, 0.01 % overlap, effective damping mass: measured worst 3.6e-4
 #: (e = 0.01 at beta = 30 deg: a heavily damped contact has a larger overlap floor, 2e-3 at 0.1 %
-#: overlap, converging as overlap and dt shrink); NOTES.md: under 0.1 % at 0.1 % overlap for e = 0.9
+#: overlap, converging as overlap and dt shrink; the other rows are below 7.1e-5); NOTES.md: under 0.1 % at 0.1 % overlap for e = 0.9
 TOL_IMPACT = 1e-3
 #: the string at A = 0.3 L, dt = T_min/100, against the native run at T_min/1000: measured 3.8e-7
 #: (symplectic Euler) and 1.1e-7 (velocity Verlet); the dt error is second order (T_min/10: -3.8e-5,
