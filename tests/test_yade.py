@@ -7,12 +7,10 @@ Agreement. On identical discrete scenes (symplectic Euler = YADE's leapfrog, the
 end-of-contact convention ``tensile="cutoff"``), YADE and the native engine compute the same
 numbers up to round-off. Measured (YADE 2023.02a, this adapter): taut-string and hanging-chain
 periods identical to the last printed digit (relative difference 0 to 1e-15, N = 13..25);
-rigid-impact V+ within 7e-14 |V-| and omega+ within 5e-12 rad/s over beta = 0..85 deg, except where
-the fiber starts at *exactly* zero overlap (beta = 70, 85 deg in floating point): YADE counts a contact
-of zero overlap (Ig2_Wall_Sphere_ScGeom keeps |dist| <= r, Law2 acts while delta >= 0) so its dashpot
-pushes at step 0, the native engine needs delta > 0; the difference is then 8.1e-3 |V-|, and it
-vanishes (3e-14) when the native fiber starts 1e-17 m lower. The bounds below are therefore
-round-off bounds (1e-9), far inside the acceptance (periods 1e-4 relative, velocities 1e-3 |V-|).
+rigid-impact (tensile = cutoff) V+ within 7e-14 |V-| and omega+ within 7e-12 rad/s over
+beta = 0..85 deg. The one convention that differs, contact at exactly zero overlap, is pinned by
+``test_zero_overlap_is_a_contact_in_yade``. The bounds below are therefore round-off bounds (1e-9),
+far inside the acceptance (periods 1e-4 relative, velocities 1e-3 |V-|).
 """
 
 from __future__ import annotations
@@ -81,26 +79,32 @@ def test_rigid_impact_agrees_with_native(angle):
         f"(|dV|/|V-| = {dv:.2e}, |dw| L/2/|V-| = {dw:.2e}; acceptance 1e-3)")
 
 
-def test_zero_overlap_start_is_a_contact_in_yade():
-    """At beta = 70 deg the lower sphere starts at exactly zero overlap (in floating point): YADE's
-    dashpot acts at step 0, the native engine's does not (it needs overlap > 0). Starting the native
-    fiber 1e-17 m lower (a positive overlap of round-off size) reproduces YADE to round-off."""
-    b = get_benchmark("rigid-impact")
-    p = b.resolve({"angle_deg": 70.0, "tensile": "cutoff"})
-    out = {}
-    for name, shift in (("yade", 0.0), ("native", 0.0), ("native-lowered", -1e-17)):
-        scene = b.build(p)
-        if name == "yade":
-            y0 = scene.spheres.position[0, 1]
-            assert scene.spheres.radius[0] - y0 == 0.0, "the premise: exactly zero overlap at the start"
-        scene.spheres.position[:, 1] += shift
-        plan = b.plan(scene, p)
-        res = get_engine(name.split("-")[0]).run(scene, dt=plan["dt"], steps=plan["steps"], record_every=1)
-        out[name] = b.measure(res, scene, p)["velocity_after"]
-    v0 = abs(p["velocity"])
-    # measured: 8.1e-3 |V-| apart, and 3e-14 |V-| once the native fiber starts overlapping
-    assert abs(out["yade"] - out["native"]) / v0 > 5e-3, out
-    assert abs(out["yade"] - out["native-lowered"]) / v0 <= ROUNDOFF, out
+def test_zero_overlap_is_a_contact_in_yade():
+    """The one convention in which the engines differ: a sphere at *exactly* zero overlap with a wall.
+    YADE counts it as a contact (Ig2_Wall_Sphere_ScGeom keeps |dist| <= r, Law2_ScGeom_ViscElPhys_Basic
+    acts while delta >= 0), so its dashpot pushes at step 0; the native law (Eq. 2) needs delta > 0.
+    One ulp of overlap makes both engines apply it, and they agree to round-off again. (The
+    rigid-impact benchmark starts a gap of half the allowed overlap above the plate for this reason;
+    before, at beta = 70, 75, 85 deg the rounded start height was exactly r and the engines differed
+    by 8.1e-3 |V-|.)"""
+    def scene(y0):
+        s = Scene(contact=ContactLaw(stiffness=1e5, damping=2.0, tensile="cutoff", sphere_sphere=False))
+        s.add_sphere((0.0, y0), 0.01, 0.01, velocity=(0.0, -1.0))
+        s.add_wall((0.0, 0.0), (0.0, 1.0))
+        return s
+
+    r, m, cn = 0.01, 0.01, 2.0
+    dt = 0.1 * scene(r).smallest_period()
+    touching = np.nextafter(r, 0.0)  # one ulp of overlap
+    v = {}
+    for name, y0 in (("yade", r), ("native", r), ("yade-touching", touching), ("native-touching", touching)):
+        res = get_engine(name.split("-")[0]).run(scene(y0), dt=dt, steps=1, record_every=1)
+        v[name] = res.v[1, 0, 1]
+    kick = dt * cn * 1.0 / m  # the step-0 dashpot impulse per mass, m/s
+    assert v["native"] == -1.0, v
+    assert v["yade"] == pytest.approx(-1.0 + kick, rel=1e-12), v
+    assert v["native-touching"] == pytest.approx(v["yade"], rel=1e-12), v
+    assert v["yade-touching"] == pytest.approx(v["yade"], rel=1e-12), v
 
 
 def test_spinning_disk_clump_agrees_with_native():
