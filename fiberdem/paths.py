@@ -27,12 +27,15 @@ def new_run_dir(engine: str, label: str = "case") -> Path:
     """A fresh, kept run folder ``results/runs/<engine>/<label>-<time>-<pid>``."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
     base = runs(engine) / f"{label}-{stamp}-{os.getpid()}"
-    path, k = base, 0
-    while path.exists():
-        k += 1
-        path = base.with_name(f"{base.name}-{k}")
-    path.mkdir(parents=True)
-    return path
+    base.parent.mkdir(parents=True, exist_ok=True)
+    for k in range(10000):  # mkdir is atomic: two threads never get the same folder
+        path = base if k == 0 else base.with_name(f"{base.name}-{k}")
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
+    raise RuntimeError(f"could not create a run folder next to {base}")
 
 
 # --- the study (issue 5): one root per kind of run, so QUICK=1 results never mix with full ones ----
