@@ -295,7 +295,7 @@ def test_reference_scripts_run_by_hand(name, tmp_path):
                           env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     b = get_benchmark(name)
-    p = b.resolve({})
+    p = b.resolve({}, engine="yade")
     scene = b.build(p)
     plan = b.plan(scene, p)
     data = yade.read_result(tmp_path, scene.n_spheres, plan["steps"], plan["record_every"])
@@ -305,7 +305,7 @@ def test_reference_scripts_run_by_hand(name, tmp_path):
                     data["x"], data["v"], data["w"])
     measured = b.measure(res, scene, p)
     native = b.measure(get_engine("native").run(scene, **plan), scene, p)
-    for key in measured:  # rigid-impact default is tensile=tail (the script runs cutoff): same at beta=0
+    for key in measured:  # YADE's own defaults (rigid-impact: tensile=cutoff) in both engines
         scale = abs(p["velocity"]) if name == "rigid-impact" else abs(native[key])
         assert abs(measured[key] - native[key]) <= ROUNDOFF * max(scale, 1.0), (key, measured, native)
     assert math.isfinite(float(data["loop_s"]))

@@ -106,8 +106,10 @@ class Benchmark:
     def all_params(self):
         return tuple(self.params) + COMMON
 
-    def resolve(self, overrides: dict) -> dict:
-        """Every parameter resolved: defaults, then ``overrides`` (parsed and range-checked)."""
+    def resolve(self, overrides: dict, engine=None) -> dict:
+        """Every parameter resolved: defaults, then ``overrides`` (parsed and range-checked). With
+        an ``engine`` (module or name), the parameters left to the engine (``integrator``, and
+        ``tensile`` where a benchmark has it) take that engine's own choice."""
         known = {p.name: p for p in self.all_params()}
         for name in overrides:
             if name not in known:
@@ -115,6 +117,15 @@ class Benchmark:
         out = {}
         for name, p in known.items():
             out[name] = p.convert(overrides[name]) if name in overrides else p.default
+        if engine is not None:
+            if isinstance(engine, str):
+                from ..engines import get_engine
+
+                engine = get_engine(engine)
+            if out.get("integrator") is None:
+                out["integrator"] = engine.default_integrator
+            if "tensile" in out and out["tensile"] is None:
+                out["tensile"] = getattr(engine, "default_tensile", "tail")
         self.check(out)
         return out
 
@@ -169,12 +180,11 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     from ..provenance import git_commit
 
     bench = get_benchmark(benchmark)
-    p = bench.resolve(overrides)
     eng = get_engine(engine)
+    p = bench.resolve(overrides, engine=eng)
     scene = bench.build(p)
     plan = bench.plan(scene, p)
-    integrator = p["integrator"] or eng.default_integrator
-    result = eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=integrator,
+    result = eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=p["integrator"],
                      record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability)
     measured = bench.measure(result, scene, p)
     reference, discrete = bench.references(p)

@@ -63,8 +63,9 @@ class RigidImpact(Benchmark):
               low=0.0, high=0.5, low_open=True),
         Param("damping_mass", "particle", "", "mass in Eq. 6: particle (paper) or effective "
               "(1/(1/M + h^2/I), exact restitution)", str, choices=("particle", "effective")),
-        Param("tensile", "tail", "", "end of contact: tail (Eq. 2 as written) or cutoff (no tensile "
-              "force)", str, choices=("tail", "cutoff")),
+        Param("tensile", None, "", "end of contact: tail (Eq. 2 as written) or cutoff (no tensile "
+              "force); unset: the engine's own (native, LIGGGHTS: tail; YADE: cutoff)", str,
+              choices=("tail", "cutoff"), optional=True),
         Param("member", "sphere", "", "member inertia: sphere (2/5 m r^2, paper) or disk (1/2 m r^2)",
               str, choices=("sphere", "disk")),
         Param("run_time", None, "s", "simulated time; unset: twice the longest possible contact",
@@ -78,7 +79,7 @@ class RigidImpact(Benchmark):
         M, inertia, h = contact_mass(p)
         m = p["particle_mass"] if p["damping_mass"] == "particle" else physics.effective_mass(M, inertia, h)
         cn = physics.damping_coefficient(kn, p["restitution"], m)
-        return ContactLaw(stiffness=kn, damping=cn, tensile=p["tensile"], sphere_sphere=False)
+        return ContactLaw(stiffness=kn, damping=cn, tensile=p["tensile"] or "tail", sphere_sphere=False)
 
     def build(self, p):
         n, d = p["n_particles"], p["diameter"]

@@ -77,6 +77,8 @@ NAME = "liggghts"
 EXECUTABLE = "liggghts"
 INSTALL_COMMAND = "apt-get install -y liggghts"
 default_integrator = "velocity-verlet"
+#: the end-of-contact convention this engine applies when a benchmark leaves it open
+default_tensile = "tail"
 supported_integrators = ("velocity-verlet",)
 
 DECK = "in.fiberdem"
@@ -551,7 +553,7 @@ def write_reference_inputs(root=None) -> list[Path]:
     folders = []
     for name in BENCHMARKS:
         b = get_benchmark(name)
-        p = b.resolve({})
+        p = b.resolve({}, engine=NAME)
         scene = b.build(p)
         plan = b.plan(scene, p)
         folder = root / name

@@ -24,6 +24,8 @@ from .base import INTEGRATORS, RunResult, check_integrator
 
 NAME = "native"
 default_integrator = "symplectic-euler"
+#: the end-of-contact convention this engine applies when a benchmark leaves it open
+default_tensile = "tail"
 supported_integrators = INTEGRATORS
 
 #: Energy growth, in units of the scene's energy scale, that counts as "without bound".

@@ -27,10 +27,9 @@ How the scene maps to YADE (SI throughout, no unit conversion; the plane is z = 
   (frictionless). ``Ip2_ViscElMat_ViscElMat_ViscElPhys`` combines the two materials' values in series,
   ``1/(1/a + 1/b)``, so each material carries **twice** the contact value (a wall is made of the same
   material). ``Law2_ScGeom_ViscElPhys_Basic``: ``F = kn delta + cn v_n`` while ``delta >= 0`` and
-  **clipped at zero** when the dashpot would pull: this is the scene's ``tensile = "cutoff"``. A scene
-  asking for ``"tail"`` runs with the cutoff all the same (YADE has no law with the tail; the
-  difference is reported in ``RunResult.counters["contact_tensile"]`` and a warning): compare with
-  ``tensile="cutoff"`` in both engines. Walls are ``utils.wall`` (axis-aligned lines only; the sense
+  **clipped at zero** when the dashpot would pull: this is the scene's ``tensile = "cutoff"``
+  (YADE's ``default_tensile``); a scene asking for ``"tail"`` is refused before the run (YADE has no
+  law with the tail). Walls are ``utils.wall`` (axis-aligned lines only; the sense
   is the scene's allowed half-plane); a collider runs only when the scene needs contacts; sphere-sphere
   contacts are switched off through the collider's ``avoidSelfInteractionMask`` when the contact law
   has ``sphere_sphere = False``. Members of one clump never touch each other.
@@ -69,7 +68,6 @@ import functools
 import os
 import subprocess
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +79,8 @@ from .base import RunResult, check_integrator
 
 NAME = "yade"
 default_integrator = "symplectic-euler"
+#: the end-of-contact convention this engine applies when a benchmark leaves it open
+default_tensile = "cutoff"
 supported_integrators = ("symplectic-euler",)
 
 #: The system Python that can import YADE (the project's venv cannot).
@@ -166,6 +166,10 @@ def _check_scene(scene: Scene) -> None:
         raise ParameterError("contact.tangential_stiffness", c.tangential_stiffness,
                              "0 or friction = 0 (the YADE adapter maps frictionless contacts only)",
                              "use the native engine for frictional contacts")
+    if scene.needs_contacts and c.tensile == "tail":
+        raise ParameterError("tensile", "tail", "'cutoff' in YADE: its viscoelastic law "
+                             "(Law2_ScGeom_ViscElPhys_Basic) clips the tensile contact force",
+                             "leave tensile unset or use --set tensile=cutoff (or another engine for 'tail')")
     b = scene.bonds
     if b.n and np.any(b.damping != 0):
         raise ParameterError("bonds.damping", float(b.damping.max()),
@@ -235,12 +239,8 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
     summary = (f"{count(n, 'sphere')}, {count(len(d['fibers']), 'rigid fiber')} (clumps), "
                f"{count(len(d['bonds']), 'bond')}, {count(len(d['walls']), 'wall')}, gravity {'on' if g else 'off'}, contacts "
                f"{'on (ViscElMat, normal force cut at zero)' if c else 'off (no collider)'}")
-    tail_note = ""
-    if c is not None and c["tensile"] == "tail":
-        tail_note = ("\nThe scene asks for contact.tensile = 'tail'; YADE's viscoelastic law cuts the tensile\n"
-                     "force off, so this script runs the 'cutoff' convention.\n")
     return _TEMPLATE.format(
-        version=__version__, summary=summary, tail_note=tail_note, python=PYTHON, yade_py=YADE_PY,
+        version=__version__, summary=summary, python=PYTHON, yade_py=YADE_PY,
         dt=_f(dt), steps=int(steps), record_every=int(record_every), spheres=sp_rows, fibers=fib_rows,
         bonds=bond_rows, walls=wall_rows, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
         result=RESULT,
@@ -269,7 +269,7 @@ def write_reference_inputs(root=None) -> list[Path]:
     folders = []
     for name in BENCHMARKS:
         b = get_benchmark(name)
-        p = b.resolve({})
+        p = b.resolve({}, engine=NAME)
         scene = b.build(p)
         plan = b.plan(scene, p)
         write_inputs(scene, root / name, plan["dt"], plan["steps"], plan["record_every"])
@@ -372,11 +372,6 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
                 "clump_mass": data["clump_mass"].tolist(), "clump_inertia_z": data["clump_inertia"].tolist()}
     if scene.needs_contacts:
         counters["contact_tensile"] = "cutoff"
-        if scene.contact.tensile == "tail":
-            counters["contact_tensile_requested"] = "tail"
-            warnings.warn("YADE's viscoelastic law cuts off the tensile contact force: the scene's "
-                          "contact.tensile = 'tail' ran as 'cutoff' (compare with tensile='cutoff')",
-                          stacklevel=2)
     rec_steps = data["steps"].astype(np.int64)
     return RunResult(
         engine=NAME, engine_version=f"YADE {data['yade_version'].item()}", integrator=integrator,
@@ -391,7 +386,7 @@ _TEMPLATE = '''\
 """A YADE script generated by fiberdem {version} (fiberdem.engines.yade) from an engine-neutral scene.
 
 Scene: {summary}.
-{tail_note}
+
 Run it by hand from its folder (YADE as a module of the system Python; never the `yade` launcher,
 which opens network servers):
 

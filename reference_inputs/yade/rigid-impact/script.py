@@ -3,9 +3,6 @@
 
 Scene: 5 spheres, 1 rigid fiber (clumps), 0 bonds, 1 wall, gravity off, contacts on (ViscElMat, normal force cut at zero).
 
-The scene asks for contact.tensile = 'tail'; YADE's viscoelastic law cuts the tensile
-force off, so this script runs the 'cutoff' convention.
-
 Run it by hand from its folder (YADE as a module of the system Python; never the `yade` launcher,
 which opens network servers):
 
