@@ -58,6 +58,7 @@ import math
 import sys
 import time
 import traceback
+import warnings
 
 import numpy as np
 
@@ -309,7 +310,10 @@ def run_extreme(spec: dict, variant: str) -> dict:
             ok = math.isfinite(out["error"]) and abs(out["error"]) <= TOL_DRIFT
             row["outcome"] = "correct" if ok else "wrong"
             return row
-        case = run_case(spec["benchmark"], engine=engine, integrator=integrator, **spec["params"])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            case = run_case(spec["benchmark"], engine=engine, integrator=integrator, **spec["params"])
+        warned = "; ".join(sorted({str(w.message).splitlines()[0] for w in caught}))
     except ParameterError as exc:
         row.update(outcome="clear error", message=_first_line(exc))
         return _expect(row, spec)
@@ -354,11 +358,17 @@ def run_extreme(spec: dict, variant: str) -> dict:
         err = errs[q]
         tol = TOL_IMPACT
         row["note"] = f"Eq. 14-15; worst of V+ (rel. to |V-|) and omega+: {q}"
+        if case["params"].get("tensile") == "cutoff" or (case["params"].get("tensile") is None
+                                                          and getattr(_engine(engine), "default_tensile", "") == "cutoff"):
+            row["note"] += ("; contact law tensile = cutoff (the engine's): Eq. 6's restitution is exact only "
+                            "with the tensile tail of Eq. 2, so this is the law's difference, not a step error")
         row.update(measured=case["measured"][q], reference=case["reference"][q])
     else:  # "error" expected but the case ran
         row.update(outcome="wrong", message=f"ran without the expected error: {case['measured']}")
         return row
     row.update(error=err, tolerance=tol, outcome="correct" if abs(err) <= tol else "wrong")
+    if warned:
+        row["note"] = f"{row['note']}; the engine warned: {warned}"
     return row
 
 

@@ -22,8 +22,10 @@ Tables (``<root>/tables/``):
   (against the exact discrete model where the benchmark has one), ``cpu_s``, ``steps``, ``dt``,
   ``loop_s``, ``wall_s``, ``us_per_step``, ``status``, ``message``.
 - ``tradeoff_cheapest.csv``: per benchmark, variant and error target (1 %, 0.1 %, 0.01 %), the
-  case of least CPU time whose error is within the target (``reached`` False, with the best error
-  of the sweep, when none is).
+  case of least CPU time whose error is within the target and stays within it at every smaller dt
+  of the sweep with the same other knobs (the rigid impact's error is not monotone in dt; a lucky
+  cancellation at one coarse dt is not recommended); ``reached`` False, with the best error of the
+  sweep, when no case is.
 
 Figures: ``figures/tradeoff-<benchmark>.png``, error against CPU seconds (log-log), every variant
 on one figure, each variant's Pareto front (the cases no other case of that variant beats in both)
@@ -231,8 +233,15 @@ def cheapest(df=None, quick: bool = False):
         ok[k] = pd.to_numeric(ok[k])
     rows = []
     for (b, v), g in ok.groupby(["benchmark", "variant"], sort=False):
+        others = [k for k in KNOBS if k != "dt_fraction"]
         for t in TARGETS:
-            hit = g[g["error"] <= t]
+            # robust: the case and every case of a smaller dt with the same other knobs reach the
+            # target (the impact's error is not monotone in dt: a lucky cancellation at one coarse dt
+            # is not a setting to recommend)
+            robust = [all(s["error"] <= t for _, s in g[(g[others] == r[others]).all(axis=1)
+                                                      & (g["dt_fraction"] <= r["dt_fraction"])].iterrows())
+                      for _, r in g.iterrows()]
+            hit = g[(g["error"] <= t) & pd.Series(robust, index=g.index)]
             base = {"benchmark": b, "variant": v, "engine": g["engine"].iloc[0],
                     "integrator": g["integrator"].iloc[0], "target": t, "best_error": g["error"].min()}
             if hit.empty:

@@ -123,7 +123,8 @@ def test_tables_hold_no_nan(tmp_path, monkeypatch):
 @pytest.mark.liggghts
 def test_liggghts_stable_dt_and_extremes():
     # velocity Verlet in LIGGGHTS: the same limit omega_max dt = 2 (measured: see README)
-    r = stability.stable_fraction("taut-string", stability.STRING, "liggghts")
+    # (measured in the study: 1.00005 +- 5e-5, the same as native velocity Verlet)
+    r = stability.stable_fraction("taut-string", stability.STRING, "liggghts", lo=0.9, hi=1.1, iterations=5)
     assert r["fraction"] == pytest.approx(1.0, abs=0.05)
     for e in stability.EXTREMES:
         if e["id"] in ("string-N2", "string-N3", "impact-beta0", "impact-beta89.9"):
@@ -133,7 +134,8 @@ def test_liggghts_stable_dt_and_extremes():
 
 @pytest.mark.yade
 def test_yade_stable_dt():
-    # YADE's leapfrog is symplectic Euler: the same limit (bisection resolution 0.6 % for YADE)
+    # YADE's leapfrog is symplectic Euler: the same limit (measured in the study: 1.003 +- 0.003,
+    # the bisection's resolution for YADE)
     r = stability.stable_fraction("taut-string", stability.STRING, "yade", lo=0.9, hi=1.1, iterations=5,
                                   steps=2000)
     assert r["fraction"] == pytest.approx(1.0, abs=0.05)
