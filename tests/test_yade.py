@@ -267,11 +267,18 @@ def test_unrepresentable_scenes_are_refused_before_a_run(tmp_path):
     with pytest.raises(ParameterError, match="bonds.damping"):
         yade.run(scene, dt=plan["dt"], steps=10, run_dir=tmp_path / "x")
     assert not (tmp_path / "x").exists()
-    s = Scene(contact=ContactLaw(stiffness=1e5))
+    s = Scene(contact=ContactLaw(stiffness=1e5, tensile="cutoff"))
     s.add_sphere((0.0, 0.02), 0.01, 0.01)
     s.add_wall((0.0, 0.0), (1.0, 1.0))
     with pytest.raises(ParameterError, match="walls"):
         yade.build_script(s, 1e-5, 10, 1)
+    # YADE's viscoelastic law clips tension: a scene asking for the tensile tail is refused
+    s = Scene(contact=ContactLaw(stiffness=1e5, tensile="tail"))
+    s.add_sphere((0.0, 0.02), 0.01, 0.01)
+    s.add_wall((0.0, 0.0), (0.0, 1.0))
+    with pytest.raises(ParameterError, match="`tensile` = 'tail'"):
+        yade.run(s, dt=1e-5, steps=10, run_dir=tmp_path / "y")
+    assert not (tmp_path / "y").exists()
 
 
 # -- (e) reference inputs -------------------------------------------------------------------------------
