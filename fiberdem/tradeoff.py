@@ -311,7 +311,7 @@ def figures(quick: bool = False) -> list:
             ax.set_yscale("log")
         ax.set_xlabel("cost: CPU seconds of the run")
         ax.set_ylabel("|relative error| vs the paper's reference")
-        ax.set_title(f"{b}: error against cost (dt, integrator, {knob}); dotted: 1 %, 0.1 %, 0.01 %")
+        ax.set_title(f"{b}: error against cost (dt, integrator, {knob}); dotted: 1, 0.1, 0.01 %", fontsize=9)
         ax.legend(fontsize=6.5, loc="best")
         fig.tight_layout()
         path = paths.figure(f"tradeoff-{b}", quick)
