@@ -38,8 +38,9 @@ test-fast: $(STAMP)  ## the native-engine tests only
 #   $(STUDY)/raw/<sweep>/<engine>.done  stamp: every case of the sweep in that engine has its file
 #   $(STUDY)/tables/*.csv  $(STUDY)/figures/*.png  $(STUDY)/reports/*.html
 # STUDY is results/ for the full study and results/quick/ for QUICK=1, so the two never mix.
-# A rerun skips finished cases (an interrupted sweep resumes); raw results are not recomputed when
-# the engines' code changes: delete $(STUDY)/raw/<sweep>/<variant>/ for that. Failed cases are kept
+# A rerun skips finished cases (an interrupted sweep resumes). A case's id hashes its resolved
+# parameters, so a changed sweep, default or benchmark reruns just the affected cases; a change in an
+# engine's code alone does not: delete $(STUDY)/raw/<sweep>/<variant>/ for that. Failed cases are kept
 # (status and message in the tables); RETRY_FAILED=1 runs them again.
 # To extend: a sweep is a TOML file in fiberdem/sweeps/ (picked up here, its engines from its
 # [variants.<engine>[-suffix]] tables); a figure is a function in fiberdem/study/figures.py plus its
@@ -75,6 +76,9 @@ STUDY_TABLES := $(SWEEP_TABLES) $(ANALYTIC_TABLES) $(STUDY)/tables/agreement.csv
 FIGURE_FILES := $(STUDY_FIGURES:%=$(STUDY)/figures/%.png)
 REPORTS := $(patsubst studies/%.py,$(STUDY)/reports/%.html,$(wildcard studies/*.py))
 TABLE_SRC := fiberdem/study/tables.py fiberdem/study/sweeps.py fiberdem/study/runner.py
+# a case's id follows every parameter as its engine resolves it: when a benchmark changes, the
+# runner looks again (and runs only the cases whose id changed)
+BENCHMARK_SRC := $(wildcard fiberdem/benchmarks/*.py)
 
 study: setup $(STUDY_TABLES) $(FIGURE_FILES) $(REPORTS)  ## the cross-validation study: sweeps in every engine, tables, figures, HTML reports (QUICK=1: small subset under results/quick/; JOBS=N workers)
 	@echo "study done: $(STUDY)/reports/ ($(notdir $(REPORTS)))"
@@ -86,7 +90,7 @@ $(ENGINE_STATUS) &: FORCE | setup
 
 # one sweep in one engine (all its variants); the runner skips the cases that already have a file
 define study_sweep_rules
-$(STUDY)/raw/$(1)/$(2).done: fiberdem/sweeps/$(1).toml $(STUDY)/engines/$(2).status $(if $(RETRY_FAILED),FORCE)
+$(STUDY)/raw/$(1)/$(2).done: fiberdem/sweeps/$(1).toml $(STUDY)/engines/$(2).status $(BENCHMARK_SRC) $(if $(RETRY_FAILED),FORCE)
 	$$(FD) study run $(1) --engine $(2) --jobs $$(STUDY_JOBS) $(QFLAG) $(if $(RETRY_FAILED),--retry-failed)
 endef
 $(foreach s,$(SWEEPS),$(foreach e,$(call sweep_engines,$(s)),$(eval $(call study_sweep_rules,$(s),$(e)))))

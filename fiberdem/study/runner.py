@@ -86,13 +86,14 @@ def missing_line(status: dict) -> str:
     return f"{status['engine']}: not run, {status['reason']}{hint}"
 
 
-def _references(benchmark: str, overrides: dict):
+def _references(benchmark: str, overrides: dict, engine: str):
     """(resolved params, reference, reference_discrete) without running, or Nones."""
     from ..benchmarks import get_benchmark
+    from .sweeps import resolve
 
     try:
         bench = get_benchmark(benchmark)
-        p = bench.resolve(overrides)
+        p = resolve(bench, overrides, engine)
         ref, disc = bench.references(p)
         return p, ref, disc
     except Exception:  # noqa: BLE001 - best effort, for a failure record
@@ -116,7 +117,7 @@ def run_one(spec: dict) -> dict:
             raise FiberdemError(f"the run gave a non-finite result: {', '.join(bad)}")
         return jsonable({**base, **case, "status": "ok", "message": ""})
     except (FiberdemError, Exception) as exc:  # noqa: BLE001
-        p, ref, disc = _references(spec["benchmark"], spec["overrides"])
+        p, ref, disc = _references(spec["benchmark"], spec["overrides"], spec["engine"])
         try:
             from ..engines import get_engine
 

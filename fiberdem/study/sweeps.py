@@ -19,8 +19,9 @@ A sweep file holds::
 
 Each case is checked by the benchmark (:meth:`~fiberdem.benchmarks.Benchmark.resolve`) when the
 sweep is expanded, so a bad sweep file fails before any run, naming the parameter. A case's id is
-its grid values plus a hash of every resolved parameter: change a default, a shared parameter or a
-variant's override and the case gets a new id (and a new run); the id never depends on timing.
+its grid values plus a hash of every parameter as the run will use it (resolved for its engine):
+change a default, a shared parameter or a variant's override and the case gets a new id (and a new
+run); the id never depends on timing.
 """
 
 from __future__ import annotations
@@ -149,7 +150,7 @@ class Sweep:
             for point in grid_points(grid):
                 overrides = {**self.params, **point, **var.overrides}
                 try:
-                    resolved = bench.resolve(overrides)
+                    resolved = resolve(bench, overrides, var.engine)
                 except ParameterError as exc:
                     raise ParameterError(exc.name, exc.value, exc.allowed,
                                          f"in sweep {paths.sweep_file(self.name)}, variant {label}") from None
@@ -160,6 +161,15 @@ class Sweep:
     def analytic_points(self) -> list[dict]:
         """Parameter sets of the fine-grid reference table (shared params + analytic grid)."""
         return [{**self.params, **pt} for pt in grid_points(self.analytic_grid)] if self.analytic_grid else []
+
+
+def resolve(bench, overrides: dict, engine: str) -> dict:
+    """Every parameter as the run in ``engine`` will use it (the engine's own choices, such as its
+    integrator, filled in); without the engine's adapter, the engine-neutral resolution."""
+    try:
+        return bench.resolve(overrides, engine=engine)
+    except ImportError:
+        return bench.resolve(overrides)
 
 
 def sweep_names() -> list[str]:
