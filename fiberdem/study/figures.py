@@ -242,6 +242,10 @@ def fig12_hanging_period(t: Tables):
 # --- cross-engine agreement ------------------------------------------------------------------------
 
 
+#: where an exact agreement (difference 0) is drawn on the log scale
+FLOOR = 1e-18
+
+
 def cross_engine_agreement(t: Tables):
     ag = t["agreement"]
     benches = ["rigid-impact", "taut-string", "hanging-chain"]
@@ -258,16 +262,19 @@ def cross_engine_agreement(t: Tables):
             st = style(variant, engine)
             if quantity == "angular_velocity_after":
                 st["markerfacecolor"] = "none"
-            d = 100 * g["difference"].abs()
+            d = g["difference"].abs().to_numpy()
             x = np.arange(len(g))
-            ax.plot(x, np.maximum(d, 1e-8), ls="none", ms=4, label=f"{variant} vs {native_variant}: {quantity}", **st)
+            ax.plot(x, np.maximum(d, FLOOR), ls="none", ms=4, label=f"{variant} vs {native_variant}: {quantity}",
+                    **st)
+        ax.axhline(np.finfo(float).eps, color="0.5", ls=":", lw=0.8)
         ax.set_yscale("log")
+        ax.set_ylim(FLOOR / 3, None)
         ax.set_xlabel("case (sweep order)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=6)
-    axes[0].set_ylabel("|engine - native| (% of the error scale)")
+    axes[0].set_ylabel("|error of engine - error of native| (relative)")
     fig.suptitle("Cross-engine agreement: each external engine vs native with the same integrator and "
-                 "parameters (floored at 1e-8 %)")
+                 f"parameters (dotted: double epsilon; exact zeros drawn at {FLOOR:g})", fontsize=10)
     fig.tight_layout()
     return fig
 
