@@ -327,3 +327,18 @@ def test_sphere_sphere_contact_and_limit_force_agree_with_native(tensile):
     np.testing.assert_allclose(rl.x, rn.x, rtol=0, atol=1e-15)
     v_after = {"tail": -0.78485075, "cutoff": -0.79410632}[tensile]  # measured, both engines
     np.testing.assert_allclose(rl.v[-1, 0, 0], v_after, atol=1e-8)
+
+
+def test_a_thousand_sphere_string_runs():
+    """Without pair interactions the neighbor skin and the box's z extent scale with the scene: with
+    skin = r and a z extent of 2 r, LIGGGHTS refused a 1000-sphere string ("Cannot use neighbor bins
+    - box size << cutoff", found by the stability study). Same trajectory as native (measured: to 1e-15 m)."""
+    from fiberdem.engines import native
+
+    b = get_benchmark("taut-string")
+    p = b.resolve({"n_particles": 1000, "amplitude": 0.01})
+    scene = b.build(p)
+    dt = scene.resolve_dt(dt_fraction=0.1)
+    rl = liggghts.run(scene, dt=dt, steps=200, record_every=100)
+    rn = native.run(scene, dt=dt, steps=200, record_every=100, integrator="velocity-verlet")
+    np.testing.assert_allclose(rl.x, rn.x, rtol=0, atol=1e-12)

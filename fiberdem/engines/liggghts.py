@@ -276,8 +276,7 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
     else:
         for k, (m, idx) in enumerate(masses.items()):
             deck += [("group", f"mass{k} id {_ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
-    skin = float(sp.radius.max())
-    deck += [("neighbor", f"{_num(skin)} bin"), ("neigh_modify", "delay 0 every 1 check yes")]
+    deck += [("neighbor", f"{_num(_skin(scene))} bin"), ("neigh_modify", "delay 0 every 1 check yes")]
     if free.any():
         deck.append(("group", f"free id {_ids(np.nonzero(free)[0])}"))
     if members.any():
@@ -337,6 +336,17 @@ def deck_text(deck) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _skin(scene: Scene) -> float:
+    """The neighbor skin (m): the largest radius when spheres touch each other; without pair
+    interactions it only sets the bin grid, and 2 % of the scene's extent keeps that grid small
+    (with skin = r a 1000-sphere string failed: "Cannot use neighbor bins - box size << cutoff")."""
+    sp = scene.spheres
+    skin = float(sp.radius.max())
+    if not _uses_sphere_contacts(scene):
+        skin = max(skin, 0.02 * float(np.ptp(sp.position, axis=0).max()))
+    return skin
+
+
 def data_text(scene: Scene) -> str:
     """The LIGGGHTS data file of ``scene`` (Atoms: ``id type x y z diameter density molecule``;
     Velocities: ``id vx vy vz wx wy wz``; Bond Coeffs ``type K r0`` with K = k/2; Bonds)."""
@@ -346,7 +356,7 @@ def data_text(scene: Scene) -> str:
     hi = sp.position.max(0) + sp.radius.max()
     margin = 0.5 * float((hi - lo).max())
     lo, hi = lo - margin, hi + margin
-    zr = 2.0 * float(sp.radius.max())
+    zr = max(2.0 * float(sp.radius.max()), _skin(scene))  # the z extent must not be << the cutoff
     types, table = _bond_types(scene)
     mol = _molecules(scene)
     out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
