@@ -317,8 +317,11 @@ class Scene:
 
         Bonds: the largest eigenfrequency of M^-1 K for the bond network linearised at the current
         positions (axial k plus the geometric stiffness T/l of tensioned bonds), over the free
-        spheres; exact (dense or sparse eigensolver) when ``exact`` (default for up to 20000 free
-        spheres), otherwise the Gershgorin bound (an upper bound, so a safe step).
+        spheres; exact (dense eigensolver) when ``exact`` (default for up to 500 free spheres),
+        otherwise the Gershgorin bound: an upper bound, so a safe step (for a uniform chain of N
+        spheres it exceeds the exact omega_max by a factor 1/sin((N-2) pi / (2(N-1))): 0.9 % at
+        N = 13, 1e-5 at N = 500; a sparse eigensolver took minutes at N = 1e4, the tightly
+        clustered top of a chain's spectrum).
         Contacts: sqrt(k_n / m') with m' the smallest sphere mass for walls and half of it for
         sphere-sphere contacts (one contact; the paper's "smallest period" rule).
         """
@@ -367,16 +370,11 @@ class Scene:
         A = A[dof][:, dof]
         if A.shape[0] == 0:
             return 0.0
-        n_free = int(free.sum())
         if exact is None:
-            exact = n_free <= 20000
+            exact = A.shape[0] <= 1000
         if not exact:
             return float(abs(A).sum(axis=1).max())
-        if A.shape[0] <= 400:
-            return float(np.linalg.eigvalsh(A.toarray()).max())
-        from scipy.sparse.linalg import eigsh
-
-        return float(eigsh(A.tocsc(), k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0])
+        return float(np.linalg.eigvalsh(A.toarray()).max())
 
     def smallest_period(self) -> float:
         """2 pi / omega_max (s): the paper's "smallest period of motion" (Sec. 2.4)."""
