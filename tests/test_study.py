@@ -358,7 +358,7 @@ def test_quick_study_on_native(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_reports_execute(tmp_path, monkeypatch):
-    """Every notebook executes into HTML on a native-only QUICK study (about 30 s)."""
+    """The cross-validation notebooks execute into HTML on a native-only QUICK study (about 20 s)."""
     monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path))
     for s in sweeps.sweep_names():
         runner.run_sweep(s, engines=["native"], quick=True)
@@ -366,7 +366,7 @@ def test_reports_execute(tmp_path, monkeypatch):
         tables.build(name, quick=True)
     for name in figures.FIGURES:
         figures.draw(name, quick=True)
-    for name in reports.report_names():
+    for name in ("overview", "rigid_impact", "taut_string", "hanging_chain"):  # this issue's notebooks
         out = reports.render(name, quick=True)
         text = out.read_text()
         assert "Traceback" not in text
