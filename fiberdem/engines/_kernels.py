@@ -265,6 +265,284 @@ def _drift(x, v, free, X, V, th, W, h):
         th[b] += h * W[b]
 
 
+# -- fast path: bond-only scenes of chains --------------------------------------------------------
+# A scene without contacts and without rigid fibers whose bonds all join sphere i to sphere i+1
+# (every flexible fiber: the string, the hanging chain) is stepped by the kernels below. They do the
+# same floating-point operations in the same order as the general kernels (the results are
+# bitwise equal; tests/test_kernels.py checks them against a plain numpy stepper), but on flat
+# views of the (n, 2) arrays, in loops without branches or scattered writes that LLVM vectorises:
+# bond forces are computed into a (nb, 2) buffer first and then added to the spheres run by run,
+# and only the ranges of free spheres are kicked and drifted. Torques are zero in such a scene, so
+# the angular velocities stay as they are (w + dt * 0 / I = w). error_model="numpy": a zero bond
+# length gives a non-finite state (reported as such) instead of raising ZeroDivisionError.
+
+
+@njit(cache=True)
+def _chain_runs(bi, bj):
+    """(n_runs, 3) int [first sphere, first bond, n bonds] of the maximal runs of consecutive chain
+    bonds (bond k joins bi[k] to bi[k] + 1 and bi[k] = bi[k-1] + 1 within a run), in bond order;
+    a (0, 3) array when some bond does not join i to i + 1 (no fast path)."""
+    nb = bi.shape[0]
+    for k in range(nb):
+        if bj[k] != bi[k] + 1:
+            return np.zeros((0, 3), np.int64)
+    count = 0
+    for k in range(nb):
+        if k == 0 or bi[k] != bi[k - 1] + 1:
+            count += 1
+    runs = np.zeros((count, 3), np.int64)
+    c = -1
+    for k in range(nb):
+        if k == 0 or bi[k] != bi[k - 1] + 1:
+            c += 1
+            runs[c, 0] = bi[k]
+            runs[c, 1] = k
+        runs[c, 2] += 1
+    return runs
+
+
+@njit(cache=True)
+def _free_ranges(free):
+    """(n_ranges, 2) int [start, stop) of the runs of free spheres."""
+    n = free.shape[0]
+    count = 0
+    for i in range(n):
+        if free[i] and (i == 0 or not free[i - 1]):
+            count += 1
+    out = np.zeros((count, 2), np.int64)
+    c = -1
+    for i in range(n):
+        if free[i] and (i == 0 or not free[i - 1]):
+            c += 1
+            out[c, 0] = i
+        if free[i]:
+            out[c, 1] = i + 1
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _tensions(x, bk, b0, F):
+    """F[2k], F[2k+1] = T e of bond k joining sphere k to k+1; x, F flat; no dashpots."""
+    for k in range(bk.shape[0]):
+        dx = x[2 * k + 2] - x[2 * k]
+        dy = x[2 * k + 3] - x[2 * k + 1]
+        length = np.sqrt(dx * dx + dy * dy)
+        ex = dx / length
+        ey = dy / length
+        t = bk[k] * (length - b0[k])  # + 0 * rate: the same number
+        F[2 * k] = t * ex
+        F[2 * k + 1] = t * ey
+
+
+@njit(cache=True, error_model="numpy")
+def _tensions_damped(x, v, bk, b0, bc, F):
+    """As :func:`_tensions`, with the dashpots c dl/dt."""
+    for k in range(bk.shape[0]):
+        dx = x[2 * k + 2] - x[2 * k]
+        dy = x[2 * k + 3] - x[2 * k + 1]
+        length = np.sqrt(dx * dx + dy * dy)
+        ex = dx / length
+        ey = dy / length
+        rate = (v[2 * k + 2] - v[2 * k]) * ex + (v[2 * k + 3] - v[2 * k + 1]) * ey
+        t = bk[k] * (length - b0[k]) + bc[k] * rate
+        F[2 * k] = t * ex
+        F[2 * k + 1] = t * ey
+
+
+@njit(cache=True, error_model="numpy")
+def _add_tensions(ff, F):
+    """ff[sphere k] += F[bond k] after ff[sphere k+1] -= F[bond k] (the order of compute_forces)."""
+    nk = F.shape[0] // 2
+    for k in range(nk):
+        ff[2 * k + 2] -= F[2 * k]
+        ff[2 * k + 3] -= F[2 * k + 1]
+    for k in range(nk):
+        ff[2 * k] += F[2 * k]
+        ff[2 * k + 1] += F[2 * k + 1]
+
+
+@njit(cache=True, error_model="numpy")
+def _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping):
+    """Bond (and gravity) forces into ff, the flat (2n,) view of f; F is a flat (2 nb,) buffer.
+    Same operations and order as compute_forces: per sphere 0 (+ m g), then the bonds in order
+    (a sphere inside a run gets -F of the bond on its left, then +F of the bond on its right)."""
+    n = m.shape[0]
+    if use_gravity:
+        for i in range(n):
+            ff[2 * i] = m[i] * gx
+            ff[2 * i + 1] = m[i] * gy
+    else:
+        for i in range(2 * n):
+            ff[i] = 0.0
+    for r in range(runs.shape[0]):
+        s = runs[r, 0]
+        k0 = runs[r, 1]
+        k1 = k0 + runs[r, 2]
+        xs = xf[2 * s:2 * (s + k1 - k0 + 1)]
+        Fs = F[2 * k0:2 * k1]
+        if use_damping:
+            _tensions_damped(xs, vf[2 * s:2 * (s + k1 - k0 + 1)], bk[k0:k1], b0[k0:k1], bc[k0:k1], Fs)
+        else:
+            _tensions(xs, bk[k0:k1], b0[k0:k1], Fs)
+        _add_tensions(ff[2 * s:2 * (s + k1 - k0 + 1)], Fs)
+
+
+@njit(cache=True, error_model="numpy")
+def _kick_range(v, f, m, h):
+    for i in range(m.shape[0]):
+        v[2 * i] += h * f[2 * i] / m[i]
+        v[2 * i + 1] += h * f[2 * i + 1] / m[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _drift_range(x, v, h):
+    for i in range(x.shape[0]):
+        x[i] += h * v[i]
+
+
+@njit(cache=True)
+def _chain_kick(vf, ff, m, fr, h):
+    for a in range(fr.shape[0]):
+        i0, i1 = fr[a, 0], fr[a, 1]
+        _kick_range(vf[2 * i0:2 * i1], ff[2 * i0:2 * i1], m[i0:i1], h)
+
+
+@njit(cache=True)
+def _chain_drift(xf, vf, fr, h):
+    for a in range(fr.shape[0]):
+        i0, i1 = fr[a, 0], fr[a, 1]
+        _drift_range(xf[2 * i0:2 * i1], vf[2 * i0:2 * i1], h)
+
+
+@njit(cache=True)
+def _chain_kick_drift(xf, vf, ff, m, fr, h):
+    for a in range(fr.shape[0]):
+        i0, i1 = fr[a, 0], fr[a, 1]
+        _kick_range(vf[2 * i0:2 * i1], ff[2 * i0:2 * i1], m[i0:i1], h)
+        _drift_range(xf[2 * i0:2 * i1], vf[2 * i0:2 * i1], h)
+
+
+@njit(cache=True, error_model="numpy")
+def _chain_forces_small(x, v, m, bi, bk, b0, bc, f, gx, gy, use_gravity, use_damping):
+    """:func:`_chain_forces` in one plain scalar loop (2D arrays, as compute_forces): below about
+    32 spheres setting up the vectorised loops costs more than they save. Same operations, same
+    order."""
+    n = m.shape[0]
+    if use_gravity:
+        for i in range(n):
+            f[i, 0] = m[i] * gx
+            f[i, 1] = m[i] * gy
+    else:
+        for i in range(n):
+            f[i, 0] = 0.0
+            f[i, 1] = 0.0
+    for k in range(bk.shape[0]):
+        i = bi[k]
+        j = i + 1
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        length = np.sqrt(dx * dx + dy * dy)
+        ex = dx / length
+        ey = dy / length
+        if use_damping:
+            rate = (v[j, 0] - v[i, 0]) * ex + (v[j, 1] - v[i, 1]) * ey
+            t = bk[k] * (length - b0[k]) + bc[k] * rate
+        else:
+            t = bk[k] * (length - b0[k])
+        f[i, 0] += t * ex
+        f[i, 1] += t * ey
+        f[j, 0] -= t * ex
+        f[j, 1] -= t * ey
+
+
+@njit(cache=True, error_model="numpy")
+def _chain_kick_drift_small(x, v, f, m, fr, h, drift):
+    for a in range(fr.shape[0]):
+        for i in range(fr[a, 0], fr[a, 1]):
+            v[i, 0] += h * f[i, 0] / m[i]
+            v[i, 1] += h * f[i, 1] / m[i]
+            if drift:
+                x[i, 0] += h * v[i, 0]
+                x[i, 1] += h * v[i, 1]
+
+
+@njit(cache=True)
+def _check_state(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0, wp, wn,
+                 params, flags, e0, e_scale, growth):
+    """STATUS_OK, or why the state is bad: non-finite, or energy grown by more than growth e_scale."""
+    for i in range(x.shape[0]):
+        if not (np.isfinite(x[i, 0]) and np.isfinite(x[i, 1]) and np.isfinite(v[i, 0])
+                and np.isfinite(v[i, 1]) and np.isfinite(w[i])):
+            return STATUS_NONFINITE
+    e = energy(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0, wp, wn, params, flags)
+    if not np.isfinite(e):
+        return STATUS_NONFINITE
+    if e - e0 > growth * e_scale:
+        return STATUS_ENERGY
+    return STATUS_OK
+
+
+@njit(cache=True)
+def _run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0, bc, wp, wn,
+               params, flags, f, dt, n_steps, integrator, record_every, out_x, out_v, out_w,
+               check_every, e0, e_scale, growth):
+    """:func:`run` for a bond-only scene of chains (see the section comment); same contract."""
+    xf = x.reshape(-1)
+    vf = v.reshape(-1)
+    ff = f.reshape(-1)
+    F = np.zeros(2 * bi.shape[0])
+    fr = _free_ranges(free)
+    use_gravity = flags[1] != 0
+    use_damping = False
+    for k in range(bc.shape[0]):
+        if bc[k] != 0.0:
+            use_damping = True
+    gx, gy = params[6], params[7]
+    nrec = 0
+    if record_every > 0:
+        out_x[0] = x
+        out_v[0] = v
+        out_w[0] = w
+        nrec = 1
+    if integrator == 1:
+        _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping)
+    half = 0.5 * dt
+    small = m.shape[0] < 32
+    for step in range(1, n_steps + 1):
+        if small:
+            if integrator == 0:
+                _chain_forces_small(x, v, m, bi, bk, b0, bc, f, gx, gy, use_gravity, use_damping)
+                _chain_kick_drift_small(x, v, f, m, fr, dt, True)
+            else:
+                _chain_kick_drift_small(x, v, f, m, fr, half, False)
+                _chain_drift(xf, vf, fr, dt)
+                _chain_forces_small(x, v, m, bi, bk, b0, bc, f, gx, gy, use_gravity, use_damping)
+                _chain_kick_drift_small(x, v, f, m, fr, half, False)
+        elif integrator == 0:
+            _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping)
+            _chain_kick_drift(xf, vf, ff, m, fr, dt)
+        else:
+            _chain_kick(vf, ff, m, fr, half)
+            _chain_drift(xf, vf, fr, dt)
+            _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping)
+            _chain_kick(vf, ff, m, fr, half)
+        if record_every > 0 and step % record_every == 0:
+            out_x[nrec] = x
+            out_v[nrec] = v
+            out_w[nrec] = w
+            nrec += 1
+        if step % check_every == 0 or step == n_steps:
+            status = _check_state(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0,
+                                  wp, wn, params, flags, e0, e_scale, growth)
+            if status != STATUS_OK:
+                return status, step
+    if record_every == 0:
+        out_x[0] = x
+        out_v[0] = v
+        out_w[0] = w
+    return STATUS_OK, n_steps
+
+
 @njit(cache=True)
 def run(x, v, w, r, m, inertia, free, body, loc, X, V, th, W, M, I,
         bi, bj, bk, b0, bc, wp, wn, params, flags, excl_ptr, excl_idx,
@@ -283,7 +561,14 @@ def run(x, v, w, r, m, inertia, free, body, loc, X, V, th, W, M, I,
     F_{n+1} = F(x_{n+1}, v_{n+1/2}); v_{n+1} = v_{n+1/2} + dt/2 F_{n+1}/m (velocity-dependent forces
     use the half-step velocity, as LAMMPS and LIGGGHTS do). Rigid fibers are one body each: member
     forces are summed to a force and a torque about the centre of mass, and members follow the body.
+    A bond-only scene of chains takes the vectorised fast path :func:`_run_chain` (same results).
     """
+    if flags[0] == 0 and X.shape[0] == 0 and bi.shape[0] > 0:
+        runs = _chain_runs(bi, bj)
+        if runs.shape[0] > 0:
+            return _run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk,
+                              b0, bc, wp, wn, params, flags, f, dt, n_steps, integrator, record_every,
+                              out_x, out_v, out_w, check_every, e0, e_scale, growth)
     nrec = 0
     if record_every > 0:
         out_x[0] = x
