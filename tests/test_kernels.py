@@ -1,0 +1,193 @@
+"""The compiled kernels against a plain numpy stepper: speed must never change results.
+
+:func:`reference_run` is an independent, uncompiled implementation of the integrators documented in
+:func:`fiberdem.engines._kernels.run` (symplectic Euler; velocity Verlet with the half-step velocity
+in velocity-dependent forces; rigid fibers as one body each, members following it), written with
+the pure force laws of :mod:`fiberdem.physics` and whole-array numpy. It supports what the three
+benchmarks hold: bonds (with dashpots), gravity, frictionless sphere-wall contacts, rigid fibers.
+
+Tolerance: both sides are IEEE double without fast-math, but they add forces in a different order,
+so they differ by rounding (about 1e-16 per operation); over a few hundred steps of these stable
+scenes that stays below rtol 1e-12 of the scale of each quantity (for velocities the scale the
+largest force term sets, see :func:`_force_scale`).
+Scenes with at least 32 spheres go through the vectorised chain fast path of the kernels, smaller
+ones through its scalar loop, the rigid fiber through the general kernels: all three are covered.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from fiberdem import physics
+from fiberdem.benchmarks import get_benchmark
+from fiberdem.engines import native
+
+RTOL = 1e-12
+
+
+def _forces(scene, x, v, free_contacts=True):
+    """(f (n,2) N, tq (n,) N m) at state (x, v) by the pure force laws of fiberdem.physics."""
+    sp, b = scene.spheres, scene.bonds
+    n = sp.n
+    f = np.zeros((n, 2))
+    tq = np.zeros(n)
+    if scene.gravity is not None:
+        f += sp.mass[:, None] * np.asarray(scene.gravity, float)[None, :]
+    if b.n:
+        d = x[b.j] - x[b.i]
+        length = np.sqrt((d**2).sum(1))
+        e = d / length[:, None]
+        rate = ((v[b.j] - v[b.i]) * e).sum(1)
+        t = physics.bond_force(length, b.rest_length, rate, b.stiffness, b.damping)
+        np.add.at(f, b.i, t[:, None] * e)
+        np.add.at(f, b.j, -t[:, None] * e)
+    c = scene.contact
+    if c is not None and scene.walls:
+        assert c.frictionless and not (c.sphere_sphere and n > 1 and not scene.rigid_fibers), \
+            "the reference supports frictionless sphere-wall contacts only"
+        for wall in scene.walls:
+            for i in range(n):
+                overlap = sp.radius[i] - (x[i] - wall.point) @ wall.normal
+                # n points from i to the wall (-normal); the wall is at rest; w x (r n) is normal
+                # to n, so dv_c . n = v_i . normal
+                vn = v[i] @ wall.normal
+                fn = physics.normal_force(overlap, vn, c.stiffness, c.damping, c.tensile == "cutoff")
+                f[i] += fn * wall.normal
+    return f, tq
+
+
+def reference_run(scene, dt, steps, integrator, record_every):
+    """Records (x, v, w) every ``record_every`` steps, record 0 the initial state."""
+    sp = scene.spheres
+    x = sp.position.astype(float).copy()
+    v = sp.velocity.astype(float).copy()
+    w = sp.angular_velocity.astype(float).copy()
+    body = scene.body_of()
+    free = (~sp.fixed) & (body < 0)
+    fibers = scene.rigid_fibers
+    X = np.array([fb.center(sp) for fb in fibers]).reshape(-1, 2)
+    V = np.array([fb.velocity for fb in fibers], float).reshape(-1, 2)
+    W = np.array([fb.angular_velocity for fb in fibers], float)
+    th = np.zeros(len(fibers))
+    M = np.array([fb.mass(sp) for fb in fibers])
+    I = np.array([fb.inertia(sp) for fb in fibers])
+    loc = [x[fb.members] - X[b] for b, fb in enumerate(fibers)]
+
+    def loads(f, tq):
+        FB = np.array([f[fb.members].sum(0) for fb in fibers]).reshape(-1, 2)
+        TB = np.array([(tq[fb.members] + (x[fb.members, 0] - X[b, 0]) * f[fb.members, 1]
+                        - (x[fb.members, 1] - X[b, 1]) * f[fb.members, 0]).sum()
+                       for b, fb in enumerate(fibers)])
+        return FB, TB
+
+    def kick(f, tq, FB, TB, h):
+        v[free] += h * f[free] / sp.mass[free, None]
+        w[free] += h * tq[free] / sp.inertia[free]
+        V[:] += h * FB / M[:, None] if len(fibers) else 0.0
+        W[:] += h * TB / I if len(fibers) else 0.0
+
+    def drift(h):
+        x[free] += h * v[free]
+        X[:] += h * V
+        th[:] += h * W
+
+    def sync():
+        for b, fb in enumerate(fibers):
+            c, s = math.cos(th[b]), math.sin(th[b])
+            rel = np.stack([c * loc[b][:, 0] - s * loc[b][:, 1], s * loc[b][:, 0] + c * loc[b][:, 1]], 1)
+            x[fb.members] = X[b] + rel
+            v[fb.members] = V[b] + W[b] * np.stack([-rel[:, 1], rel[:, 0]], 1)
+            w[fb.members] = W[b]
+
+    out = [(x.copy(), v.copy(), w.copy())]
+    if integrator == "velocity-verlet":
+        f, tq = _forces(scene, x, v)
+        FB, TB = loads(f, tq)
+    for step in range(1, steps + 1):
+        if integrator == "symplectic-euler":
+            f, tq = _forces(scene, x, v)
+            FB, TB = loads(f, tq)
+            kick(f, tq, FB, TB, dt)
+            drift(dt)
+            sync()
+        else:
+            kick(f, tq, FB, TB, 0.5 * dt)
+            drift(dt)
+            sync()
+            f, tq = _forces(scene, x, v)
+            FB, TB = loads(f, tq)
+            kick(f, tq, FB, TB, 0.5 * dt)
+            sync()
+        if step % record_every == 0:
+            out.append((x.copy(), v.copy(), w.copy()))
+    return [np.array(a) for a in zip(*out)]
+
+
+def _scene(name, **over):
+    b = get_benchmark(name)
+    p = b.resolve(over, engine="native")
+    scene = b.build(p)
+    return scene, b.plan(scene, p)["dt"]
+
+
+def _force_scale(scene):
+    """The largest single force term (N): a bond tension or a weight. A net force is a sum of such
+    terms, so its rounding error is about 1e-16 of this, not of the (possibly much smaller) net
+    force: in the hanging chain the tension near the top is N m g while the net force is tiny."""
+    sp, b = scene.spheres, scene.bonds
+    terms = [0.0]
+    if b.n:
+        length = np.linalg.norm(sp.position[b.j] - sp.position[b.i], axis=1)
+        terms.append(float(np.abs(b.stiffness * (length - b.rest_length)).max()))
+    if scene.gravity is not None:
+        terms.append(float(sp.mass.max() * np.linalg.norm(scene.gravity)))
+    return max(terms)
+
+
+def _compare(scene, dt, steps, integrator, record_every=10):
+    r = native.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every)
+    xr, vr, wr = reference_run(scene, dt, steps, integrator, record_every)
+    # velocity scale: the larger of the velocities and the velocity the largest force term gives
+    # the lightest sphere over the run (the scale of the rounding of the forces, see _force_scale)
+    v_round = steps * dt * _force_scale(scene) / scene.spheres.mass.min()
+    for got, want, what, floor in ((r.x, xr, "x", 0.0), (r.v, vr, "v", v_round), (r.w, wr, "w", 0.0)):
+        scale = max(float(np.abs(want).max()), floor, 1e-300)
+        np.testing.assert_allclose(got, want, rtol=RTOL, atol=RTOL * scale, err_msg=what)
+    return r, xr
+
+
+INTEGRATORS = ("symplectic-euler", "velocity-verlet")
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("n", [13, 49])  # scalar loop (< 32 spheres) and vectorised fast path
+def test_string_matches_the_reference(integrator, n):
+    scene, dt = _scene("taut-string", n_particles=n, amplitude=0.05)
+    r, xr = _compare(scene, dt, 400, integrator)
+    assert np.ptp(xr[:, :, 1]) > 0  # the string moved
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_damped_string_matches_the_reference(integrator):
+    # dashpots in the bonds: the velocity-dependent path (half-step velocity in velocity Verlet)
+    scene, dt = _scene("taut-string", n_particles=40, amplitude=0.05)
+    scene.bonds.damping[:] = 0.02 * math.sqrt(scene.bonds.stiffness[0] * scene.spheres.mass[1])
+    _compare(scene, dt, 400, integrator)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("n", [13, 49])
+def test_hanging_chain_matches_the_reference(integrator, n):
+    scene, dt = _scene("hanging-chain", n_particles=n, amplitude=0.01)
+    _compare(scene, dt, 400, integrator)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("angle", [0.0, 30.0])
+@pytest.mark.parametrize("tensile", ["tail", "cutoff"])
+def test_rigid_impact_matches_the_reference(integrator, angle, tensile):
+    scene, dt = _scene("rigid-impact", angle_deg=angle, tensile=tensile)
+    r, xr = _compare(scene, dt, 300, integrator, record_every=5)
+    # the run spans the contact: the fiber came back up
+    assert r.v[-1, :, 1].mean() > 0
