@@ -155,3 +155,12 @@ $(STUDY)/reports/tradeoff.html: $(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) $(STABILI
 study-tradeoff: setup $(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) $(STABILITY_OUT)  ## issue 6 alone: speed/accuracy tables and Pareto figures, stable dt, stability map, extremes (QUICK=1)
 
 study: study-tradeoff
+
+# ---- issue 7: `make bench` (owner: the bench engineer) ---------------------------------------------
+# fiberdem/bench.py: native vs LIGGGHTS vs YADE, one thread each; prints the tables and writes
+# results/bench.csv and results/bench_memory.csv. About 5-10 min on a 2-core machine; run it when
+# the machine is quiet (the load average at start and end is printed and stored in the CSV).
+BENCH_ENV := OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+
+bench: setup  ## time per step and per case, native vs LIGGGHTS vs YADE (results/bench.csv)
+	$(BENCH_ENV) $(PY) -m fiberdem.cli bench

@@ -1,0 +1,472 @@
+"""``fiberdem bench`` (``make bench``): the native engine against LIGGGHTS and YADE, side by side
+(issue 7).
+
+Three measurements, all on one thread (``OMP_NUM_THREADS=1``, ``NUMBA_NUM_THREADS=1``):
+
+- **loop**: the stepping loop alone, in microseconds per step, for every scene of :data:`SCENES` in
+  every engine: LIGGGHTS' own "Loop time", YADE's time around ``O.run(n, True)``, the native
+  engine's ``loop_s`` with its kernels already compiled. Runs record nothing but the first and the
+  last state (``record_every=0``) in every engine. Each timing is repeated ``repeats`` times and the
+  median reported; the engines run alternately (one repetition of each engine, in a rotating order,
+  then the next), so that a drift of the machine cancels in the ratios. The native engine runs with
+  both integrators: native/LIGGGHTS compares velocity Verlet with LIGGGHTS' velocity Verlet,
+  native/YADE compares symplectic Euler with YADE's leapfrog (the same scheme).
+- **case**: the whole ``fiberdem run <benchmark>`` of the three default cases in a fresh process
+  (Python start-up, imports, scene, run, measurement), for the native engine with its on-disk
+  numba cache warm and with an empty cache (``NUMBA_CACHE_DIR`` pointing to a new folder: every
+  kernel compiled), and for LIGGGHTS and YADE.
+- **memory**: for the native engine against N (taut string, fresh process each): the bytes of the
+  arrays the run holds, the peak of the allocations made while building and running the scene
+  (tracemalloc; numpy's arrays included) and the growth of the resident memory.
+
+Targets (issue 7): native per step <= 1/3 of LIGGGHTS and <= 1/30 of YADE on every scene; <= 3 ns
+per particle-step at N >= 1000 and linear in N up to 1e5; a whole native case no longer than
+LIGGGHTS'. The figures are written to ``results/bench.csv`` and ``results/bench_memory.csv``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+#: Targets of issue 7.
+TARGET_LIGGGHTS = 1 / 3
+TARGET_YADE = 1 / 30
+TARGET_NS = 3.0
+
+#: Seconds each loop timing aims at, per engine (step counts follow from a rough cost model).
+TARGET_S = {"native": 0.25, "liggghts": 0.4, "yade": 0.6}
+#: YADE above this many spheres is not run: building 1e5 bodies in YADE's Python and stepping them
+#: at about 0.2 us per sphere-step would take minutes per repetition.
+YADE_MAX_N = 10_000
+
+
+@dataclass
+class Spec:
+    """One scene of the bench: a benchmark's default case at ``n`` spheres (``None``: the benchmark's
+    default), optionally with contact detection switched on."""
+
+    label: str
+    benchmark: str
+    n: int | None = None
+    contacts: bool = False
+    overrides: dict = field(default_factory=dict)
+
+
+SCENES = (
+    *(Spec("taut-string", "taut-string", n) for n in (13, 49, 193, 1000, 10_000, 100_000)),
+    Spec("hanging-chain", "hanging-chain", 49),
+    Spec("rigid-impact", "rigid-impact", None, overrides={"tensile": "cutoff"}),
+    Spec("string+contacts", "taut-string", 49, contacts=True),
+)
+
+#: (engine, integrator) pairs timed on every scene.
+ENGINE_RUNS = (("native", "symplectic-euler"), ("native", "velocity-verlet"),
+               ("liggghts", "velocity-verlet"), ("yade", "symplectic-euler"))
+
+#: The default cases timed as whole ``fiberdem run`` processes.
+CASES = ("rigid-impact", "taut-string", "hanging-chain")
+
+
+def build(spec: Spec):
+    """(scene, dt) of ``spec``: the benchmark's scene and step. The contacts variant adds a
+    frictionless contact law between spheres (stiffness of the bonds, no damping, no tensile
+    force) to the string: bonded neighbours are excluded and nothing else comes near, so the
+    contact search runs every step and never finds anything."""
+    from .benchmarks import get_benchmark
+    from .scene import ContactLaw
+
+    b = get_benchmark(spec.benchmark)
+    over = dict(spec.overrides)
+    if spec.n is not None:
+        over["n_particles"] = spec.n
+    p = b.resolve(over)
+    scene = b.build(p)
+    dt = b.plan(scene, p)["dt"]
+    if spec.contacts:
+        scene.contact = ContactLaw(stiffness=float(scene.bonds.stiffness.max()), tensile="cutoff",
+                                   sphere_sphere=True)
+    return scene, dt
+
+
+def _estimate_us(engine: str, n: int, contacts: bool, rigid: bool) -> float:
+    """A rough cost per step (us) to choose step counts; the bench measures the real one."""
+    if engine == "native":
+        return 0.15 + 0.006 * n + (0.05 * n if contacts else 0.0) + (0.1 if rigid else 0.0)
+    if engine == "liggghts":
+        return 0.4 + 0.02 * n + (0.03 * n if contacts else 0.0)
+    return 3.0 + 0.2 * n
+
+
+def _steps(engine: str, n: int, contacts: bool, rigid: bool, scale: float) -> int:
+    est = _estimate_us(engine, n, contacts, rigid)
+    return int(max(20, min(5_000_000, scale * TARGET_S[engine] * 1e6 / est)))
+
+
+def machine() -> dict:
+    cpu = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpu_model": cpu, "cores": os.cpu_count() or 0, "threads": 1,
+            "python": platform.python_version(), "platform": platform.platform()}
+
+
+def _engine(name):
+    """(module or None, version or the reason it is not available)."""
+    from .engines import get_engine
+
+    try:
+        eng = get_engine(name)
+    except ImportError as exc:
+        return None, f"engine not available (adapter: {exc})"
+    try:
+        if not eng.available():
+            return None, "engine not available (not installed)"
+        return eng, eng.version()
+    except Exception as exc:  # noqa: BLE001 - a broken install is reported as a row, not a crash
+        return None, f"engine not available ({exc})"
+
+
+def _median(xs):
+    return statistics.median(xs) if xs else math.nan
+
+
+# -- loop timings ---------------------------------------------------------------------------------
+def time_loops(specs=SCENES, repeats: int = 3, scale: float = 1.0, engines=None, log=print) -> list[dict]:
+    """The loop rows: one per (scene, engine, integrator); see the module docstring."""
+    names = sorted({e for e, _ in ENGINE_RUNS} if engines is None else set(engines))
+    mods = {name: _engine(name) for name in names}
+    rows = []
+    for spec in specs:
+        t0 = time.perf_counter()
+        scene, dt = build(spec)
+        n = scene.n_spheres
+        rigid = bool(scene.rigid_fibers)
+        runs = []
+        for eng_name, integ in ENGINE_RUNS:
+            if eng_name not in mods:
+                continue
+            mod, version = mods[eng_name]
+            row = {"timing": "loop", "scene": spec.label, "n_particles": n, "engine": eng_name,
+                   "integrator": integ, "engine_version": version if mod else "", "dt": dt,
+                   "steps": 0, "repeats": 0, "note": ""}
+            if mod is None:
+                row["note"] = version
+            elif eng_name == "yade" and n > YADE_MAX_N:
+                row["note"] = (f"skipped: N > {YADE_MAX_N} in YADE (about 0.2 us per sphere-step and "
+                               "minutes of set-up per repetition)")
+            else:
+                row["steps"] = _steps(eng_name, n, spec.contacts, rigid, scale)
+                runs.append((row, mod))
+            rows.append(row)
+        # native: compile (and check) once before timing
+        for row, mod in runs:
+            if row["engine"] == "native":
+                mod.run(scene, dt=dt, steps=10, integrator=row["integrator"], record_every=0)
+        loops = {id(r): [] for r, _ in runs}
+        walls = {id(r): [] for r, _ in runs}
+        with tempfile.TemporaryDirectory(prefix="fiberdem-bench-") as tmp:
+            for rep in range(repeats):
+                k = rep % max(len(runs), 1)
+                for j, (row, mod) in enumerate(runs[k:] + runs[:k]):  # rotating order
+                    if row["note"]:
+                        continue
+                    try:
+                        res = mod.run(scene, dt=dt, steps=row["steps"], integrator=row["integrator"],
+                                      record_every=0, run_dir=os.path.join(tmp, f"{row['engine']}-{rep}-{j}"),
+                                      check_stability=False)
+                    except Exception as exc:  # noqa: BLE001 - an engine failing is a row, not a crash
+                        row["note"] = f"failed: {type(exc).__name__}: {str(exc).splitlines()[0][:160]}"
+                        continue
+                    loops[id(row)].append(res.loop_s / row["steps"])
+                    walls[id(row)].append(res.wall_s)
+        for row, _ in runs:
+            ls = loops[id(row)]
+            row["repeats"] = len(ls)
+            row["us_per_step"] = 1e6 * _median(ls)
+            row["us_per_step_min"] = 1e6 * min(ls) if ls else math.nan
+            row["us_per_step_max"] = 1e6 * max(ls) if ls else math.nan
+            row["ns_per_particle_step"] = 1e3 * row["us_per_step"] / n
+            row["loop_s"] = _median(ls) * row["steps"] if ls else math.nan
+            row["run_s"] = _median(walls[id(row)])
+        _ratios([r for r in rows if r["scene"] == spec.label and r["n_particles"] == n])
+        log(f"  {spec.label} N={n}: {time.perf_counter() - t0:.1f} s")
+    return rows
+
+
+def _ratios(rows) -> None:
+    """native/LIGGGHTS (velocity Verlet) and native/YADE (symplectic Euler) on the external rows."""
+    def us(engine, integ):
+        for r in rows:
+            if r["engine"] == engine and r["integrator"] == integ and r.get("repeats"):
+                return r["us_per_step"]
+        return math.nan
+
+    for r in rows:
+        r.setdefault("ratio_native_liggghts", math.nan)
+        r.setdefault("ratio_native_yade", math.nan)
+        if r["engine"] == "liggghts":
+            r["ratio_native_liggghts"] = us("native", "velocity-verlet") / us("liggghts", "velocity-verlet")
+        if r["engine"] == "yade":
+            r["ratio_native_yade"] = us("native", "symplectic-euler") / us("yade", "symplectic-euler")
+
+
+# -- whole cases ----------------------------------------------------------------------------------
+def _run_case_process(benchmark: str, engine: str, env: dict, run_dir: str) -> dict:
+    cmd = [sys.executable, "-m", "fiberdem.cli", "run", benchmark, "--engine", engine, "--json",
+           "--run-dir", run_dir]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError((proc.stderr.strip().splitlines() or ["no output"])[-1])
+    case = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {"process_s": wall, "run_s": case["wall_s"], "loop_s": case["loop_s"], "steps": case["steps"],
+            "engine_version": case["engine_version"], "integrator": case["integrator"]}
+
+
+def time_cases(cases=CASES, repeats: int = 3, engines=None, log=print) -> list[dict]:
+    """The case rows: whole ``fiberdem run`` processes, engines interleaved."""
+    variants = [("native", "warm cache"), ("native", "empty cache"), ("liggghts", ""), ("yade", "")]
+    if engines is not None:
+        variants = [v for v in variants if v[0] in engines]
+    mods = {name: _engine(name) for name in {v[0] for v in variants}}
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="fiberdem-bench-cases-") as tmp:
+        base = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+        base.pop("NUMBA_CACHE_DIR", None)
+        # make sure the on-disk cache is warm for the "warm cache" variant
+        for bench in cases:
+            try:
+                _run_case_process(bench, "native", base, os.path.join(tmp, "warmup"))
+            except RuntimeError:
+                pass
+        for bench in cases:
+            t0 = time.perf_counter()
+            group = []
+            for eng_name, variant in variants:
+                mod, version = mods[eng_name]
+                row = {"timing": "case", "scene": bench, "engine": eng_name, "variant": variant,
+                       "engine_version": version if mod else "", "note": "" if mod else version,
+                       "repeats": 0}
+                group.append(row)
+            samples = {id(r): [] for r in group}
+            for rep in range(repeats):
+                k = rep % len(group)
+                for j, row in enumerate(group[k:] + group[:k]):
+                    if row["note"]:
+                        continue
+                    env = dict(base)
+                    if row["variant"] == "empty cache":
+                        env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(dir=tmp, prefix="numba-")
+                    try:
+                        samples[id(row)].append(_run_case_process(
+                            bench, row["engine"], env, os.path.join(tmp, f"{bench}-{row['engine']}-{rep}-{j}")))
+                    except RuntimeError as exc:
+                        row["note"] = f"failed: {str(exc)[:160]}"
+            for row in group:
+                s = samples[id(row)]
+                row["repeats"] = len(s)
+                if s:
+                    row["whole_s"] = _median([x["process_s"] for x in s])
+                    row["run_s"] = _median([x["run_s"] for x in s])
+                    row["loop_s"] = _median([x["loop_s"] for x in s])
+                    row["steps"] = s[0]["steps"]
+                    row["integrator"] = s[0]["integrator"]
+                    row["us_per_step"] = 1e6 * row["loop_s"] / max(row["steps"], 1)
+            lig = [r for r in group if r["engine"] == "liggghts" and r["repeats"]]
+            for row in group:
+                row["ratio_native_liggghts"] = (row.get("whole_s", math.nan) / lig[0]["whole_s"]
+                                                if lig and row["engine"] == "native" else math.nan)
+            rows.extend(group)
+            log(f"  case {bench}: {time.perf_counter() - t0:.1f} s")
+    return rows
+
+
+# -- memory ---------------------------------------------------------------------------------------
+def _rss_bytes() -> int:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    return -1
+
+
+def _memory_probe(n: int) -> None:
+    """Print (JSON) for the string at n: the bytes of the arrays the native run holds, the peak of
+    numpy/Python allocations while the scene is built and run (tracemalloc), and the growth of the
+    resident memory over that (the kernels are compiled, on a 13-sphere string, before)."""
+    import tracemalloc
+
+    import numpy as np
+
+    from .engines import native
+
+    small, dt = build(Spec("taut-string", "taut-string", 13))
+    native.run(small, dt=dt, steps=10, record_every=0)
+    rss0 = _rss_bytes()
+    tracemalloc.start()
+    scene, dt = build(Spec("taut-string", "taut-string", n))
+    state = native._State(scene)
+    arrays = sum(a.nbytes for a in vars(state).values() if isinstance(a, np.ndarray))
+    arrays += 2 * 5 * n * 8 + 2 * 8 * scene.bonds.n  # out_x, out_v, out_w (2 records) and F buffer
+    native.run(scene, dt=dt, steps=10, record_every=0, check_stability=False)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    print(json.dumps({"n_particles": n, "array_bytes": int(arrays), "alloc_peak_bytes": int(peak),
+                      "rss_growth_bytes": int(_rss_bytes() - rss0)}))
+
+
+def measure_memory(sizes=(13, 1000, 10_000, 100_000)) -> list[dict]:
+    rows = []
+    env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+    for n in sizes:
+        proc = subprocess.run([sys.executable, "-c", f"from fiberdem.bench import _memory_probe; _memory_probe({n})"],
+                              env=env, capture_output=True, text=True)
+        if proc.returncode != 0:
+            rows.append({"n_particles": n, "note": (proc.stderr.strip().splitlines() or ["failed"])[-1]})
+            continue
+        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    for r in rows:
+        r["array_bytes_per_particle"] = r.get("array_bytes", math.nan) / r["n_particles"]
+        r["alloc_peak_bytes_per_particle"] = r.get("alloc_peak_bytes", math.nan) / r["n_particles"]
+    return rows
+
+
+# -- report ---------------------------------------------------------------------------------------
+def _f(x, fmt):
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+def loop_table(rows) -> str:
+    head = (f"{'scene':<16} {'N':>7} {'engine':<9} {'integrator':<17} {'steps':>8} {'us/step':>10} "
+            f"{'ns/p-step':>9} {'run s':>7} {'nat/LIG':>8} {'nat/YADE':>8}  note")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        note = r["note"]
+        if r["engine"] == "liggghts" and math.isfinite(r.get("ratio_native_liggghts", math.nan)):
+            note = ("target met" if r["ratio_native_liggghts"] <= TARGET_LIGGGHTS else "target MISSED") + \
+                   (f"; {note}" if note else "")
+        if r["engine"] == "yade" and math.isfinite(r.get("ratio_native_yade", math.nan)):
+            note = ("target met" if r["ratio_native_yade"] <= TARGET_YADE else "target MISSED") + \
+                   (f"; {note}" if note else "")
+        lines.append(
+            f"{r['scene']:<16} {r['n_particles']:>7} {r['engine']:<9} {r['integrator']:<17} "
+            f"{r['steps'] or '-':>8} {_f(r.get('us_per_step'), '.4g'):>10} "
+            f"{_f(r.get('ns_per_particle_step'), '.3g'):>9} {_f(r.get('run_s'), '.3g'):>7} "
+            f"{_f(r.get('ratio_native_liggghts'), '.3f'):>8} {_f(r.get('ratio_native_yade'), '.4f'):>8}  {note}")
+    return "\n".join(lines)
+
+
+def case_table(rows) -> str:
+    head = (f"{'case':<14} {'engine':<9} {'variant':<12} {'whole s':>8} {'run s':>7} {'loop s':>8} "
+            f"{'nat/LIG':>8}  note")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['scene']:<14} {r['engine']:<9} {r['variant']:<12} {_f(r.get('whole_s'), '.3f'):>8} "
+                     f"{_f(r.get('run_s'), '.3f'):>7} {_f(r.get('loop_s'), '.4f'):>8} "
+                     f"{_f(r.get('ratio_native_liggghts'), '.2f'):>8}  {r['note']}")
+    return "\n".join(lines)
+
+
+def memory_table(rows) -> str:
+    head = (f"{'N':>7} {'run arrays B':>13} {'B/sphere':>9} {'alloc peak B':>13} {'B/sphere':>9} "
+            f"{'RSS growth MB':>13}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['n_particles']:>7} {r.get('array_bytes', '-'):>13} "
+                     f"{_f(r.get('array_bytes_per_particle'), '.0f'):>9} {r.get('alloc_peak_bytes', '-'):>13} "
+                     f"{_f(r.get('alloc_peak_bytes_per_particle'), '.0f'):>9} "
+                     f"{_f(r.get('rss_growth_bytes', math.nan) / 2**20, '.1f'):>13}")
+    return "\n".join(lines)
+
+
+def linearity(rows) -> str:
+    """Native ns per particle-step from N = 1000 to the largest N (ratio to N = 1000)."""
+    out = []
+    for integ in ("symplectic-euler", "velocity-verlet"):
+        pts = {r["n_particles"]: r["ns_per_particle_step"] for r in rows
+               if r["scene"] == "taut-string" and r["engine"] == "native" and r["integrator"] == integ
+               and r.get("repeats")}
+        if 1000 in pts:
+            big = sorted(k for k in pts if k >= 1000)
+            out.append(f"native {integ}: ns per particle-step " + ", ".join(
+                f"N={k}: {pts[k]:.2f}" for k in big) + f" (N={big[-1]} / N=1000: {pts[big[-1]] / pts[1000]:.2f})")
+    return "\n".join(out)
+
+
+def write_csv(rows, path) -> None:
+    import pandas as pd
+
+    pd.DataFrame(rows).to_csv(path, index=False)
+
+
+def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = False,
+         skip_memory: bool = False, out=None) -> int:
+    from . import __version__, paths
+    from .provenance import git_commit
+
+    t0 = time.perf_counter()
+    info = machine()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    print(f"fiberdem bench: {info['cpu_model']}, {info['cores']} cores, one thread per engine; "
+          f"load average at start {load:.2f}; fiberdem {__version__} {git_commit()}", flush=True)
+    log = lambda msg: print(msg, flush=True)  # noqa: E731
+    rows = time_loops(repeats=repeats, scale=scale, engines=engines, log=log)
+    if not skip_cases:
+        rows += time_cases(repeats=repeats, engines=engines, log=log)
+    mem = [] if skip_memory else measure_memory()
+    stamp = {"fiberdem_version": __version__, "fiberdem_commit": git_commit(), **info,
+             "load_average_start": load, "load_average_end": os.getloadavg()[0]}
+    for r in rows + mem:
+        r.update(stamp)
+    res = paths.results() if out is None else out
+    os.makedirs(res, exist_ok=True)
+    write_csv(rows, os.path.join(res, "bench.csv"))
+    if mem:
+        write_csv(mem, os.path.join(res, "bench_memory.csv"))
+    print()
+    print("Stepping loop (median of the repetitions; ratios: native with the same integrator):")
+    print(loop_table([r for r in rows if r["timing"] == "loop"]))
+    print(linearity([r for r in rows if r["timing"] == "loop"]))
+    if not skip_cases:
+        print()
+        print("Whole case, `fiberdem run <case> --engine E` in a fresh process (median):")
+        print(case_table([r for r in rows if r["timing"] == "case"]))
+    if mem:
+        print()
+        print("Native memory against N (taut string):")
+        print(memory_table(mem))
+    print(f"\nwrote {os.path.join(res, 'bench.csv')}; {time.perf_counter() - t0:.0f} s; "
+          f"load average at end {stamp['load_average_end']:.2f}")
+    return 0
+
+
+def add_cli(subparsers) -> None:
+    p = subparsers.add_parser("bench", help="native vs LIGGGHTS vs YADE: time per step and per case")
+    p.add_argument("--repeats", type=int, default=3, help="repetitions of each timing (median)")
+    p.add_argument("--scale", type=float, default=1.0, help="multiply every step count")
+    p.add_argument("--engine", action="append", choices=("native", "liggghts", "yade"),
+                   help="only these engines (repeatable; default all)")
+    p.add_argument("--no-cases", action="store_true", help="skip the whole-case timings")
+    p.add_argument("--no-memory", action="store_true", help="skip the memory probe")
+    p.add_argument("--out", default=None, help="folder for bench.csv (default results/)")
+    p.set_defaults(func=lambda a: main(repeats=a.repeats, scale=a.scale, engines=a.engine,
+                                       skip_cases=a.no_cases, skip_memory=a.no_memory, out=a.out))
