@@ -239,7 +239,8 @@ def _run_case_process(benchmark: str, engine: str, env: dict, run_dir: str) -> d
         raise RuntimeError((proc.stderr.strip().splitlines() or ["no output"])[-1])
     case = json.loads(proc.stdout.strip().splitlines()[-1])
     return {"process_s": wall, "run_s": case["wall_s"], "loop_s": case["loop_s"], "steps": case["steps"],
-            "engine_version": case["engine_version"], "integrator": case["integrator"]}
+            "engine_version": case["engine_version"], "integrator": case["integrator"],
+            "n_particles": case["params"].get("n_particles")}
 
 
 def time_cases(cases=CASES, repeats: int = 3, engines=None, log=print) -> list[dict]:
@@ -289,6 +290,7 @@ def time_cases(cases=CASES, repeats: int = 3, engines=None, log=print) -> list[d
                     row["run_s"] = _median([x["run_s"] for x in s])
                     row["loop_s"] = _median([x["loop_s"] for x in s])
                     row["steps"] = s[0]["steps"]
+                    row["n_particles"] = s[0]["n_particles"]
                     row["integrator"] = s[0]["integrator"]
                     row["us_per_step"] = 1e6 * row["loop_s"] / max(row["steps"], 1)
             lig = [r for r in group if r["engine"] == "liggghts" and r["repeats"]]
@@ -415,7 +417,11 @@ def linearity(rows) -> str:
 def write_csv(rows, path) -> None:
     import pandas as pd
 
-    pd.DataFrame(rows).to_csv(path, index=False)
+    df = pd.DataFrame(rows)
+    for col in ("n_particles", "steps", "repeats"):
+        if col in df:
+            df[col] = df[col].astype("Int64")
+    df.to_csv(path, index=False)
 
 
 def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = False,
