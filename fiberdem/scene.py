@@ -83,7 +83,7 @@ class Spheres:
         return len(self.radius)
 
     @classmethod
-    def empty(cls) -> "Spheres":
+    def empty(cls) -> Spheres:
         z = np.zeros(0)
         return cls(np.zeros((0, 2)), np.zeros((0, 2)), z, z, z, z, np.zeros(0, bool))
 
@@ -131,7 +131,7 @@ class Bonds:
         return len(self.i)
 
     @classmethod
-    def empty(cls) -> "Bonds":
+    def empty(cls) -> Bonds:
         z = np.zeros(0)
         return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), z, z, z)
 
@@ -410,7 +410,7 @@ class Scene:
         return float(dt_fraction * t_min)
 
     # -- validation ---------------------------------------------------------------------------
-    def validate(self) -> "Scene":
+    def validate(self) -> Scene:
         """Check every field; raise :class:`~fiberdem.errors.SceneError` naming the first bad one."""
         sp = self.spheres
         n = sp.n

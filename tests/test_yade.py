@@ -27,8 +27,7 @@ import numpy as np
 import pytest
 
 from fiberdem.benchmarks import get_benchmark, run_case
-from fiberdem.engines import get_engine
-from fiberdem.engines import yade
+from fiberdem.engines import get_engine, yade
 from fiberdem.errors import EngineError, EngineNotFoundError, ParameterError
 from fiberdem.scene import ContactLaw, Scene
 

@@ -67,8 +67,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import (EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError,
-                      SceneError)
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError, SceneError
 from ..scene import MEMBER_INERTIA, Scene, check_dt
 from .base import RunResult, check_integrator
 
@@ -248,9 +247,9 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
     g = scene.gravity
     use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
     deck: list[tuple[str, str]] = [
-        ("#", "fiberdem scene: %d spheres, %d bonds, %d rigid fibers, %d walls, gravity %s, contacts %s"
-         % (n, scene.bonds.n, len(scene.rigid_fibers), len(scene.walls), "on" if use_gravity else "off",
-            "on" if contacts else "off")),
+        ("#", f"fiberdem scene: {n} spheres, {scene.bonds.n} bonds, {len(scene.rigid_fibers)} rigid fibers, "
+              f"{len(scene.walls)} walls, gravity {'on' if use_gravity else 'off'}, "
+              f"contacts {'on' if contacts else 'off'}"),
         ("units", "si"),
         ("atom_style", "hybrid granular molecular"),
         ("atom_modify", "map array sort 0 0"),

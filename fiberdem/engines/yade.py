@@ -110,7 +110,7 @@ def _not_found() -> EngineNotFoundError:
         f"YADE not found: {PYTHON} cannot import yade from {YADE_PY}; install it with `{INSTALL}`")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _probe_version(python: str, yade_py: str) -> str:
     code = f"import sys; sys.path.insert(0, {yade_py!r}); import yade.config as c; print(c.version)"
     out = subprocess.run([python, "-c", code], capture_output=True, text=True, timeout=120,

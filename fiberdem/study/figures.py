@@ -256,8 +256,8 @@ def cross_engine_agreement(t: Tables):
         if a.empty:
             _empty_note(ax, "external-engine results")
             continue
-        for k, ((variant, native_variant, quantity), g) in enumerate(a.groupby(["variant", "native_variant",
-                                                                               "quantity"], sort=True)):
+        for (variant, native_variant, quantity), g in a.groupby(["variant", "native_variant", "quantity"],
+                                                                sort=True):
             engine = g["engine"].iloc[0]
             st = style(variant, engine)
             if quantity == "angular_velocity_after":
