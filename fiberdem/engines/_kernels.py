@@ -26,11 +26,29 @@ _tangential_force = njit(cache=True)(physics.tangential_force)
 _bond_force = njit(cache=True)(physics.bond_force)
 
 SYMPLECTIC_EULER = 0
+
+#: Default skin of the Verlet neighbour list, as a fraction of the smallest radius (native.py may
+#: pass another; 0 rebuilds the list at every step that anything moved: plain sort and sweep).
+NEIGHBOR_SKIN = 0.5
 VELOCITY_VERLET = 1
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
 STATUS_ENERGY = 2
+
+
+@njit(cache=True, error_model="numpy")
+def _bond_q(dx, dy, dvx, dvy, rest, k, c):
+    """Tension over length, q = T / l, of a bond whose end j is at (dx, dy) from end i and moves at
+    (dvx, dvy) relative to it; the force on i is q (dx, dy), on j its opposite. T is
+    :func:`fiberdem.physics.bond_force` with the length rate dl/dt = dv . d / l. One division (1/l)
+    per bond: T e = (T / l) d. Every path of the engine computes its bonds with this function, so
+    they agree bitwise. error_model="numpy": a zero length gives a non-finite state (reported as
+    such) instead of raising ZeroDivisionError."""
+    length = np.sqrt(dx * dx + dy * dy)
+    il = 1.0 / length
+    rate = (dvx * dx + dvy * dy) * il
+    return _bond_force(length, rest, rate, k, c) * il
 
 
 @njit(cache=True)
@@ -70,8 +88,10 @@ def _contact_pair(i, ni_x, ni_y, overlap, vjx, vjy, wj, rj, x, v, w, r, f, tq, p
 
 @njit(cache=True)
 def compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params, flags,
-                   excl_ptr, excl_idx, whist, shist_j, shist_xi, dt, f, tq, counters):
-    """Fill f (n,2) N and tq (n,) N m with the forces on every sphere at state (x, v, w)."""
+                   pairs, n_pairs, whist, shist_j, shist_xi, dt, f, tq, counters):
+    """Fill f (n,2) N and tq (n,) N m with the forces on every sphere at state (x, v, w).
+    Sphere-sphere contacts are looked for among the first n_pairs rows (i, j) of ``pairs``, the
+    Verlet neighbour list of :func:`build_pairs` (it holds every pair that can touch)."""
     n = x.shape[0]
     for i in range(n):
         f[i, 0] = 0.0
@@ -92,15 +112,11 @@ def compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params
         j = bj[k]
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
-        length = np.sqrt(dx * dx + dy * dy)
-        ex = dx / length
-        ey = dy / length
-        rate = (v[j, 0] - v[i, 0]) * ex + (v[j, 1] - v[i, 1]) * ey
-        t = _bond_force(length, b0[k], rate, bk[k], bc[k])
-        f[i, 0] += t * ex
-        f[i, 1] += t * ey
-        f[j, 0] -= t * ex
-        f[j, 1] -= t * ey
+        q = _bond_q(dx, dy, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], b0[k], bk[k], bc[k])
+        f[i, 0] += q * dx
+        f[i, 1] += q * dy
+        f[j, 0] -= q * dx
+        f[j, 1] -= q * dy
     if not use_contacts:
         return
     counters[0] += 1
@@ -116,69 +132,106 @@ def compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params
                 whist[i, k] = h
             else:
                 whist[i, k] = 0.0
-    # sphere-sphere contacts: sort and sweep along x
-    if params[5] != 0.0 and n > 1:
-        order = np.argsort(x[:, 0] - r)
-        rmax = r.max()
-        for a in range(n):
-            i = order[a]
-            for b in range(a + 1, n):
-                j = order[b]
-                if x[j, 0] - r[j] > x[i, 0] + r[i]:
-                    break
-                if body[i] >= 0 and body[i] == body[j]:
-                    continue
-                dx = x[j, 0] - x[i, 0]
-                dy = x[j, 1] - x[i, 1]
-                if abs(dy) > r[i] + r[j]:
-                    continue
-                d2 = dx * dx + dy * dy
-                rs = r[i] + r[j]
-                excluded = False
-                for e in range(excl_ptr[i], excl_ptr[i + 1]):
-                    if excl_idx[e] == j:
-                        excluded = True
-                if excluded:
-                    continue
-                # tangential history slot of the pair, kept on the lower index
-                lo = min(i, j)
-                hi = max(i, j)
-                slot = -1
-                if use_tangential:
+    # sphere-sphere contacts: the candidates of the neighbour list
+    if params[5] != 0.0:
+        for p in range(n_pairs):
+            i = pairs[p, 0]
+            j = pairs[p, 1]
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            d2 = dx * dx + dy * dy
+            rs = r[i] + r[j]
+            # tangential history slot of the pair, kept on the lower index
+            lo = min(i, j)
+            hi = max(i, j)
+            slot = -1
+            if use_tangential:
+                for s in range(n_slots):
+                    if shist_j[lo, s] == hi:
+                        slot = s
+            if d2 >= rs * rs:
+                if slot >= 0:
+                    shist_j[lo, slot] = -1
+                    shist_xi[lo, slot] = 0.0
+                continue
+            counters[1] += 1
+            dist = np.sqrt(d2)
+            nx = dx / dist
+            ny = dy / dist
+            hist = 0.0
+            if use_tangential:
+                if slot < 0:
                     for s in range(n_slots):
-                        if shist_j[lo, s] == hi:
+                        if shist_j[lo, s] < 0:
                             slot = s
-                if d2 >= rs * rs:
-                    if slot >= 0:
-                        shist_j[lo, slot] = -1
-                        shist_xi[lo, slot] = 0.0
-                    continue
-                counters[1] += 1
-                dist = np.sqrt(d2)
-                nx = dx / dist
-                ny = dy / dist
-                hist = 0.0
-                if use_tangential:
-                    if slot < 0:
-                        for s in range(n_slots):
-                            if shist_j[lo, s] < 0:
-                                slot = s
-                                shist_j[lo, s] = hi
-                                shist_xi[lo, s] = 0.0
-                                break
-                    if slot >= 0:
-                        hist = shist_xi[lo, slot] if lo == i else -shist_xi[lo, slot]
-                fx, fy, ti, h = _contact_pair(i, nx, ny, rs - dist, v[j, 0], v[j, 1], w[j], r[j],
-                                              x, v, w, r, f, tq, params, use_tangential, hist, dt, 1)
-                if use_tangential and slot >= 0:
-                    shist_xi[lo, slot] = h if lo == i else -h
-                # reaction on j: equal and opposite force; the tangential force acts at j's contact
-                # point (-r_j n), so its torque on j is (-r_j n) x (-F_t) = r_j ft (same sign as on i)
-                f[j, 0] -= fx
-                f[j, 1] -= fy
-                if r[i] > 0.0:
-                    tq[j] += ti * r[j] / r[i]
-        _ = rmax
+                            shist_j[lo, s] = hi
+                            shist_xi[lo, s] = 0.0
+                            break
+                if slot >= 0:
+                    hist = shist_xi[lo, slot] if lo == i else -shist_xi[lo, slot]
+            fx, fy, ti, h = _contact_pair(i, nx, ny, rs - dist, v[j, 0], v[j, 1], w[j], r[j],
+                                          x, v, w, r, f, tq, params, use_tangential, hist, dt, 1)
+            if use_tangential and slot >= 0:
+                shist_xi[lo, slot] = h if lo == i else -h
+            # reaction on j: equal and opposite force; the tangential force acts at j's contact
+            # point (-r_j n), so its torque on j is (-r_j n) x (-F_t) = r_j ft (same sign as on i)
+            f[j, 0] -= fx
+            f[j, 1] -= fy
+            if r[i] > 0.0:
+                tq[j] += ti * r[j] / r[i]
+
+
+@njit(cache=True)
+def build_pairs(x, r, body, excl_ptr, excl_idx, skin):
+    """Verlet neighbour list: the pairs (i, j) of spheres closer than r_i + r_j + skin (centre
+    distance), found by sort and sweep along x, without bonded partners (CSR excl_ptr, excl_idx)
+    and pairs of one rigid fiber, which never touch. Rows in sweep order (i before j in the sort by
+    x - r). While no sphere has moved more than skin / 2 since the build, every touching pair is in
+    the list. Returns an (n_pairs, 2) int array."""
+    n = x.shape[0]
+    order = np.argsort(x[:, 0] - r)
+    cap = 4 * n + 16
+    out = np.empty((cap, 2), np.int64)
+    count = 0
+    for a in range(n):
+        i = order[a]
+        for b in range(a + 1, n):
+            j = order[b]
+            if x[j, 0] - r[j] > x[i, 0] + r[i] + skin:
+                break
+            if body[i] >= 0 and body[i] == body[j]:
+                continue
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            rs = r[i] + r[j] + skin
+            if abs(dy) > rs or dx * dx + dy * dy >= rs * rs:
+                continue
+            excluded = False
+            for e in range(excl_ptr[i], excl_ptr[i + 1]):
+                if excl_idx[e] == j:
+                    excluded = True
+            if excluded:
+                continue
+            if count == cap:
+                grown = np.empty((2 * cap, 2), np.int64)
+                grown[:cap] = out
+                out = grown
+                cap *= 2
+            out[count, 0] = i
+            out[count, 1] = j
+            count += 1
+    return out[:count]
+
+
+@njit(cache=True)
+def _moved_beyond(x, x_ref, limit2):
+    """Whether some sphere has moved more than sqrt(limit2) since x_ref."""
+    for i in range(x.shape[0]):
+        dx = x[i, 0] - x_ref[i, 0]
+        dy = x[i, 1] - x_ref[i, 1]
+        if dx * dx + dy * dy > limit2:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -241,16 +294,18 @@ def _body_loads(x, f, tq, body, X, FB, TB):
 
 
 @njit(cache=True)
-def _kick(v, w, f, tq, m, inertia, free, V, W, FB, TB, M, I, h):
+def _kick(v, w, f, tq, free, V, W, FB, TB, hk, hi, HKB, HIB):
+    """v += hk f, w += hi tq for the free spheres, V += HKB FB, W += HIB TB for the rigid fibers;
+    hk = h / m, hi = h / inertia, HKB = h / M, HIB = h / I (precomputed, see _kick_coefficients)."""
     for i in range(v.shape[0]):
         if free[i]:
-            v[i, 0] += h * f[i, 0] / m[i]
-            v[i, 1] += h * f[i, 1] / m[i]
-            w[i] += h * tq[i] / inertia[i]
+            v[i, 0] += hk[i] * f[i, 0]
+            v[i, 1] += hk[i] * f[i, 1]
+            w[i] += hi[i] * tq[i]
     for b in range(V.shape[0]):
-        V[b, 0] += h * FB[b, 0] / M[b]
-        V[b, 1] += h * FB[b, 1] / M[b]
-        W[b] += h * TB[b] / I[b]
+        V[b, 0] += HKB[b] * FB[b, 0]
+        V[b, 1] += HKB[b] * FB[b, 1]
+        W[b] += HIB[b] * TB[b]
 
 
 @njit(cache=True)
@@ -266,15 +321,17 @@ def _drift(x, v, free, X, V, th, W, h):
 
 
 # -- fast path: bond-only scenes of chains --------------------------------------------------------
-# A scene without contacts and without rigid fibers whose bonds all join sphere i to sphere i+1
-# (every flexible fiber: the string, the hanging chain) is stepped by the kernels below. They do the
-# same floating-point operations in the same order as the general kernels (the results are
-# bitwise equal; tests/test_kernels.py checks them against a plain numpy stepper), but on flat
-# views of the (n, 2) arrays, in loops without branches or scattered writes that LLVM vectorises:
-# bond forces are computed into a (nb, 2) buffer first and then added to the spheres run by run,
-# and only the ranges of free spheres are kicked and drifted. Torques are zero in such a scene, so
-# the angular velocities stay as they are (w + dt * 0 / I = w). error_model="numpy": a zero bond
-# length gives a non-finite state (reported as such) instead of raising ZeroDivisionError.
+# A scene without contacts and without rigid fibers whose bonds all join sphere i to sphere i+1,
+# each pair at most once, in increasing order (every flexible fiber: the string, the hanging chain)
+# is stepped by run_chain. Per step two loops over flat structure-of-arrays copies of the state
+# (x, y, vx, vy: contiguous, so LLVM vectorises them): the bond loop fills F[s+1] = q d of the bond
+# from sphere s to s+1 (F[0] = F[n] = 0, and 0 where there is no bond), and the sphere loop forms
+# f_s = (m_s g - F[s]) + F[s+1], exactly the sum general path forms in its bond order, and kicks
+# and drifts with per-sphere coefficients (dt / m_s and dt for a free sphere, 0 for a fixed one:
+# v + 0 f = v, x + 0 v = x). Torques are zero, so the angular velocities stay as they are (the
+# general path adds dt * 0 / I). The (n, 2) arrays are written back at every record and check.
+# Same floating-point operations as the general path: the results are bitwise equal
+# (tests/test_native.py checks it; tests/test_kernels.py checks both against a numpy stepper).
 
 
 @njit(cache=True)
@@ -301,169 +358,66 @@ def _chain_runs(bi, bj):
     return runs
 
 
-@njit(cache=True)
-def _free_ranges(free):
-    """(n_ranges, 2) int [start, stop) of the runs of free spheres."""
-    n = free.shape[0]
-    count = 0
-    for i in range(n):
-        if free[i] and (i == 0 or not free[i - 1]):
-            count += 1
-    out = np.zeros((count, 2), np.int64)
-    c = -1
-    for i in range(n):
-        if free[i] and (i == 0 or not free[i - 1]):
-            c += 1
-            out[c, 0] = i
-        if free[i]:
-            out[c, 1] = i + 1
-    return out
+@njit(cache=True, error_model="numpy")
+def _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1):
+    """F0[s+1], F1[s+1] = q (dx, dy) of every bond (s, s+1) (see :func:`_bond_q`), run by run."""
+    for a in range(runs.shape[0]):
+        s0 = runs[a, 0]
+        k0 = runs[a, 1]
+        for k in range(k0, k0 + runs[a, 2]):
+            s = s0 + k - k0
+            dx = X0[s + 1] - X0[s]
+            dy = X1[s + 1] - X1[s]
+            q = _bond_q(dx, dy, V0[s + 1] - V0[s], V1[s + 1] - V1[s], b0[k], bk[k], bc[k])
+            F0[s + 1] = q * dx
+            F1[s + 1] = q * dy
 
 
 @njit(cache=True, error_model="numpy")
-def _tensions(x, bk, b0, F):
-    """F[2k], F[2k+1] = T e of bond k joining sphere k to k+1; x, F flat; no dashpots."""
-    for k in range(bk.shape[0]):
-        dx = x[2 * k + 2] - x[2 * k]
-        dy = x[2 * k + 3] - x[2 * k + 1]
-        length = np.sqrt(dx * dx + dy * dy)
-        ex = dx / length
-        ey = dy / length
-        t = bk[k] * (length - b0[k])  # + 0 * rate: the same number
-        F[2 * k] = t * ex
-        F[2 * k + 1] = t * ey
-
-
-@njit(cache=True, error_model="numpy")
-def _tensions_damped(x, v, bk, b0, bc, F):
-    """As :func:`_tensions`, with the dashpots c dl/dt."""
-    for k in range(bk.shape[0]):
-        dx = x[2 * k + 2] - x[2 * k]
-        dy = x[2 * k + 3] - x[2 * k + 1]
-        length = np.sqrt(dx * dx + dy * dy)
-        ex = dx / length
-        ey = dy / length
-        rate = (v[2 * k + 2] - v[2 * k]) * ex + (v[2 * k + 3] - v[2 * k + 1]) * ey
-        t = bk[k] * (length - b0[k]) + bc[k] * rate
-        F[2 * k] = t * ex
-        F[2 * k + 1] = t * ey
-
-
-@njit(cache=True, error_model="numpy")
-def _add_tensions(ff, F):
-    """ff[sphere k] += F[bond k] after ff[sphere k+1] -= F[bond k] (the order of compute_forces)."""
-    nk = F.shape[0] // 2
-    for k in range(nk):
-        ff[2 * k + 2] -= F[2 * k]
-        ff[2 * k + 3] -= F[2 * k + 1]
-    for k in range(nk):
-        ff[2 * k] += F[2 * k]
-        ff[2 * k + 1] += F[2 * k + 1]
-
-
-@njit(cache=True, error_model="numpy")
-def _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping):
-    """Bond (and gravity) forces into ff, the flat (2n,) view of f; F is a flat (2 nb,) buffer.
-    Same operations and order as compute_forces: per sphere 0 (+ m g), then the bonds in order
-    (a sphere inside a run gets -F of the bond on its left, then +F of the bond on its right)."""
-    n = m.shape[0]
-    if use_gravity:
-        for i in range(n):
-            ff[2 * i] = m[i] * gx
-            ff[2 * i + 1] = m[i] * gy
+def _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, mode):
+    """The sphere loop: f_s = (G_s - F[s]) + F[s+1], then by ``mode``:
+    0 (symplectic Euler): v += HK f, x += HD v;
+    1 (velocity Verlet, last half kick of a step): v += HK f, f kept in FX, FY;
+    2 (velocity Verlet, last half kick of a step fused with the first half kick and the drift of
+    the next one): v += HK f; v += HK f; x += HD v; f kept."""
+    n = X0.shape[0]
+    if mode == 0:
+        for s in range(n):
+            fx = (G0[s] - F0[s]) + F0[s + 1]
+            fy = (G1[s] - F1[s]) + F1[s + 1]
+            V0[s] += HK[s] * fx
+            V1[s] += HK[s] * fy
+            X0[s] += HD[s] * V0[s]
+            X1[s] += HD[s] * V1[s]
+    elif mode == 1:
+        for s in range(n):
+            fx = (G0[s] - F0[s]) + F0[s + 1]
+            fy = (G1[s] - F1[s]) + F1[s + 1]
+            FX[s] = fx
+            FY[s] = fy
+            V0[s] += HK[s] * fx
+            V1[s] += HK[s] * fy
     else:
-        for i in range(2 * n):
-            ff[i] = 0.0
-    for r in range(runs.shape[0]):
-        s = runs[r, 0]
-        k0 = runs[r, 1]
-        k1 = k0 + runs[r, 2]
-        xs = xf[2 * s:2 * (s + k1 - k0 + 1)]
-        Fs = F[2 * k0:2 * k1]
-        if use_damping:
-            _tensions_damped(xs, vf[2 * s:2 * (s + k1 - k0 + 1)], bk[k0:k1], b0[k0:k1], bc[k0:k1], Fs)
-        else:
-            _tensions(xs, bk[k0:k1], b0[k0:k1], Fs)
-        _add_tensions(ff[2 * s:2 * (s + k1 - k0 + 1)], Fs)
+        for s in range(n):
+            fx = (G0[s] - F0[s]) + F0[s + 1]
+            fy = (G1[s] - F1[s]) + F1[s + 1]
+            FX[s] = fx
+            FY[s] = fy
+            V0[s] += HK[s] * fx
+            V1[s] += HK[s] * fy
+            V0[s] += HK[s] * fx
+            V1[s] += HK[s] * fy
+            X0[s] += HD[s] * V0[s]
+            X1[s] += HD[s] * V1[s]
 
 
 @njit(cache=True, error_model="numpy")
-def _kick_range(v, f, m, h):
-    for i in range(m.shape[0]):
-        v[2 * i] += h * f[2 * i] / m[i]
-        v[2 * i + 1] += h * f[2 * i + 1] / m[i]
-
-
-@njit(cache=True, error_model="numpy")
-def _drift_range(x, v, h):
-    for i in range(x.shape[0]):
-        x[i] += h * v[i]
-
-
-@njit(cache=True)
-def _chain_kick(vf, ff, m, fr, h):
-    for a in range(fr.shape[0]):
-        i0, i1 = fr[a, 0], fr[a, 1]
-        _kick_range(vf[2 * i0:2 * i1], ff[2 * i0:2 * i1], m[i0:i1], h)
-
-
-@njit(cache=True)
-def _chain_drift(xf, vf, fr, h):
-    for a in range(fr.shape[0]):
-        i0, i1 = fr[a, 0], fr[a, 1]
-        _drift_range(xf[2 * i0:2 * i1], vf[2 * i0:2 * i1], h)
-
-
-@njit(cache=True)
-def _chain_kick_drift(xf, vf, ff, m, fr, h):
-    for a in range(fr.shape[0]):
-        i0, i1 = fr[a, 0], fr[a, 1]
-        _kick_range(vf[2 * i0:2 * i1], ff[2 * i0:2 * i1], m[i0:i1], h)
-        _drift_range(xf[2 * i0:2 * i1], vf[2 * i0:2 * i1], h)
-
-
-@njit(cache=True, error_model="numpy")
-def _chain_forces_small(x, v, m, bi, bk, b0, bc, f, gx, gy, use_gravity, use_damping):
-    """:func:`_chain_forces` in one plain scalar loop (2D arrays, as compute_forces): below about
-    32 spheres setting up the vectorised loops costs more than they save. Same operations, same
-    order."""
-    n = m.shape[0]
-    if use_gravity:
-        for i in range(n):
-            f[i, 0] = m[i] * gx
-            f[i, 1] = m[i] * gy
-    else:
-        for i in range(n):
-            f[i, 0] = 0.0
-            f[i, 1] = 0.0
-    for k in range(bk.shape[0]):
-        i = bi[k]
-        j = i + 1
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        length = np.sqrt(dx * dx + dy * dy)
-        ex = dx / length
-        ey = dy / length
-        if use_damping:
-            rate = (v[j, 0] - v[i, 0]) * ex + (v[j, 1] - v[i, 1]) * ey
-            t = bk[k] * (length - b0[k]) + bc[k] * rate
-        else:
-            t = bk[k] * (length - b0[k])
-        f[i, 0] += t * ex
-        f[i, 1] += t * ey
-        f[j, 0] -= t * ex
-        f[j, 1] -= t * ey
-
-
-@njit(cache=True, error_model="numpy")
-def _chain_kick_drift_small(x, v, f, m, fr, h, drift):
-    for a in range(fr.shape[0]):
-        for i in range(fr[a, 0], fr[a, 1]):
-            v[i, 0] += h * f[i, 0] / m[i]
-            v[i, 1] += h * f[i, 1] / m[i]
-            if drift:
-                x[i, 0] += h * v[i, 0]
-                x[i, 1] += h * v[i, 1]
+def _chain_kick_drift(X0, X1, V0, V1, FX, FY, HK, HD):
+    for s in range(X0.shape[0]):
+        V0[s] += HK[s] * FX[s]
+        V1[s] += HK[s] * FY[s]
+        X0[s] += HD[s] * V0[s]
+        X1[s] += HD[s] * V1[s]
 
 
 @njit(cache=True)
@@ -483,21 +437,50 @@ def _check_state(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, 
 
 
 @njit(cache=True)
-def _run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0, bc, wp, wn,
-               params, flags, f, dt, n_steps, integrator, record_every, out_x, out_v, out_w,
-               check_every, e0, e_scale, growth):
+def _to_aos(x, v, X0, X1, V0, V1):
+    for s in range(X0.shape[0]):
+        x[s, 0] = X0[s]
+        x[s, 1] = X1[s]
+        v[s, 0] = V0[s]
+        v[s, 1] = V1[s]
+
+
+@njit(cache=True)
+def _kick_coefficients(free, m, h):
+    """h / m_i for a free sphere, 0 otherwise (the kick v += (h / m) f; the general path uses the
+    same numbers)."""
+    out = np.zeros(m.shape[0])
+    for i in range(m.shape[0]):
+        if free[i]:
+            out[i] = h / m[i]
+    return out
+
+
+@njit(cache=True)
+def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0, bc, wp, wn,
+              params, flags, dt, n_steps, integrator, record_every, out_x, out_v, out_w,
+              check_every, e0, e_scale, growth):
     """:func:`run` for a bond-only scene of chains (see the section comment); same contract."""
-    xf = x.reshape(-1)
-    vf = v.reshape(-1)
-    ff = f.reshape(-1)
-    F = np.zeros(2 * bi.shape[0])
-    fr = _free_ranges(free)
-    use_gravity = flags[1] != 0
-    use_damping = False
-    for k in range(bc.shape[0]):
-        if bc[k] != 0.0:
-            use_damping = True
-    gx, gy = params[6], params[7]
+    n = x.shape[0]
+    X0 = x[:, 0].copy()
+    X1 = x[:, 1].copy()
+    V0 = v[:, 0].copy()
+    V1 = v[:, 1].copy()
+    F0 = np.zeros(n + 1)
+    F1 = np.zeros(n + 1)
+    FX = np.zeros(n)
+    FY = np.zeros(n)
+    G0 = np.zeros(n)
+    G1 = np.zeros(n)
+    if flags[1] != 0:
+        for s in range(n):
+            G0[s] = m[s] * params[6]
+            G1[s] = m[s] * params[7]
+    HK = _kick_coefficients(free, m, dt if integrator == 0 else 0.5 * dt)
+    HD = np.zeros(n)
+    for s in range(n):
+        if free[s]:
+            HD[s] = dt
     nrec = 0
     if record_every > 0:
         out_x[0] = x
@@ -505,37 +488,40 @@ def _run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, 
         out_w[0] = w
         nrec = 1
     if integrator == 1:
-        _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping)
-    half = 0.5 * dt
-    small = m.shape[0] < 32
+        _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1)
+        _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, np.zeros(n), HD, FX, FY, 1)
+        if n_steps > 0:
+            _chain_kick_drift(X0, X1, V0, V1, FX, FY, HK, HD)
+    # countdowns instead of step % k (an integer division per step)
+    to_record = record_every
+    to_check = check_every
     for step in range(1, n_steps + 1):
-        if small:
-            if integrator == 0:
-                _chain_forces_small(x, v, m, bi, bk, b0, bc, f, gx, gy, use_gravity, use_damping)
-                _chain_kick_drift_small(x, v, f, m, fr, dt, True)
-            else:
-                _chain_kick_drift_small(x, v, f, m, fr, half, False)
-                _chain_drift(xf, vf, fr, dt)
-                _chain_forces_small(x, v, m, bi, bk, b0, bc, f, gx, gy, use_gravity, use_damping)
-                _chain_kick_drift_small(x, v, f, m, fr, half, False)
-        elif integrator == 0:
-            _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping)
-            _chain_kick_drift(xf, vf, ff, m, fr, dt)
+        to_record -= 1
+        to_check -= 1
+        stop = to_record == 0 or to_check == 0 or step == n_steps
+        _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1)
+        if integrator == 0:
+            _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 0)
+        elif stop:
+            _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 1)
         else:
-            _chain_kick(vf, ff, m, fr, half)
-            _chain_drift(xf, vf, fr, dt)
-            _chain_forces(xf, vf, m, runs, bk, b0, bc, F, ff, gx, gy, use_gravity, use_damping)
-            _chain_kick(vf, ff, m, fr, half)
-        if record_every > 0 and step % record_every == 0:
-            out_x[nrec] = x
-            out_v[nrec] = v
-            out_w[nrec] = w
-            nrec += 1
-        if step % check_every == 0 or step == n_steps:
-            status = _check_state(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0,
-                                  wp, wn, params, flags, e0, e_scale, growth)
-            if status != STATUS_OK:
-                return status, step
+            _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 2)
+        if stop:
+            _to_aos(x, v, X0, X1, V0, V1)
+            if to_record == 0:
+                to_record = record_every
+                out_x[nrec] = x
+                out_v[nrec] = v
+                out_w[nrec] = w
+                nrec += 1
+            if to_check == 0 or step == n_steps:
+                to_check = check_every
+                status = _check_state(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk,
+                                      b0, wp, wn, params, flags, e0, e_scale, growth)
+                if status != STATUS_OK:
+                    return status, step
+            if integrator == 1 and step < n_steps:
+                _chain_kick_drift(X0, X1, V0, V1, FX, FY, HK, HD)
     if record_every == 0:
         out_x[0] = x
         out_v[0] = v
@@ -548,11 +534,11 @@ def run(x, v, w, r, m, inertia, free, body, loc, X, V, th, W, M, I,
         bi, bj, bk, b0, bc, wp, wn, params, flags, excl_ptr, excl_idx,
         whist, shist_j, shist_xi, f, tq, FB, TB,
         dt, n_steps, integrator, record_every, out_x, out_v, out_w, check_every, e0, e_scale,
-        growth, counters):
-    """Advance ``n_steps`` steps of ``dt`` (s). Records the state into out_* every ``record_every``
-    steps (record 0 is the initial state; ``record_every`` = 0 records only the last state), checks
-    every ``check_every`` steps that the state is finite and that the energy has not grown by more
-    than ``growth`` times ``e_scale`` above ``e0``.
+        growth, counters, skin):
+    """The general path: advance ``n_steps`` steps of ``dt`` (s). Records the state into out_*
+    every ``record_every`` steps (record 0 is the initial state; ``record_every`` = 0 records only
+    the last state), checks every ``check_every`` steps that the state is finite and that the energy
+    has not grown by more than ``growth`` times ``e_scale`` above ``e0``.
 
     Returns (status, step): status 0 ok, 1 non-finite state, 2 energy growth; step reached.
 
@@ -561,14 +547,29 @@ def run(x, v, w, r, m, inertia, free, body, loc, X, V, th, W, M, I,
     F_{n+1} = F(x_{n+1}, v_{n+1/2}); v_{n+1} = v_{n+1/2} + dt/2 F_{n+1}/m (velocity-dependent forces
     use the half-step velocity, as LAMMPS and LIGGGHTS do). Rigid fibers are one body each: member
     forces are summed to a force and a torque about the centre of mass, and members follow the body.
-    A bond-only scene of chains takes the vectorised fast path :func:`_run_chain` (same results).
+    The kicks use the precomputed h/m (rounding-level equal to h F / m).
+
+    Sphere-sphere contacts: a Verlet neighbour list (:func:`build_pairs`) with a skin of ``skin``
+    metres, rebuilt before a force evaluation when some sphere has moved more than skin/2 since the
+    last build (counters[2] counts the builds); skin 0 rebuilds whenever anything moved.
     """
-    if flags[0] == 0 and X.shape[0] == 0 and bi.shape[0] > 0:
-        runs = _chain_runs(bi, bj)
-        if runs.shape[0] > 0:
-            return _run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk,
-                              b0, bc, wp, wn, params, flags, f, dt, n_steps, integrator, record_every,
-                              out_x, out_v, out_w, check_every, e0, e_scale, growth)
+    n = x.shape[0]
+    nr = X.shape[0]
+    h = dt if integrator == 0 else 0.5 * dt
+    hk = _kick_coefficients(free, m, h)
+    hi = _kick_coefficients(free, inertia, h)
+    HKB = np.zeros(nr)
+    HIB = np.zeros(nr)
+    for b in range(nr):
+        HKB[b] = h / M[b]
+        HIB[b] = h / I[b]
+    search = flags[0] != 0 and params[5] != 0.0 and n > 1
+    x_ref = x.copy()
+    limit2 = (0.5 * skin) ** 2
+    pairs = np.zeros((0, 2), np.int64)
+    if search:
+        pairs = build_pairs(x, r, body, excl_ptr, excl_idx, skin)
+        counters[2] += 1
     nrec = 0
     if record_every > 0:
         out_x[0] = x
@@ -577,41 +578,188 @@ def run(x, v, w, r, m, inertia, free, body, loc, X, V, th, W, M, I,
         nrec = 1
     if integrator == 1:
         compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params, flags,
-                       excl_ptr, excl_idx, whist, shist_j, shist_xi, dt, f, tq, counters)
-        _body_loads(x, f, tq, body, X, FB, TB)
+                       pairs, pairs.shape[0], whist, shist_j, shist_xi, dt, f, tq, counters)
+        if nr > 0:
+            _body_loads(x, f, tq, body, X, FB, TB)
+    to_record = record_every
+    to_check = check_every
     for step in range(1, n_steps + 1):
+        if integrator == 1:
+            _kick(v, w, f, tq, free, V, W, FB, TB, hk, hi, HKB, HIB)
+            _drift(x, v, free, X, V, th, W, dt)
+            if nr > 0:
+                _sync_members(x, v, w, body, loc, X, V, th, W)
+        if search and _moved_beyond(x, x_ref, limit2):
+            pairs = build_pairs(x, r, body, excl_ptr, excl_idx, skin)
+            x_ref[:] = x
+            counters[2] += 1
+        compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params, flags,
+                       pairs, pairs.shape[0], whist, shist_j, shist_xi, dt, f, tq, counters)
+        if nr > 0:
+            _body_loads(x, f, tq, body, X, FB, TB)
+        _kick(v, w, f, tq, free, V, W, FB, TB, hk, hi, HKB, HIB)
         if integrator == 0:
-            compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params, flags,
-                           excl_ptr, excl_idx, whist, shist_j, shist_xi, dt, f, tq, counters)
-            _body_loads(x, f, tq, body, X, FB, TB)
-            _kick(v, w, f, tq, m, inertia, free, V, W, FB, TB, M, I, dt)
             _drift(x, v, free, X, V, th, W, dt)
+        if nr > 0:
             _sync_members(x, v, w, body, loc, X, V, th, W)
-        else:
-            _kick(v, w, f, tq, m, inertia, free, V, W, FB, TB, M, I, 0.5 * dt)
-            _drift(x, v, free, X, V, th, W, dt)
-            _sync_members(x, v, w, body, loc, X, V, th, W)
-            compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params, flags,
-                           excl_ptr, excl_idx, whist, shist_j, shist_xi, dt, f, tq, counters)
-            _body_loads(x, f, tq, body, X, FB, TB)
-            _kick(v, w, f, tq, m, inertia, free, V, W, FB, TB, M, I, 0.5 * dt)
-            _sync_members(x, v, w, body, loc, X, V, th, W)
-        if record_every > 0 and step % record_every == 0:
+        to_record -= 1
+        to_check -= 1
+        if to_record == 0:
+            to_record = record_every
             out_x[nrec] = x
             out_v[nrec] = v
             out_w[nrec] = w
             nrec += 1
-        if step % check_every == 0 or step == n_steps:
-            for i in range(x.shape[0]):
-                if not (np.isfinite(x[i, 0]) and np.isfinite(x[i, 1]) and np.isfinite(v[i, 0])
-                        and np.isfinite(v[i, 1]) and np.isfinite(w[i])):
-                    return STATUS_NONFINITE, step
-            e = energy(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0, wp, wn,
-                       params, flags)
-            if not np.isfinite(e):
-                return STATUS_NONFINITE, step
-            if e - e0 > growth * e_scale:
-                return STATUS_ENERGY, step
+        if to_check == 0 or step == n_steps:
+            to_check = check_every
+            status = _check_state(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0,
+                                  wp, wn, params, flags, e0, e_scale, growth)
+            if status != STATUS_OK:
+                return status, step
+    if record_every == 0:
+        out_x[0] = x
+        out_v[0] = v
+        out_w[0] = w
+    return STATUS_OK, n_steps
+
+
+# -- fast path: rigid fibers and walls -------------------------------------------------------------
+# A scene made only of rigid fibers (no bonds, no sphere that moves alone), with frictionless wall
+# contacts and no sphere-sphere contacts between fibers (the rigid impact), is stepped on the body
+# state alone by run_rigid: per step and body a force and a torque (gravity M g, precomputed; the
+# torque of gravity about the centre of mass is zero), the wall contacts of the members, and the
+# kick and drift of the body. The members' positions are needed only near a wall: a body whose
+# centre is farther from a wall than its reach (the largest |member offset| + radius) cannot touch
+# it, and then neither cos/sin nor the members are computed. Near a wall cos/sin of the angle are
+# computed once per body and step. The members' (n, 2) state is written from the body state at
+# every record and check. Same integrators as the general path; the results agree with it to
+# rounding (the member offsets are used directly instead of (X + R loc) - X).
+
+
+@njit(cache=True)
+def _rigid_loads(X, V, th, W, GB, FB, TB, reach, mem_ptr, mem_idx, loc, r, wp, wn, params, counters):
+    """FB, TB of every body: GB plus the frictionless wall contacts of its members (the force
+    laws of fiberdem.physics: normal_force with dv_c . n = v_member . normal_wall)."""
+    kn, cn = params[0], params[1]
+    cutoff = params[4] != 0.0
+    for b in range(X.shape[0]):
+        FB[b, 0] = GB[b, 0]
+        FB[b, 1] = GB[b, 1]
+        TB[b] = 0.0
+        have_rot = False
+        c = 1.0
+        s = 0.0
+        for k in range(wp.shape[0]):
+            d = (X[b, 0] - wp[k, 0]) * wn[k, 0] + (X[b, 1] - wp[k, 1]) * wn[k, 1]
+            if d > reach[b]:
+                continue
+            if not have_rot:
+                c = np.cos(th[b])
+                s = np.sin(th[b])
+                have_rot = True
+            for e in range(mem_ptr[b], mem_ptr[b + 1]):
+                i = mem_idx[e]
+                rx = c * loc[i, 0] - s * loc[i, 1]
+                ry = s * loc[i, 0] + c * loc[i, 1]
+                dist = (X[b, 0] + rx - wp[k, 0]) * wn[k, 0] + (X[b, 1] + ry - wp[k, 1]) * wn[k, 1]
+                overlap = r[i] - dist
+                if overlap > 0.0:
+                    counters[1] += 1
+                    vn = (V[b, 0] - W[b] * ry) * wn[k, 0] + (V[b, 1] + W[b] * rx) * wn[k, 1]
+                    fn = _normal_force(overlap, vn, kn, cn, cutoff)
+                    fx = fn * wn[k, 0]
+                    fy = fn * wn[k, 1]
+                    FB[b, 0] += fx
+                    FB[b, 1] += fy
+                    TB[b] += rx * fy - ry * fx
+
+
+@njit(cache=True)
+def run_rigid(x, v, w, r, m, inertia, free, body, loc, X, V, th, W, M, I, bi, bj, bk, b0,
+              wp, wn, params, flags, dt, n_steps, integrator, record_every, out_x, out_v, out_w,
+              check_every, e0, e_scale, growth, counters):
+    """:func:`run` for a scene of rigid fibers and frictionless walls (see the section comment);
+    same contract."""
+    nr = X.shape[0]
+    n = x.shape[0]
+    # members of each body (CSR), their reach, the body weights
+    mem_ptr = np.zeros(nr + 1, np.int64)
+    for i in range(n):
+        mem_ptr[body[i] + 1] += 1
+    for b in range(nr):
+        mem_ptr[b + 1] += mem_ptr[b]
+    mem_idx = np.zeros(n, np.int64)
+    fill = mem_ptr[:nr].copy()
+    reach = np.zeros(nr)
+    for i in range(n):
+        b = body[i]
+        mem_idx[fill[b]] = i
+        fill[b] += 1
+        reach[b] = max(reach[b], np.sqrt(loc[i, 0] ** 2 + loc[i, 1] ** 2) + r[i])
+    GB = np.zeros((nr, 2))
+    if flags[1] != 0:
+        for i in range(n):
+            GB[body[i], 0] += m[i] * params[6]
+            GB[body[i], 1] += m[i] * params[7]
+    for b in range(nr):
+        reach[b] = reach[b] * (1.0 + 1e-9) + 1e-300  # rounding of |R loc| against |loc|
+    use_contacts = flags[0] != 0
+    h = dt if integrator == 0 else 0.5 * dt
+    HKB = np.zeros(nr)
+    HIB = np.zeros(nr)
+    for b in range(nr):
+        HKB[b] = h / M[b]
+        HIB[b] = h / I[b]
+    FB = np.zeros((nr, 2))
+    TB = np.zeros(nr)
+    nrec = 0
+    if record_every > 0:
+        out_x[0] = x
+        out_v[0] = v
+        out_w[0] = w
+        nrec = 1
+    if integrator == 1:
+        if use_contacts:
+            counters[0] += 1
+        _rigid_loads(X, V, th, W, GB, FB, TB, reach, mem_ptr, mem_idx, loc, r, wp, wn, params, counters)
+    to_record = record_every
+    to_check = check_every
+    for step in range(1, n_steps + 1):
+        if integrator == 1:
+            for b in range(nr):
+                V[b, 0] += HKB[b] * FB[b, 0]
+                V[b, 1] += HKB[b] * FB[b, 1]
+                W[b] += HIB[b] * TB[b]
+                X[b, 0] += dt * V[b, 0]
+                X[b, 1] += dt * V[b, 1]
+                th[b] += dt * W[b]
+        if use_contacts:
+            counters[0] += 1
+        _rigid_loads(X, V, th, W, GB, FB, TB, reach, mem_ptr, mem_idx, loc, r, wp, wn, params, counters)
+        for b in range(nr):
+            V[b, 0] += HKB[b] * FB[b, 0]
+            V[b, 1] += HKB[b] * FB[b, 1]
+            W[b] += HIB[b] * TB[b]
+            if integrator == 0:
+                X[b, 0] += dt * V[b, 0]
+                X[b, 1] += dt * V[b, 1]
+                th[b] += dt * W[b]
+        to_record -= 1
+        to_check -= 1
+        if to_record == 0 or to_check == 0 or step == n_steps:
+            _sync_members(x, v, w, body, loc, X, V, th, W)
+            if to_record == 0:
+                to_record = record_every
+                out_x[nrec] = x
+                out_v[nrec] = v
+                out_w[nrec] = w
+                nrec += 1
+            if to_check == 0 or step == n_steps:
+                to_check = check_every
+                status = _check_state(x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk,
+                                      b0, wp, wn, params, flags, e0, e_scale, growth)
+                if status != STATUS_OK:
+                    return status, step
     if record_every == 0:
         out_x[0] = x
         out_v[0] = v

@@ -31,6 +31,10 @@ supported_integrators = INTEGRATORS
 #: Energy growth, in units of the scene's energy scale, that counts as "without bound".
 ENERGY_GROWTH = 10.0
 
+#: Skin of the sphere-sphere neighbour list, as a fraction of the smallest radius (0: the list is
+#: rebuilt by sort and sweep at every step that anything moved).
+NEIGHBOR_SKIN = K.NEIGHBOR_SKIN
+
 
 def available() -> bool:
     return True
@@ -106,7 +110,7 @@ class _State:
         self.tq = np.zeros(n)
         self.FB = np.zeros((nr, 2))
         self.TB = np.zeros(nr)
-        self.counters = np.zeros(2, np.int64)
+        self.counters = np.zeros(3, np.int64)
 
     def energy(self) -> float:
         return K.energy(self.x, self.v, self.w, self.r, self.m, self.inertia, self.free, self.body,
@@ -122,6 +126,29 @@ class _State:
             g = math.hypot(self.params[6], self.params[7])
             scale += float(self.m.sum()) * g * extent
         return max(scale, 1e-300)
+
+    def kernel(self, scene: Scene):
+        """Which kernel steps the scene, and its extra argument:
+
+        - ``"chain"`` (:func:`~fiberdem.engines._kernels.run_chain`): no contacts, no rigid fibers,
+          every bond joins sphere i to i + 1, at most once, in increasing order (string, chain);
+          the argument is the runs of consecutive bonds;
+        - ``"rigid"`` (:func:`~fiberdem.engines._kernels.run_rigid`): no bonds, every sphere a
+          member of a rigid fiber, frictionless, no sphere-sphere contacts between two fibers
+          (rigid impact);
+        - ``"general"`` (:func:`~fiberdem.engines._kernels.run`): anything else (contacts between
+          spheres through the neighbour list, friction, free spheres with rigid fibers, ...).
+        """
+        nb, nr = len(self.bi), len(self.X)
+        use_contacts, _, use_tangential, _ = self.flags
+        if not use_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(self.bi) > 0)):
+            runs = K._chain_runs(self.bi, self.bj)
+            if len(runs):
+                return "chain", runs
+        if (nb == 0 and nr > 0 and bool(np.all(self.body >= 0)) and not use_tangential
+                and (self.params[5] == 0.0 or nr == 1)):
+            return "rigid", None
+        return "general", None
 
 
 def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
@@ -159,14 +186,29 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     if record_every == 0:  # record 0 = initial state, record 1 = final state
         out_x[0], out_v[0], out_w[0] = s.x, s.v, s.w
     t_loop = time.perf_counter()
-    status, step = K.run(
-        s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
-        s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, s.excl_ptr, s.excl_idx,
-        s.whist, s.shist_j, s.shist_xi, s.f, s.tq, s.FB, s.TB,
-        float(dt), int(steps), 0 if integrator == "symplectic-euler" else 1, int(record_every),
-        out_x if record_every > 0 else final_x, out_v if record_every > 0 else final_v,
-        out_w if record_every > 0 else final_w, int(check_every), e0, e_scale, ENERGY_GROWTH,
-        s.counters)
+    kernel, runs = s.kernel(scene)
+    ox = out_x if record_every > 0 else final_x
+    ov = out_v if record_every > 0 else final_v
+    ow = out_w if record_every > 0 else final_w
+    integ = 0 if integrator == "symplectic-euler" else 1
+    if kernel == "chain":
+        status, step = K.run_chain(
+            runs, s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.X, s.V, s.W, s.M, s.I,
+            s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, float(dt), int(steps),
+            integ, int(record_every), ox, ov, ow, int(check_every), e0, e_scale, ENERGY_GROWTH)
+    elif kernel == "rigid":
+        status, step = K.run_rigid(
+            s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
+            s.bi, s.bj, s.bk, s.b0, s.wp, s.wn, s.params, s.flags, float(dt), int(steps), integ,
+            int(record_every), ox, ov, ow, int(check_every), e0, e_scale, ENERGY_GROWTH, s.counters)
+    else:
+        skin = float(NEIGHBOR_SKIN * s.r.min()) if n else 0.0
+        status, step = K.run(
+            s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
+            s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, s.excl_ptr, s.excl_idx,
+            s.whist, s.shist_j, s.shist_xi, s.f, s.tq, s.FB, s.TB,
+            float(dt), int(steps), integ, int(record_every), ox, ov, ow, int(check_every), e0,
+            e_scale, ENERGY_GROWTH, s.counters, skin)
     loop_s = time.perf_counter() - t_loop
     if status != K.STATUS_OK:
         reason = "non-finite state" if status == K.STATUS_NONFINITE else (
@@ -181,6 +223,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
         engine=NAME, engine_version=version(), integrator=integrator, dt=float(dt), steps=int(steps),
         t=t, x=out_x, v=out_v, w=out_w, wall_s=time.perf_counter() - t_start, loop_s=loop_s,
         counters={"contact_searches": int(s.counters[0]), "contact_evaluations": int(s.counters[1]),
+                  "neighbor_builds": int(s.counters[2]), "kernel": kernel,
                   "contacts_enabled": bool(s.flags[0]), "gravity_enabled": bool(s.flags[1]),
                   "rigid_bodies": len(scene.rigid_fibers)},
     )
