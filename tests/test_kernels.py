@@ -10,8 +10,10 @@ Tolerance: both sides are IEEE double without fast-math, but they add forces in 
 so they differ by rounding (about 1e-16 per operation); over a few hundred steps of these stable
 scenes that stays below rtol 1e-12 of the scale of each quantity (for velocities the scale the
 largest force term sets, see :func:`_force_scale`).
-Scenes with at least 32 spheres go through the vectorised chain fast path of the kernels, smaller
-ones through its scalar loop, the rigid fiber through the general kernels: all three are covered.
+Single chains with at least ``_kernels.SMALL_CHAIN`` (32) spheres go through the vectorised loops
+of the chain path, smaller ones through its fused scalar loop, the rigid fiber through the rigid
+path; the general path (neighbour list) is checked against the chain path in tests/test_native.py
+and against a sort and sweep at every step below.
 """
 
 import math
@@ -169,9 +171,10 @@ def test_string_matches_the_reference(integrator, n):
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
-def test_damped_string_matches_the_reference(integrator):
+@pytest.mark.parametrize("n", [13, 40])  # fused scalar loop and vectorised loops
+def test_damped_string_matches_the_reference(integrator, n):
     # dashpots in the bonds: the velocity-dependent path (half-step velocity in velocity Verlet)
-    scene, dt = _scene("taut-string", n_particles=40, amplitude=0.05)
+    scene, dt = _scene("taut-string", n_particles=n, amplitude=0.05)
     scene.bonds.damping[:] = 0.02 * math.sqrt(scene.bonds.stiffness[0] * scene.spheres.mass[1])
     _compare(scene, dt, 400, integrator)
 

@@ -359,18 +359,46 @@ def _chain_runs(bi, bj):
 
 
 @njit(cache=True, error_model="numpy")
-def _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1):
-    """F0[s+1], F1[s+1] = q (dx, dy) of every bond (s, s+1) (see :func:`_bond_q`), run by run."""
+def _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1, damped):
+    """F0[s+1], F1[s+1] = q (dx, dy) of every bond (s, s+1) (see :func:`_bond_q`), run by run.
+    Without dashpots (``damped`` False) the length rate is not computed: T = k (l - l0) + 0 * 0,
+    the same number as k (l - l0) + 0 * rate. A single chain (one run from sphere 0) indexes the
+    arrays directly (no views: cheaper for a few spheres)."""
+    if runs.shape[0] == 1 and runs[0, 0] == 0 and runs[0, 1] == 0 and not damped:
+        for k in range(runs[0, 2]):
+            dx = X0[k + 1] - X0[k]
+            dy = X1[k + 1] - X1[k]
+            q = _bond_q(dx, dy, 0.0, 0.0, b0[k], bk[k], 0.0)
+            F0[k + 1] = q * dx
+            F1[k + 1] = q * dy
+        return
     for a in range(runs.shape[0]):
         s0 = runs[a, 0]
         k0 = runs[a, 1]
-        for k in range(k0, k0 + runs[a, 2]):
-            s = s0 + k - k0
-            dx = X0[s + 1] - X0[s]
-            dy = X1[s + 1] - X1[s]
-            q = _bond_q(dx, dy, V0[s + 1] - V0[s], V1[s + 1] - V1[s], b0[k], bk[k], bc[k])
-            F0[s + 1] = q * dx
-            F1[s + 1] = q * dy
+        nk = runs[a, 2]
+        Xa = X0[s0:s0 + nk + 1]
+        Ya = X1[s0:s0 + nk + 1]
+        Fa = F0[s0 + 1:s0 + nk + 1]
+        Ga = F1[s0 + 1:s0 + nk + 1]
+        ka = bk[k0:k0 + nk]
+        la = b0[k0:k0 + nk]
+        if damped:
+            Ua = V0[s0:s0 + nk + 1]
+            Wa = V1[s0:s0 + nk + 1]
+            ca = bc[k0:k0 + nk]
+            for k in range(nk):
+                dx = Xa[k + 1] - Xa[k]
+                dy = Ya[k + 1] - Ya[k]
+                q = _bond_q(dx, dy, Ua[k + 1] - Ua[k], Wa[k + 1] - Wa[k], la[k], ka[k], ca[k])
+                Fa[k] = q * dx
+                Ga[k] = q * dy
+        else:
+            for k in range(nk):
+                dx = Xa[k + 1] - Xa[k]
+                dy = Ya[k + 1] - Ya[k]
+                q = _bond_q(dx, dy, 0.0, 0.0, la[k], ka[k], 0.0)
+                Fa[k] = q * dx
+                Ga[k] = q * dy
 
 
 @njit(cache=True, error_model="numpy")
@@ -407,6 +435,46 @@ def _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, mode):
             V1[s] += HK[s] * fy
             V0[s] += HK[s] * fx
             V1[s] += HK[s] * fy
+            X0[s] += HD[s] * V0[s]
+            X1[s] += HD[s] * V1[s]
+
+
+#: Below this many spheres a single chain is stepped by the fused scalar loop of
+#: :func:`_small_chain_step` (setting up vectorised loops costs more than they save).
+SMALL_CHAIN = 32
+
+
+@njit(cache=True, error_model="numpy")
+def _small_chain_step(X0, X1, V0, V1, bk, b0, bc, G0, G1, HK, HD, FX, FY, mode):
+    """One step of a single chain (bond s joins sphere s to s + 1, s < n - 1) in one scalar loop:
+    iteration s computes bond s (it reads spheres s and s + 1, neither moved yet in this loop) and
+    then finishes sphere s with the force of bond s - 1 carried from the previous iteration.
+    The same operations as :func:`_chain_bonds` then :func:`_chain_spheres` (``mode`` as there)."""
+    n = X0.shape[0]
+    fpx = 0.0
+    fpy = 0.0
+    for s in range(n):
+        fcx = 0.0
+        fcy = 0.0
+        if s < n - 1:
+            dx = X0[s + 1] - X0[s]
+            dy = X1[s + 1] - X1[s]
+            q = _bond_q(dx, dy, V0[s + 1] - V0[s], V1[s + 1] - V1[s], b0[s], bk[s], bc[s])
+            fcx = q * dx
+            fcy = q * dy
+        fx = (G0[s] - fpx) + fcx
+        fy = (G1[s] - fpy) + fcy
+        fpx = fcx
+        fpy = fcy
+        V0[s] += HK[s] * fx
+        V1[s] += HK[s] * fy
+        if mode != 0:
+            FX[s] = fx
+            FY[s] = fy
+        if mode == 2:
+            V0[s] += HK[s] * fx
+            V1[s] += HK[s] * fy
+        if mode != 1:
             X0[s] += HD[s] * V0[s]
             X1[s] += HD[s] * V1[s]
 
@@ -477,6 +545,10 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
             G0[s] = m[s] * params[6]
             G1[s] = m[s] * params[7]
     HK = _kick_coefficients(free, m, dt if integrator == 0 else 0.5 * dt)
+    damped = False
+    for k in range(bc.shape[0]):
+        if bc[k] != 0.0:
+            damped = True
     HD = np.zeros(n)
     for s in range(n):
         if free[s]:
@@ -488,10 +560,11 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
         out_w[0] = w
         nrec = 1
     if integrator == 1:
-        _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1)
+        _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1, damped)
         _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, np.zeros(n), HD, FX, FY, 1)
         if n_steps > 0:
             _chain_kick_drift(X0, X1, V0, V1, FX, FY, HK, HD)
+    small = n < SMALL_CHAIN and runs.shape[0] == 1 and runs[0, 0] == 0 and runs[0, 2] == n - 1
     # countdowns instead of step % k (an integer division per step)
     to_record = record_every
     to_check = check_every
@@ -499,13 +572,21 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
         to_record -= 1
         to_check -= 1
         stop = to_record == 0 or to_check == 0 or step == n_steps
-        _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1)
-        if integrator == 0:
-            _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 0)
-        elif stop:
-            _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 1)
+        if small:
+            if integrator == 0:
+                _small_chain_step(X0, X1, V0, V1, bk, b0, bc, G0, G1, HK, HD, FX, FY, 0)
+            elif stop:
+                _small_chain_step(X0, X1, V0, V1, bk, b0, bc, G0, G1, HK, HD, FX, FY, 1)
+            else:
+                _small_chain_step(X0, X1, V0, V1, bk, b0, bc, G0, G1, HK, HD, FX, FY, 2)
         else:
-            _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 2)
+            _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1, damped)
+            if integrator == 0:
+                _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 0)
+            elif stop:
+                _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 1)
+            else:
+                _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, 2)
         if stop:
             _to_aos(x, v, X0, X1, V0, V1)
             if to_record == 0:
