@@ -194,3 +194,71 @@ def test_rigid_impact_matches_the_reference(integrator, angle, tensile):
     r, xr = _compare(scene, dt, 300, integrator, record_every=5)
     # the run spans the contact: the fiber came back up
     assert r.v[-1, :, 1].mean() > 0
+
+
+# -- kernel dispatch and the neighbour list ---------------------------------------------------------
+def test_each_benchmark_scene_takes_its_fast_path():
+    from fiberdem.scene import ContactLaw
+
+    for name, kernel in (("taut-string", "chain"), ("hanging-chain", "chain"), ("rigid-impact", "rigid")):
+        scene, dt = _scene(name)
+        assert native.run(scene, dt=dt, steps=5).counters["kernel"] == kernel
+    scene, dt = _scene("taut-string", n_particles=13)
+    scene.contact = ContactLaw(stiffness=1e3)
+    assert native.run(scene, dt=dt, steps=5).counters["kernel"] == "chain"
+    scene.contact = ContactLaw(stiffness=1e3, tangential_stiffness=1e3, friction=0.3)
+    assert native.run(scene, dt=dt, steps=5).counters["kernel"] == "general"
+
+
+def _colliding_fibers(friction):
+    """Two flexible fibers of 6 spheres flying into each other, crossed (so that several pairs
+    touch, at different times), plus a free sphere; frictionless or with friction."""
+    from fiberdem.scene import ContactLaw, Scene
+
+    r, m, k = 0.01, 0.01, 1e4
+    s = Scene(contact=ContactLaw(stiffness=k, damping=0.5, tangential_stiffness=k if friction else 0.0,
+                                 friction=friction, sphere_sphere=True))
+    a = np.stack([np.arange(6) * 2 * r, np.zeros(6)], 1)
+    s.add_flexible_fiber(a, r, m, k, 2 * r, velocities=(0.0, 0.5))
+    ang = 0.7
+    b = np.stack([0.03 + np.arange(6) * 2 * r * math.cos(ang), 0.15 + np.arange(6) * 2 * r * math.sin(ang)], 1)
+    s.add_flexible_fiber(b, r, m, k, 2 * r, velocities=(0.0, -0.5))
+    s.add_sphere((0.2, 0.01), r, m, velocity=(-0.4, 0.1))
+    return s
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.3])  # chain path and general path
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_neighbour_list_equals_sort_and_sweep_every_step(monkeypatch, friction, integrator):
+    scene = _colliding_fibers(friction)
+    dt = scene.resolve_dt(dt_fraction=0.05)
+    steps = int(0.4 / dt)
+    a = native.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=50)
+    monkeypatch.setattr(native, "NEIGHBOR_SKIN", 0.0)  # rebuilt whenever anything moved
+    b = native.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=50)
+    assert a.counters["kernel"] == ("chain" if friction == 0.0 else "general")
+    assert a.counters["contact_evaluations"] > 100  # they did touch, many pairs over many steps
+    assert 1 < a.counters["neighbor_builds"] < steps / 10 < b.counters["neighbor_builds"]
+    assert a.counters["contact_evaluations"] == b.counters["contact_evaluations"]
+    # the same pairs in another order: sums differ by rounding only
+    for got, want in ((a.x, b.x), (a.v, b.v), (a.w, b.w)):
+        np.testing.assert_allclose(got, want, rtol=RTOL, atol=RTOL * max(np.abs(want).max(), 1e-300))
+
+
+def test_chain_path_with_contacts_equals_the_general_path(monkeypatch):
+    # frictionless contacts between chains: the chain path adds the contact forces before the
+    # bonds, the general path after; the same to rounding
+    scene = _colliding_fibers(0.0)
+    dt = scene.resolve_dt(dt_fraction=0.05)
+    steps = int(0.4 / dt)
+    a = native.run(scene, dt=dt, steps=steps, record_every=50)
+    monkeypatch.setattr(native._State, "kernel", lambda self, scene: ("general", None))
+    b = native.run(scene, dt=dt, steps=steps, record_every=50)
+    assert (a.counters["kernel"], b.counters["kernel"]) == ("chain", "general")
+    assert a.counters["contact_evaluations"] == b.counters["contact_evaluations"] > 100
+    # velocity scale as in _compare: what the rounding of the largest force term (a contact force,
+    # below k r) gives the lightest sphere over the run; measured differences: 2e-12 m/s
+    c, sp = scene.contact, scene.spheres
+    v_round = steps * dt * c.stiffness * sp.radius.max() / sp.mass.min()
+    np.testing.assert_allclose(a.x, b.x, rtol=RTOL, atol=RTOL * np.abs(b.x).max())
+    np.testing.assert_allclose(a.v, b.v, rtol=RTOL, atol=RTOL * max(np.abs(b.v).max(), v_round))

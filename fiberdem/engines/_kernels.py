@@ -525,10 +525,62 @@ def _kick_coefficients(free, m, h):
 
 
 @njit(cache=True)
+def _chain_contacts(X0, X1, V0, V1, w, r, pairs, params, G0, G1, Gb0, Gb1, touched, counters):
+    """Frictionless sphere-sphere contacts of a chain scene, from the neighbour list ``pairs``:
+    G = Gb (the weights) plus the contact forces (Eq. 2 by :func:`fiberdem.physics.normal_force`,
+    the contact-point velocities as in :func:`_contact_pair`). Contact forces thus enter the sum
+    of a sphere before its bonds (the general path adds them after: the same to rounding). G is
+    reset to Gb first when ``touched`` (some contact at the previous call). Returns whether some
+    pair touches."""
+    counters[0] += 1
+    if touched:
+        G0[:] = Gb0
+        G1[:] = Gb1
+    kn, cn = params[0], params[1]
+    cutoff = params[4] != 0.0
+    hit = False
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx = X0[j] - X0[i]
+        dy = X1[j] - X1[i]
+        d2 = dx * dx + dy * dy
+        rs = r[i] + r[j]
+        if d2 >= rs * rs:
+            continue
+        counters[1] += 1
+        hit = True
+        dist = np.sqrt(d2)
+        nx = dx / dist
+        ny = dy / dist
+        dvx = (V0[j] + w[j] * r[j] * ny) - (V0[i] - w[i] * r[i] * ny)
+        dvy = (V1[j] - w[j] * r[j] * nx) - (V1[i] + w[i] * r[i] * nx)
+        fn = _normal_force(rs - dist, dvx * nx + dvy * ny, kn, cn, cutoff)
+        G0[i] -= fn * nx
+        G1[i] -= fn * ny
+        G0[j] += fn * nx
+        G1[j] += fn * ny
+    return hit
+
+
+@njit(cache=True)
+def _moved_beyond_soa(X0, X1, R0, R1, limit2):
+    for i in range(X0.shape[0]):
+        dx = X0[i] - R0[i]
+        dy = X1[i] - R1[i]
+        if dx * dx + dy * dy > limit2:
+            return True
+    return False
+
+
+@njit(cache=True)
 def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, bk, b0, bc, wp, wn,
               params, flags, dt, n_steps, integrator, record_every, out_x, out_v, out_w,
-              check_every, e0, e_scale, growth):
-    """:func:`run` for a bond-only scene of chains (see the section comment); same contract."""
+              check_every, e0, e_scale, growth, excl_ptr, excl_idx, skin, counters):
+    """:func:`run` for a scene of chains (see the section comment); same contract. With contacts
+    (flags[0]; frictionless, between spheres only, no walls) the neighbour list of the general
+    path (:func:`build_pairs`, ``skin``, rebuilt when a sphere moved more than skin/2; counters[2]
+    counts the builds) and :func:`_chain_contacts`."""
     n = x.shape[0]
     X0 = x[:, 0].copy()
     X1 = x[:, 1].copy()
@@ -553,6 +605,17 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
     for s in range(n):
         if free[s]:
             HD[s] = dt
+    search = flags[0] != 0
+    Gb0 = G0.copy()
+    Gb1 = G1.copy()
+    R0 = X0.copy()
+    R1 = X1.copy()
+    limit2 = (0.5 * skin) ** 2
+    pairs = np.zeros((0, 2), np.int64)
+    touched = False
+    if search:
+        pairs = build_pairs(x, r, body, excl_ptr, excl_idx, skin)
+        counters[2] += 1
     nrec = 0
     if record_every > 0:
         out_x[0] = x
@@ -560,6 +623,9 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
         out_w[0] = w
         nrec = 1
     if integrator == 1:
+        if search:
+            touched = _chain_contacts(X0, X1, V0, V1, w, r, pairs, params, G0, G1, Gb0, Gb1,
+                                      touched, counters)
         _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1, damped)
         _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, np.zeros(n), HD, FX, FY, 1)
         if n_steps > 0:
@@ -572,6 +638,15 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
         to_record -= 1
         to_check -= 1
         stop = to_record == 0 or to_check == 0 or step == n_steps
+        if search:
+            if _moved_beyond_soa(X0, X1, R0, R1, limit2):
+                _to_aos(x, v, X0, X1, V0, V1)
+                pairs = build_pairs(x, r, body, excl_ptr, excl_idx, skin)
+                R0[:] = X0
+                R1[:] = X1
+                counters[2] += 1
+            touched = _chain_contacts(X0, X1, V0, V1, w, r, pairs, params, G0, G1, Gb0, Gb1,
+                                      touched, counters)
         if small:
             if integrator == 0:
                 _small_chain_step(X0, X1, V0, V1, bk, b0, bc, G0, G1, HK, HD, FX, FY, 0)

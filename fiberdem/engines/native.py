@@ -130,9 +130,10 @@ class _State:
     def kernel(self, scene: Scene):
         """Which kernel steps the scene, and its extra argument:
 
-        - ``"chain"`` (:func:`~fiberdem.engines._kernels.run_chain`): no contacts, no rigid fibers,
-          every bond joins sphere i to i + 1, at most once, in increasing order (string, chain);
-          the argument is the runs of consecutive bonds;
+        - ``"chain"`` (:func:`~fiberdem.engines._kernels.run_chain`): no rigid fibers, every bond
+          joins sphere i to i + 1, at most once, in increasing order (string, chain), and either
+          no contacts or frictionless sphere-sphere contacts without walls (neighbour list); the
+          argument is the runs of consecutive bonds;
         - ``"rigid"`` (:func:`~fiberdem.engines._kernels.run_rigid`): no bonds, every sphere a
           member of a rigid fiber, frictionless, no sphere-sphere contacts between two fibers
           (rigid impact);
@@ -141,7 +142,9 @@ class _State:
         """
         nb, nr = len(self.bi), len(self.X)
         use_contacts, _, use_tangential, _ = self.flags
-        if not use_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(self.bi) > 0)):
+        chain_contacts = (not use_contacts) or (
+            not use_tangential and len(self.wp) == 0 and self.params[5] != 0.0)
+        if chain_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(self.bi) > 0)):
             runs = K._chain_runs(self.bi, self.bj)
             if len(runs):
                 return "chain", runs
@@ -191,18 +194,19 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     ov = out_v if record_every > 0 else final_v
     ow = out_w if record_every > 0 else final_w
     integ = 0 if integrator == "symplectic-euler" else 1
+    skin = float(NEIGHBOR_SKIN * s.r.min()) if n else 0.0
     if kernel == "chain":
         status, step = K.run_chain(
             runs, s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.X, s.V, s.W, s.M, s.I,
             s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, float(dt), int(steps),
-            integ, int(record_every), ox, ov, ow, int(check_every), e0, e_scale, ENERGY_GROWTH)
+            integ, int(record_every), ox, ov, ow, int(check_every), e0, e_scale, ENERGY_GROWTH,
+            s.excl_ptr, s.excl_idx, skin, s.counters)
     elif kernel == "rigid":
         status, step = K.run_rigid(
             s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
             s.bi, s.bj, s.bk, s.b0, s.wp, s.wn, s.params, s.flags, float(dt), int(steps), integ,
             int(record_every), ox, ov, ow, int(check_every), e0, e_scale, ENERGY_GROWTH, s.counters)
     else:
-        skin = float(NEIGHBOR_SKIN * s.r.min()) if n else 0.0
         status, step = K.run(
             s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
             s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, s.excl_ptr, s.excl_idx,
