@@ -262,3 +262,22 @@ def test_chain_path_with_contacts_equals_the_general_path(monkeypatch):
     v_round = steps * dt * c.stiffness * sp.radius.max() / sp.mass.min()
     np.testing.assert_allclose(a.x, b.x, rtol=RTOL, atol=RTOL * np.abs(b.x).max())
     np.testing.assert_allclose(a.v, b.v, rtol=RTOL, atol=RTOL * max(np.abs(b.v).max(), v_round))
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_long_string_blocked_path_equals_the_general_path(monkeypatch, integrator):
+    # at least _kernels.LARGE_CHAIN spheres: the chain path steps the string block by block; the
+    # general path (one loop over the bonds, (n, 2) arrays) must give the same bits. (Not against
+    # reference_run: this long string amplifies rounding, a 1-ulp change of the start positions
+    # changes the velocities by 1e-9 m/s within 30 steps of the reference itself.)
+    from fiberdem.engines import _kernels
+
+    n = _kernels.LARGE_CHAIN + 1500  # not a multiple of the block
+    scene, dt = _scene("taut-string", n_particles=n, amplitude=0.05)
+    a = native.run(scene, dt=dt, steps=30, integrator=integrator, record_every=10)
+    monkeypatch.setattr(native._State, "kernel", lambda self, scene: ("general", None))
+    b = native.run(scene, dt=dt, steps=30, integrator=integrator, record_every=10)
+    assert (a.counters["kernel"], b.counters["kernel"]) == ("chain", "general")
+    assert np.ptp(a.v[-1]) > 0
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.v, b.v)

@@ -11,7 +11,24 @@ State arrays (n spheres, nb bonds, nw walls, nr rigid fibers):
     bi, bj (nb,) int, bk (nb,) N/m, b0 (nb,) m, bc (nb,) N s/m;
     wp, wn (nw,2) wall points and unit normals;
     params (8,) float: kn, cn, kt, mu, cutoff, sphere_sphere, gx, gy;
-    flags (4,) int: use_contacts, use_gravity, use_tangential, n_slots.
+    flags (4,) int: use_contacts, use_gravity, use_tangential, n_slots;
+    counters (3,) int: force evaluations with contacts, contacts evaluated, neighbour-list builds.
+
+Three stepping kernels, one contract (native.py's ``_State.kernel`` chooses; the run records the
+choice in ``counters["kernel"]``):
+
+- :func:`run_chain`, "chain": scenes of flexible fibers (every bond joins sphere i to i + 1),
+  optionally with frictionless sphere-sphere contacts; structure-of-arrays, vectorised loops, a
+  fused scalar loop for small chains;
+- :func:`run_rigid`, "rigid": rigid fibers and frictionless walls, stepped on the body state;
+- :func:`run`, "general": everything (friction, free spheres with rigid fibers, walls with bonds).
+
+All three use the same bond force (:func:`_bond_q`) and kick coefficients (h / m), so a scene that
+two of them can step gives bitwise-equal results when no contact acts (tests/test_native.py), and
+results equal to rounding otherwise (tests/test_kernels.py). Sphere-sphere contacts come from a
+Verlet neighbour list (:func:`build_pairs`: sort and sweep with a skin) rebuilt when a sphere has
+moved more than half the skin. Per-step fixed costs are kept out of the loops: inverse masses
+are precomputed, record and check intervals are countdowns (no integer division per step).
 """
 
 from __future__ import annotations
@@ -439,6 +456,41 @@ def _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, HK, HD, FX, FY, mode):
             X1[s] += HD[s] * V1[s]
 
 
+#: From this many spheres on, a single undamped chain is stepped block by block
+#: (:func:`_blocked_chain_step`), CHAIN_BLOCK spheres at a time.
+LARGE_CHAIN = 30000
+CHAIN_BLOCK = 1024
+
+
+@njit(cache=True, error_model="numpy")
+def _blocked_chain_step(X0, X1, V0, V1, bk, b0, F0, F1, G0, G1, HK, HD, FX, FY, mode):
+    """:func:`_chain_bonds` then :func:`_chain_spheres` (``mode`` as there) for a single undamped
+    chain, block by block so that a block's arrays stay in cache between its bond loop and its
+    sphere loop (fewer memory passes at large N). The same operations in the same order per
+    sphere: the last bond of a block reads the first sphere of the next block before that block
+    moves it, and the first sphere of a block uses F of the previous block's last bond."""
+    n = X0.shape[0]
+    for a in range(0, n, CHAIN_BLOCK):
+        b = min(a + CHAIN_BLOCK, n)
+        nk = min(b, n - 1) - a
+        # views indexed from 0 (with range(a, b) numba keeps a negative-index check per access,
+        # which stops LLVM from vectorising)
+        x0 = X0[a:b + 1]
+        x1 = X1[a:b + 1]
+        bka = bk[a:a + nk]
+        b0a = b0[a:a + nk]
+        f0 = F0[a:b + 1]
+        f1 = F1[a:b + 1]
+        for k in range(nk):
+            dx = x0[k + 1] - x0[k]
+            dy = x1[k + 1] - x1[k]
+            q = _bond_q(dx, dy, 0.0, 0.0, b0a[k], bka[k], 0.0)
+            f0[k + 1] = q * dx
+            f1[k + 1] = q * dy
+        _chain_spheres(x0[:b - a], x1[:b - a], V0[a:b], V1[a:b], f0, f1, G0[a:b], G1[a:b], HK[a:b],
+                       HD[a:b], FX[a:b], FY[a:b], mode)
+
+
 #: Below this many spheres a single chain is stepped by the fused scalar loop of
 #: :func:`_small_chain_step` (setting up vectorised loops costs more than they save).
 SMALL_CHAIN = 32
@@ -630,7 +682,9 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
         _chain_spheres(X0, X1, V0, V1, F0, F1, G0, G1, np.zeros(n), HD, FX, FY, 1)
         if n_steps > 0:
             _chain_kick_drift(X0, X1, V0, V1, FX, FY, HK, HD)
-    small = n < SMALL_CHAIN and runs.shape[0] == 1 and runs[0, 0] == 0 and runs[0, 2] == n - 1
+    single = runs.shape[0] == 1 and runs[0, 0] == 0 and runs[0, 2] == n - 1
+    small = single and n < SMALL_CHAIN
+    large = single and n >= LARGE_CHAIN and not damped
     # countdowns instead of step % k (an integer division per step)
     to_record = record_every
     to_check = check_every
@@ -654,6 +708,13 @@ def run_chain(runs, x, v, w, r, m, inertia, free, body, X, V, W, M, I, bi, bj, b
                 _small_chain_step(X0, X1, V0, V1, bk, b0, bc, G0, G1, HK, HD, FX, FY, 1)
             else:
                 _small_chain_step(X0, X1, V0, V1, bk, b0, bc, G0, G1, HK, HD, FX, FY, 2)
+        elif large:
+            if integrator == 0:
+                _blocked_chain_step(X0, X1, V0, V1, bk, b0, F0, F1, G0, G1, HK, HD, FX, FY, 0)
+            elif stop:
+                _blocked_chain_step(X0, X1, V0, V1, bk, b0, F0, F1, G0, G1, HK, HD, FX, FY, 1)
+            else:
+                _blocked_chain_step(X0, X1, V0, V1, bk, b0, F0, F1, G0, G1, HK, HD, FX, FY, 2)
         else:
             _chain_bonds(X0, X1, V0, V1, runs, bk, b0, bc, F0, F1, damped)
             if integrator == 0:
