@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, SceneError
 
 #: Integrator names. ``symplectic-euler`` is the paper's "Euler's method" (semi-implicit: v then x
 #: with the new v; YADE's leapfrog is the same scheme); ``velocity-verlet`` is LIGGGHTS' and LAMMPS'.
@@ -55,3 +55,16 @@ class RunResult:
     @property
     def us_per_step(self) -> float:
         return 1e6 * self.loop_s / max(self.steps, 1)
+
+
+def check_run(scene, integrator, steps, record_every, default, supported=INTEGRATORS) -> str:
+    """The checks every engine's ``run`` makes before it starts: a valid scene, a supported
+    integrator (``None``: the engine's ``default``), ``steps`` and ``record_every`` integers >= 0.
+    Returns the integrator's name."""
+    scene.validate()
+    integrator = check_integrator(integrator or default, supported)
+    if not (isinstance(steps, (int, np.integer)) and steps >= 0):
+        raise SceneError("steps", steps, "an integer >= 0")
+    if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
+        raise SceneError("record_every", record_every, "an integer >= 0")
+    return integrator

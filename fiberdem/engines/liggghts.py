@@ -67,9 +67,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError, SceneError
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError
 from ..scene import MEMBER_INERTIA, Scene, check_dt
-from .base import RunResult, check_integrator
+from .base import RunResult, check_run
 
 NAME = "liggghts"
 #: The LIGGGHTS executable (a name on PATH or a path): the one place it is named.
@@ -480,12 +480,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     state.
     """
     t_start = time.perf_counter()
-    scene.validate()
-    integrator = check_integrator(integrator or default_integrator, supported_integrators)
-    if not (isinstance(steps, (int, np.integer)) and steps >= 0):
-        raise SceneError("steps", steps, "an integer >= 0")
-    if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
-        raise SceneError("record_every", record_every, "an integer >= 0")
+    integrator = check_run(scene, integrator, steps, record_every, default_integrator, supported_integrators)
     dt = check_dt(dt, scene.stable_dt() if check_stability else math.inf)
     exe = executable()
     eng_version = version()

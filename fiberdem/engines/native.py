@@ -17,10 +17,10 @@ import time
 import numpy as np
 
 from .. import __version__
-from ..errors import InstabilityError, SceneError
+from ..errors import InstabilityError
 from ..scene import Scene, check_dt
 from . import _kernels as K
-from .base import INTEGRATORS, RunResult, check_integrator
+from .base import INTEGRATORS, RunResult, check_run
 
 NAME = "native"
 default_integrator = "symplectic-euler"
@@ -168,12 +168,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     run_dir : ignored (the native engine writes no files)
     """
     t_start = time.perf_counter()
-    scene.validate()
-    integrator = check_integrator(integrator or default_integrator)
-    if not (isinstance(steps, (int, np.integer)) and steps >= 0):
-        raise SceneError("steps", steps, "an integer >= 0")
-    if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
-        raise SceneError("record_every", record_every, "an integer >= 0")
+    integrator = check_run(scene, integrator, steps, record_every, default_integrator, supported_integrators)
     limit = scene.stable_dt()
     dt = check_dt(dt, limit if check_stability else math.inf)
     s = _State(scene)

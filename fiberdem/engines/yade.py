@@ -73,9 +73,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError, SceneError
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError
 from ..scene import Scene
-from .base import RunResult, check_integrator
+from .base import RunResult, check_run
 
 NAME = "yade"
 default_integrator = "symplectic-euler"
@@ -345,12 +345,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     ``results/runs/yade/``) keeps the script, its log and its result.
     """
     t_start = time.perf_counter()
-    scene.validate()
-    integrator = check_integrator(integrator or default_integrator, supported_integrators)
-    if not (isinstance(steps, (int, np.integer)) and steps >= 0):
-        raise SceneError("steps", steps, "an integer >= 0")
-    if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
-        raise SceneError("record_every", record_every, "an integer >= 0")
+    integrator = check_run(scene, integrator, steps, record_every, default_integrator, supported_integrators)
     scene.resolve_dt(dt=dt, check=check_stability)
     _check_scene(scene)
     if not available():
