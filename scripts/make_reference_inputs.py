@@ -3,9 +3,9 @@
     .venv/bin/python scripts/make_reference_inputs.py      (or: make reference-inputs)
 """
 
-from fiberdem.engines import liggghts, yade
+from fiberdem.benchmarks import write_reference_inputs
 
 if __name__ == "__main__":
-    for engine in (liggghts, yade):
-        for path in engine.write_reference_inputs():
+    for engine in ("liggghts", "yade"):
+        for path in write_reference_inputs(engine):
             print(path)

@@ -23,7 +23,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import BENCHMARKS, get_benchmark, run_case
+from fiberdem.benchmarks import BENCHMARKS, get_benchmark, run_case, write_reference_inputs
 from fiberdem.engines import liggghts
 from fiberdem.errors import EngineError, EngineNotFoundError, OutputError, ParameterError
 from fiberdem.paths import REFERENCE_INPUTS
@@ -281,7 +281,7 @@ def test_deck_holds_only_what_the_scene_needs():
 
 # -- (d) reference inputs -------------------------------------------------------------------------
 def test_reference_inputs_regenerate_identically(tmp_path):
-    liggghts.write_reference_inputs(tmp_path)
+    write_reference_inputs("liggghts", tmp_path)
     ref = REFERENCE_INPUTS / "liggghts"
     for name in BENCHMARKS:
         new = sorted(p.name for p in (tmp_path / name).iterdir())
@@ -290,7 +290,7 @@ def test_reference_inputs_regenerate_identically(tmp_path):
         for f in new:
             assert (tmp_path / name / f).read_text() == (ref / name / f).read_text(), (
                 f"reference_inputs/liggghts/{name}/{f} is stale: regenerate with "
-                "`python -c 'from fiberdem.engines import liggghts; liggghts.write_reference_inputs()'`")
+                "`make reference-inputs`")
 
 
 @pytest.mark.parametrize("name", BENCHMARKS)

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import get_benchmark, run_case
+from fiberdem.benchmarks import get_benchmark, run_case, write_reference_inputs
 from fiberdem.engines import get_engine, yade
 from fiberdem.errors import EngineError, EngineNotFoundError, ParameterError
 from fiberdem.scene import ContactLaw, Scene
@@ -282,13 +282,13 @@ def test_unrepresentable_scenes_are_refused_before_a_run(tmp_path):
 
 # -- (e) reference inputs -------------------------------------------------------------------------------
 def test_reference_inputs_regenerate_identically(tmp_path):
-    yade.write_reference_inputs(tmp_path)
+    write_reference_inputs("yade", tmp_path)
     ref = Path(yade.__file__).resolve().parents[2] / "reference_inputs" / "yade"
     for name in ("rigid-impact", "taut-string", "hanging-chain"):
         new = (tmp_path / name / "script.py").read_text()
         old = (ref / name / "script.py").read_text()
         assert new == old, (f"reference_inputs/yade/{name}/script.py is stale: regenerate with "
-                            "`python -c 'from fiberdem.engines import yade; yade.write_reference_inputs()'`")
+                            "`make reference-inputs`")
 
 
 @pytest.mark.parametrize("name", ["rigid-impact", "taut-string", "hanging-chain"])

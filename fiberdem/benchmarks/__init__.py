@@ -212,4 +212,27 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     }
 
 
-__all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "get_benchmark", "run_case"]
+def write_reference_inputs(engine: str, root=None) -> list:
+    """Write each benchmark's default case, as ``engine`` (``liggghts`` or ``yade``) would run it,
+    into ``root/<benchmark>/`` (default ``reference_inputs/<engine>/``) with the engine's
+    ``write_inputs``; return the folders. ``make reference-inputs`` calls this for both engines."""
+    from pathlib import Path
+
+    from ..engines import get_engine
+    from ..paths import REFERENCE_INPUTS
+
+    eng = get_engine(engine)
+    root = Path(root) if root is not None else REFERENCE_INPUTS / engine
+    folders = []
+    for name in BENCHMARKS:
+        bench = get_benchmark(name)
+        p = bench.resolve({}, engine=eng)
+        scene = bench.build(p)
+        plan = bench.plan(scene, p)
+        eng.write_inputs(scene, root / name, plan["dt"], plan["steps"], plan["record_every"])
+        folders.append(root / name)
+    return folders
+
+
+__all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "get_benchmark", "run_case",
+           "write_reference_inputs"]

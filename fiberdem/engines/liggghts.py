@@ -545,26 +545,5 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     )
 
 
-# -- reference inputs -------------------------------------------------------------------------
-def write_reference_inputs(root=None) -> list[Path]:
-    """Write the deck and data file of each benchmark's default case into
-    ``root/<benchmark>/`` (default ``reference_inputs/liggghts``); return the folders. Runnable by
-    hand: ``cd reference_inputs/liggghts/taut-string && liggghts -in in.fiberdem``."""
-    from ..benchmarks import BENCHMARKS, get_benchmark
-    from ..paths import REFERENCE_INPUTS
-
-    root = Path(root) if root is not None else REFERENCE_INPUTS / NAME
-    folders = []
-    for name in BENCHMARKS:
-        b = get_benchmark(name)
-        p = b.resolve({}, engine=NAME)
-        scene = b.build(p)
-        plan = b.plan(scene, p)
-        folder = root / name
-        write_inputs(scene, folder, plan["dt"], plan["steps"], plan["record_every"])
-        folders.append(folder)
-    return folders
-
-
 __all__ = ["NAME", "available", "version", "default_integrator", "supported_integrators", "run",
-           "build_deck", "write_inputs", "write_reference_inputs", "read_dump", "density_for"]
+           "build_deck", "write_inputs", "read_dump", "density_for"]

@@ -258,25 +258,6 @@ def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int)
     return {"script": script, "log": folder / LOG, "result": folder / RESULT}
 
 
-def write_reference_inputs(root=None) -> list[Path]:
-    """Write ``root/<benchmark>/script.py`` for each benchmark's default case (``root``: default
-    ``reference_inputs/yade``); return the folders. Runnable by hand:
-    ``cd reference_inputs/yade/taut-string && OMP_NUM_THREADS=1 /usr/bin/python3 script.py``."""
-    from ..benchmarks import BENCHMARKS, get_benchmark
-    from ..paths import REFERENCE_INPUTS
-
-    root = Path(root) if root is not None else REFERENCE_INPUTS / NAME
-    folders = []
-    for name in BENCHMARKS:
-        b = get_benchmark(name)
-        p = b.resolve({}, engine=NAME)
-        scene = b.build(p)
-        plan = b.plan(scene, p)
-        write_inputs(scene, root / name, plan["dt"], plan["steps"], plan["record_every"])
-        folders.append(root / name)
-    return folders
-
-
 # -- run -------------------------------------------------------------------------------------------
 def _new_run_dir(label: str) -> Path:
     from ..paths import new_run_dir
