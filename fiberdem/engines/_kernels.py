@@ -70,9 +70,9 @@ def _bond_q(dx, dy, dvx, dvy, rest, k, c):
 
 @njit(cache=True)
 def _contact_pair(i, ni_x, ni_y, overlap, vjx, vjy, wj, rj, x, v, w, r, f, tq, params, use_tangential,
-                  hist, dt, sign_j):
-    """Force of a contact on sphere i (and its reaction on j when sign_j != 0, returned as (fx, fy,
-    torque_on_j) for the caller). n = (ni_x, ni_y) points from i to j."""
+                  hist, dt):
+    """Add the force of a contact to sphere i and return (fx, fy, torque on i, new tangential
+    history), so that the caller can apply the reaction on j. n = (ni_x, ni_y) points from i to j."""
     kn, cn, kt, mu = params[0], params[1], params[2], params[3]
     cutoff = params[4] != 0.0
     # contact point velocities, Eq. 5 corrected: v_i + w_i x (r_i n), v_j + w_j x (-r_j n)
@@ -145,7 +145,7 @@ def compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params
             if overlap > 0.0:
                 counters[1] += 1
                 fx, fy, ti, h = _contact_pair(i, -wn[k, 0], -wn[k, 1], overlap, 0.0, 0.0, 0.0, 0.0,
-                                              x, v, w, r, f, tq, params, use_tangential, whist[i, k], dt, 0)
+                                              x, v, w, r, f, tq, params, use_tangential, whist[i, k], dt)
                 whist[i, k] = h
             else:
                 whist[i, k] = 0.0
@@ -187,7 +187,7 @@ def compute_forces(x, v, w, r, m, free, body, bi, bj, bk, b0, bc, wp, wn, params
                 if slot >= 0:
                     hist = shist_xi[lo, slot] if lo == i else -shist_xi[lo, slot]
             fx, fy, ti, h = _contact_pair(i, nx, ny, rs - dist, v[j, 0], v[j, 1], w[j], r[j],
-                                          x, v, w, r, f, tq, params, use_tangential, hist, dt, 1)
+                                          x, v, w, r, f, tq, params, use_tangential, hist, dt)
             if use_tangential and slot >= 0:
                 shist_xi[lo, slot] = h if lo == i else -h
             # reaction on j: equal and opposite force; the tangential force acts at j's contact
