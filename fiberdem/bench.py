@@ -1,9 +1,8 @@
-"""``fiberdem bench`` (``make bench``): the native engine against LIGGGHTS and YADE, side by side
-(issue 7).
+"""``fiberdem bench`` (``make bench``): the native engine against every external engine, side by side.
 
 Three measurements, all on one thread (``OMP_NUM_THREADS=1``, ``NUMBA_NUM_THREADS=1``):
 
-- **loop**: the stepping loop alone, in microseconds per step, for every scene of :data:`SCENES` in
+- **loop**: the stepping loop alone, in microseconds per step, for every scene of :func:`scenes` in
   every engine: LIGGGHTS' own "Loop time", YADE's time around ``O.run(n, True)``, the native
   engine's ``loop_s`` with its kernels already compiled. Runs record nothing but the first and the
   last state (``record_every=0``) in every engine. Each timing is repeated ``repeats`` times and the
@@ -19,7 +18,7 @@ Three measurements, all on one thread (``OMP_NUM_THREADS=1``, ``NUMBA_NUM_THREAD
   arrays the run holds, the peak of the allocations made while building and running the scene
   (tracemalloc; numpy's arrays included) and the growth of the resident memory.
 
-Targets (issue 7): native per step <= 1/3 of LIGGGHTS and <= 1/30 of YADE on every scene; <= 3 ns
+Targets: native per step <= 1/3 of LIGGGHTS and <= 1/30 of YADE on every scene; <= 3 ns
 per particle-step at N >= 1000 and linear in N up to 1e5; a whole native case no longer than
 LIGGGHTS'. The figures are written to ``results/bench.csv`` and ``results/bench_memory.csv``.
 """
@@ -37,19 +36,17 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-
-#: Targets of issue 7.
+#: Targets: native per step against LIGGGHTS and YADE, and ns per particle-step at N >= 1000.
 TARGET_LIGGGHTS = 1 / 3
 TARGET_YADE = 1 / 30
 TARGET_NS = 3.0
 
 #: Seconds each loop timing aims at, per engine (step counts follow from a rough cost model).
 TARGET_S = {"native": 0.25, "liggghts": 0.4, "yade": 0.6}
-#: YADE above this many spheres is not run: building 1e5 bodies in YADE's Python and stepping them
-#: at about 0.2 us per sphere-step would take minutes per repetition.
-YADE_MAX_N = 10_000
+#: Engines not run above this many spheres, and why: building 1e5 bodies in YADE's Python and
+#: stepping them at about 0.2 us per sphere-step would take minutes per repetition.
+MAX_N = {"yade": 10_000}
+MAX_N_WHY = {"yade": "about 0.2 us per sphere-step and minutes of set-up per repetition"}
 
 
 @dataclass
@@ -64,19 +61,45 @@ class Spec:
     overrides: dict = field(default_factory=dict)
 
 
-SCENES = (
-    *(Spec("taut-string", "taut-string", n) for n in (13, 49, 193, 1000, 10_000, 100_000)),
-    Spec("hanging-chain", "hanging-chain", 49),
-    Spec("rigid-impact", "rigid-impact", None, overrides={"tensile": "cutoff"}),
-    Spec("string+contacts", "taut-string", 49, contacts=True),
-)
+def scenes() -> tuple:
+    """The loop scenes: each benchmark's bench case (:attr:`~fiberdem.benchmarks.Benchmark.bench_case`,
+    at each of its ``bench_sizes`` when it declares a size series), then the string with the
+    contact search switched on."""
+    from .benchmarks import benchmark_names, get_benchmark
 
-#: (engine, integrator) pairs timed on every scene.
-ENGINE_RUNS = (("native", "symplectic-euler"), ("native", "velocity-verlet"),
-               ("liggghts", "velocity-verlet"), ("yade", "symplectic-euler"))
+    out = []
+    for name in benchmark_names():
+        b = get_benchmark(name)
+        if b.bench_case is None:
+            continue
+        over = {k: v for k, v in b.bench_case.items() if k != "n_particles"}
+        sizes = b.bench_sizes or (b.bench_case.get("n_particles"),)
+        out.extend(Spec(name, name, n, overrides=over) for n in sizes)
+    out.append(Spec("string+contacts", "taut-string", 49, contacts=True))
+    return tuple(out)
 
-#: The default cases timed as whole ``fiberdem run`` processes.
-CASES = ("rigid-impact", "taut-string", "hanging-chain")
+
+def engine_runs(engines=None) -> tuple:
+    """(engine, integrator) pairs timed on every scene: every integrator of every engine."""
+    from .engines import ENGINES, get_engine
+
+    out = []
+    for name in ENGINES:
+        if engines is not None and name not in engines:
+            continue
+        try:
+            integrators = tuple(get_engine(name).supported_integrators)
+        except ImportError:
+            integrators = ()
+        out.extend((name, integ) for integ in integrators)
+    return tuple(out)
+
+
+def bench_cases() -> tuple:
+    """The default cases timed as whole ``fiberdem run`` processes: every benchmark with a bench case."""
+    from .benchmarks import benchmark_names, get_benchmark
+
+    return tuple(n for n in benchmark_names() if get_benchmark(n).bench_case is not None)
 
 
 def build(spec: Spec):
@@ -104,14 +127,14 @@ def _estimate_us(engine: str, n: int, contacts: bool, rigid: bool) -> float:
     """A rough cost per step (us) to choose step counts; the bench measures the real one."""
     if engine == "native":
         return 0.15 + 0.006 * n + (0.05 * n if contacts else 0.0) + (0.1 if rigid else 0.0)
-    if engine == "liggghts":
-        return 0.4 + 0.02 * n + (0.03 * n if contacts else 0.0)
-    return 3.0 + 0.2 * n
+    if engine == "yade":
+        return 3.0 + 0.2 * n
+    return 0.4 + 0.02 * n + (0.03 * n if contacts else 0.0)  # a compiled engine such as LIGGGHTS
 
 
 def _steps(engine: str, n: int, contacts: bool, rigid: bool, scale: float) -> int:
     est = _estimate_us(engine, n, contacts, rigid)
-    return int(max(20, min(5_000_000, scale * TARGET_S[engine] * 1e6 / est)))
+    return int(max(20, min(5_000_000, scale * TARGET_S.get(engine, 0.4) * 1e6 / est)))
 
 
 def machine() -> dict:
@@ -149,10 +172,11 @@ def _median(xs):
 
 
 # -- loop timings ---------------------------------------------------------------------------------
-def time_loops(specs=SCENES, repeats: int = 3, scale: float = 1.0, engines=None, log=print) -> list[dict]:
+def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, log=print) -> list[dict]:
     """The loop rows: one per (scene, engine, integrator); see the module docstring."""
-    names = sorted({e for e, _ in ENGINE_RUNS} if engines is None else set(engines))
-    mods = {name: _engine(name) for name in names}
+    specs = scenes() if specs is None else specs
+    runs_of = engine_runs(engines)
+    mods = {name: _engine(name) for name in sorted({e for e, _ in runs_of})}
     rows = []
     for spec in specs:
         t0 = time.perf_counter()
@@ -160,18 +184,15 @@ def time_loops(specs=SCENES, repeats: int = 3, scale: float = 1.0, engines=None,
         n = scene.n_spheres
         rigid = bool(scene.rigid_fibers)
         runs = []
-        for eng_name, integ in ENGINE_RUNS:
-            if eng_name not in mods:
-                continue
+        for eng_name, integ in runs_of:
             mod, version = mods[eng_name]
             row = {"timing": "loop", "scene": spec.label, "n_particles": n, "engine": eng_name,
                    "integrator": integ, "engine_version": version if mod else "", "dt": dt,
                    "steps": 0, "repeats": 0, "note": ""}
             if mod is None:
                 row["note"] = version
-            elif eng_name == "yade" and n > YADE_MAX_N:
-                row["note"] = (f"skipped: N > {YADE_MAX_N} in YADE (about 0.2 us per sphere-step and "
-                               "minutes of set-up per repetition)")
+            elif n > MAX_N.get(eng_name, math.inf):
+                row["note"] = f"skipped: N > {MAX_N[eng_name]} in {eng_name} ({MAX_N_WHY[eng_name]})"
             else:
                 row["steps"] = _steps(eng_name, n, spec.contacts, rigid, scale)
                 runs.append((row, mod))
@@ -212,20 +233,21 @@ def time_loops(specs=SCENES, repeats: int = 3, scale: float = 1.0, engines=None,
 
 
 def _ratios(rows) -> None:
-    """native/LIGGGHTS (velocity Verlet) and native/YADE (symplectic Euler) on the external rows."""
+    """``ratio_native_<engine>`` on each external engine's rows: the native engine's time per step
+    over the engine's, with the same integrator (native/LIGGGHTS: velocity Verlet; native/YADE:
+    symplectic Euler, YADE's leapfrog)."""
     def us(engine, integ):
         for r in rows:
             if r["engine"] == engine and r["integrator"] == integ and r.get("repeats"):
                 return r["us_per_step"]
         return math.nan
 
+    externals = sorted({r["engine"] for r in rows} - {"native"})
     for r in rows:
-        r.setdefault("ratio_native_liggghts", math.nan)
-        r.setdefault("ratio_native_yade", math.nan)
-        if r["engine"] == "liggghts":
-            r["ratio_native_liggghts"] = us("native", "velocity-verlet") / us("liggghts", "velocity-verlet")
-        if r["engine"] == "yade":
-            r["ratio_native_yade"] = us("native", "symplectic-euler") / us("yade", "symplectic-euler")
+        for e in externals:
+            r.setdefault(f"ratio_native_{e}", math.nan)
+        if r["engine"] != "native":
+            r[f"ratio_native_{r['engine']}"] = us("native", r["integrator"]) / us(r["engine"], r["integrator"])
 
 
 # -- whole cases ----------------------------------------------------------------------------------
@@ -243,9 +265,12 @@ def _run_case_process(benchmark: str, engine: str, env: dict, run_dir: str) -> d
             "n_particles": case["params"].get("n_particles")}
 
 
-def time_cases(cases=CASES, repeats: int = 3, engines=None, log=print) -> list[dict]:
+def time_cases(cases=None, repeats: int = 3, engines=None, log=print) -> list[dict]:
     """The case rows: whole ``fiberdem run`` processes, engines interleaved."""
-    variants = [("native", "warm cache"), ("native", "empty cache"), ("liggghts", ""), ("yade", "")]
+    from .engines import ENGINES
+
+    cases = bench_cases() if cases is None else cases
+    variants = [("native", "warm cache"), ("native", "empty cache"), *((e, "") for e in ENGINES if e != "native")]
     if engines is not None:
         variants = [v for v in variants if v[0] in engines]
     mods = {name: _engine(name) for name in {v[0] for v in variants}}
@@ -427,8 +452,14 @@ def write_csv(rows, path) -> None:
 def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = False,
          skip_memory: bool = False, out=None) -> int:
     from . import __version__, paths
+    from .engines import get_engine
     from .provenance import git_commit
 
+    for name in engines or ():
+        get_engine(name)  # an unknown engine is a clear error before anything runs
+    # one thread per engine (the Makefile sets these too; they must be set before numba starts)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     t0 = time.perf_counter()
     info = machine()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
@@ -469,8 +500,7 @@ def add_cli(subparsers) -> None:
     p = subparsers.add_parser("bench", help="native vs LIGGGHTS vs YADE: time per step and per case")
     p.add_argument("--repeats", type=int, default=3, help="repetitions of each timing (median)")
     p.add_argument("--scale", type=float, default=1.0, help="multiply every step count")
-    p.add_argument("--engine", action="append", choices=("native", "liggghts", "yade"),
-                   help="only these engines (repeatable; default all)")
+    p.add_argument("--engine", action="append", help="only these engines (repeatable; default all)")
     p.add_argument("--no-cases", action="store_true", help="skip the whole-case timings")
     p.add_argument("--no-memory", action="store_true", help="skip the memory probe")
     p.add_argument("--out", default=None, help="folder for bench.csv (default results/)")

@@ -310,7 +310,7 @@ def test_dask_executor_needs_a_scheduler():
 def _make_vars(tmp_path, *args):
     probe = tmp_path / "probe.mk"
     probe.write_text("_probe:\n\t@echo 'STUDY=$(STUDY)'; echo 'STAMPS=$(RAW_STAMPS)'; "
-                     "echo 'FIGS=$(STUDY_FIGURES)'; echo 'REPORTS=$(REPORTS)'; echo 'TABLES=$(STUDY_TABLES)'\n")
+                     "echo 'FIGS=$(FIGURES_DRAWN)'; echo 'REPORTS=$(REPORTS)'; echo 'TABLES=$(STUDY_TABLES)'\n")
     out = subprocess.run(["make", "-s", "--no-print-directory", "-f", "Makefile", "-f", str(probe), "_probe",
                           f"RESULTS={tmp_path / 'r'}", *args], cwd=REPO, capture_output=True, text=True,
                          check=True).stdout
@@ -325,7 +325,7 @@ def test_makefile_paths_agree(tmp_path, monkeypatch, quick):
     stamps = {str(paths.sweep_stamp(s, e, quick)) for s in sweeps.sweep_names()
               for e in {var.engine for var in sweeps.load(s).variants.values()}}
     assert set(v["STAMPS"].split()) == stamps
-    assert v["FIGS"].split() == list(figures.FIGURES)
+    assert Path(v["FIGS"]) == paths.figures(quick) / ".drawn"
     assert set(v["REPORTS"].split()) == {str(paths.report(n, quick)) for n in reports.report_names()}
     assert set(v["TABLES"].split()) == {str(paths.table(n, quick)) for n in tables.table_names()}
 
@@ -347,7 +347,7 @@ def test_quick_study_on_native(tmp_path, monkeypatch):
         c = claims.check(s, df)
         assert len(c) and c["measured"].str.len().gt(0).all()
     t = figures.Tables(quick=True)
-    for name in figures.FIGURES:
+    for name in figures.figure_names():
         out = figures.draw(name, quick=True, tables=t)
         assert out.stat().st_size > 10_000
     # the paper's Table 1 at beta = 0 with the effective damping mass: V+ = -e V- = 1.8 m/s (Eq. 14)
@@ -364,9 +364,9 @@ def test_reports_execute(tmp_path, monkeypatch):
         runner.run_sweep(s, engines=["native"], quick=True)
     for name in tables.table_names():
         tables.build(name, quick=True)
-    for name in figures.FIGURES:
+    for name in figures.figure_names():
         figures.draw(name, quick=True)
-    for name in ("overview", "rigid_impact", "taut_string", "hanging_chain"):  # this notebooks
+    for name in ("overview", "rigid_impact", "taut_string", "hanging_chain"):  # the paper's notebooks
         out = reports.render(name, quick=True)
         text = out.read_text()
         assert "Traceback" not in text

@@ -1,6 +1,11 @@
-"""The paper's three benchmarks: parameters -> Scene -> run in an engine -> observable vs references.
+"""Benchmarks: parameters -> Scene -> run in an engine -> observable vs references.
 
-A benchmark takes an engine *by name* and never imports one. :func:`run_case` is the one entry point:
+A benchmark is one module of this package: ``fiberdem/benchmarks/<name>.py`` defining a
+:class:`Benchmark` subclass (its ``name``, ``params``, :meth:`~Benchmark.build`,
+:meth:`~Benchmark.plan`, :meth:`~Benchmark.measure`, :meth:`~Benchmark.references`, and optionally
+the paper's :meth:`~Benchmark.claims` and its ``bench_case``). Modules are discovered
+(:func:`benchmark_names`); nothing else lists them. A benchmark takes an engine *by name* and never
+imports one. :func:`run_case` is the one entry point:
 
 >>> from fiberdem.benchmarks import run_case
 >>> case = run_case("taut-string", engine="native", n_particles=13)   # doctest: +SKIP
@@ -15,6 +20,7 @@ discrete model, so that discretisation and model reduction can be told apart), `
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -102,6 +108,13 @@ class Benchmark:
     name: str = ""
     title: str = ""
     params: tuple = ()
+    #: listing order (``fiberdem list``, tables, reports): the paper's benchmarks first
+    order: int = 100
+    #: ``make bench``: overrides of the scene whose stepping loop is timed (None: the benchmark is not
+    #: benched); its default case is also timed as a whole ``fiberdem run``
+    bench_case: dict | None = {}
+    #: ``make bench``: a series of ``n_particles`` for the loop timing (empty: the bench case's own)
+    bench_sizes: tuple = ()
 
     def all_params(self):
         return tuple(self.params) + COMMON
@@ -149,16 +162,54 @@ class Benchmark:
     def rel_error(self, measured: dict, reference: dict, p: dict) -> dict:
         return {k: (measured[k] - reference[k]) / abs(reference[k]) for k in measured}
 
-
-def _registry():
-    from .hanging_chain import HangingChain
-    from .rigid_impact import RigidImpact
-    from .taut_string import TautString
-
-    return {b.name: b for b in (RigidImpact(), TautString(), HangingChain())}
+    def claims(self, df):
+        """The paper's claims checked on a sweep table of this benchmark: a DataFrame with the
+        columns of :data:`fiberdem.benchmarks._claims.COLUMNS`, one row per claim and variant, or
+        None when the benchmark makes no claim (helpers in :mod:`fiberdem.benchmarks._claims`)."""
+        return None
 
 
-BENCHMARKS = ("rigid-impact", "taut-string", "hanging-chain")
+def _benchmark_classes(module):
+    """The :class:`Benchmark` subclasses a module defines (not those it imports), with a name."""
+    import inspect
+
+    return [obj for _, obj in inspect.getmembers(module, inspect.isclass)
+            if issubclass(obj, Benchmark) and obj is not Benchmark and obj.__module__ == module.__name__
+            and obj.name]
+
+
+@functools.lru_cache(maxsize=1)
+def _registry() -> dict:
+    """Every benchmark of this package, discovered: each module ``fiberdem/benchmarks/<name>.py``
+    (not ``_``-prefixed) that defines a :class:`Benchmark` subclass with a ``name``. Ordered by
+    ``order``, then name. Two benchmarks of one name are a packaging error."""
+    import importlib
+    import pkgutil
+
+    found = {}
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        for cls in _benchmark_classes(module):
+            if cls.name in found:
+                raise RuntimeError(f"two benchmarks are called {cls.name!r}: {found[cls.name].__module__} "
+                                   f"and {module.__name__}")
+            found[cls.name] = cls
+    ordered = sorted(found.values(), key=lambda cls: (cls.order, cls.name))
+    return {cls.name: cls() for cls in ordered}
+
+
+def benchmark_names() -> tuple[str, ...]:
+    """The names of every discovered benchmark, in listing order."""
+    return tuple(_registry())
+
+
+def __getattr__(name):
+    # ``BENCHMARKS``: the discovered names, computed on first use (the modules import this package)
+    if name == "BENCHMARKS":
+        return benchmark_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def get_benchmark(name: str) -> Benchmark:
@@ -173,7 +224,7 @@ def steps_for(duration: float, dt: float) -> int:
 
 
 def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stability: bool = True,
-             **overrides) -> dict:
+             keep_run: bool | None = None, **overrides) -> dict:
     """Build, run and measure one case of ``benchmark`` in ``engine``; see the module docstring."""
     from .. import __version__
     from ..engines import get_engine
@@ -185,7 +236,8 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     scene = bench.build(p)
     plan = bench.plan(scene, p)
     result = eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=p["integrator"],
-                     record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability)
+                     record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability,
+                     keep_run=keep_run)
     measured = bench.measure(result, scene, p)
     reference, discrete = bench.references(p)
     params = dict(p)
@@ -213,9 +265,10 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
 
 
 def write_reference_inputs(engine: str, root=None) -> list:
-    """Write each benchmark's default case, as ``engine`` (``liggghts`` or ``yade``) would run it,
-    into ``root/<benchmark>/`` (default ``reference_inputs/<engine>/``) with the engine's
-    ``write_inputs``; return the folders. ``make reference-inputs`` calls this for both engines."""
+    """Write each benchmark's default case, as ``engine`` would run it, into ``root/<benchmark>/``
+    (default ``reference_inputs/<engine>/``) with the engine's ``write_inputs``; return the folders.
+    A benchmark whose default scene the engine cannot represent (its ``unsupported(scene)``) is left
+    out. ``make reference-inputs`` calls this for every engine that writes input files."""
     from pathlib import Path
 
     from ..engines import get_engine
@@ -224,15 +277,18 @@ def write_reference_inputs(engine: str, root=None) -> list:
     eng = get_engine(engine)
     root = Path(root) if root is not None else REFERENCE_INPUTS / engine
     folders = []
-    for name in BENCHMARKS:
+    for name in benchmark_names():
         bench = get_benchmark(name)
         p = bench.resolve({}, engine=eng)
         scene = bench.build(p)
+        unsupported = getattr(eng, "unsupported", None)
+        if unsupported is not None and unsupported(scene):
+            continue
         plan = bench.plan(scene, p)
         eng.write_inputs(scene, root / name, plan["dt"], plan["steps"], plan["record_every"])
         folders.append(root / name)
     return folders
 
 
-__all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "get_benchmark", "run_case",
+__all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "benchmark_names", "get_benchmark", "run_case",
            "write_reference_inputs"]

@@ -43,6 +43,10 @@ def spacing(p) -> float:
 class HangingChain(Benchmark):
     name = "hanging-chain"
     title = "String hanging under gravity vs Bessel modes (Eq. 21)"
+    order = 3  # the paper's order (Sec. 3.1, 3.2)
+    #: Sec. 3.2, Fig. 12: "within 5%", in %
+    bench_case = {"n_particles": 49}
+    CLAIM_MAX_ERROR = 5.0
     params = (
         Param("n_particles", 25, "", "spheres including the fixed top one (paper: 13..97)", int, low=3),
         Param("length", 1.0, "m", "string length L of the reference (see length_convention)",
@@ -100,3 +104,59 @@ class HangingChain(Benchmark):
         ref = analytic.hanging_string_period(p["length"], p["gravity"], p["mode"])
         disc = analytic.hanging_chain_periods(p["n_particles"], spacing(p), p["gravity"], p["mode"])[-1]
         return {"period": float(ref)}, {"period": float(disc)}
+
+    def claims(self, df):
+        """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and
+        variant; :mod:`fiberdem.benchmarks._claims`).
+
+        Sec. 3.2 (Fig. 12): "All errors are monotonically decreased [...] the error of the 2nd mode is
+        smaller than that of the 1st mode, however, the errors are all within 5% for a sufficient
+        number of particles." Read as |error| < 5 % for every mode at the largest N of the sweep;
+        |error of mode 2| < |error of mode 1| at every N; |error| strictly decreasing in N for each
+        mode.
+        """
+        import pandas as pd
+
+        from . import _claims as C
+
+        rows = []
+        for variant, cond, g in C.groups(df, ("length_convention",)):
+            ok = g[g["status"] == "ok"].copy()
+            condition = f"L = {'(N-1) a (paper)' if cond['length_convention'] == 'span' else '(N-1/2) a'}"
+            if ok.empty:
+                rows.append(C.row(self.name, df, variant, condition, "within 5 %", "no results", None))
+                continue
+            ok["err"] = 100 * ok["rel_error"].abs()
+            nmax = ok["n_particles"].max()
+            at_max = ok[ok["n_particles"] == nmax]
+            # the smallest N from which on every mode stays within 5 %
+            per_n = ok.groupby("n_particles")["err"].max().sort_index()
+            within = per_n < self.CLAIM_MAX_ERROR
+            suff = next((n for n in per_n.index if within.loc[n:].all()), None)
+            rows.append(C.row(self.name, df, variant, condition,
+                             f"every mode within {self.CLAIM_MAX_ERROR:g} % for sufficient N (read: at N = {nmax})",
+                             f"max |error| {at_max['err'].max():.3f} % at N = {nmax}; "
+                             + (f"within 5 % from N = {suff}" if suff is not None else "never within 5 %"),
+                             bool(at_max["err"].max() < self.CLAIM_MAX_ERROR)))
+            m1 = ok[ok["mode"] == 1].set_index("n_particles")["err"]
+            m2 = ok[ok["mode"] == 2].set_index("n_particles")["err"]
+            common = m1.index.intersection(m2.index)
+            better = (m2.loc[common] < m1.loc[common])
+            rows.append(C.row(self.name, df, variant, condition, "mode 2 has a smaller error than mode 1",
+                             f"at {int(better.sum())}/{len(common)} N"
+                             + (f" (mode 1 / mode 2 at N = {common.max()}: {m1.loc[common.max()]:.3f} / "
+                                f"{m2.loc[common.max()]:.3f} %)" if len(common) else ""),
+                             None if not len(common) else bool(better.all())))
+            verdicts, bad = [], []
+            for mode, a in ok.groupby("mode"):
+                m = C.monotone_decreasing(a["n_particles"], a["err"])
+                verdicts.append(m)
+                if m is False:
+                    bad.append(str(mode))
+            known = [v for v in verdicts if v is not None]
+            rows.append(C.row(self.name, df, variant, condition, "|error| decreases monotonically with N",
+                             f"monotone in {sum(known)}/{len(known)} modes"
+                             + (f" (not in mode {', '.join(bad)})" if bad else ""),
+                             None if not known else all(known)))
+        return pd.DataFrame(rows, columns=C.COLUMNS)
+

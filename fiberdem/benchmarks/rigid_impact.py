@@ -49,6 +49,10 @@ def contact_mass(p) -> tuple[float, float, float]:
 class RigidImpact(Benchmark):
     name = "rigid-impact"
     title = "Rigid fiber hitting a plate vs Eq. 14-15 (Table 1)"
+    order = 1  # the paper's order (Sec. 3.1, 3.2)
+    #: Sec. 3.1: "reaches a maximum of approximately 2%", read as at most this, in %
+    bench_case = {"tensile": "cutoff"}
+    CLAIM_MAX_ERROR = 2.5
     params = (
         Param("n_particles", 5, "", "spheres in the fiber (Table 1: 5)", int, low=2),
         Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=0.0, low_open=True),
@@ -155,4 +159,41 @@ class RigidImpact(Benchmark):
             "velocity_after": (measured["velocity_after"] - reference["velocity_after"]) / v0,
             "angular_velocity_after": (measured["angular_velocity_after"] - w_ref) / w_scale,
         }
+
+    def claims(self, df):
+        """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and
+        variant; :mod:`fiberdem.benchmarks._claims`).
+
+        Sec. 3.1 (Fig. 7, 8): "The error generally increases with increasing bar angle and reaches a
+        maximum of approximately 2%." Read as max |error| <= 2.5 % (approximately: a quarter of 2 %)
+        for V+ (relative to |V-|) and for omega+; "increases with the angle" as a positive Spearman
+        rank correlation between beta and |error|.
+        """
+        import pandas as pd
+
+        from . import _claims as C
+
+        rows = []
+        names = {"velocity_after": "V+", "angular_velocity_after": "omega+"}
+        for variant, cond, g in C.groups(df, ("damping_mass",)):
+            ok = g[g["status"] == "ok"]
+            condition = f"damping_mass = {cond['damping_mass']}"
+            if ok.empty:
+                rows.append(C.row(self.name, df, variant, condition, "error up to about 2 %", "no results", None))
+                continue
+            for q, qname in names.items():
+                s = ok[ok["quantity"] == q]
+                err = 100 * s["rel_error"].abs()
+                k = err.idxmax()
+                rows.append(C.row(self.name, df, variant, condition,
+                                 f"{qname}: error reaches at most about 2 % (read: <= {self.CLAIM_MAX_ERROR} %)",
+                                 f"max |error| {err[k]:.2f} % at beta = {s.loc[k, 'angle_deg']:g} deg",
+                                 bool(err.max() <= self.CLAIM_MAX_ERROR)))
+                rho = s["angle_deg"].corr(err, method="spearman") if len(s) > 2 else float("nan")
+                rows.append(C.row(self.name, df, variant, condition,
+                                 f"{qname}: error generally increases with beta",
+                                 f"rank correlation of |error| with beta {rho:+.2f}",
+                                 None if rho != rho else bool(rho > 0)))
+        return pd.DataFrame(rows, columns=C.COLUMNS)
+
 

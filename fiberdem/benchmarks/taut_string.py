@@ -54,6 +54,10 @@ def equal_chord_sine(n: int, length: float, amplitude: float, mode: int, tol: fl
 class TautString(Benchmark):
     name = "taut-string"
     title = "String fixed at both ends vs the Duffing equation (Eq. 17)"
+    order = 2  # the paper's order (Sec. 3.1, 3.2)
+    #: Sec. 3.2, Fig. 10: "less than 2%", in %
+    bench_sizes = (13, 49, 193, 1000, 10_000, 100_000)
+    CLAIM_MAX_ERROR = 2.0
     params = (
         Param("n_particles", 25, "", "spheres including both fixed ends (paper: 13..49)", int, low=3),
         Param("length", 1.0, "m", "string length L", low=0.0, low_open=True),
@@ -103,3 +107,44 @@ class TautString(Benchmark):
         ref = analytic.taut_string_period(L, rho, T0, p["axial_stiffness"], p["amplitude"] * L, p["mode"])
         disc = analytic.beaded_string_period(p["n_particles"], L, rho, T0, p["mode"])
         return {"period": float(ref)}, {"period": float(disc)}
+
+    def claims(self, df):
+        """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and
+        variant; :mod:`fiberdem.benchmarks._claims`).
+
+        Sec. 3.2 (Fig. 10): "As the number of particles is increased, the errors are monotonically
+        decreased and remain less than 2% over two orders of magnitude difference in initial
+        amplitude." Read as |frequency error| < 2 % at every N and A, and |error| strictly decreasing
+        in N at each A.
+        """
+        import pandas as pd
+
+        from . import _claims as C
+
+        rows = []
+        for variant, _, g in C.groups(df):
+            ok = g[g["status"] == "ok"].copy()
+            if ok.empty:
+                rows.append(C.row(self.name, df, variant, "", "error < 2 %", "no results", None))
+                continue
+            ok["err"] = 100 * (ok["reference"] / ok["measured"] - 1.0).abs()  # frequency error
+            k = ok["err"].idxmax()
+            rows.append(C.row(self.name, df, variant, f"N {ok['n_particles'].min()}..{ok['n_particles'].max()}, "
+                             f"A {ok['amplitude'].min():g}..{ok['amplitude'].max():g} L",
+                             f"frequency error < {self.CLAIM_MAX_ERROR:g} % for every N and A",
+                             f"max |error| {ok.loc[k, 'err']:.3f} % at N = {ok.loc[k, 'n_particles']}, "
+                             f"A = {ok.loc[k, 'amplitude']:g} L", bool(ok["err"].max() < self.CLAIM_MAX_ERROR)))
+            verdicts, bad = [], []
+            for amp, a in ok.groupby("amplitude"):
+                m = C.monotone_decreasing(a["n_particles"], a["err"])
+                verdicts.append(m)
+                if m is False:
+                    bad.append(f"{amp:g}")
+            known = [v for v in verdicts if v is not None]
+            rows.append(C.row(self.name, df, variant, "each amplitude",
+                             "|frequency error| decreases monotonically with N",
+                             f"monotone at {sum(known)}/{len(known)} amplitudes"
+                             + (f" (not at A = {', '.join(bad)} L)" if bad else ""),
+                             None if not known else all(known)))
+        return pd.DataFrame(rows, columns=C.COLUMNS)
+

@@ -87,10 +87,13 @@ def cmd_tables(args) -> int:
 
 
 def cmd_figures(args) -> int:
-    from .figures import FIGURES, Tables, draw
+    from .figures import Tables, draw, figure_names
 
+    if args.list:
+        print("\n".join(figure_names()))
+        return 0
     t = Tables(args.quick)
-    for name in args.names or list(FIGURES):
+    for name in args.names or figure_names():
         print(draw(name, args.quick, t))
     return 0
 
@@ -141,12 +144,14 @@ def add_cli(sub) -> None:
     _quick(q)
     q.set_defaults(func=cmd_tables)
 
-    q = ss.add_parser("figures", help="draw the figures from the tables")
+    q = ss.add_parser("figures", help="draw the figures from the tables (default: every figure)")
     q.add_argument("names", nargs="*")
+    q.add_argument("--list", action="store_true", help="print the names of every figure and stop")
     _quick(q)
     q.set_defaults(func=cmd_figures)
 
-    q = ss.add_parser("report", help="execute studies/<name>.py into reports/<name>.html")
+    q = ss.add_parser("report", help="execute studies/<name>.py (or the benchmark template) into "
+                      "reports/<name>.html")
     q.add_argument("names", nargs="*")
     _quick(q)
     q.set_defaults(func=cmd_report)

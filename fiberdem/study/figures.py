@@ -1,9 +1,18 @@
 """The study's figures, drawn from the tables only (matplotlib, Agg backend).
 
-:data:`FIGURES` maps each figure's name (its file ``figures/<name>.png``) to the function that draws
-it from a :class:`Tables` accessor; add a figure by adding a function and an entry (and its name to
-``STUDY_FIGURES`` in the Makefile; a test checks that the two lists agree). Every engine variant that
-has rows is drawn; engine colours and variant markers are the same in every figure.
+Two kinds, both found by :func:`figure_names` (``fiberdem study figures`` draws them all; the
+Makefile knows none by name):
+
+- **generic**: ``error-<sweep>`` for every sweep: |relative error| against the benchmark's reference
+  (solid) and against the exact discrete model (dotted) along the axis the sweep declares
+  (``[figure] x = "<grid key>"``; default: the grid axis with the most values), the worst case over
+  the other axes, one line per engine variant, one panel per measured quantity. A new benchmark gets
+  it with no edit.
+- **paper figures**: :data:`PAPER_FIGURES`, each registered with the benchmark whose table it reads
+  (drawn only when that benchmark's sweep exists), plus the cross-engine agreement.
+
+Every engine variant that has rows is drawn, in the colours and markers of
+:mod:`fiberdem.study.style` (one table for every figure).
 """
 
 from __future__ import annotations
@@ -18,17 +27,8 @@ import pandas as pd  # noqa: E402
 from .. import paths  # noqa: E402
 from . import tables as _tables  # noqa: E402
 
-ENGINE_COLOR = {"native": "C0", "liggghts": "C3", "yade": "C2"}
-VARIANT_MARKER = {"": "o", "vv": "s", "cutoff": "^"}
-ENGINE_MARKER = {"native": "o", "liggghts": "D", "yade": "v"}
-
-
-def style(variant: str, engine: str) -> dict:
-    """Colour by engine; marker by engine (and by suffix for native variants); hollow for suffixes."""
-    suffix = variant.split("-", 1)[1] if "-" in variant else ""
-    marker = VARIANT_MARKER.get(suffix, "x") if engine == "native" else ENGINE_MARKER.get(engine, "x")
-    return {"color": ENGINE_COLOR.get(engine, "k"), "marker": marker,
-            "markerfacecolor": "none" if suffix else ENGINE_COLOR.get(engine, "k")}
+from .style import order as _engine_order  # noqa: E402
+from .style import style  # noqa: E402
 
 
 class Tables:
@@ -54,8 +54,7 @@ def _variants(df: pd.DataFrame):
     if df.empty:
         return []
     v = df[["variant", "engine", "integrator"]].drop_duplicates()
-    order = {"native": 0, "liggghts": 1, "yade": 2}
-    v = v.assign(k=v["engine"].map(order).fillna(9)).sort_values(["k", "variant"])
+    v = v.assign(k=v["engine"].map(_engine_order)).sort_values(["k", "variant"])
     return list(v[["variant", "engine", "integrator"]].itertuples(index=False, name=None))
 
 
@@ -248,8 +247,10 @@ FLOOR = 1e-18
 
 def cross_engine_agreement(t: Tables):
     ag = t["agreement"]
-    benches = ["rigid-impact", "taut-string", "hanging-chain"]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
+    benches = [b for b in _study_benchmarks() if ag.empty or b in set(ag["benchmark"])] or ["(none)"]
+    fig, axes = plt.subplots(1, len(benches), figsize=(4.3 * len(benches) + 0.1, 4.2), sharey=True,
+                             squeeze=False)
+    axes = axes[0]
     for ax, bench in zip(axes, benches):
         a = ag[ag["benchmark"] == bench] if not ag.empty else ag
         ax.set_title(bench)
@@ -279,25 +280,114 @@ def cross_engine_agreement(t: Tables):
     return fig
 
 
-FIGURES = {
-    "fig07-velocity": fig07_velocity,
-    "fig08-angular-velocity": fig08_angular_velocity,
-    "fig10-string-frequency": fig10_string_frequency,
-    "fig12-hanging-period": fig12_hanging_period,
-    "string-error-vs-amplitude": string_error_vs_amplitude,
-    "cross-engine-agreement": cross_engine_agreement,
+def _study_benchmarks() -> list[str]:
+    """The benchmarks that have a study sweep, in listing order."""
+    from ..benchmarks import benchmark_names
+    from .sweeps import load, sweep_names
+
+    have = {load(s).benchmark for s in sweep_names()}
+    return [b for b in benchmark_names() if b in have]
+
+
+# --- generic: error along the sweep's axis ---------------------------------------------------------
+
+
+def sweep_axis(sw) -> str | None:
+    """The axis a sweep's generic figure is drawn along: ``[figure] x``, else the numeric grid axis
+    with the most values (None: no numeric axis)."""
+    from .sweeps import expand_axis
+
+    if sw.figure.get("x"):
+        return sw.figure["x"]
+    best, n_best = None, 1
+    for key, spec in sw.grid.items():
+        vals = expand_axis(key, spec)
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals) and len(vals) > n_best:
+            best, n_best = key, len(vals)
+    return best
+
+
+def sweep_error(t: Tables, sweep: str):
+    """|relative error| of every quantity along the sweep's axis, worst over the other axes."""
+    from .sweeps import load
+    from .tables import param_column
+
+    sw = load(sweep)
+    df, ok = t[sweep], t.ok(sweep)
+    x = sweep_axis(sw)
+    quantities = list(dict.fromkeys(ok["quantity"])) if not ok.empty else []
+    fig, axes = _panels(len(quantities))
+    if not quantities or x is None:
+        _empty_note(axes[0], "results" if x is not None else "numeric sweep axis")
+    col = param_column(x) if x is not None else None
+    for ax, q in zip(axes, quantities):
+        s = ok[ok["quantity"] == q]
+        for variant, engine, integ in _variants(s):
+            v = s[s["variant"] == variant]
+            st = style(variant, engine)
+            for what, ls, lab in (("rel_error", "-", ""), ("rel_error_discrete", ":", None)):
+                worst = v.assign(e=v[what].abs()).groupby(col)["e"].max().sort_index()
+                worst = worst[worst > 0]
+                if worst.empty:
+                    continue
+                ax.plot(worst.index, worst.to_numpy(), ls=ls, ms=4, lw=0.9,
+                        label=_label(variant, engine, integ) if lab is not None else None, **st)
+        ax.set_yscale("log")
+        if not s.empty and (s[col] > 0).all() and s[col].max() / max(s[col].min(), 1e-300) >= 20:
+            ax.set_xscale("log")
+        ax.set_xlabel(x)
+        ax.set_title(q, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("|relative error| (worst over the other axes)")
+    if quantities:
+        axes[0].legend(fontsize=7)
+    fig.suptitle(f"{sw.title}: solid vs the benchmark's reference, dotted vs the exact discrete model",
+                 fontsize=10)
+    _failed_note(fig, df)
+    fig.tight_layout()
+    return fig
+
+
+#: the paper's figures: name -> (benchmark whose sweep table it reads, function)
+PAPER_FIGURES = {
+    "fig07-velocity": ("rigid-impact", fig07_velocity),
+    "fig08-angular-velocity": ("rigid-impact", fig08_angular_velocity),
+    "fig10-string-frequency": ("taut-string", fig10_string_frequency),
+    "fig12-hanging-period": ("hanging-chain", fig12_hanging_period),
+    "string-error-vs-amplitude": ("taut-string", string_error_vs_amplitude),
 }
+#: figures over every benchmark
+SUMMARY_FIGURES = {"cross-engine-agreement": cross_engine_agreement}
+
+
+def figure_names() -> list[str]:
+    """Every figure the study draws: the paper's figures of the benchmarks that have a sweep, the
+    summary figures, and ``error-<sweep>`` for every sweep."""
+    from .sweeps import sweep_names
+
+    have = set(_study_benchmarks())
+    return [*[n for n, (b, _) in PAPER_FIGURES.items() if b in have], *SUMMARY_FIGURES,
+            *[f"error-{s}" for s in sweep_names()]]
+
+
+def _drawer(name: str):
+    from ..errors import UnknownNameError
+    from .sweeps import sweep_names
+
+    if name in PAPER_FIGURES:
+        return PAPER_FIGURES[name][1]
+    if name in SUMMARY_FIGURES:
+        return SUMMARY_FIGURES[name]
+    if name.startswith("error-") and name[len("error-"):] in sweep_names():
+        return lambda t: sweep_error(t, name[len("error-"):])
+    raise UnknownNameError("figure", name, figure_names())
 
 
 def draw(name: str, quick: bool = False, tables: Tables | None = None):
     """Draw figure ``name`` from the tables and save it (atomically) to :func:`fiberdem.paths.figure`."""
     import os
 
-    from ..errors import UnknownNameError
-
-    if name not in FIGURES:
-        raise UnknownNameError("figure", name, FIGURES)
-    fig = FIGURES[name](tables or Tables(quick))
+    fig = _drawer(name)(tables or Tables(quick))
     out = paths.figure(name, quick)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.tmp.png")
