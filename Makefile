@@ -29,7 +29,7 @@ test: setup  ## run the whole test suite (engine tests included)
 test-fast: $(STAMP)  ## the native-engine tests only
 	$(PY) -m pytest -q -m "not liggghts and not yade and not slow"
 
-# ==== The study (issue 5): a DAG of file targets ==================================================
+# ==== The study: a DAG of file targets ============================================================
 # raw case files -> tables -> figures -> reports; every file is made by one rule, raw results are
 # never edited, only derived from. The layout is fiberdem/paths.py's (tests/test_study.py checks that
 # the two agree):
@@ -42,9 +42,11 @@ test-fast: $(STAMP)  ## the native-engine tests only
 # parameters, so a changed sweep, default or benchmark reruns just the affected cases; a change in an
 # engine's code alone does not: delete $(STUDY)/raw/<sweep>/<variant>/ for that. Failed cases are kept
 # (status and message in the tables); RETRY_FAILED=1 runs them again.
-# To extend: a sweep is a TOML file in fiberdem/sweeps/ (picked up here, its engines from its
-# [variants.<engine>[-suffix]] tables); a figure is a function in fiberdem/study/figures.py plus its
-# name in STUDY_FIGURES; a report is a notebook studies/<name>.py (picked up here).
+# Nothing here names a benchmark, an engine or a figure: the sweeps are the files of fiberdem/sweeps/
+# (their engines from their [variants.<engine>[-suffix]] tables), the engines the modules of
+# fiberdem/engines/, the figures whatever `fiberdem study figures` draws, and the reports one per
+# benchmark with a sweep (its notebook studies/<benchmark>.py, else the template studies/_benchmark.py)
+# plus the other notebooks of studies/.
 .PHONY: study study-docs study-clean FORCE
 FORCE:
 
@@ -62,10 +64,10 @@ STUDY_JOBS = $(or $(JOBS),$(if $(filter -j%,$(MAKEFLAGS)),1,$(NPROC)))
 SWEEPS := $(basename $(notdir $(wildcard fiberdem/sweeps/*.toml)))
 sweep_variants = $(shell sed -n 's/^\[variants\.\([A-Za-z0-9_-]*\)\].*/\1/p' fiberdem/sweeps/$(1).toml)
 sweep_engines = $(sort $(foreach v,$(call sweep_variants,$(1)),$(firstword $(subst -, ,$(v)))))
+sweep_benchmark = $(shell sed -n 's/^benchmark *= *"\([^"]*\)".*/\1/p' fiberdem/sweeps/$(1).toml)
 has_analytic = $(shell grep -q '^\[analytic' fiberdem/sweeps/$(1).toml && echo yes)
-STUDY_ENGINES := native liggghts yade
-STUDY_FIGURES := fig07-velocity fig08-angular-velocity fig10-string-frequency fig12-hanging-period \
-                 string-error-vs-amplitude cross-engine-agreement
+# every engine module of fiberdem/engines/ (not _-prefixed, not the contract)
+STUDY_ENGINES := $(filter-out base,$(basename $(notdir $(filter-out fiberdem/engines/_%,$(wildcard fiberdem/engines/*.py)))))
 README_FIGURE := fig10-string-frequency
 
 ENGINE_STATUS := $(STUDY_ENGINES:%=$(STUDY)/engines/%.status)
@@ -73,14 +75,17 @@ RAW_STAMPS := $(foreach s,$(SWEEPS),$(foreach e,$(call sweep_engines,$(s)),$(STU
 SWEEP_TABLES := $(SWEEPS:%=$(STUDY)/tables/%.csv)
 ANALYTIC_TABLES := $(foreach s,$(SWEEPS),$(if $(call has_analytic,$(s)),$(STUDY)/tables/analytic-$(s).csv))
 STUDY_TABLES := $(SWEEP_TABLES) $(ANALYTIC_TABLES) $(STUDY)/tables/agreement.csv $(STUDY)/tables/engines.csv
-FIGURE_FILES := $(STUDY_FIGURES:%=$(STUDY)/figures/%.png)
-REPORTS := $(patsubst studies/%.py,$(STUDY)/reports/%.html,$(wildcard studies/*.py))
+FIGURES_DRAWN := $(STUDY)/figures/.drawn
+BENCHMARK_REPORTS := $(sort $(foreach s,$(SWEEPS),$(subst -,_,$(call sweep_benchmark,$(s)))))
+NOTEBOOK_REPORTS := $(filter-out _%,$(basename $(notdir $(wildcard studies/*.py))))
+REPORT_NAMES := $(sort $(BENCHMARK_REPORTS) $(NOTEBOOK_REPORTS))
+REPORTS := $(REPORT_NAMES:%=$(STUDY)/reports/%.html)
 TABLE_SRC := fiberdem/study/tables.py fiberdem/study/sweeps.py fiberdem/study/runner.py
 # a case's id follows every parameter as its engine resolves it: when a benchmark changes, the
 # runner looks again (and runs only the cases whose id changed)
 BENCHMARK_SRC := $(wildcard fiberdem/benchmarks/*.py)
 
-study: setup $(STUDY_TABLES) $(FIGURE_FILES) $(REPORTS)  ## the cross-validation study: sweeps in every engine, tables, figures, HTML reports (QUICK=1: small subset under results/quick/; JOBS=N workers)
+study: setup $(STUDY_TABLES) $(FIGURES_DRAWN) $(REPORTS)  ## the cross-validation study: sweeps in every engine, tables, figures, HTML reports (QUICK=1: small subset under results/quick/; JOBS=N workers)
 	@echo "study done: $(STUDY)/reports/ ($(notdir $(REPORTS)))"
 
 # which engines are there: runs every time, rewrites a status file only when it changes, so a sweep
@@ -109,20 +114,24 @@ $(STUDY)/tables/agreement.csv: $(SWEEP_TABLES) $(TABLE_SRC)
 $(STUDY)/tables/engines.csv: $(ENGINE_STATUS) $(TABLE_SRC)
 	@$(FD) study tables engines $(QFLAG)
 
-$(FIGURE_FILES) &: $(STUDY_TABLES) fiberdem/study/figures.py
-	@$(FD) study figures $(STUDY_FIGURES) $(QFLAG)
+# every figure `fiberdem study figures` knows (the paper's, the summary, one error figure per sweep)
+$(FIGURES_DRAWN): $(STUDY_TABLES) fiberdem/study/figures.py fiberdem/study/style.py $(BENCHMARK_SRC)
+	@$(FD) study figures $(QFLAG) >/dev/null && touch $@
 
-$(STUDY)/reports/%.html: studies/%.py $(STUDY_TABLES) $(FIGURE_FILES) fiberdem/study/claims.py fiberdem/study/reports.py
-	@$(FD) study report $* $(QFLAG)
+define study_report_rule
+$(STUDY)/reports/$(1).html: $(or $(wildcard studies/$(1).py),studies/_benchmark.py) $(STUDY_TABLES) $(FIGURES_DRAWN) fiberdem/study/claims.py fiberdem/study/reports.py
+	@$$(FD) study report $(1) $(QFLAG)
+endef
+$(foreach r,$(REPORT_NAMES),$(eval $(call study_report_rule,$(r))))
 
-study-docs: $(RESULTS)/figures/$(README_FIGURE).png  ## copy the README's figure from the full study into docs/figures/
-	@mkdir -p docs/figures && cp $< docs/figures/ && echo "docs/figures/$(README_FIGURE).png"
+study-docs: $(RESULTS)/figures/.drawn  ## copy the README's figure from the full study into docs/figures/
+	@mkdir -p docs/figures && cp $(RESULTS)/figures/$(README_FIGURE).png docs/figures/ && echo "docs/figures/$(README_FIGURE).png"
 
 study-clean:  ## remove the study's tables, figures, reports and stamps (keeps the case files)
 	rm -rf $(STUDY)/tables $(STUDY)/figures $(STUDY)/reports $(STUDY)/engines $(RAW_STAMPS)
 
-reference-inputs: $(STAMP)  ## regenerate reference_inputs/ (LIGGGHTS decks, YADE scripts) of the default cases
-	$(PY) scripts/make_reference_inputs.py
+reference-inputs: $(STAMP)  ## regenerate reference_inputs/<engine>/<benchmark>/ (the default cases) for every engine that writes inputs
+	$(VENV)/bin/fiberdem reference-inputs
 
 # ==== Issue 6: speed against accuracy, and stability at the extremes ===============================
 # fiberdem/tradeoff.py runs the sweeps of fiberdem/sweeps/tradeoff/ (study format; a subfolder, so the

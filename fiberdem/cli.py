@@ -1,4 +1,4 @@
-"""The command line: ``fiberdem list | run | study | bench``.
+"""The command line: ``fiberdem list | run | reference-inputs | study | bench``.
 
 User mistakes (a bad parameter, an unknown name, an unstable dt, a missing or failing engine) print
 one line on stderr and exit non-zero; a traceback means a bug.
@@ -38,10 +38,10 @@ def _parse_sets(items):
 
 
 def cmd_list(args) -> int:
-    from .benchmarks import BENCHMARKS, COMMON, get_benchmark
+    from .benchmarks import COMMON, benchmark_names, get_benchmark
     from .engines import ENGINES, get_engine
 
-    for name in BENCHMARKS:
+    for name in benchmark_names():
         b = get_benchmark(name)
         print(f"{name}: {b.title}")
         for p in b.params:
@@ -67,7 +67,8 @@ def cmd_list(args) -> int:
 def cmd_run(args) -> int:
     from .benchmarks import run_case
 
-    case = run_case(args.benchmark, engine=args.engine, run_dir=args.run_dir, **_parse_sets(args.set))
+    case = run_case(args.benchmark, engine=args.engine, run_dir=args.run_dir,
+                    keep_run=True if args.keep_run else None, **_parse_sets(args.set))
     if args.json:
         print(json.dumps(_jsonable(case)))
     else:
@@ -77,6 +78,19 @@ def cmd_run(args) -> int:
         for k, v in case["measured"].items():
             print(f"  {k:<24} {v:+.8g}   reference {case['reference'][k]:+.8g}   "
                   f"rel. error {case['rel_error'][k]:+.3e}   vs discrete model {case['rel_error_discrete'][k]:+.3e}")
+    return 0
+
+
+def cmd_reference_inputs(args) -> int:
+    from .benchmarks import write_reference_inputs
+    from .engines import ENGINES, get_engine
+    from .engines.base import ExternalEngine
+
+    for engine in args.engine or list(ENGINES):
+        if not isinstance(get_engine(engine), ExternalEngine):
+            continue  # an engine without input files (the native engine)
+        for path in write_reference_inputs(engine):
+            print(path)
     return 0
 
 
@@ -92,8 +106,15 @@ def main(argv=None) -> int:
     p_run.add_argument("--engine", default="native")
     p_run.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter")
     p_run.add_argument("--json", action="store_true", help="print one JSON object")
-    p_run.add_argument("--run-dir", default=None, help="folder for an external engine's run")
+    p_run.add_argument("--run-dir", default=None, help="folder for an external engine's run (kept)")
+    p_run.add_argument("--keep-run", action="store_true",
+                       help="keep an external engine's run folder after a successful run (also FIBERDEM_KEEP_RUNS=1)")
     p_run.set_defaults(func=cmd_run)
+    p_ref = sub.add_parser("reference-inputs", help="write reference_inputs/<engine>/<benchmark>/: every "
+                           "benchmark's default case as each engine's input files")
+    p_ref.add_argument("--engine", action="append", help="only this engine (repeatable; default every engine "
+                       "that writes input files)")
+    p_ref.set_defaults(func=cmd_reference_inputs)
     try:
         from . import study as _study  # noqa: F401
     except ImportError:
