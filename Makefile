@@ -133,43 +133,48 @@ study-clean:  ## remove the study's tables, figures, reports and stamps (keeps t
 reference-inputs: $(STAMP)  ## regenerate reference_inputs/<engine>/<benchmark>/ (the default cases) for every engine that writes inputs
 	$(VENV)/bin/fiberdem reference-inputs
 
-# ==== Issue 6: speed against accuracy, and stability at the extremes ===============================
-# fiberdem/tradeoff.py runs the sweeps of fiberdem/sweeps/tradeoff/ (study format; a subfolder, so the
-# generic sweeps above do not pick them up) with CPU times; fiberdem/stability.py the stable-dt
-# bisection, the stability map and the extremes. Both skip what already has a raw file under
-# $(STUDY)/raw/tradeoff/ and $(STUDY)/raw/stability/, and rerun when an engine appears.
+# ==== Speed against accuracy, and stability at the extremes ========================================
+# `fiberdem tradeoff` runs the sweeps of fiberdem/sweeps/tradeoff/ (study format, with CPU times; a
+# subfolder, so the generic sweeps above do not pick them up); `fiberdem stability` the stable-dt
+# bisections, the stability map and the extremes of fiberdem/sweeps/stability/ (one file per
+# benchmark). Both go through the study runner: they skip what already has a raw file under
+# $(STUDY)/raw/tradeoff/ and $(STUDY)/raw/stability/, and rerun when an engine appears. Nothing here
+# names a benchmark: the figures follow the tradeoff sweep files present.
 .PHONY: study-tradeoff
-TRADEOFF_BENCHMARKS := rigid-impact taut-string hanging-chain
-TRADEOFF_SRC := fiberdem/tradeoff.py $(wildcard fiberdem/sweeps/tradeoff/*.toml) fiberdem/study/runner.py
+TRADEOFF_BENCHMARKS := $(basename $(notdir $(wildcard fiberdem/sweeps/tradeoff/*.toml)))
+TRADEOFF_SRC := fiberdem/tradeoff.py $(wildcard fiberdem/sweeps/tradeoff/*.toml) fiberdem/study/runner.py \
+                fiberdem/study/sweeps.py
 TRADEOFF_TABLES := $(STUDY)/tables/tradeoff.csv $(STUDY)/tables/tradeoff_cheapest.csv
 TRADEOFF_FIGURES := $(TRADEOFF_BENCHMARKS:%=$(STUDY)/figures/tradeoff-%.png)
+STABILITY_SRC := fiberdem/stability.py $(wildcard fiberdem/sweeps/stability/*.toml) fiberdem/study/runner.py \
+                 fiberdem/scene.py $(BENCHMARK_SRC)
 STABILITY_OUT := $(STUDY)/tables/stability.csv $(STUDY)/tables/stable_dt.csv \
                  $(STUDY)/tables/stability_map.csv $(STUDY)/figures/stability_map.png
-ISSUE6_PY = FIBERDEM_RESULTS=$(abspath $(RESULTS)) $(PY)
+STYLE_SRC := $(wildcard fiberdem/study/style.py)
 
 $(STUDY)/raw/tradeoff.done: $(TRADEOFF_SRC) $(ENGINE_STATUS)
-	$(ISSUE6_PY) -m fiberdem.tradeoff run --jobs $(STUDY_JOBS) $(QFLAG)
+	$(FD) tradeoff run --jobs $(STUDY_JOBS) $(QFLAG)
 	@touch $@
 
-$(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) &: $(STUDY)/raw/tradeoff.done fiberdem/tradeoff.py
-	@$(ISSUE6_PY) -m fiberdem.tradeoff tables $(QFLAG)
-	@$(ISSUE6_PY) -m fiberdem.tradeoff figures $(QFLAG)
+$(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) &: $(STUDY)/raw/tradeoff.done fiberdem/tradeoff.py $(STYLE_SRC)
+	@$(FD) tradeoff tables $(QFLAG)
+	@$(FD) tradeoff figures $(QFLAG)
 
-$(STABILITY_OUT) &: fiberdem/stability.py $(ENGINE_STATUS) fiberdem/benchmarks/rigid_impact.py
-	$(ISSUE6_PY) -m fiberdem.stability --jobs $(STUDY_JOBS) $(QFLAG)
+$(STABILITY_OUT) &: $(STABILITY_SRC) $(ENGINE_STATUS) $(STYLE_SRC)
+	$(FD) stability --jobs $(STUDY_JOBS) $(QFLAG)
 
-# the report studies/tradeoff.py (built by the pattern rule above) also reads these
+# the report studies/tradeoff.py (built by the report rules above) also reads these
 $(STUDY)/reports/tradeoff.html: $(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) $(STABILITY_OUT)
 
-study-tradeoff: setup $(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) $(STABILITY_OUT)  ## issue 6 alone: speed/accuracy tables and Pareto figures, stable dt, stability map, extremes (QUICK=1)
+study-tradeoff: setup $(TRADEOFF_TABLES) $(TRADEOFF_FIGURES) $(STABILITY_OUT)  ## speed/accuracy tables and Pareto figures, stable dt, stability map, extremes alone (QUICK=1)
 
 study: study-tradeoff
 
-# ---- issue 7: `make bench` (owner: the bench engineer) ---------------------------------------------
-# fiberdem/bench.py: native vs LIGGGHTS vs YADE, one thread each; prints the tables and writes
-# results/bench.csv and results/bench_memory.csv. About 5-10 min on a 2-core machine; run it when
-# the machine is quiet (the load average at start and end is printed and stored in the CSV).
+# ==== make bench ==================================================================================
+# fiberdem/bench.py: the native engine against every external engine, one thread each; prints the
+# tables and writes results/bench.csv and results/bench_memory.csv. About 5-10 min on a 2-core
+# machine; run it when the machine is quiet (the load average at start and end is in the CSV).
 BENCH_ENV := OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 
-bench: setup  ## time per step and per case, native vs LIGGGHTS vs YADE (results/bench.csv)
-	$(BENCH_ENV) $(PY) -m fiberdem.cli bench
+bench: setup  ## time per step and per case, the native engine against every external engine (results/bench.csv)
+	$(BENCH_ENV) $(VENV)/bin/fiberdem bench

@@ -1,6 +1,7 @@
 """Every path the project writes, in one place.
 
-``results/`` (or ``$FIBERDEM_RESULTS``) under the current directory holds everything generated:
+``results/`` (or ``$FIBERDEM_RESULTS``) under the current directory holds everything generated
+(from a source checkout or an installed package alike):
 ``runs/<engine>/<case>/`` the kept run folders of external engines, ``raw/`` one JSON file per
 finished study case, the CSV tables, ``figures/`` and ``reports/``.
 """
@@ -11,7 +12,11 @@ import os
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+#: the source checkout around this package, or None for an installed package (no pyproject.toml
+#: beside it): then the files a checkout holds beside the package (reference inputs, the report
+#: notebooks) are looked for in the current directory
+SOURCE = Path(__file__).resolve().parent.parent
+REPO = SOURCE if (SOURCE / "pyproject.toml").is_file() else Path.cwd()
 REFERENCE_INPUTS = REPO / "reference_inputs"
 
 
@@ -38,7 +43,7 @@ def new_run_dir(engine: str, label: str = "case") -> Path:
     raise RuntimeError(f"could not create a run folder next to {base}")
 
 
-# --- the study (issue 5): one root per kind of run, so QUICK=1 results never mix with full ones ----
+# --- the study: one root per kind of run, so QUICK=1 results never mix with full ones ----
 #
 #   <study root>/                       results/ (full study) or results/quick/ (QUICK=1)
 #     engines/<engine>.status           which engines are available (rewritten only when it changes)

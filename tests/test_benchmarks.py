@@ -1,4 +1,4 @@
-"""Issue 2's acceptance: the three benchmarks in the native engine against exact references.
+"""The acceptance figures of the README: the three benchmarks in the native engine against exact references.
 
 Every bound below is the issue's acceptance figure; the figure measured here (``fiberdem run``,
 native engine, this repository) is written beside it.
@@ -15,7 +15,7 @@ ANGLES = list(range(0, 90, 5))
 
 def test_rigid_impact_accurate_settings_within_0p1_percent():
     # effective-mass damping, 0.1 % overlap, dt = T/1000: measured max |dV|/|V-| = 3.9e-4 and
-    # max |d omega|/omega = 7.5e-4 over beta = 0..85 deg (bound 1e-3: issue 2)
+    # max |d omega|/omega = 7.5e-4 over beta = 0..85 deg (bound 1e-3)
     for beta in ANGLES:
         c = run_case("rigid-impact", angle_deg=beta, damping_mass="effective", max_overlap=0.001,
                      dt_fraction=0.001)
@@ -43,7 +43,7 @@ def test_rigid_impact_paper_settings_errors_near_the_papers():
 @pytest.mark.parametrize("n", [13, 25, 49])
 @pytest.mark.parametrize("amp", [0.001, 0.01, 0.1])
 def test_taut_string_vs_duffing_within_2_percent(n, amp):
-    # measured: at most 0.56 % (N = 13, A = 0.1 L); bound 2 %: the paper's claim (issue 2)
+    # measured: at most 0.56 % (N = 13, A = 0.1 L); bound 2 %: the paper's claim
     c = run_case("taut-string", n_particles=n, amplitude=amp)
     assert abs(c["rel_error"]["period"]) < 0.02
 
@@ -51,14 +51,14 @@ def test_taut_string_vs_duffing_within_2_percent(n, amp):
 @pytest.mark.parametrize("n", [25, 49])
 @pytest.mark.parametrize("amp", [0.001, 0.003, 0.01, 0.03])
 def test_taut_string_vs_duffing_within_0p15_percent(n, amp):
-    # measured: at most 7.1e-4 (N = 25, A = 0.001 L); bound 1.5e-3 (issue 2)
+    # measured: at most 7.1e-4 (N = 25, A = 0.001 L); bound 1.5e-3
     c = run_case("taut-string", n_particles=n, amplitude=amp)
     assert abs(c["rel_error"]["period"]) <= 1.5e-3
 
 
 @pytest.mark.parametrize("n", [13, 25, 49])
 def test_taut_string_vs_exact_beaded_string(n):
-    # measured: -3.2e-5 (N = 13), -2.2e-5 (25), -2.0e-5 (49) at A = 1e-3 L; bound 1e-4 (issue 2)
+    # measured: -3.2e-5 (N = 13), -2.2e-5 (25), -2.0e-5 (49) at A = 1e-3 L; bound 1e-4
     c = run_case("taut-string", n_particles=n, amplitude=0.001)
     assert abs(c["rel_error_discrete"]["period"]) <= 1e-4
 
@@ -73,8 +73,8 @@ def test_taut_string_converges_monotonically_in_n():
 @pytest.mark.parametrize("mode", [1, 2, 3, 4])
 def test_hanging_chain(mode):
     # span convention, N >= 25: measured <= 1.03 % (paper: within 5 %);
-    # edge convention, N = 49: measured <= 5.5e-4 for mode 4 (bound 1e-3, issue 2);
-    # vs the discrete eigenproblem: measured <= 6.9e-5 (bound 1e-4, issue 2)
+    # edge convention, N = 49: measured <= 5.5e-4 for mode 4 (bound 1e-3);
+    # vs the discrete eigenproblem: measured <= 6.9e-5 (bound 1e-4)
     for n in (25, 49):
         span = run_case("hanging-chain", n_particles=n, mode=mode, length_convention="span")
         assert abs(span["rel_error"]["period"]) < 0.05

@@ -37,7 +37,7 @@ def test_eq6_damping_gives_the_restitution_exactly(e):
 
 
 def test_cutoff_releases_early_and_raises_restitution():
-    # YADE's law clips tension: the bounce is more elastic than Eq. 6 says (issue 4: 0.902 for 0.9)
+    # YADE's law clips tension: the bounce is more elastic than Eq. 6 says (measured: 0.902 for 0.9)
     m, k = 0.0886, 1e5
     c = physics.damping_coefficient(k, 0.9, m)
     v_out, _ = _bounce(k, c, m, -2.0, cutoff=True)

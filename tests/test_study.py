@@ -1,4 +1,4 @@
-"""The study pipeline (issue 5): sweep files, the runner (resume, atomic writes, failures as data,
+"""The study pipeline: sweep files, the runner (resume, atomic writes, failures as data,
 executors), deterministic tables, the Makefile's layout, and a QUICK=1-like smoke on native.
 
 Fast: tiny sweeps in the native engine, each test in its own results root (``FIBERDEM_RESULTS``).
@@ -57,7 +57,7 @@ def _files(sweep="tiny", variant="native", quick=False):
 
 
 def test_shipped_sweeps_have_the_issue_grids():
-    # the grids of issue 5: beta 0..85 step 5 x 2 damping masses; 7 N x 5 A; 4 modes x 4 N (x 2 L readings)
+    # the study's grids: beta 0..85 step 5 x 2 damping masses; 7 N x 5 A; 4 modes x 4 N (x 2 L readings)
     expected = {"rigid-impact": 18 * 2, "taut-string": 7 * 5, "hanging-chain": 4 * 4 * 2}
     assert sweeps.sweep_names() == sorted(expected)
     for name, n in expected.items():

@@ -126,7 +126,7 @@ class RigidImpact(Benchmark):
         k = start + after[0]
         # Eq. 14-15 assume one contact point: refuse a first contact that two spheres share (only
         # within about 0.5 deg of 90 deg, when the gap d cos(beta) of the next sphere is within reach
-        # of the contact; issue 6)
+        # of the contact)
         hit = np.nonzero((r[None, :] - y[start:k] > 0).any(axis=0))[0]
         if len(hit) > 1:
             gap = p["diameter"] * math.cos(math.radians(p["angle_deg"]))

@@ -20,6 +20,7 @@ from .. import __version__
 from ..errors import InstabilityError
 from ..scene import Scene, check_dt
 from . import _kernels as K
+from . import _numba_cache
 from .base import INTEGRATORS, RunResult, check_run
 
 NAME = "native"
@@ -47,84 +48,79 @@ def version() -> str:
 
 
 class _State:
-    """The scene as the flat arrays the kernels take (copies: the scene is never modified)."""
+    """The scene as the structured values the kernels take (:mod:`fiberdem.engines._kernels`:
+    copies, the scene is never modified)."""
 
     def __init__(self, scene: Scene):
         sp = scene.spheres
         n = sp.n
-        self.x = sp.position.astype(float).copy()
-        self.v = sp.velocity.astype(float).copy()
-        self.w = sp.angular_velocity.astype(float).copy()
-        self.r = sp.radius.astype(float).copy()
-        self.m = sp.mass.astype(float).copy()
-        self.inertia = sp.inertia.astype(float).copy()
-        self.body = scene.body_of()
-        self.free = (~sp.fixed) & (self.body < 0)
+        body = scene.body_of()
         nr = len(scene.rigid_fibers)
-        self.X = np.zeros((nr, 2))
-        self.V = np.zeros((nr, 2))
-        self.th = np.zeros(nr)
-        self.W = np.zeros(nr)
-        self.M = np.zeros(nr)
-        self.I = np.zeros(nr)
-        self.loc = np.zeros((n, 2))
+        position = sp.position.astype(float).copy()
+        offset = np.zeros((n, 2))
+        bodies = K.Bodies(position=np.zeros((nr, 2)), velocity=np.zeros((nr, 2)), angle=np.zeros(nr),
+                          spin=np.zeros(nr), mass=np.zeros(nr), inertia=np.zeros(nr))
         for b, fib in enumerate(scene.rigid_fibers):
-            self.X[b] = fib.center(sp)
-            self.V[b] = fib.velocity
-            self.W[b] = fib.angular_velocity
-            self.M[b] = fib.mass(sp)
-            self.I[b] = fib.inertia(sp)
-            self.loc[fib.members] = self.x[fib.members] - self.X[b]
+            bodies.position[b] = fib.center(sp)
+            bodies.velocity[b] = fib.velocity
+            bodies.spin[b] = fib.angular_velocity
+            bodies.mass[b] = fib.mass(sp)
+            bodies.inertia[b] = fib.inertia(sp)
+            offset[fib.members] = position[fib.members] - bodies.position[b]
+        spheres = K.Spheres(position=position, velocity=sp.velocity.astype(float).copy(),
+                            spin=sp.angular_velocity.astype(float).copy(), radius=sp.radius.astype(float).copy(),
+                            mass=sp.mass.astype(float).copy(), inertia=sp.inertia.astype(float).copy(),
+                            free=(~sp.fixed) & (body < 0), body=body, offset=offset)
         bd = scene.bonds
-        self.bi, self.bj = bd.i.astype(np.int64), bd.j.astype(np.int64)
-        self.bk, self.b0, self.bc = (a.astype(float).copy() for a in (bd.stiffness, bd.rest_length, bd.damping))
+        bonds = K.Bonds(i=bd.i.astype(np.int64), j=bd.j.astype(np.int64),
+                        stiffness=bd.stiffness.astype(float).copy(), rest_length=bd.rest_length.astype(float).copy(),
+                        damping=bd.damping.astype(float).copy())
         nw = len(scene.walls)
-        self.wp = np.array([w.point for w in scene.walls], float).reshape(nw, 2)
-        self.wn = np.array([w.normal for w in scene.walls], float).reshape(nw, 2)
+        walls = K.Walls(point=np.array([w.point for w in scene.walls], float).reshape(nw, 2),
+                        normal=np.array([w.normal for w in scene.walls], float).reshape(nw, 2))
         c = scene.contact
-        use_contacts = scene.needs_contacts
+        use_contacts = bool(scene.needs_contacts)
         g = scene.gravity
         use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
         use_tangential = bool(use_contacts and not c.frictionless)
-        n_slots = 8 if (use_tangential and c.sphere_sphere) else 0
-        self.params = np.array([
-            c.stiffness if c else 0.0, c.damping if c else 0.0,
-            c.tangential_stiffness if c else 0.0, c.friction if c else 0.0,
-            1.0 if (c and c.tensile == "cutoff") else 0.0,
-            1.0 if (use_contacts and c.sphere_sphere) else 0.0,
-            float(g[0]) if use_gravity else 0.0, float(g[1]) if use_gravity else 0.0,
-        ])
-        self.flags = np.array([use_contacts, use_gravity, use_tangential, n_slots], np.int64)
+        history_slots = 8 if (use_tangential and c.sphere_sphere) else 0
+        law = K.Law(contacts=use_contacts, gravity=use_gravity, tangential=use_tangential,
+                    sphere_sphere=bool(use_contacts and c.sphere_sphere),
+                    cutoff=bool(c is not None and c.tensile == "cutoff"),
+                    stiffness=float(c.stiffness) if c else 0.0, damping=float(c.damping) if c else 0.0,
+                    tangential_stiffness=float(c.tangential_stiffness) if c else 0.0,
+                    friction=float(c.friction) if c else 0.0,
+                    gravity_x=float(g[0]) if use_gravity else 0.0, gravity_y=float(g[1]) if use_gravity else 0.0,
+                    history_slots=int(history_slots))
+        self.model = K.Model(spheres, bodies, bonds, walls, law)
         # bonded partners never touch: CSR exclusion lists
         partners = [[] for _ in range(n)]
-        for i, j in zip(self.bi, self.bj):
+        for i, j in zip(bonds.i, bonds.j):
             partners[i].append(j)
             partners[j].append(i)
-        self.excl_ptr = np.zeros(n + 1, np.int64)
-        self.excl_ptr[1:] = np.cumsum([len(p) for p in partners])
-        self.excl_idx = np.array([j for p in partners for j in p], np.int64)
-        self.whist = np.zeros((n, nw))
-        self.shist_j = -np.ones((n, max(n_slots, 1)), np.int64)
-        self.shist_xi = np.zeros((n, max(n_slots, 1)))
-        self.f = np.zeros((n, 2))
-        self.tq = np.zeros(n)
-        self.FB = np.zeros((nr, 2))
-        self.TB = np.zeros(nr)
+        excluded_ptr = np.zeros(n + 1, np.int64)
+        excluded_ptr[1:] = np.cumsum([len(p) for p in partners])
+        skin = float(NEIGHBOR_SKIN * spheres.radius.min()) if n else 0.0
+        self.contacts = K.Contacts(
+            excluded_ptr=excluded_ptr, excluded=np.array([j for p in partners for j in p], np.int64), skin=skin,
+            wall_spring=np.zeros((n, nw)), pair_partner=-np.ones((n, max(history_slots, 1)), np.int64),
+            pair_spring=np.zeros((n, max(history_slots, 1))))
+        self.loads = K.Loads(force=np.zeros((n, 2)), torque=np.zeros(n), body_force=np.zeros((nr, 2)),
+                             body_torque=np.zeros(nr))
         self.counters = np.zeros(3, np.int64)
 
     def energy(self) -> float:
-        return K.energy(self.x, self.v, self.w, self.r, self.m, self.inertia, self.free, self.body,
-                        self.X, self.V, self.W, self.M, self.I, self.bi, self.bj, self.bk, self.b0,
-                        self.wp, self.wn, self.params, self.flags)
+        return K.energy(self.model)
 
     def energy_scale(self) -> float:
         """A scale of the scene's energy (J): kinetic plus elastic energy at the start, plus the work
         gravity could do across the scene's extent."""
         scale = abs(self.energy())
-        if self.flags[1]:
-            extent = float(np.ptp(self.x, axis=0).max() + 2 * self.r.max())
-            g = math.hypot(self.params[6], self.params[7])
-            scale += float(self.m.sum()) * g * extent
+        sp, law = self.model.spheres, self.model.law
+        if law.gravity:
+            extent = float(np.ptp(sp.position, axis=0).max() + 2 * sp.radius.max())
+            g = math.hypot(law.gravity_x, law.gravity_y)
+            scale += float(sp.mass.sum()) * g * extent
         return max(scale, 1e-300)
 
     def kernel(self, scene: Scene):
@@ -133,25 +129,38 @@ class _State:
         - ``"chain"`` (:func:`~fiberdem.engines._kernels.run_chain`): no rigid fibers, every bond
           joins sphere i to i + 1, at most once, in increasing order (string, chain), and either
           no contacts or frictionless sphere-sphere contacts without walls (neighbour list); the
-          argument is the runs of consecutive bonds;
+          argument is the runs of consecutive bonds (:func:`_chain_runs`);
         - ``"rigid"`` (:func:`~fiberdem.engines._kernels.run_rigid`): no bonds, every sphere a
           member of a rigid fiber, frictionless, no sphere-sphere contacts between two fibers
           (rigid impact);
-        - ``"general"`` (:func:`~fiberdem.engines._kernels.run`): anything else (contacts between
-          spheres through the neighbour list, friction, free spheres with rigid fibers, ...).
+        - ``"general"`` (:func:`~fiberdem.engines._kernels.run_general`): anything else (contacts
+          between spheres through the neighbour list, friction, free spheres with rigid fibers, ...).
+
+        Plain numpy (nothing here compiles, so a cold cache is announced with the right path).
         """
-        nb, nr = len(self.bi), len(self.X)
-        use_contacts, _, use_tangential, _ = self.flags
-        chain_contacts = (not use_contacts) or (
-            not use_tangential and len(self.wp) == 0 and self.params[5] != 0.0)
-        if chain_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(self.bi) > 0)):
-            runs = K._chain_runs(self.bi, self.bj)
+        sp, bodies, bonds, walls, law = self.model
+        nb, nr = len(bonds.i), len(bodies.mass)
+        chain_contacts = (not law.contacts) or (
+            not law.tangential and len(walls.point) == 0 and law.sphere_sphere)
+        if chain_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(bonds.i) > 0)):
+            runs = _chain_runs(bonds.i, bonds.j)
             if len(runs):
                 return "chain", runs
-        if (nb == 0 and nr > 0 and bool(np.all(self.body >= 0)) and not use_tangential
-                and (self.params[5] == 0.0 or nr == 1)):
+        if (nb == 0 and nr > 0 and bool(np.all(sp.body >= 0)) and not law.tangential
+                and (not law.sphere_sphere or nr == 1)):
             return "rigid", None
         return "general", None
+
+
+def _chain_runs(bi: np.ndarray, bj: np.ndarray) -> np.ndarray:
+    """(n_runs, 3) int [first sphere, first bond, n bonds] of the maximal runs of consecutive chain
+    bonds (bond k joins bi[k] to bi[k] + 1 and bi[k] = bi[k-1] + 1 within a run), in bond order;
+    a (0, 3) array when some bond does not join i to i + 1 (no chain path)."""
+    if len(bi) == 0 or np.any(bj != bi + 1):
+        return np.zeros((0, 3), np.int64)
+    first = np.flatnonzero(np.r_[True, bi[1:] != bi[:-1] + 1])
+    count = np.diff(np.r_[first, len(bi)])
+    return np.ascontiguousarray(np.stack([bi[first], first, count], 1), dtype=np.int64)
 
 
 def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
@@ -172,57 +181,54 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     limit = scene.stable_dt()
     dt = check_dt(dt, limit if check_stability else math.inf)
     s = _State(scene)
-    n = scene.n_spheres
-    n_rec = (steps // record_every + 1) if record_every > 0 else 2
-    out_x = np.zeros((n_rec, n, 2))
-    out_v = np.zeros((n_rec, n, 2))
-    out_w = np.zeros((n_rec, n))
-    e0 = s.energy()
-    e_scale = s.energy_scale()
-    check_every = max(1, min(1000, steps // 10 or 1))
-    final_x, final_v, final_w = out_x[-1:], out_v[-1:], out_w[-1:]
-    if record_every == 0:  # record 0 = initial state, record 1 = final state
-        out_x[0], out_v[0], out_w[0] = s.x, s.v, s.w
-    t_loop = time.perf_counter()
     kernel, runs = s.kernel(scene)
-    ox = out_x if record_every > 0 else final_x
-    ov = out_v if record_every > 0 else final_v
-    ow = out_w if record_every > 0 else final_w
-    integ = 0 if integrator == "symplectic-euler" else 1
-    skin = float(NEIGHBOR_SKIN * s.r.min()) if n else 0.0
-    if kernel == "chain":
-        status, step = K.run_chain(
-            runs, s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.X, s.V, s.W, s.M, s.I,
-            s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, float(dt), int(steps),
-            integ, int(record_every), ox, ov, ow, int(check_every), e0, e_scale, ENERGY_GROWTH,
-            s.excl_ptr, s.excl_idx, skin, s.counters)
-    elif kernel == "rigid":
-        status, step = K.run_rigid(
-            s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
-            s.bi, s.bj, s.bk, s.b0, s.wp, s.wn, s.params, s.flags, float(dt), int(steps), integ,
-            int(record_every), ox, ov, ow, int(check_every), e0, e_scale, ENERGY_GROWTH, s.counters)
-    else:
-        status, step = K.run(
-            s.x, s.v, s.w, s.r, s.m, s.inertia, s.free, s.body, s.loc, s.X, s.V, s.th, s.W, s.M, s.I,
-            s.bi, s.bj, s.bk, s.b0, s.bc, s.wp, s.wn, s.params, s.flags, s.excl_ptr, s.excl_idx,
-            s.whist, s.shist_j, s.shist_xi, s.f, s.tq, s.FB, s.TB,
-            float(dt), int(steps), integ, int(record_every), ox, ov, ow, int(check_every), e0,
-            e_scale, ENERGY_GROWTH, s.counters, skin)
-    loop_s = time.perf_counter() - t_loop
+    with _numba_cache.announce_compilation(kernel):
+        status, step, records, loop_s = _step(s, kernel, runs, float(dt), int(steps), integrator,
+                                                 int(record_every))
     if status != K.STATUS_OK:
         reason = "non-finite state" if status == K.STATUS_NONFINITE else (
             f"energy grew by more than {ENERGY_GROWTH:g} times its scale")
         stable = limit if dt > limit else 0.5 * dt
         raise InstabilityError(float(dt), 0.9 * stable if dt > limit else stable, int(step), reason)
     if record_every > 0:
-        t = np.arange(n_rec) * record_every * dt
+        t = np.arange(len(records.position)) * record_every * dt
     else:
         t = np.array([0.0, steps * dt])
+    law = s.model.law
     return RunResult(
         engine=NAME, engine_version=version(), integrator=integrator, dt=float(dt), steps=int(steps),
-        t=t, x=out_x, v=out_v, w=out_w, wall_s=time.perf_counter() - t_start, loop_s=loop_s,
-        counters={"contact_searches": int(s.counters[0]), "contact_evaluations": int(s.counters[1]),
-                  "neighbor_builds": int(s.counters[2]), "kernel": kernel,
-                  "contacts_enabled": bool(s.flags[0]), "gravity_enabled": bool(s.flags[1]),
+        t=t, x=records.position, v=records.velocity, w=records.spin, wall_s=time.perf_counter() - t_start,
+        loop_s=loop_s,
+        counters={"contact_searches": int(s.counters[K.FORCE_EVALUATIONS]),
+                  "contact_evaluations": int(s.counters[K.CONTACTS_EVALUATED]),
+                  "neighbor_builds": int(s.counters[K.NEIGHBOUR_BUILDS]), "kernel": kernel,
+                  "contacts_enabled": bool(law.contacts), "gravity_enabled": bool(law.gravity),
                   "rigid_bodies": len(scene.rigid_fibers)},
     )
+
+
+def _step(s: _State, kernel: str, runs, dt: float, steps: int, integrator: str, record_every: int):
+    """The energy bound and the records, then the stepping kernel; (status, step, records, loop_s)."""
+    n = len(s.model.spheres.mass)
+    n_rec = (steps // record_every + 1) if record_every > 0 else 2
+    records = K.Records(position=np.zeros((n_rec, n, 2)), velocity=np.zeros((n_rec, n, 2)),
+                        spin=np.zeros((n_rec, n)))
+    stepping = K.Stepping(dt=dt, steps=steps,
+                          integrator=K.SYMPLECTIC_EULER if integrator == "symplectic-euler" else K.VELOCITY_VERLET,
+                          record_every=record_every, check_every=int(max(1, min(1000, steps // 10 or 1))),
+                          energy_start=float(s.energy()), energy_scale=float(s.energy_scale()),
+                          energy_growth=float(ENERGY_GROWTH))
+    if record_every == 0:  # record 0 = initial state, record 1 = final state (the kernel's only record)
+        sp = s.model.spheres
+        records.position[0], records.velocity[0], records.spin[0] = sp.position, sp.velocity, sp.spin
+        into = K.Records(records.position[-1:], records.velocity[-1:], records.spin[-1:])
+    else:
+        into = records
+    t_loop = time.perf_counter()
+    if kernel == "chain":
+        status, step = K.run_chain(s.model, runs, s.contacts, stepping, into, s.counters)
+    elif kernel == "rigid":
+        status, step = K.run_rigid(s.model, stepping, into, s.counters)
+    else:
+        status, step = K.run_general(s.model, s.contacts, s.loads, stepping, into, s.counters)
+    return status, step, records, time.perf_counter() - t_loop
