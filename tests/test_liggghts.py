@@ -10,7 +10,7 @@ run the same velocity-Verlet on the same springs); the rigid-impact post-impact 
 about 6e-8 |V-| (0 at beta = 0), the residue of LAMMPS' Richardson-iterated quaternion update versus
 the native exact rotation by W dt, except where the fiber starts at exactly zero overlap (beta = 70
 and 85 deg: 4.1e-3 |V-|; see test_contact_at_exactly_zero_overlap_is_the_only_rigid_impact_difference).
-The bounds held below are the issue's acceptance bounds (1e-4 relative period, 1e-3 |V-|), far above
+The bounds held below are the adapter's acceptance bounds (1e-4 relative period, 1e-3 |V-|), far above
 those figures.
 """
 
@@ -31,7 +31,7 @@ from fiberdem.scene import ContactLaw, Scene
 
 pytestmark = pytest.mark.liggghts
 
-#: Acceptance bounds of issue 3 (measured differences are far below, see the module docstring).
+#: Acceptance bounds of the LIGGGHTS adapter (measured differences are far below, see the module docstring).
 PERIOD_RTOL = 1e-4
 VELOCITY_ATOL = 1e-3  # times |V-|
 
@@ -133,7 +133,8 @@ def test_trajectories_and_result_shape_match_native():
         np.testing.assert_allclose(rl.t, rn.t, rtol=1e-15)
         np.testing.assert_allclose(rl.x, rn.x, rtol=0, atol=1e-12)
         np.testing.assert_allclose(rl.v, rn.v, rtol=0, atol=1e-9)
-        assert rl.loop_s > 0 and rl.wall_s >= rl.loop_s and rl.run_dir
+        assert rl.loop_s > 0 and rl.wall_s >= rl.loop_s
+        assert rl.run_dir is None  # deleted after a successful read (bounded disk)
 
 
 def test_rigid_fiber_inertia_and_angular_velocity():
@@ -177,7 +178,7 @@ def test_harmonic_bond_K_is_half_the_spring_constant(monkeypatch):
     dt = 0.02 * 2 * math.pi / omega
     # velocity Verlet's exact discrete period for a harmonic oscillator: sin(Omega dt/2) = omega dt/2
     exact = 2 * math.pi / (2 / dt * math.asin(omega * dt / 2))
-    result = liggghts.run(scene, dt=dt, steps=2000, record_every=1)
+    result = liggghts.run(scene, dt=dt, steps=2000, record_every=1, keep_run=True)
     data = open(f"{result.run_dir}/{liggghts.DATA}").read()
     assert "Bond Coeffs\n\n1 200.0 0.1\n" in data  # type K r0: K = k/2 = 200 for k = 400 N/m
     # zero-crossing interpolation error at 50 samples per period: measured 1e-4 relative
@@ -320,7 +321,7 @@ def test_sphere_sphere_contact_and_limit_force_agree_with_native(tensile):
     scene.add_sphere((0.0, 0.0), 0.01, 0.01, velocity=(1.0, 0.0))
     scene.add_sphere((0.0200001, 0.003), 0.01, 0.02, velocity=(-0.5, 0.0))
     rn = native.run(scene, dt=2e-5, steps=400, integrator="velocity-verlet")
-    rl = liggghts.run(scene, dt=2e-5, steps=400)
+    rl = liggghts.run(scene, dt=2e-5, steps=400, keep_run=True)
     assert "limitForce " + ("on" if tensile == "cutoff" else "off") in (
         open(f"{rl.run_dir}/{liggghts.DECK}").read())
     np.testing.assert_allclose(rl.v, rn.v, rtol=0, atol=1e-12)

@@ -177,7 +177,7 @@ def _socket_inodes(pid: int) -> set[str]:
 def test_no_listening_socket_during_a_run():
     """Poll, while the YADE child runs, the listening TCP sockets (/proc/net/tcp, tcp6) and the
     sockets the child holds: none of the child's is listening (the `yade` launcher would open ports
-    9000+ and 21000+). Sockets of other processes (other sessions) are reported, not asserted."""
+    9000+ and 21000+). Sockets of other processes are reported, not asserted."""
     before = _listening_inodes()
     seen_child, owned_listening, new_anywhere = set(), set(), set()
     done = threading.Event()
@@ -210,7 +210,7 @@ def test_two_cases_run_at_once():
 
     def go(key, benchmark, params):
         try:
-            results[key] = run_case(benchmark, engine="yade", **params)
+            results[key] = run_case(benchmark, engine="yade", keep_run=True, **params)
         except Exception as exc:  # noqa: BLE001 - reported below
             errors.append(repr(exc))
 
@@ -221,7 +221,7 @@ def test_two_cases_run_at_once():
     for t in threads:
         t.join()
     assert not errors, errors
-    assert results["taut"]["run_dir"] != results["chain"]["run_dir"]
+    assert results["taut"]["run_dir"] != results["chain"]["run_dir"]  # kept: two folders
     for key, benchmark, params in jobs:
         native = run_case(benchmark, engine="native", **params)
         assert results[key]["measured"]["period"] == pytest.approx(native["measured"]["period"], rel=ROUNDOFF)

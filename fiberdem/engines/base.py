@@ -1,16 +1,66 @@
-"""The result every engine returns, whichever engine made it."""
+"""The engine contract: what an engine declares, how a scene it cannot run is refused, and the one
+template run of an external engine (check -> write inputs -> execute -> read); the result every
+engine returns, whichever engine made it.
+
+An engine is an :class:`Engine` instance named ``ENGINE`` in its own module of
+``fiberdem/engines/`` (the registry in :mod:`fiberdem.engines` finds it there). It declares
+
+- ``name``, ``install`` (the exact command that installs it), ``style`` (colour, marker and label of
+  its points in every figure);
+- :class:`Capabilities`: integrators, end-of-contact conventions, bonds, bond dashpots, friction,
+  wall kinds, bonds together with contacts, rigid fibers, member inertia kinds, bending; from them
+  :meth:`Engine.unsupported` names the first feature of a scene the engine lacks, as one line, and
+  :meth:`Engine.run` refuses that scene before anything is written;
+- ``available()`` and ``version()`` (the version probe of an external engine runs under
+  :data:`VERSION_TIME_LIMIT`).
+
+An external engine (:class:`ExternalEngine`) implements :meth:`~ExternalEngine.write_inputs`,
+:meth:`~ExternalEngine.command` and :meth:`~ExternalEngine.read`; the base class runs them in that
+order in a run folder. The command always runs under a time limit (:meth:`Engine.time_limit`: from
+the step count and the scene size, or the ``time_limit`` argument, or ``$FIBERDEM_TIME_LIMIT``) as the
+leader of a process group of its own, and the whole group is killed when the limit passes or the run ends
+(nothing the engine started outlives it). After a successful read the run folder is deleted unless
+it is kept (``keep_run=True``, ``$FIBERDEM_KEEP_RUNS=1``, or a ``run_dir`` given by the caller); a
+failed run keeps it and the error names it.
+"""
 
 from __future__ import annotations
 
+import math
+import os
+import shutil
+import signal
+import subprocess
+import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError, SceneError
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, ParameterError, SceneError
+from ..scene import MEMBER_INERTIA, check_dt
 
 #: Integrator names. ``symplectic-euler`` is the paper's "Euler's method" (semi-implicit: v then x
 #: with the new v; YADE's leapfrog is the same scheme); ``velocity-verlet`` is LIGGGHTS' and LAMMPS'.
 INTEGRATORS = ("symplectic-euler", "velocity-verlet")
+
+#: End-of-contact conventions of :class:`fiberdem.scene.ContactLaw` (``tensile``).
+TENSILE = ("tail", "cutoff")
+
+#: Wall kinds an engine can declare: ``"any"`` (any unit normal) or ``"axis-aligned"`` (+-x, +-y).
+WALL_KINDS = ("any", "axis-aligned")
+
+#: Environment variables of the contract.
+TIME_LIMIT_ENV = "FIBERDEM_TIME_LIMIT"
+KEEP_RUNS_ENV = "FIBERDEM_KEEP_RUNS"
+
+#: Time limit (s) of a version probe.
+VERSION_TIME_LIMIT = 30.0
+
+#: The default time limit of a run: ``START_S + SAFETY * steps * (step_s + n * sphere_step_s)`` with
+#: the engine's own ``cost`` estimate (s per step, s per sphere and step).
+START_S = 60.0
+SAFETY = 20.0
 
 
 def check_integrator(integrator: str, supported=INTEGRATORS) -> str:
@@ -35,7 +85,8 @@ class RunResult:
     wall_s : float, whole run in seconds (set-up, start-up and compilation included)
     loop_s : float, the stepping loop alone (s)
     counters : dict, engine-specific counts (contact searches, ...)
-    run_dir : str or None, the kept run folder of an external engine
+    run_dir : str or None, the kept run folder of an external engine (None: the engine writes no
+        files, or the folder was deleted after a successful read; see :meth:`Engine.run`)
     """
 
     engine: str
@@ -68,3 +119,445 @@ def check_run(scene, integrator, steps, record_every, default, supported=INTEGRA
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
         raise SceneError("record_every", record_every, "an integer >= 0")
     return integrator
+
+
+def recorded_steps(steps: int, record_every: int) -> np.ndarray:
+    """The steps a run records: 0, ``record_every``, 2 ``record_every``, ... <= ``steps``; with
+    ``record_every`` = 0 the first and the last (``[0, steps]``, also for ``steps`` = 0)."""
+    if record_every > 0:
+        return np.arange(0, steps + 1, record_every, dtype=np.int64)
+    return np.array([0, steps], dtype=np.int64)
+
+
+# -- capabilities -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Capabilities:
+    """What an engine can represent. ``why`` maps a feature (a field name) to the engine's reason
+    for lacking it, quoted by :meth:`Engine.unsupported`.
+
+    Attributes
+    ----------
+    integrators : names from :data:`INTEGRATORS`
+    tensile : end-of-contact conventions from :data:`TENSILE`
+    bonds : linear springs between spheres (flexible fibers)
+    bond_damping : a dashpot along a bond (``bonds.damping`` > 0)
+    friction : tangential contact forces (``contact.friction`` > 0 and ``tangential_stiffness`` > 0)
+    free_inertia : what the inertia of a free sphere may be in a frictional scene (the only scene
+        where it acts): ``("any",)`` or member kinds of :data:`fiberdem.scene.MEMBER_INERTIA`
+    walls : one of :data:`WALL_KINDS`, or ``"none"``
+    bonds_with_contacts : bonds and a contact law in one scene
+    rigid_fibers : rigid fibers (one rigid body each)
+    member_inertia : member inertia kinds of a rigid fiber (``RigidFiber.member``)
+    bending : bending stiffness of flexible fibers (not yet in the scene: declared for later)
+    """
+
+    integrators: tuple = INTEGRATORS
+    tensile: tuple = TENSILE
+    bonds: bool = True
+    bond_damping: bool = True
+    friction: bool = True
+    free_inertia: tuple = ("any",)
+    walls: str = "any"
+    bonds_with_contacts: bool = True
+    rigid_fibers: bool = True
+    member_inertia: tuple = tuple(MEMBER_INERTIA)
+    bending: bool = False
+    why: dict = field(default_factory=dict, compare=False)
+
+    def as_dict(self) -> dict:
+        """The declared features as plain data (for tables and ``fiberdem list``)."""
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items() if k != "why"}
+
+
+def _axis_aligned(normal) -> bool:
+    nx, ny = (float(c) for c in normal)
+    return (abs(nx) == 1.0 and ny == 0.0) or (abs(ny) == 1.0 and nx == 0.0)
+
+
+def _inertia_kind(mass, radius, inertia) -> str | None:
+    """The member kind whose 'c m r^2' the inertia is (to 1e-12 relative), else None."""
+    for kind, c in MEMBER_INERTIA.items():
+        if math.isclose(float(inertia), c * float(mass) * float(radius) ** 2, rel_tol=1e-12, abs_tol=0.0):
+            return kind
+    return None
+
+
+def _has_bending(scene) -> bool:
+    """Whether the scene holds bending stiffness (a field a later scene may have)."""
+    bending = getattr(scene, "bending", None)
+    if bending is None:
+        return False
+    n = getattr(bending, "n", None)
+    return bool(n) if n is not None else bool(len(bending))
+
+
+def _fmt(value) -> str:
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.6g}"
+    return repr(value)
+
+
+def _or(items) -> str:
+    items = [repr(i) for i in items]
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
+
+
+# -- the engine ---------------------------------------------------------------------------------------
+class UnsupportedSceneError(ParameterError):
+    """A scene holds a feature the engine cannot represent (raised before anything is written).
+    ``feature`` is the capability's name; the message is :meth:`Engine.unsupported`'s line."""
+
+    def __init__(self, engine: str, feature: str, name: str, value, line: str):
+        self.engine, self.feature = engine, feature
+        self.name, self.value, self.allowed = name, value, line
+        Exception.__init__(self, line)
+
+
+class Engine:
+    """An engine that runs a :class:`~fiberdem.scene.Scene`; see the module docstring.
+
+    Subclasses set the class attributes and implement :meth:`available`, :meth:`version` and
+    :meth:`run` (an :class:`ExternalEngine` implements write, command and read instead of run).
+    """
+
+    #: the engine's name (its module's name): ``--engine NAME``, sweep variants ``NAME[-suffix]``
+    name: str = ""
+    #: the exact command that installs it (quoted when it is missing)
+    install: str = ""
+    capabilities: Capabilities = Capabilities()
+    #: the integrator and the end-of-contact convention applied when a benchmark leaves them open
+    default_integrator: str = "velocity-verlet"
+    default_tensile: str = "tail"
+    #: colour, marker and label of this engine's points in every figure
+    style: dict = {"color": "C7", "marker": "s", "label": ""}
+    #: engine options beyond the contract's arguments: name -> (converter, allowed range in words)
+    options: dict = {}
+    #: rough cost (s per step, s per sphere and step) from which :meth:`time_limit` derives
+    cost: tuple = (1e-5, 1e-5)
+    #: whether the engine runs another program (and so has a run folder)
+    external: bool = False
+
+    # -- names callers used when engines were modules
+    @property
+    def NAME(self) -> str:  # noqa: N802 - the attribute callers have always used
+        return self.name
+
+    @property
+    def supported_integrators(self) -> tuple:
+        return tuple(self.capabilities.integrators)
+
+    def __repr__(self) -> str:
+        return f"<engine {self.name}>"
+
+    # -- presence ----------------------------------------------------------------------------------
+    def available(self) -> bool:
+        return True
+
+    def version(self) -> str:
+        raise NotImplementedError
+
+    def not_found(self) -> EngineNotFoundError:
+        return EngineNotFoundError(f"{self.name} is not installed; install it with: {self.install}")
+
+    def require(self) -> None:
+        """:class:`EngineNotFoundError` (one line with :attr:`install`) unless :meth:`available`."""
+        if not self.available():
+            raise self.not_found()
+
+    # -- what it can run --------------------------------------------------------------------------
+    def _missing(self, scene, integrator=None):
+        """(feature, parameter, value, allowed) of the first feature of ``scene`` (and
+        ``integrator``) this engine lacks, else None."""
+        cap = self.capabilities
+        if integrator is not None and integrator not in cap.integrators:
+            return "integrators", "integrator", integrator, _or(cap.integrators)
+        sp, b, c = scene.spheres, scene.bonds, scene.contact
+        if scene.rigid_fibers and not cap.rigid_fibers:
+            return "rigid_fibers", "rigid_fibers", len(scene.rigid_fibers), "no rigid fibers"
+        for k, fib in enumerate(scene.rigid_fibers):
+            if fib.member not in cap.member_inertia:
+                return "member_inertia", f"rigid_fibers[{k}].member", fib.member, _or(cap.member_inertia)
+        if b.n and not cap.bonds:
+            return "bonds", "bonds", int(b.n), "no bonds"
+        if b.n and np.any(b.damping != 0) and not cap.bond_damping:
+            return "bond_damping", "bonds.damping", float(np.max(b.damping)), "0 (bonds without a dashpot)"
+        contacts = scene.needs_contacts
+        if b.n and contacts and not cap.bonds_with_contacts:
+            return "bonds_with_contacts", "contact", "a contact law in a scene with bonds", "bonds or contacts, not both"
+        if contacts and c.tensile not in cap.tensile:
+            return "tensile", "tensile", c.tensile, _or(cap.tensile)
+        if contacts and not c.frictionless:
+            if not cap.friction:
+                return "friction", "contact.friction", float(c.friction), "0 (frictionless contacts)"
+            if "any" not in cap.free_inertia:
+                free = (scene.body_of() < 0) & ~sp.fixed
+                for i in np.nonzero(free)[0]:
+                    if _inertia_kind(sp.mass[i], sp.radius[i], sp.inertia[i]) not in cap.free_inertia:
+                        kinds = " or ".join(f"{MEMBER_INERTIA[k]:g} m r^2" for k in cap.free_inertia)
+                        return ("free_inertia", f"spheres.inertia[{i}]", float(sp.inertia[i]),
+                                f"{kinds} for a free sphere of a frictional scene")
+        for k, w in enumerate(scene.walls):
+            if cap.walls == "none":
+                return "walls", "walls", len(scene.walls), "no walls"
+            if cap.walls == "axis-aligned" and not _axis_aligned(w.normal):
+                return "walls", f"walls[{k}].normal", [float(x) for x in w.normal], "a normal along +-x or +-y"
+        if _has_bending(scene) and not cap.bending:
+            return "bending", "bending", "bending stiffness", "flexible fibers without bending stiffness"
+        return None
+
+    def unsupported(self, scene, integrator: str | None = None) -> str | None:
+        """The first feature of ``scene`` (and ``integrator``, if given) this engine cannot
+        represent, as one line (parameter, value, what the engine supports, why, what to do), or
+        None when it can run the scene."""
+        miss = self._missing(scene, integrator)
+        if miss is None:
+            return None
+        feature, name, value, allowed = miss
+        why = self.capabilities.why.get(feature)
+        line = f"`{name}` = {_fmt(value)} is not supported by {self.name}: expected {allowed}"
+        if why:
+            line += f" ({why})"
+        return line + "; use an engine that has it (`fiberdem list`), e.g. the native engine"
+
+    def refuse_unsupported(self, scene, integrator: str | None = None) -> None:
+        """:class:`UnsupportedSceneError` with :meth:`unsupported`'s line, if there is one."""
+        miss = self._missing(scene, integrator)
+        if miss is not None:
+            raise UnsupportedSceneError(self.name, miss[0], miss[1], miss[2], self.unsupported(scene, integrator))
+
+    # -- run arguments ----------------------------------------------------------------------------
+    def check_options(self, options: dict) -> dict:
+        """``options`` converted by :attr:`options`; :class:`ParameterError` for an unknown one."""
+        out = {}
+        for key, value in options.items():
+            if key not in self.options:
+                allowed = ", ".join(sorted(self.options)) or "none"
+                raise ParameterError(key, value, f"an option of the {self.name} engine ({allowed})")
+            convert, allowed = self.options[key]
+            try:
+                out[key] = convert(value)
+            except (TypeError, ValueError):
+                raise ParameterError(key, value, allowed) from None
+        return out
+
+    def time_limit(self, scene, steps: int, time_limit: float | None = None) -> float:
+        """The time limit (s) of one run: ``time_limit`` if given, else ``$FIBERDEM_TIME_LIMIT``,
+        else ``START_S + SAFETY * steps * (step_s + n * sphere_step_s)`` with :attr:`cost`."""
+        name, value = "time_limit", time_limit
+        if value is None and os.environ.get(TIME_LIMIT_ENV, "").strip():
+            name, value = TIME_LIMIT_ENV, os.environ[TIME_LIMIT_ENV].strip()
+        if value is not None:
+            try:
+                limit = float(value)
+            except (TypeError, ValueError):
+                limit = math.nan
+            if not (limit > 0 and math.isfinite(limit)):
+                raise ParameterError(name, value, "a positive number of seconds")
+            return limit
+        step_s, sphere_step_s = self.cost
+        return START_S + SAFETY * max(int(steps), 1) * (step_s + scene.n_spheres * sphere_step_s)
+
+    def run(self, scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+            run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
+            time_limit: float | None = None, **options) -> RunResult:
+        raise NotImplementedError
+
+    def write_inputs(self, scene, folder, dt: float, steps: int, record_every: int, **options) -> dict:
+        raise NotImplementedError(f"the {self.name} engine writes no input files")
+
+
+def keep_run_dir(keep_run: bool | None, run_dir) -> bool:
+    """Whether a successful run keeps its folder: ``keep_run`` if given, else yes when
+    ``$FIBERDEM_KEEP_RUNS`` is 1/yes/true or the caller named the folder (``run_dir``)."""
+    if keep_run is not None:
+        return bool(keep_run)
+    if os.environ.get(KEEP_RUNS_ENV, "").strip().lower() in ("1", "yes", "true", "on"):
+        return True
+    return run_dir is not None
+
+
+# -- a child process under a time limit ---------------------------------------------------------------
+class TimeLimitExceeded(Exception):
+    """The child outlived its time limit; its process group was killed."""
+
+    def __init__(self, limit: float):
+        self.limit = limit
+        super().__init__(f"ran longer than its time limit of {limit:g} s")
+
+
+def _kill_group(pgid: int) -> None:
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def run_limited(argv, *, cwd=None, env=None, time_limit: float, stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE) -> subprocess.CompletedProcess:
+    """Run ``argv`` as the leader of a new process group (``start_new_session``) and wait at most ``time_limit``
+    seconds. Past the limit, or if this process is interrupted, the child's whole process group is
+    killed (``os.killpg``, SIGKILL) and :class:`TimeLimitExceeded` raised; after a normal exit any
+    process the child left behind in its group is killed too. Output goes to ``stdout``/``stderr``
+    (pipes by default: returned as bytes)."""
+    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=stdout, stderr=stderr,
+                            start_new_session=True)
+    pgid = proc.pid  # start_new_session: the child leads a new process group
+    try:
+        out, err = proc.communicate(timeout=time_limit)
+    except subprocess.TimeoutExpired:
+        _kill_group(pgid)
+        proc.communicate()
+        raise TimeLimitExceeded(time_limit) from None
+    except BaseException:
+        _kill_group(pgid)
+        proc.wait()
+        raise
+    _kill_group(pgid)  # stray children (a helper of an MPI launcher, ...)
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
+
+
+class ExternalEngine(Engine):
+    """An engine that is another program: :meth:`run` is the template check -> write inputs ->
+    execute (time limit, process group) -> read; see the module docstring.
+
+    Subclasses implement :meth:`write_inputs`, :meth:`command` and :meth:`read`, and may refine
+    :meth:`child_env`, :meth:`error_line` and :meth:`label`.
+    """
+
+    external = True
+    #: files of the run folder the command's standard output and error go to (None: with stdout)
+    stdout_file: str = "stdout.fiberdem"
+    stderr_file: str | None = "stderr.fiberdem"
+
+    # -- the steps the subclass provides ------------------------------------------------------------
+    def write_inputs(self, scene, folder, dt: float, steps: int, record_every: int, **options) -> dict:
+        raise NotImplementedError
+
+    def command(self, folder: Path, **options) -> list:
+        """The argv that runs the written inputs (in ``folder``)."""
+        raise NotImplementedError
+
+    def read(self, folder: Path, scene, *, dt: float, steps: int, record_every: int, integrator: str,
+             version: str, **options) -> RunResult:
+        """The run's output as a :class:`RunResult` (raises OutputError on a truncated run)."""
+        raise NotImplementedError
+
+    def child_env(self, **options) -> dict:
+        env = dict(os.environ)
+        env["OMP_NUM_THREADS"] = "1"
+        return env
+
+    def error_line(self, folder: Path, stdout: str, stderr: str) -> str | None:
+        """The engine's own error line in its output, or None."""
+        for text in (stdout, stderr):
+            for line in (text or "").splitlines():
+                if line.lstrip().startswith("ERROR"):
+                    return line.strip()
+        return None
+
+    def label(self, scene) -> str:
+        if scene.rigid_fibers:
+            return "rigid"
+        if scene.bonds.n:
+            return "chain"
+        return "case"
+
+    # -- the template ---------------------------------------------------------------------------------
+    def new_run_dir(self, scene) -> Path:
+        from ..paths import new_run_dir
+
+        return new_run_dir(self.name, self.label(scene))
+
+    def failure_quote(self, returncode: int, stdout: str, stderr: str) -> str:
+        """What :class:`EngineError` quotes for a non-zero exit without an error line."""
+        how = f"exit status {returncode}" if returncode > 0 else f"killed by signal {-returncode}"
+        tail = [ln.strip() for ln in (stderr or stdout).splitlines() if ln.strip()][-3:] or ["no output"]
+        return f"{how}: {' | '.join(tail)}"
+
+    def execute(self, folder: Path, time_limit: float, **options) -> subprocess.CompletedProcess:
+        """Run :meth:`command` in ``folder`` under ``time_limit`` seconds, its output into
+        :attr:`stdout_file` and :attr:`stderr_file` (None: into the first); :class:`EngineError`
+        (folder kept) when it outlives the limit, exits non-zero or prints an error line."""
+        folder = Path(folder)
+        argv = self.command(folder, **options)
+        with open(folder / self.stdout_file, "wb") as out:
+            err = open(folder / self.stderr_file, "wb") if self.stderr_file else None
+            try:
+                proc = run_limited(argv, cwd=folder, env=self.child_env(**options), time_limit=time_limit,
+                                   stdout=out, stderr=err if err is not None else subprocess.STDOUT)
+            except TimeLimitExceeded:
+                raise EngineError(self.name, f"killed (with its process group) after its time limit of "
+                                  f"{time_limit:g} s; raise it with time_limit= or ${TIME_LIMIT_ENV}",
+                                  str(folder)) from None
+            finally:
+                if err is not None:
+                    err.close()
+        stdout = (folder / self.stdout_file).read_bytes().decode(errors="replace")
+        stderr = (folder / self.stderr_file).read_bytes().decode(errors="replace") if self.stderr_file else ""
+        quote = self.error_line(folder, stdout, stderr)
+        if quote is None and proc.returncode != 0:
+            quote = self.failure_quote(proc.returncode, stdout, stderr)
+        if quote is not None:
+            raise EngineError(self.name, quote, str(folder))
+        return proc
+
+    def run(self, scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+            run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
+            time_limit: float | None = None, **options) -> RunResult:
+        """Run ``scene`` for ``steps`` steps of ``dt`` seconds: the state of every sphere, in scene
+        order, at :func:`recorded_steps` (``record_every`` = 0: the first and the last state).
+
+        Before anything is written: the scene, the integrator, ``dt`` (refused beyond
+        ``scene.stable_dt()`` unless ``check_stability`` is False), :meth:`unsupported`, the
+        engine ``options`` and the engine's presence (:class:`EngineNotFoundError`). Then the inputs
+        go to ``run_dir`` (default a new folder under ``results/runs/<engine>/``), the command runs
+        under :meth:`time_limit` (``time_limit`` s if given) and the output is read. The folder is
+        deleted after a successful read (``RunResult.run_dir`` is then None) unless
+        :func:`keep_run_dir`; :class:`EngineError` and :class:`~fiberdem.errors.OutputError` keep it
+        and name it. A non-finite state (:class:`InstabilityError`) is a result of the physics, read
+        completely: its folder is treated as a success's.
+        """
+        t_start = time.perf_counter()
+        integrator = check_run(scene, integrator, steps, record_every, self.default_integrator,
+                               self.supported_integrators)
+        dt = check_dt(dt, scene.stable_dt() if check_stability else math.inf)
+        self.refuse_unsupported(scene)
+        options = self.check_options(options)
+        limit = self.time_limit(scene, int(steps), time_limit)
+        self.require()
+        eng_version = self.version()
+        folder = Path(run_dir) if run_dir is not None else self.new_run_dir(scene)
+        keep = keep_run_dir(keep_run, run_dir)
+        self.write_inputs(scene, folder, dt, int(steps), int(record_every), **options)
+        self.execute(folder, limit, **options)
+        try:
+            result = self.read(folder, scene, dt=dt, steps=int(steps), record_every=int(record_every),
+                               integrator=integrator, version=eng_version, **options)
+        except InstabilityError:
+            if not keep:
+                shutil.rmtree(folder, ignore_errors=True)
+            raise
+        result.wall_s = time.perf_counter() - t_start
+        if keep:
+            result.run_dir = str(folder)
+        else:
+            shutil.rmtree(folder, ignore_errors=True)
+            result.run_dir = None
+        return result
+
+
+def probe(argv, *, cwd=None, env=None, time_limit: float = VERSION_TIME_LIMIT) -> subprocess.CompletedProcess:
+    """Run a short probe such as ``exe -h`` under ``time_limit`` seconds, its process group killed
+    at the end; the result's ``stdout``/``stderr`` are text. :class:`EngineError` past the limit."""
+    try:
+        proc = run_limited(argv, cwd=cwd, env=env, time_limit=time_limit)
+    except TimeLimitExceeded:
+        raise EngineError(Path(str(argv[0])).name, f"the probe `{' '.join(map(str, argv))}` was killed "
+                          f"after its time limit of {time_limit:g} s") from None
+    return subprocess.CompletedProcess(argv, proc.returncode, proc.stdout.decode(errors="replace"),
+                                       proc.stderr.decode(errors="replace"))
+
+
+__all__ = ["INTEGRATORS", "TENSILE", "WALL_KINDS", "Capabilities", "Engine", "ExternalEngine", "RunResult",
+           "UnsupportedSceneError", "check_integrator", "check_run", "keep_run_dir", "probe", "recorded_steps",
+           "run_limited"]

@@ -3,9 +3,11 @@
 Write, execute, read (the shape of ASE's ``calculators/genericfileio.py``): :func:`build_deck`
 returns the input deck as an ordered list of ``(command, args)`` stages, :func:`write_inputs`
 turns it into ``in.fiberdem`` plus the data file ``data.fiberdem`` (and ``rigid.fiberdem``, the
-rigid bodies' mass, centre and inertia, when the scene has rigid fibers), :func:`run` executes
-LIGGGHTS-PUBLIC 3.8.0 in a kept run folder and reads the dump back. The executable is named in one
-place, :data:`EXECUTABLE`.
+rigid bodies' mass, centre and inertia, when the scene has rigid fibers), :func:`run` (the engine
+contract's template, :class:`fiberdem.engines.base.ExternalEngine`) executes LIGGGHTS-PUBLIC 3.8.0
+in a run folder under a time limit and reads the dump back; the folder is deleted after a
+successful read unless kept. The executable is named in one place, :data:`EXECUTABLE`; what the
+adapter can represent in one declaration, :data:`CAPABILITIES`.
 
 How the scene maps to LIGGGHTS (units ``si``: the scene is SI already, nothing is converted):
 
@@ -60,25 +62,35 @@ from __future__ import annotations
 import math
 import re
 import shutil
-import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError
-from ..scene import MEMBER_INERTIA, Scene, check_dt
-from .base import RunResult, check_run
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
+from ..scene import Scene
+from .base import Capabilities, ExternalEngine, RunResult, probe, recorded_steps
 
 NAME = "liggghts"
 #: The LIGGGHTS executable (a name on PATH or a path): the one place it is named.
 EXECUTABLE = "liggghts"
-INSTALL_COMMAND = "apt-get install -y liggghts"
+#: The exact install command (as root; ``make engines`` runs it).
+INSTALL = "apt-get install -y liggghts"
+INSTALL_COMMAND = INSTALL
 default_integrator = "velocity-verlet"
 #: the end-of-contact convention this engine applies when a benchmark leaves it open
 default_tensile = "tail"
 supported_integrators = ("velocity-verlet",)
+
+#: What the adapter can represent (:class:`fiberdem.engines.base.Capabilities`).
+CAPABILITIES = Capabilities(
+    integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
+    friction=True, free_inertia=("sphere",), walls="axis-aligned", bonds_with_contacts=True,
+    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
+    why={"bond_damping": "bond_style harmonic has no dashpot",
+         "free_inertia": "LIGGGHTS' nve/sphere uses a solid sphere's inertia 2/5 m r^2",
+         "walls": "the adapter writes walls as LIGGGHTS' primitive xplane/yplane walls",
+         "integrators": "LIGGGHTS integrates with velocity Verlet only"})
 
 DECK = "in.fiberdem"
 DATA = "data.fiberdem"
@@ -107,12 +119,12 @@ def executable() -> str:
     path = shutil.which(EXECUTABLE)
     if path is None:
         raise EngineNotFoundError(
-            f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL_COMMAND} (as root)")
+            f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL} (as root)")
     return path
 
 
 def available() -> bool:
-    return shutil.which(EXECUTABLE) is not None
+    return ENGINE.available()
 
 
 _VERSIONS: dict = {}
@@ -120,12 +132,11 @@ _VERSIONS: dict = {}
 
 def version() -> str:
     """``"LIGGGHTS-PUBLIC 3.8.0"``, read from ``liggghts -h`` (run in a scratch folder: LIGGGHTS
-    writes a log file into its working directory)."""
+    writes a log file into its working directory; under the contract's probe time limit)."""
     exe = executable()
     if exe not in _VERSIONS:
         with tempfile.TemporaryDirectory() as tmp:
-            out = subprocess.run([exe, "-h", "-log", "none"], cwd=tmp, capture_output=True,
-                                 text=True, errors="replace", timeout=60)
+            out = probe([exe, "-h", "-log", "none"], cwd=tmp)
         m = re.search(r"LIGGGHTS-PUBLIC\s+[0-9][0-9.]*", out.stdout + out.stderr)
         if m is None:
             raise OutputError(f"cannot read a version from `{exe} -h`: {(out.stdout + out.stderr)[:200]!r}")
@@ -142,15 +153,13 @@ def density_for(mass: float, radius: float) -> float:
 
 
 def _wall_primitive(wall, k: int) -> tuple[str, float]:
-    """(``xplane``|``yplane``, position) of an axis-aligned wall, else ParameterError."""
+    """(``xplane``|``yplane``, position) of an axis-aligned wall (the capabilities refuse others)."""
     nx, ny = (float(c) for c in wall.normal)
     if abs(ny) == 1.0 and nx == 0.0:
         return "yplane", float(wall.point[1])
     if abs(nx) == 1.0 and ny == 0.0:
         return "xplane", float(wall.point[0])
-    raise ParameterError(f"walls[{k}].normal", [nx, ny], "a normal along +-x or +-y (the LIGGGHTS "
-                         "adapter writes walls as primitive xplane/yplane walls)",
-                         "rotate the scene so that its walls are axis-aligned")
+    raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the deck")
 
 
 def _uses_sphere_contacts(scene: Scene) -> bool:
@@ -173,27 +182,6 @@ def _bond_types(scene: Scene):
             table[key] = len(table) + 1
         types[q] = table[key]
     return types, list(table)
-
-
-def _check_representable(scene: Scene) -> None:
-    b = scene.bonds
-    if b.n and np.any(b.damping != 0):
-        raise ParameterError("bonds.damping", float(b.damping.max()), "0 for the LIGGGHTS adapter "
-                             "(bond_style harmonic has no dashpot)", "set the bond damping to 0 or "
-                             "use the native engine")
-    for k, w in enumerate(scene.walls):
-        _wall_primitive(w, k)
-    c = scene.contact
-    if scene.needs_contacts and not c.frictionless:
-        body = scene.body_of()
-        sp = scene.spheres
-        free = (body < 0) & ~sp.fixed
-        c_sphere = MEMBER_INERTIA["sphere"] * sp.mass * sp.radius**2
-        bad = free & ~np.isclose(sp.inertia, c_sphere, rtol=1e-12, atol=0)
-        if np.any(bad):
-            raise ParameterError("spheres.inertia", float(sp.inertia[bad][0]),
-                                 "2/5 m r^2 for free spheres of a frictional scene (LIGGGHTS' "
-                                 "nve/sphere uses a solid sphere's inertia)")
 
 
 def _molecules(scene: Scene) -> np.ndarray:
@@ -235,7 +223,7 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
     The deck reads :data:`DATA` (and :data:`RIGID`) from its own folder and writes :data:`DUMP` and
     :data:`MASSES` there."""
     scene.validate()
-    _check_representable(scene)
+    ENGINE.refuse_unsupported(scene)
     sp = scene.spheres
     n = sp.n
     body = scene.body_of()
@@ -466,56 +454,25 @@ def loop_time(log_text: str) -> float:
     return float(m.group(1))
 
 
-# -- run --------------------------------------------------------------------------------------
-def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
-        run_dir=None, check_stability: bool = True) -> RunResult:
-    """Run ``scene`` in LIGGGHTS for ``steps`` steps of ``dt`` seconds (the contract of
-    :func:`fiberdem.engines.native.run`): the state of every sphere in scene order at steps 0,
-    ``record_every``, 2 ``record_every``, ... (``record_every`` = 0: the first and the last state).
-
-    ``run_dir``: the folder for the inputs, the log and the dump (kept); default a new folder under
-    ``results/runs/liggghts/``. Raises :class:`EngineNotFoundError` without LIGGGHTS,
-    :class:`EngineError` (quoting LIGGGHTS' ERROR line, run folder kept) when it fails,
-    :class:`OutputError` when its output is truncated, :class:`InstabilityError` for a non-finite
-    state.
-    """
-    t_start = time.perf_counter()
-    integrator = check_run(scene, integrator, steps, record_every, default_integrator, supported_integrators)
-    dt = check_dt(dt, scene.stable_dt() if check_stability else math.inf)
-    exe = executable()
-    eng_version = version()
-    if run_dir is None:
-        from ..paths import new_run_dir
-
-        run_dir = new_run_dir(NAME, "case")
-    folder = Path(run_dir)
-    write_inputs(scene, folder, dt, int(steps), int(record_every))
-    for name in (DUMP, MASSES, LOG, SCREEN):
-        (folder / name).unlink(missing_ok=True)
-    proc = subprocess.run([exe, "-in", DECK, "-log", LOG, "-screen", SCREEN], cwd=folder,
-                          stdin=subprocess.DEVNULL, capture_output=True)
-    # after an ERROR, LIGGGHTS 3.8 can write stray bytes behind the message: decode leniently
-    stdout = proc.stdout.decode(errors="replace")
-    stderr = proc.stderr.decode(errors="replace")
-    err = _error_line(folder, stdout, stderr)
-    if err is not None or proc.returncode != 0:
-        if err is None:
-            tail = (stderr or stdout or "").strip().splitlines()[-1:] or ["no output"]
-            err = f"exit status {proc.returncode}: {tail[0]}"
-        raise EngineError(NAME, err, str(folder))
+# -- the engine -------------------------------------------------------------------------------
+def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
+         version: str) -> RunResult:
+    """The finished run in ``folder`` as a :class:`RunResult`: the dump (every recorded step
+    present, else :class:`OutputError`), the masses (bit for bit the scene's, else
+    :class:`EngineError`) and the loop time of the log; :class:`InstabilityError` for a
+    non-finite state."""
+    folder = Path(folder)
     log_path = folder / LOG
     log = log_path.read_text(errors="replace") if log_path.exists() else ""
     loop_s = loop_time(log)
     n = scene.n_spheres
     rec_steps, vals = read_dump(folder / DUMP, n)
-    if record_every > 0:
-        expected = np.arange(0, steps + 1, record_every)
-    else:
-        expected = np.array([0, steps]) if steps > 0 else np.array([0])
-    if len(rec_steps) != len(expected) or not np.array_equal(rec_steps, expected):
+    expected = recorded_steps(steps, record_every)
+    dumped = expected if not (record_every == 0 and steps == 0) else expected[:1]
+    if len(rec_steps) != len(dumped) or not np.array_equal(rec_steps, dumped):
         raise OutputError(f"{folder / DUMP}: recorded steps {rec_steps[:3].tolist()}... "
-                          f"({len(rec_steps)} records), expected {len(expected)} records "
-                          f"{expected[:3].tolist()}...: the run is truncated")
+                          f"({len(rec_steps)} records), expected {len(dumped)} records "
+                          f"{dumped[:3].tolist()}...: the run is truncated")
     _, mass = read_dump(folder / MASSES, n, ("id", "mass"))
     got = mass[0, :, 1]
     bad = got != scene.spheres.mass
@@ -533,17 +490,75 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
         stable = scene.stable_dt()
         raise InstabilityError(float(dt), 0.5 * min(dt, stable), int(expected[min(k, len(expected) - 1)]),
                                "non-finite state in the LIGGGHTS dump")
-    t = (expected if not (record_every == 0 and steps == 0) else np.array([0, 0])) * float(dt)
     return RunResult(
-        engine=NAME, engine_version=eng_version, integrator=integrator, dt=float(dt), steps=int(steps),
-        t=t.astype(float), x=x, v=v, w=w, wall_s=time.perf_counter() - t_start, loop_s=loop_s,
+        engine=NAME, engine_version=version, integrator=integrator, dt=float(dt), steps=int(steps),
+        t=expected.astype(float) * float(dt), x=x, v=v, w=w, loop_s=loop_s,
         counters={"contacts_enabled": bool(scene.needs_contacts),
                   "sphere_contacts_enabled": _uses_sphere_contacts(scene),
                   "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
                   "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n)},
-        run_dir=str(folder),
     )
 
 
-__all__ = ["NAME", "available", "version", "default_integrator", "supported_integrators", "run",
+class Liggghts(ExternalEngine):
+    """LIGGGHTS-PUBLIC under the engine contract: check -> :func:`write_inputs` -> ``liggghts -in``
+    (time limit, process group) -> :func:`read`. The run folder (``run_dir``, default a new one
+    under ``results/runs/liggghts/``) holds the deck, the data files, the log and the dump."""
+
+    name = NAME
+    install = INSTALL
+    capabilities = CAPABILITIES
+    default_integrator = default_integrator
+    default_tensile = default_tensile
+    style = {"color": "C3", "marker": "D", "label": "LIGGGHTS"}
+    #: measured about 1 us per sphere and step (1000-sphere string); start-up and dumps above
+    cost = (2e-5, 5e-6)
+
+    def available(self) -> bool:
+        return shutil.which(EXECUTABLE) is not None
+
+    def version(self) -> str:
+        return version()
+
+    def not_found(self) -> EngineNotFoundError:
+        return EngineNotFoundError(
+            f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL} (as root)")
+
+    def write_inputs(self, scene, folder, dt, steps, record_every, **options) -> dict:
+        folder = Path(folder)
+        paths = write_inputs(scene, folder, dt, steps, record_every)
+        for name in (DUMP, MASSES, LOG, SCREEN):
+            (folder / name).unlink(missing_ok=True)
+        return paths
+
+    def command(self, folder, **options) -> list:
+        # -screen and -log files: with stdout a pipe, an ERROR followed by an MPI abort can leave it empty
+        return [executable(), "-in", DECK, "-log", LOG, "-screen", SCREEN]
+
+    def error_line(self, folder, stdout, stderr):
+        return _error_line(Path(folder), stdout, stderr)
+
+    def read(self, folder, scene, *, dt, steps, record_every, integrator, version, **options) -> RunResult:
+        return read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator,
+                    version=version)
+
+
+ENGINE = Liggghts()
+
+
+def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+        run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
+        time_limit: float | None = None) -> RunResult:
+    """Run ``scene`` in LIGGGHTS (:meth:`fiberdem.engines.base.ExternalEngine.run`): the state of
+    every sphere in scene order at steps 0, ``record_every``, 2 ``record_every``, ...
+    (``record_every`` = 0: the first and the last state). Raises :class:`EngineNotFoundError`
+    without LIGGGHTS, :class:`EngineError` (quoting LIGGGHTS' ERROR line, run folder kept) when it
+    fails or outlives its time limit, :class:`OutputError` when its output is truncated,
+    :class:`InstabilityError` for a non-finite state."""
+    return ENGINE.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
+                      run_dir=run_dir, check_stability=check_stability, keep_run=keep_run,
+                      time_limit=time_limit)
+
+
+__all__ = ["ENGINE", "NAME", "available", "version", "default_integrator", "supported_integrators", "run",
            "build_deck", "write_inputs", "read_dump", "density_for"]

@@ -21,7 +21,7 @@ from ..errors import InstabilityError
 from ..scene import Scene, check_dt
 from . import _kernels as K
 from . import _numba_cache
-from .base import INTEGRATORS, RunResult, check_run
+from .base import INTEGRATORS, Capabilities, Engine, RunResult, check_run
 
 NAME = "native"
 default_integrator = "symplectic-euler"
@@ -45,6 +45,37 @@ def version() -> str:
     import numba
 
     return f"fiberdem-native {__version__} (numba {numba.__version__})"
+
+
+class Native(Engine):
+    """The native engine under the engine contract (:mod:`fiberdem.engines.base`): every scene
+    feature but bending, both integrators; it runs in this process (no run folder, no time limit)."""
+
+    name = NAME
+    install = "pip install -e . (the fiberdem package itself)"
+    capabilities = Capabilities(integrators=INTEGRATORS, bond_damping=True, friction=True, walls="any",
+                                bonds_with_contacts=True, rigid_fibers=True, free_inertia=("any",))
+    default_integrator = default_integrator
+    default_tensile = default_tensile
+    style = {"color": "C0", "marker": "o", "label": "native"}
+
+    def available(self) -> bool:
+        return available()
+
+    def version(self) -> str:
+        return version()
+
+    def run(self, scene, *, dt, steps, integrator=None, record_every=1, run_dir=None, check_stability=True,
+            keep_run=None, time_limit=None, **options) -> RunResult:
+        """:func:`run` (``run_dir``, ``keep_run`` and ``time_limit`` do not apply: no files, no child)."""
+        self.check_options(options)
+        scene.validate()
+        self.refuse_unsupported(scene)
+        return run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
+                   check_stability=check_stability)
+
+
+ENGINE = Native()
 
 
 class _State:

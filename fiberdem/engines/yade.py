@@ -5,7 +5,9 @@ YADE (Debian ``yade``, 2023.02a) belongs to the system Python: the generated scr
 (``sys.path.insert(0, YADE_PY); import yade``). The ``yade`` launcher is never used: it opens a
 Python TCP prompt (ports 9000+) and an XML-RPC server (21000+) on all interfaces at every start.
 The child runs with ``OMP_NUM_THREADS=1`` (two OpenMP threads on a small scene were 20x slower), in
-its own run folder (kept: the script, its log ``yade.log`` and its result ``result.npz``).
+its own run folder (the script, its log ``yade.log`` and its result ``result.npz``; deleted after a
+successful read unless kept, see :class:`fiberdem.engines.base.ExternalEngine`), under the engine
+contract's time limit.
 
 How the scene maps to YADE (SI throughout, no unit conversion; the plane is z = 0):
 
@@ -58,24 +60,22 @@ state after ``O.iter`` steps, at steps record_every, 2 record_every, ...; the in
 multiple) the final state are recorded around ``O.run``. ``loop_s`` is the time around
 ``O.run(steps, True)`` measured inside the script (recording included, start-up and set-up not).
 
-Scenes the adapter refuses (:class:`~fiberdem.errors.ParameterError`, before any run): frictional
-contacts, bonds with dashpots, bonds together with a contact law, walls that are not axis-aligned.
+Scenes the adapter refuses (:data:`CAPABILITIES`; :class:`~fiberdem.errors.ParameterError`, before
+any run): frictional contacts, bonds with dashpots, bonds together with a contact law, walls that are not axis-aligned.
 """
 
 from __future__ import annotations
 
 import functools
 import os
-import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
 from ..scene import Scene
-from .base import RunResult, check_run
+from .base import Capabilities, ExternalEngine, RunResult, probe
 
 NAME = "yade"
 default_integrator = "symplectic-euler"
@@ -87,8 +87,22 @@ supported_integrators = ("symplectic-euler",)
 PYTHON = "/usr/bin/python3"
 #: YADE's module folder (Debian package ``yade``, double precision).
 YADE_PY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
-#: The one-line install hint of :class:`~fiberdem.errors.EngineNotFoundError`.
+#: The exact install command (as root; ``make engines`` runs it).
 INSTALL = "apt-get install -y yade"
+
+#: What the adapter can represent (:class:`fiberdem.engines.base.Capabilities`).
+CAPABILITIES = Capabilities(
+    integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
+    friction=False, walls="axis-aligned", bonds_with_contacts=False, rigid_fibers=True,
+    member_inertia=("sphere", "disk"), bending=False,
+    why={"tensile": "its viscoelastic law Law2_ScGeom_ViscElPhys_Basic clips the tensile contact force; "
+                    "leave tensile unset or --set tensile=cutoff",
+         "bond_damping": "YADE's cohesive law Law2_ScGeom6D_CohFrictPhys_CohesionMoment has no dashpot",
+         "friction": "the YADE adapter maps frictionless contacts only",
+         "bonds_with_contacts": "the adapter maps bonds to CohFrictMat and contacts to ViscElMat, which do "
+                                "not interact",
+         "walls": "YADE's Wall is a plane normal to a coordinate axis",
+         "integrators": "YADE's NewtonIntegrator is the leapfrog (symplectic Euler)"})
 
 SCRIPT = "script.py"
 LOG = "yade.log"
@@ -113,8 +127,7 @@ def _not_found() -> EngineNotFoundError:
 @functools.cache
 def _probe_version(python: str, yade_py: str) -> str:
     code = f"import sys; sys.path.insert(0, {yade_py!r}); import yade.config as c; print(c.version)"
-    out = subprocess.run([python, "-c", code], capture_output=True, text=True, timeout=120,
-                         env=_child_env(), stdin=subprocess.DEVNULL)
+    out = probe([python, "-c", code], env=_child_env())
     lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
     if out.returncode != 0 or not lines:
         raise EngineError(NAME, _last_lines(out.stderr or out.stdout))
@@ -122,7 +135,7 @@ def _probe_version(python: str, yade_py: str) -> str:
 
 
 def version() -> str:
-    """``"YADE 2023.02a"`` (asks the system Python once per process)."""
+    """``"YADE 2023.02a"`` (asks the system Python once per process, under the probe time limit)."""
     if not available():
         raise _not_found()
     return _probe_version(PYTHON, YADE_PY)
@@ -148,39 +161,13 @@ def _f(x) -> str:
 
 
 def _wall_axis(k: int, wall) -> tuple[int, float, int]:
-    """(axis, position along it, sense) of an axis-aligned scene wall."""
+    """(axis, position along it, sense) of an axis-aligned scene wall (the capabilities refuse others)."""
     n = np.asarray(wall.normal, float)
     for axis in (0, 1):
         other = 1 - axis
         if n[other] == 0.0 and abs(n[axis]) == 1.0:
             return axis, float(wall.point[axis]), int(np.sign(n[axis]))
-    raise ParameterError(f"walls[{k}].normal", n.tolist(), "an axis-aligned unit normal (+-x or +-y): "
-                         "YADE's Wall is a plane normal to a coordinate axis",
-                         "rotate the scene so that its walls are axis-aligned, or use the native engine")
-
-
-def _check_scene(scene: Scene) -> None:
-    """Refuse, before any run, what the adapter cannot represent."""
-    c = scene.contact
-    if scene.needs_contacts and not c.frictionless:
-        raise ParameterError("contact.tangential_stiffness", c.tangential_stiffness,
-                             "0 or friction = 0 (the YADE adapter maps frictionless contacts only)",
-                             "use the native engine for frictional contacts")
-    if scene.needs_contacts and c.tensile == "tail":
-        raise ParameterError("tensile", "tail", "'cutoff' in YADE: its viscoelastic law "
-                             "(Law2_ScGeom_ViscElPhys_Basic) clips the tensile contact force",
-                             "leave tensile unset or use --set tensile=cutoff (or another engine for 'tail')")
-    b = scene.bonds
-    if b.n and np.any(b.damping != 0):
-        raise ParameterError("bonds.damping", float(b.damping.max()),
-                             "0: YADE's cohesive law (Law2_ScGeom6D_CohFrictPhys_CohesionMoment) has no "
-                             "dashpot", "use undamped bonds or the native engine")
-    if b.n and scene.needs_contacts:
-        raise ParameterError("contact", "a contact law in a scene with bonds",
-                             "bonds or contacts, not both (the YADE adapter maps bonds to CohFrictMat and "
-                             "contacts to ViscElMat, which do not interact)", "use the native engine")
-    for k, w in enumerate(scene.walls):
-        _wall_axis(k, w)
+    raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the script")
 
 
 def scene_data(scene: Scene) -> dict:
@@ -220,7 +207,7 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
     """The YADE script (text) that runs ``scene`` for ``steps`` steps of ``dt`` seconds, recording every
     ``record_every`` steps (0: the initial and the final state) into ``result.npz`` beside itself."""
     scene.validate()
-    _check_scene(scene)
+    ENGINE.refuse_unsupported(scene)
     d = scene_data(scene)
     sp_rows = _rows(d["spheres"], lambda r: "(" + ", ".join(_f(x) for x in r[:8]) + f", {r[8]!r})")
     fib_rows = _rows(d["fibers"], lambda f: f"({list(f[0])!r}, ({_f(f[1][0])}, {_f(f[1][1])}), {_f(f[2])}, "
@@ -259,42 +246,6 @@ def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int)
 
 
 # -- run -------------------------------------------------------------------------------------------
-def _new_run_dir(label: str) -> Path:
-    from ..paths import new_run_dir
-
-    for _ in range(20):  # two threads may pick the same name in the same second: retry
-        try:
-            return new_run_dir(NAME, label)
-        except FileExistsError:
-            continue
-    return new_run_dir(NAME, label)
-
-
-def _label(scene: Scene) -> str:
-    if scene.rigid_fibers:
-        return "rigid"
-    if scene.bonds.n:
-        return "chain"
-    return "case"
-
-
-def execute(folder, timeout: float | None = None) -> subprocess.CompletedProcess:
-    """Run ``folder/script.py`` with :data:`PYTHON` (``OMP_NUM_THREADS=1``, cwd = folder), stdout and
-    stderr into ``folder/yade.log``; raise :class:`EngineError` quoting the log if it fails."""
-    folder = Path(folder)
-    with open(folder / LOG, "w") as log:
-        try:
-            proc = subprocess.run([PYTHON, SCRIPT], cwd=folder, stdout=log, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL, env=_child_env(), timeout=timeout)
-        except subprocess.TimeoutExpired:
-            raise EngineError(NAME, f"the script ran longer than {timeout} s", str(folder)) from None
-    if proc.returncode != 0:
-        text = (folder / LOG).read_text(errors="replace")
-        how = f"exit status {proc.returncode}" if proc.returncode > 0 else f"killed by signal {-proc.returncode}"
-        raise EngineError(NAME, f"{how}: {_last_lines(text)}", str(folder))
-    return proc
-
-
 def read_result(folder, n_spheres: int, steps: int, record_every: int) -> dict:
     """Read ``folder/result.npz``; raise :class:`OutputError` if it is missing, unreadable or short."""
     path = Path(folder) / RESULT
@@ -318,22 +269,10 @@ def read_result(folder, n_spheres: int, steps: int, record_every: int) -> dict:
     return data
 
 
-def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
-        run_dir=None, check_stability: bool = True) -> RunResult:
-    """Run ``scene`` in YADE for ``steps`` steps of ``dt`` seconds (same contract as the native
-    engine's ``run``: the state of every sphere, in scene order, every ``record_every`` steps, or the
-    initial and final state when 0). The run folder (``run_dir``, or a new one under
-    ``results/runs/yade/``) keeps the script, its log and its result.
-    """
-    t_start = time.perf_counter()
-    integrator = check_run(scene, integrator, steps, record_every, default_integrator, supported_integrators)
-    scene.resolve_dt(dt=dt, check=check_stability)
-    _check_scene(scene)
-    if not available():
-        raise _not_found()
-    folder = Path(run_dir) if run_dir is not None else _new_run_dir(_label(scene))
-    write_inputs(scene, folder, dt, int(steps), int(record_every))
-    execute(folder)
+def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
+         version: str = "") -> RunResult:
+    """The finished run in ``folder`` as a :class:`RunResult` (:func:`read_result`;
+    :class:`InstabilityError` for a non-finite state)."""
     data = read_result(folder, scene.n_spheres, int(steps), int(record_every))
     x, v, w = data["x"], data["v"], data["w"]
     finite = np.isfinite(x).all(axis=(1, 2)) & np.isfinite(v).all(axis=(1, 2)) & np.isfinite(w).all(axis=1)
@@ -352,9 +291,70 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     return RunResult(
         engine=NAME, engine_version=f"YADE {data['yade_version'].item()}", integrator=integrator,
         dt=float(dt), steps=int(steps), t=rec_steps * float(dt), x=x, v=v, w=w,
-        wall_s=time.perf_counter() - t_start, loop_s=float(data["loop_s"]), counters=counters,
-        run_dir=str(folder),
+        loop_s=float(data["loop_s"]), counters=counters,
     )
+
+
+class Yade(ExternalEngine):
+    """YADE under the engine contract: check -> :func:`write_inputs` -> ``python3 script.py``
+    (time limit, process group, ``OMP_NUM_THREADS=1``) -> :func:`read`. The run folder keeps the
+    script, its log ``yade.log`` and its result until a successful read."""
+
+    name = NAME
+    install = INSTALL
+    capabilities = CAPABILITIES
+    default_integrator = default_integrator
+    default_tensile = default_tensile
+    style = {"color": "C2", "marker": "v", "label": "YADE"}
+    stdout_file = LOG
+    stderr_file = None
+    #: rough cost, s per step and s per sphere and step (the recording PyRunner is Python)
+    cost = (1e-4, 2e-5)
+
+    def available(self) -> bool:
+        return available()
+
+    def version(self) -> str:
+        return version()
+
+    def not_found(self) -> EngineNotFoundError:
+        return _not_found()
+
+    def child_env(self, **options) -> dict:
+        return _child_env()
+
+    def write_inputs(self, scene, folder, dt, steps, record_every, **options) -> dict:
+        paths = write_inputs(scene, folder, dt, steps, record_every)
+        for p in (paths["log"], paths["result"]):
+            Path(p).unlink(missing_ok=True)
+        return paths
+
+    def command(self, folder, **options) -> list:
+        return [PYTHON, SCRIPT]
+
+    def error_line(self, folder, stdout, stderr):
+        return None  # a failed script is known by its exit status; the log's last lines are quoted
+
+    def failure_quote(self, returncode, stdout, stderr) -> str:
+        how = f"exit status {returncode}" if returncode > 0 else f"killed by signal {-returncode}"
+        return f"{how}: {_last_lines(stdout)}"
+
+    def read(self, folder, scene, *, dt, steps, record_every, integrator, version, **options) -> RunResult:
+        return read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator)
+
+
+ENGINE = Yade()
+
+
+def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+        run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
+        time_limit: float | None = None) -> RunResult:
+    """Run ``scene`` in YADE for ``steps`` steps of ``dt`` seconds (the contract of
+    :meth:`fiberdem.engines.base.ExternalEngine.run`: the state of every sphere, in scene order,
+    every ``record_every`` steps, or the initial and final state when 0)."""
+    return ENGINE.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
+                      run_dir=run_dir, check_stability=check_stability, keep_run=keep_run,
+                      time_limit=time_limit)
 
 
 _TEMPLATE = '''\

@@ -34,11 +34,23 @@ from .sweeps import Case, load
 #: why; kept); ``error`` a bug (traceback; retried on the next run)
 STATUSES = ("ok", "failed", "error")
 
-#: How to get an external engine (scripts/install_engines.sh does it as root).
-INSTALL = {
-    "liggghts": "sudo apt-get install -y liggghts (or `make engines` as root)",
-    "yade": "sudo apt-get install -y yade (or `make engines` as root)",
-}
+class _Install(dict):
+    """engine name -> its exact install command, as the engine declares it (``Engine.install``)."""
+
+    def __missing__(self, engine):
+        from ..engines import get_engine
+
+        try:
+            return get_engine(engine).install
+        except Exception:  # noqa: BLE001 - an unknown or unimportable engine has no command
+            return ""
+
+    def get(self, engine, default=""):
+        return self[engine] or default
+
+
+#: How to get an engine: its declared install command (``make engines`` runs the apt ones as root).
+INSTALL = _Install()
 
 
 def jsonable(obj):
@@ -58,12 +70,13 @@ def engine_status(engine: str) -> dict:
     """``{"engine", "available", "version", "reason", "install"}`` for one engine (never raises)."""
     from ..engines import ENGINES, get_engine
 
-    out = {"engine": engine, "available": False, "version": "", "reason": "", "install": INSTALL.get(engine, "")}
+    out = {"engine": engine, "available": False, "version": "", "reason": "", "install": ""}
     try:
         mod = get_engine(engine)
     except ImportError as exc:
         out["reason"] = f"its adapter {ENGINES[engine]} is not installed ({exc})"
         return out
+    out["install"] = mod.install
     try:
         ok = bool(mod.available())
     except Exception as exc:  # noqa: BLE001 - an adapter's probe must not stop the study
