@@ -63,7 +63,13 @@ STUDY_JOBS = $(or $(JOBS),$(if $(filter -j%,$(MAKEFLAGS)),1,$(NPROC)))
 
 SWEEPS := $(basename $(notdir $(wildcard fiberdem/sweeps/*.toml)))
 sweep_variants = $(shell sed -n 's/^\[variants\.\([A-Za-z0-9_-]*\)\].*/\1/p' fiberdem/sweeps/$(1).toml)
-sweep_engines = $(sort $(foreach v,$(call sweep_variants,$(1)),$(firstword $(subst -, ,$(v)))))
+comma := ,
+# a sweep's engines: those of its [variants.<engine>[-suffix]] tables, and every engine unless its
+# `engines = [...]` says which
+sweep_engine_key = $(shell grep -q '^engines *=' fiberdem/sweeps/$(1).toml && echo yes)
+sweep_engine_list = $(subst ",,$(subst $(comma), ,$(shell sed -n 's/^engines *= *\[\(.*\)\].*/\1/p' fiberdem/sweeps/$(1).toml)))
+sweep_engines = $(sort $(foreach v,$(call sweep_variants,$(1)),$(firstword $(subst -, ,$(v)))) \
+                       $(if $(call sweep_engine_key,$(1)),$(call sweep_engine_list,$(1)),$(STUDY_ENGINES)))
 sweep_benchmark = $(shell sed -n 's/^benchmark *= *"\([^"]*\)".*/\1/p' fiberdem/sweeps/$(1).toml)
 has_analytic = $(shell grep -q '^\[analytic' fiberdem/sweeps/$(1).toml && echo yes)
 # every engine module of fiberdem/engines/ (not _-prefixed, not the contract)

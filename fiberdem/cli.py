@@ -1,4 +1,4 @@
-"""The command line: ``fiberdem list | run | reference-inputs | study | bench``.
+"""The command line: ``fiberdem list | run | reference-inputs | study | tradeoff | stability | bench``.
 
 User mistakes (a bad parameter, an unknown name, an unstable dt, a missing or failing engine) print
 one line on stderr and exit non-zero; a traceback means a bug.
@@ -8,21 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-
-
-def _jsonable(obj):
-    """Replace non-finite floats by None (JSON has no NaN) and numpy scalars by Python numbers."""
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def _parse_sets(items):
@@ -70,7 +56,9 @@ def cmd_run(args) -> int:
     case = run_case(args.benchmark, engine=args.engine, run_dir=args.run_dir,
                     keep_run=True if args.keep_run else None, **_parse_sets(args.set))
     if args.json:
-        print(json.dumps(_jsonable(case)))
+        from .study.runner import jsonable
+
+        print(json.dumps(jsonable(case)))
     else:
         print(f"{case['benchmark']} in {case['engine']} ({case['engine_version']}), "
               f"{case['integrator']}, dt = {case['dt']:.4g} s, {case['steps']} steps, "
@@ -84,10 +72,9 @@ def cmd_run(args) -> int:
 def cmd_reference_inputs(args) -> int:
     from .benchmarks import write_reference_inputs
     from .engines import ENGINES, get_engine
-    from .engines.base import ExternalEngine
 
     for engine in args.engine or list(ENGINES):
-        if not isinstance(get_engine(engine), ExternalEngine):
+        if not get_engine(engine).external:
             continue  # an engine without input files (the native engine)
         for path in write_reference_inputs(engine):
             print(path)
@@ -127,6 +114,10 @@ def main(argv=None) -> int:
         _bench = None
     if _bench is not None and hasattr(_bench, "add_cli"):
         _bench.add_cli(sub)
+    from . import stability, tradeoff
+
+    tradeoff.add_cli(sub)
+    stability.add_cli(sub)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -4,6 +4,9 @@ A sweep file holds::
 
     benchmark = "taut-string"          # a name of fiberdem.benchmarks.BENCHMARKS
     title = "..."
+    cpu_time = true                    # each record also holds cpu_s (optional; runner.run_one)
+    engines = ["native", "liggghts"]   # engines that run it with their own defaults (optional; default:
+                                       # every engine of fiberdem/engines/), besides its [variants]
     [params]                           # overrides shared by every case (optional)
     [grid]                             # the cases: Cartesian product, the last list varying fastest
     amplitude = [0.001, 0.01]
@@ -13,6 +16,12 @@ A sweep file holds::
     [variants.native]                  # engine variants: label <engine> or <engine>-<suffix>
     [variants.native-vv]
     params = { integrator = "velocity-verlet" }   # the variant's own overrides
+    [variants.yade.grid]               # the values of [grid] this variant runs (default: all)
+    n_particles = [13, 25]
+    [variants.yade.quick.grid]         # QUICK=1: these lists replace the ones of its [grid]
+    n_particles = [13]
+    [figure]                           # the generic error figure (optional)
+    x = "n_particles"                  # its axis (default: the grid axis with the most values)
     [analytic.grid]                    # references on a fine grid (no run), lists or ranges:
     angle_deg = { start = 0.0, stop = 89.5, step = 0.5 }          # stop included
     amplitude = { start = 0.001, stop = 0.1, num = 41, scale = "log" }
@@ -38,17 +47,28 @@ from ..benchmarks import get_benchmark
 from ..engines import ENGINES
 from ..errors import ParameterError, UnknownNameError
 
-_TOP_KEYS = {"benchmark", "title", "params", "grid", "quick", "variants", "analytic"}
+_TOP_KEYS = {"benchmark", "title", "params", "grid", "quick", "variants", "analytic", "figure", "cpu_time",
+             "engines"}
+_VARIANT_KEYS = ("params", "note", "grid", "quick")
 
 
 @dataclass(frozen=True)
 class Variant:
     """One engine configuration of a sweep: ``label`` (``<engine>`` or ``<engine>-<suffix>``),
-    the ``engine`` name and the variant's own parameter ``overrides``."""
+    the ``engine`` name, the variant's own parameter ``overrides`` and its restriction of the grid
+    (``grid``, and ``quick_grid`` replacing its lists in QUICK mode): the values of the sweep's
+    grid this variant runs, per key (an expensive engine runs a subset)."""
 
     label: str
     engine: str
     overrides: dict = field(default_factory=dict)
+    grid: dict = field(default_factory=dict)
+    quick_grid: dict = field(default_factory=dict)
+
+    def runs(self, point: dict, quick: bool = False) -> bool:
+        """Whether the grid ``point`` is within this variant's restriction."""
+        limits = {**self.grid, **(self.quick_grid if quick else {})}
+        return all(point[k] in vals for k, vals in limits.items() if k in point)
 
 
 @dataclass(frozen=True)
@@ -62,11 +82,15 @@ class Case:
     case_id: str
     overrides: dict  # what the sweep sets (shared params, grid point, variant overrides)
     point: dict  # the grid point alone
+    cpu_time: bool = False  # the sweep's cpu_time: the record also holds cpu_s
 
     def spec(self) -> dict:
-        return {"sweep": self.sweep, "variant": self.variant, "engine": self.engine,
-                "benchmark": self.benchmark, "case_id": self.case_id, "overrides": dict(self.overrides),
-                "point": dict(self.point)}
+        out = {"sweep": self.sweep, "variant": self.variant, "engine": self.engine,
+               "benchmark": self.benchmark, "case_id": self.case_id, "overrides": dict(self.overrides),
+               "point": dict(self.point)}
+        if self.cpu_time:
+            out["cpu_time"] = True
+        return out
 
 
 def engine_of(label: str) -> str:
@@ -135,6 +159,8 @@ class Sweep:
     quick_grid: dict
     variants: dict  # label -> Variant, in file order
     analytic_grid: dict
+    figure: dict = field(default_factory=dict)  # [figure]: x = the grid key of the generic figure
+    cpu_time: bool = False  # records also hold cpu_s (CPU seconds of the case)
 
     def cases(self, quick: bool = False, variants=None) -> list[Case]:
         """Every case, in a fixed order: variants in file order, then the grid (last axis fastest).
@@ -148,6 +174,8 @@ class Sweep:
             if variants is not None and label not in variants:
                 continue
             for point in grid_points(grid):
+                if not var.runs(point, quick):
+                    continue
                 overrides = {**self.params, **point, **var.overrides}
                 try:
                     resolved = resolve(bench, overrides, var.engine)
@@ -155,7 +183,8 @@ class Sweep:
                     raise ParameterError(exc.name, exc.value, exc.allowed,
                                          f"in sweep {paths.sweep_file(self.name)}, variant {label}") from None
                 out.append(Case(self.name, label, var.engine, self.benchmark,
-                                case_id(point, self.benchmark, var.engine, resolved), overrides, point))
+                                case_id(point, self.benchmark, var.engine, resolved), overrides, point,
+                                self.cpu_time))
         return out
 
     def analytic_points(self) -> list[dict]:
@@ -170,6 +199,16 @@ def resolve(bench, overrides: dict, engine: str) -> dict:
         return bench.resolve(overrides, engine=engine)
     except ImportError:
         return bench.resolve(overrides)
+
+
+def _figure(data: dict, grid: dict, path) -> dict:
+    fig = dict(data.get("figure", {}))
+    unknown = set(fig) - {"x"}
+    if unknown:
+        raise UnknownNameError(f"key of [figure] in {path}", sorted(unknown)[0], ("x",))
+    if "x" in fig and fig["x"] not in grid:
+        raise ParameterError("figure.x", fig["x"], f"a key of [grid] ({', '.join(grid)})", f"in {path}")
+    return fig
 
 
 def sweep_names() -> list[str]:
@@ -200,11 +239,30 @@ def load(name: str) -> Sweep:
                                  f"in {path}")
     variants = {}
     for label, body in data.get("variants", {}).items():
-        extra = set(body) - {"params", "note"}
+        extra = set(body) - set(_VARIANT_KEYS)
         if extra:
-            raise UnknownNameError(f"key of variant {label} in {path}", sorted(extra)[0], ("params", "note"))
-        variants[label] = Variant(label, engine_of(label), dict(body.get("params", {})))
+            raise UnknownNameError(f"key of variant {label} in {path}", sorted(extra)[0], _VARIANT_KEYS)
+        limits = body.get("grid", {})
+        quick_limits = body.get("quick", {}).get("grid", {})
+        for where, keys in ((f"variants.{label}.grid", limits), (f"variants.{label}.quick.grid", quick_limits)):
+            for key in keys:
+                if key not in grid:
+                    raise ParameterError(f"{where}.{key}", keys[key], f"a key of [grid] ({', '.join(grid)})",
+                                         f"in {path}")
+        variants[label] = Variant(label, engine_of(label), dict(body.get("params", {})), dict(limits),
+                                  dict(quick_limits))
+    # every engine runs the sweep: those without a variant table of their own get a plain one (their
+    # own defaults), unless `engines` lists which do
+    auto = data.get("engines", list(ENGINES))
+    if not isinstance(auto, list) or not all(isinstance(e, str) for e in auto):
+        raise ParameterError("engines", auto, "a list of engine names (default: every engine)", f"in {path}")
+    for engine in auto:
+        if engine not in ENGINES:
+            raise UnknownNameError(f"engine in `engines` of {path}", engine, ENGINES)
+        if not any(v.engine == engine for v in variants.values()):
+            variants[engine] = Variant(engine, engine)
     if not variants:
         raise ParameterError("variants", None, "at least one [variants.<engine>] table", f"in {path}")
     return Sweep(name, data["benchmark"], data.get("title", name), dict(data.get("params", {})), grid,
-                 quick_grid, variants, data.get("analytic", {}).get("grid", {}))
+                 quick_grid, variants, data.get("analytic", {}).get("grid", {}), _figure(data, grid, path),
+                 bool(data.get("cpu_time", False)))
