@@ -386,6 +386,32 @@ class Scene:
         w = self.max_frequency()
         return math.inf if w == 0 else 2.0 / w
 
+    def energy(self, x, v, w=None) -> np.ndarray:
+        """Mechanical energy (J) of recorded states of this scene, whichever engine recorded them.
+
+        ``E = sum_free (m |v|^2 + I w^2) / 2 + sum_bonds k (l - l0)^2 / 2 + sum_walls k_n alpha^2 / 2
+        - sum_free m g . x``: kinetic energy of the free spheres (members of a rigid fiber summed
+        this way give the fiber's own kinetic energy, Eq. 10-11), bond springs, normal springs of
+        sphere-wall contacts (overlap alpha > 0) and gravity (zero at x = 0). Sphere-sphere contact
+        springs are not included; dashpot and friction losses are not energy. ``x`` (n_rec, n, 2) m,
+        ``v`` (n_rec, n, 2) m/s, ``w`` (n_rec, n) rad/s or None (no rotation); returns (n_rec,)."""
+        sp, b = self.spheres, self.bonds
+        free = ~sp.fixed
+        x, v = np.asarray(x, float), np.asarray(v, float)
+        e = 0.5 * (sp.mass[None, free, None] * v[:, free, :] ** 2).sum((1, 2))
+        if w is not None:
+            e = e + 0.5 * (sp.inertia[None, free] * np.asarray(w, float)[:, free] ** 2).sum(1)
+        if b.n:
+            length = np.linalg.norm(x[:, b.j, :] - x[:, b.i, :], axis=2)
+            e = e + 0.5 * (b.stiffness[None, :] * (length - b.rest_length[None, :]) ** 2).sum(1)
+        if self.contact is not None and self.walls:
+            for wall in self.walls:
+                overlap = sp.radius[None, :] - (x - wall.point) @ wall.normal
+                e = e + 0.5 * self.contact.stiffness * (np.maximum(overlap, 0.0) ** 2).sum(1)
+        if self.gravity is not None:
+            e = e - (sp.mass[None, free] * (x[:, free, :] @ np.asarray(self.gravity, float))).sum(1)
+        return e
+
     def resolve_dt(self, dt: float | None = None, dt_fraction: float | None = None,
                    check: bool = True) -> float:
         """The time step (s): ``dt`` if given, else ``dt_fraction`` times :meth:`smallest_period`

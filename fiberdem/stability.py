@@ -1,20 +1,50 @@
-"""Numerical stability at the extremes (issue 6): the largest stable dt, a stability map and the
-table of extremes, per engine variant.
+"""Numerical stability at the extremes: the largest stable dt, a stability map and the table of
+extremes, per engine variant.
 
-Engine variants (:data:`VARIANTS`): ``native`` (symplectic Euler), ``native-vv`` (velocity Verlet),
-``liggghts`` (velocity Verlet, its only integrator) and ``yade`` (symplectic Euler, its leapfrog).
+**Engine variants** (:func:`variants`): every engine of :mod:`fiberdem.engines` with each
+integrator it declares (``supported_integrators``); the engine's ``default_integrator`` is labelled
+with the engine's name, another integrator ``<engine>-<initials>`` (``native-vv``: the native
+engine's velocity Verlet), the labels of the tradeoff sweeps. A new engine is measured with no edit.
+
+**What runs is data**: one file per benchmark, ``fiberdem/sweeps/stability/<benchmark>.toml``
+(:func:`load`), a new benchmark declaring its own extremes there::
+
+    benchmark = "taut-string"
+    [[extremes]]                        # one table per extreme
+    id = "string-N3"                    # unique over all files
+    what = "string N = 3 (one free particle)"
+    params = { n_particles = 3, amplitude = 1e-4 }   # the benchmark case
+    ref = "discrete-dt"                 # a kind of reference (below)
+    quick = true                        # in the QUICK=1 subset (default false)
+    skip = { yade = "why" }             # variants or engines that skip it for cost (optional)
+    steps = 10000000                    # ref = "energy": the run's steps (steps_by_engine: per engine)
+    [stable]                            # largest stable dt: one bisection per grid point
+    params = { n_particles = 25 }
+    quick = false                       # not in QUICK=1 (default: in it, with [stable.quick.grid])
+    bisect = { lo = 0.8, hi = 1.2, iterations = 12, steps = 5000 }   # the defaults
+    [stable.grid]                       # lists of benchmark parameters (default: one point)
+    [stable.quick.grid]                 # QUICK=1: these lists replace the ones of [stable.grid]
+    [stable.variants.yade]              # per variant: the values of the grid it runs
+    grid = { axial_stiffness = [200.0] }          # (and quick.grid, its QUICK=1 lists),
+    bisect = { iterations = 5 }                   # its own bisection settings,
+    skip = "why"                                  # or none at all
+    [map]                               # stability map: one run per grid point; the same keys as
+    steps = 5000                        # [stable], the grid axis `fraction` being dt / stable_dt
+
+A variant without a table of its own runs the whole grid with the default settings.
 
 **Largest stable dt** (:func:`stable_fraction`): bisection on ``f = dt / dt_pred`` with
 ``dt_pred = scene.stable_dt()`` (omega_max dt = 2 for the linearised chain), each trial a run of
 ``steps`` steps started with ``check_stability=False``. A trial is *unstable* when the engine stops
 it (:class:`~fiberdem.errors.InstabilityError`, or :class:`~fiberdem.errors.EngineError` from an
 external engine that loses its atoms), when a recorded state is non-finite, or when the mechanical
-energy computed here from the records (:func:`energy`, engine-independent) grows by more than
+energy of the records (:meth:`fiberdem.scene.Scene.energy`, engine-independent) grows by more than
 :data:`GROWTH` times its initial scale. Beyond the limit by a fraction delta the highest mode grows
 by about exp(2 sqrt(2 delta)) per step, so ``steps`` = 5000 resolves delta down to about 1e-5.
 
-**Extremes** (:data:`EXTREMES`): each a benchmark case at an extreme of one parameter, an expected
-kind of reference and a tolerance whose origin is written beside it. Outcomes (:func:`classify`):
+**Extremes**: each a benchmark case at an extreme of one parameter, an expected kind of reference
+and a tolerance whose origin is written beside it (:data:`TOLERANCE`). Outcomes
+(:func:`run_extreme`):
 
 - ``correct``: a finite result within the tolerance of the reference;
 - ``clear error``: refused with a :class:`~fiberdem.errors.ParameterError` naming the parameter
@@ -33,7 +63,8 @@ References of the extremes, all exact for the discrete model:
   ``x_{n+1} - 2 x_n + x_{n-1} = -(w dt)^2 x_n``, whose period is ``pi dt / asin(w dt / 2)``
   (:func:`leapfrog_period`); the amplitude is kept small enough for the nonlinear shift to be
   below 1e-6 (Duffing: (3/8) (b/a) A^2).
-- ``eq14-15``: Eq. 14-15 (rigid impact, effective damping mass: exact restitution).
+- ``eq14-15``: the benchmark's own reference, the worst of its quantities (the rigid impact:
+  Eq. 14-15 with the effective damping mass, exact restitution).
 - ``converged``: the native engine (symplectic Euler) on the same case at a ten times smaller dt
   (where no closed form holds: the string at A = 0.3 L, where Eq. 17 itself is off by +9 %; the
   dt error of the period is second order there, so dt/10 is 100 times closer).
@@ -41,43 +72,82 @@ References of the extremes, all exact for the discrete model:
   recorded energy over the run, relative to the initial energy) must stay below 1e-6.
 - ``error``: a clear error is the expected outcome.
 
-Raw results are JSON files under ``<study root>/raw/stability/`` (one per item, never edited; an item
-with a file is not run again); the tables ``tables/stability.csv`` (extremes),
+Every item (a bisection, a map point, an extreme in one variant) runs through the study runner
+(:func:`fiberdem.study.runner.run_specs`): one JSON file per item under
+``<study root>/raw/stability/<benchmark>/<variant>/``, written atomically, never edited; an item
+with a file of status ``ok`` is not run again. The tables ``tables/stability.csv`` (extremes),
 ``tables/stable_dt.csv`` and ``tables/stability_map.csv`` and the figure
-``figures/stability_map.png`` are derived from them. Command line::
+``figures/stability_map.png`` are derived from those files. Command line::
 
-    python -m fiberdem.stability [--quick] [--engines native,liggghts,yade] [--jobs 1]
+    fiberdem stability [--quick] [--engines native,liggghts,yade] [--jobs 1]
 """
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import math
 import sys
 import time
+import tomllib
 import traceback
 import warnings
 
 import numpy as np
 
 from . import paths
-from .errors import EngineError, FiberdemError, InstabilityError, OutputError, ParameterError
+from .errors import EngineError, FiberdemError, InstabilityError, OutputError, ParameterError, UnknownNameError
 
-#: engine variants: label -> (engine, integrator)
-VARIANTS = {
-    "native": ("native", "symplectic-euler"),
-    "native-vv": ("native", "velocity-verlet"),
-    "liggghts": ("liggghts", "velocity-verlet"),
-    "yade": ("yade", "symplectic-euler"),
-}
+#: the sweep-data folder of this study, under fiberdem/sweeps/
+SWEEP_DIR = "stability"
 
 #: energy growth (times the initial energy scale) that counts as unstable; the native engine's own
 #: threshold (fiberdem.engines.native.ENERGY_GROWTH)
 GROWTH = 10.0
 
+#: the bisection's settings where a stability file gives none
+BISECT = {"lo": 0.8, "hi": 1.2, "iterations": 12, "steps": 5000}
+#: steps of a map point where a stability file gives none
+MAP_STEPS = 5000
+
 OUTCOMES = ("correct", "clear error", "engine error", "wrong", "crash", "not run")
+
+
+# --- engine variants ---------------------------------------------------------------------------------
+
+
+def _engine(name):
+    from .engines import get_engine
+
+    return get_engine(name)
+
+
+def variant_label(engine: str, integrator: str, default: str) -> str:
+    """``engine`` for its default integrator, else ``<engine>-<initials of the integrator>``
+    (``velocity-verlet`` -> ``vv``)."""
+    if integrator == default:
+        return engine
+    return f"{engine}-{''.join(w[0] for w in integrator.split('-') if w)}"
+
+
+def variants(engines=None) -> dict:
+    """``{label: (engine, integrator)}``: every engine (of ``engines``, default all) with each
+    integrator it declares, in :data:`fiberdem.engines.ENGINES` order, the default integrator first.
+    An engine whose module does not import is left out (the runner says why)."""
+    from .engines import ENGINES
+
+    out = {}
+    for name in ENGINES:
+        if engines is not None and name not in engines:
+            continue
+        try:
+            eng = _engine(name)
+        except ImportError:
+            continue
+        default = eng.default_integrator
+        for integ in sorted(eng.supported_integrators, key=lambda i: i != default):
+            out[variant_label(name, integ, default)] = (name, integ)
+    return out
 
 
 # --- physics helpers ---------------------------------------------------------------------------------
@@ -91,28 +161,14 @@ def leapfrog_period(period: float, dt: float) -> float:
     return math.pi * dt / math.asin(s) if s <= 1.0 else math.nan
 
 
-def energy(scene, result) -> np.ndarray:
-    """(n_rec,) J: kinetic + bond spring + gravity energy of every record of a run of a scene of
-    free spheres and bonds (the strings; engine-independent, from the recorded x and v)."""
-    sp, b = scene.spheres, scene.bonds
-    free = ~sp.fixed
-    x, v = np.asarray(result.x, float), np.asarray(result.v, float)
-    e = 0.5 * (sp.mass[None, free, None] * v[:, free, :] ** 2).sum((1, 2))
-    if b.n:
-        length = np.linalg.norm(x[:, b.j, :] - x[:, b.i, :], axis=2)
-        e = e + 0.5 * (b.stiffness[None, :] * (length - b.rest_length[None, :]) ** 2).sum(1)
-    if scene.gravity is not None:
-        e = e - (sp.mass[None, free] * (x[:, free, :] @ np.asarray(scene.gravity, float))).sum(1)
-    return e
-
-
 def bounded(scene, result, growth: float = GROWTH) -> tuple[bool, str]:
-    """Whether a run stayed finite with its energy within ``growth`` times its scale."""
+    """Whether a run stayed finite with its energy (:meth:`~fiberdem.scene.Scene.energy` of the
+    records) within ``growth`` times its scale."""
     for name in ("x", "v"):
         a = np.asarray(getattr(result, name), float)
         if not np.all(np.isfinite(a)):
             return False, f"non-finite {name} in the records"
-    e = energy(scene, result)
+    e = scene.energy(result.x, result.v, result.w)
     if not np.all(np.isfinite(e)):
         return False, "non-finite energy"
     scale = max(abs(e[0]), 1e-300)
@@ -122,20 +178,6 @@ def bounded(scene, result, growth: float = GROWTH) -> tuple[bool, str]:
     if e.max() - e[0] > growth * scale:
         return False, f"energy grew by {(e.max() - e[0]) / scale:.3g} times its scale"
     return True, ""
-
-
-def _engine(name):
-    from .engines import get_engine
-
-    return get_engine(name)
-
-
-def engine_available(engine: str) -> tuple[bool, str]:
-    try:
-        mod = _engine(engine)
-        return (True, "") if mod.available() else (False, f"{engine} is not installed")
-    except ImportError as exc:
-        return False, f"the {engine} adapter is not importable ({exc})"
 
 
 def build(benchmark: str, params: dict):
@@ -160,12 +202,20 @@ def trial(engine: str, integrator: str, scene, dt: float, steps: int) -> tuple[b
     return bounded(scene, r)
 
 
-def stable_fraction(benchmark: str, params: dict, variant: str, lo: float = 0.8, hi: float = 1.2,
-                    iterations: int = 12, steps: int = 5000) -> dict:
+def _variant(variant: str) -> tuple[str, str]:
+    table = variants()
+    if variant not in table:
+        raise UnknownNameError("engine variant", variant, table)
+    return table[variant]
+
+
+def stable_fraction(benchmark: str, params: dict, variant: str, lo: float = BISECT["lo"],
+                    hi: float = BISECT["hi"], iterations: int = BISECT["iterations"],
+                    steps: int = BISECT["steps"]) -> dict:
     """Bisection for the largest stable dt as a fraction of ``scene.stable_dt()``: see the module
     docstring. Returns a JSON-ready dict (``fraction`` is the midpoint of the final bracket,
     ``resolution`` its half-width; ``lo_stable`` / ``hi_unstable`` False when the bracket failed)."""
-    engine, integrator = VARIANTS[variant]
+    engine, integrator = _variant(variant)
     p, scene = build(benchmark, params)
     dt_pred = scene.stable_dt()
     t0 = time.perf_counter()
@@ -184,6 +234,27 @@ def stable_fraction(benchmark: str, params: dict, variant: str, lo: float = 0.8,
             "steps_per_trial": steps, "iterations": iterations, "wall_s": time.perf_counter() - t0}
 
 
+def stiffness_ratio(benchmark: str, params: dict):
+    """EA/T0 of a case that sets ``axial_stiffness`` and whose benchmark has a ``tension`` (the
+    taut string's stiffness ratio, the map's axis); ``""`` otherwise."""
+    if "axial_stiffness" not in params:
+        return ""
+    from .benchmarks import get_benchmark
+
+    p = get_benchmark(benchmark).resolve(params)
+    return p["axial_stiffness"] / p["tension"] if p.get("tension") else ""
+
+
+def map_point(benchmark: str, params: dict, variant: str, fraction: float, steps: int = MAP_STEPS) -> dict:
+    """One run at ``dt = fraction * scene.stable_dt()``: stable or not (and why)."""
+    engine, integrator = _variant(variant)
+    p, scene = build(benchmark, params)
+    ok, why = trial(engine, integrator, scene, fraction * scene.stable_dt(), steps)
+    return {"benchmark": benchmark, "variant": variant, "engine": engine, "integrator": integrator,
+            "params": params, "ratio": stiffness_ratio(benchmark, params), "fraction": fraction,
+            "stable": ok, "why": why, "steps": steps}
+
+
 # --- the extremes ------------------------------------------------------------------------------------
 
 #: tolerance of the "discrete-dt" reference: measured worst |error| 9.0e-7 over the native rows
@@ -198,61 +269,126 @@ TOL_IMPACT = 1e-3
 #: (symplectic Euler) and 1.1e-7 (velocity Verlet); the dt error is second order (T_min/10: -3.8e-5,
 #: T_min/20: -9.3e-6, T_min/5: -2.1e-4)
 TOL_CONVERGED = 1e-5
-#: issue 2's acceptance bound on the secular energy drift of the undamped string
+#: the acceptance bound of the conservation tests on the secular energy drift of the undamped string
 TOL_DRIFT = 1e-6
 
-_IMPACT = {"damping_mass": "effective", "max_overlap": 1e-4, "dt_fraction": 1e-3}
+#: the tolerance of each kind of reference ("error": a clear error is expected, no tolerance)
+TOLERANCE = {"discrete-dt": TOL_DISCRETE, "eq14-15": TOL_IMPACT, "converged": TOL_CONVERGED,
+             "energy": TOL_DRIFT, "error": None}
 
-#: the extremes: id, benchmark, params, reference kind, tolerance, and engines that skip it for cost
-EXTREMES = [
-    # string: N from 2 to 1000
-    {"id": "string-N2", "what": "string N = 2 (no free particle)", "benchmark": "taut-string",
-     "params": {"n_particles": 2}, "ref": "error"},
-    {"id": "string-N3", "what": "string N = 3 (one free particle)", "benchmark": "taut-string",
-     "params": {"n_particles": 3, "amplitude": 1e-4}, "ref": "discrete-dt"},
-    {"id": "string-N1000", "what": "string N = 1000", "benchmark": "taut-string",
-     "params": {"n_particles": 1000, "amplitude": 1e-4, "cycles": 3}, "ref": "discrete-dt",
-     "skip": {"yade": "about 1e5 steps of 1000 spheres (minutes in YADE)"}},
-    # string: EA/T0 from 1 to 1e6 (T0 = 10 N)
-    {"id": "string-EA1", "what": "string EA/T0 = 1", "benchmark": "taut-string",
-     "params": {"axial_stiffness": 10.0, "amplitude": 1e-4}, "ref": "discrete-dt"},
-    {"id": "string-EA1e6", "what": "string EA/T0 = 1e6", "benchmark": "taut-string",
-     "params": {"axial_stiffness": 1e7, "amplitude": 1e-6, "cycles": 5}, "ref": "discrete-dt"},
-    # string: amplitude from 1e-5 L to 0.3 L
-    {"id": "string-A1e-5", "what": "string A = 1e-5 L", "benchmark": "taut-string",
-     "params": {"amplitude": 1e-5}, "ref": "discrete-dt"},
-    {"id": "string-A0.3", "what": "string A = 0.3 L", "benchmark": "taut-string",
-     "params": {"amplitude": 0.3, "dt_fraction": 0.01}, "ref": "converged"},
-    # hanging chain: N from 2 to 193
-    {"id": "chain-N2", "what": "hanging chain N = 2", "benchmark": "hanging-chain",
-     "params": {"n_particles": 2}, "ref": "error"},
-    {"id": "chain-N3", "what": "hanging chain N = 3", "benchmark": "hanging-chain",
-     "params": {"n_particles": 3}, "ref": "discrete-dt"},
-    {"id": "chain-N193", "what": "hanging chain N = 193", "benchmark": "hanging-chain",
-     "params": {"n_particles": 193, "cycles": 3}, "ref": "discrete-dt",
-     "skip": {"yade": "about 2e5 steps of 193 spheres (minutes in YADE)"}},
-    # rigid impact: restitution 0.01 to 1, beta = 0 and near 90 deg
-    {"id": "impact-e0.01", "what": "rigid impact e = 0.01, beta = 30 deg", "benchmark": "rigid-impact",
-     "params": {**_IMPACT, "restitution": 0.01, "angle_deg": 30.0}, "ref": "eq14-15"},
-    {"id": "impact-e1", "what": "rigid impact e = 1.0, beta = 30 deg", "benchmark": "rigid-impact",
-     "params": {**_IMPACT, "restitution": 1.0, "angle_deg": 30.0}, "ref": "eq14-15"},
-    {"id": "impact-beta0", "what": "rigid impact beta = 0", "benchmark": "rigid-impact",
-     "params": {**_IMPACT, "angle_deg": 0.0}, "ref": "eq14-15"},
-    {"id": "impact-beta89.5", "what": "rigid impact beta = 89.5 deg", "benchmark": "rigid-impact",
-     "params": {**_IMPACT, "angle_deg": 89.5}, "ref": "eq14-15"},
-    {"id": "impact-beta89.9", "what": "rigid impact beta = 89.9 deg, 1 % overlap (two spheres touch at once)",
-     "benchmark": "rigid-impact", "params": {**_IMPACT, "max_overlap": 0.01, "angle_deg": 89.9},
-     "ref": "error"},
-    {"id": "impact-beta89.9-small-overlap", "what": "rigid impact beta = 89.9 deg, 0.01 % overlap",
-     "benchmark": "rigid-impact", "params": {**_IMPACT, "angle_deg": 89.9},
-     "ref": "eq14-15"},
-    # 1e7 steps of the undamped string
-    {"id": "string-1e7-steps", "what": "undamped string, 1e7 steps (energy drift)", "benchmark": "taut-string",
-     "params": {"n_particles": 13, "amplitude": 0.03, "dt_fraction": 0.1}, "ref": "energy", "steps": 10**7,
-     "steps_by_engine": {"yade": 10**6}},
-]
+_FILE_KEYS = {"benchmark", "extremes", "stable", "map"}
+_EXTREME_KEYS = {"id", "what", "params", "ref", "quick", "skip", "steps", "steps_by_engine"}
+_BLOCK_KEYS = {"params", "grid", "quick", "variants", "bisect", "steps"}
+_BLOCK_VARIANT_KEYS = {"grid", "quick", "bisect", "skip"}
 
-QUICK_EXTREMES = ("string-N2", "string-N3", "string-A1e-5", "chain-N3", "impact-beta0", "impact-beta89.9")
+
+def stability_names() -> list[str]:
+    """The benchmarks with a stability file, in the benchmarks' listing order."""
+    from .benchmarks import benchmark_names
+
+    present = {p.stem for p in (paths.SWEEPS / SWEEP_DIR).glob("*.toml")}
+    listed = [b for b in benchmark_names() if b in present]
+    return listed + sorted(present - set(listed))
+
+
+def _check_keys(where: str, table: dict, allowed) -> None:
+    unknown = set(table) - set(allowed)
+    if unknown:
+        raise UnknownNameError(f"key of {where}", sorted(unknown)[0], sorted(allowed))
+
+
+def _block(path, name: str, data: dict) -> dict | None:
+    """A [stable] or [map] table, checked: ``{"params", "grid", "quick_grid", "in_quick", "variants",
+    "bisect", "steps"}``."""
+    if name not in data:
+        return None
+    body = data[name]
+    _check_keys(f"[{name}] in {path}", body, _BLOCK_KEYS)
+    grid = dict(body.get("grid", {}))
+    quick = body.get("quick", {})
+    in_quick = quick is not False
+    quick_grid = dict(quick.get("grid", {})) if isinstance(quick, dict) else {}
+    out_vars = {}
+    for label, vb in body.get("variants", {}).items():
+        _check_keys(f"[{name}.variants.{label}] in {path}", vb, _BLOCK_VARIANT_KEYS)
+        out_vars[label] = {"grid": dict(vb.get("grid", {})), "quick_grid": dict(vb.get("quick", {}).get("grid", {})),
+                           "bisect": dict(vb.get("bisect", {})), "skip": vb.get("skip", "")}
+    for where, keys in [(f"{name}.quick.grid", quick_grid)] + [
+            (f"{name}.variants.{k}.{g}", v[g2]) for k, v in out_vars.items() for g, g2 in
+            (("grid", "grid"), ("quick.grid", "quick_grid"))]:
+        for key in keys:
+            if key not in grid:
+                raise ParameterError(f"{where}.{key}", keys[key], f"a key of [{name}.grid] ({', '.join(grid)})",
+                                     f"in {path}")
+    for label, v in [("", {"bisect": body.get("bisect", {})})] + list(out_vars.items()):
+        _check_keys(f"bisect of [{name}{'.variants.' + label if label else ''}] in {path}", v["bisect"], BISECT)
+    return {"params": dict(body.get("params", {})), "grid": grid, "quick_grid": quick_grid, "in_quick": in_quick,
+            "variants": out_vars, "bisect": {**BISECT, **body.get("bisect", {})},
+            "steps": int(body.get("steps", MAP_STEPS))}
+
+
+def load(benchmark: str) -> dict:
+    """The stability file ``fiberdem/sweeps/stability/<benchmark>.toml``, checked:
+    ``{"benchmark", "extremes": [...], "stable": block or None, "map": block or None}``."""
+    from .benchmarks import get_benchmark
+
+    path = paths.sweep_file(f"{SWEEP_DIR}/{benchmark}")
+    if not path.exists():
+        raise UnknownNameError("stability file", benchmark, stability_names())
+    with open(path, "rb") as fh:
+        try:
+            data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError("stability file", str(path), "valid TOML", str(exc)) from None
+    _check_keys(f"stability file {path}", data, _FILE_KEYS)
+    if data.get("benchmark") != benchmark:
+        raise ParameterError("benchmark", data.get("benchmark"), f"{benchmark!r} (the file's name)", f"in {path}")
+    get_benchmark(benchmark)
+    extremes = []
+    for e in data.get("extremes", []):
+        _check_keys(f"an [[extremes]] table in {path}", e, _EXTREME_KEYS)
+        for key in ("id", "what", "ref"):
+            if key not in e:
+                raise ParameterError(f"extremes.{key}", None, "a value", f"in {path} ({e.get('id', e)})")
+        if e["ref"] not in TOLERANCE:
+            raise UnknownNameError(f"reference of extreme {e['id']} in {path}", e["ref"], TOLERANCE)
+        if e["ref"] == "energy" and "steps" not in e:
+            raise ParameterError(f"extremes.steps of {e['id']}", None, "an integer (ref = 'energy')", f"in {path}")
+        extremes.append({**e, "benchmark": benchmark, "params": dict(e.get("params", {}))})
+    return {"benchmark": benchmark, "extremes": extremes, "stable": _block(path, "stable", data),
+            "map": _block(path, "map", data)}
+
+
+def extremes() -> list[dict]:
+    """Every extreme of every stability file, in file order; ids are unique."""
+    out, seen = [], {}
+    for b in stability_names():
+        for e in load(b)["extremes"]:
+            if e["id"] in seen:
+                raise ParameterError("extremes.id", e["id"], "an id no other extreme has",
+                                     f"in {paths.sweep_file(f'{SWEEP_DIR}/{b}')} and {seen[e['id']]}")
+            seen[e["id"]] = b
+            out.append(e)
+    return out
+
+
+def block_points(block: dict, variant: str, quick: bool = False) -> list[dict]:
+    """The grid points of a [stable] or [map] block that ``variant`` runs (none: skipped, or not in
+    QUICK mode)."""
+    from .study.sweeps import grid_points
+
+    if quick and not block["in_quick"]:
+        return []
+    var = block["variants"].get(variant, {"grid": {}, "quick_grid": {}, "skip": ""})
+    if var["skip"]:
+        return []
+    grid = {**block["grid"], **(block["quick_grid"] if quick else {})}
+    limits = {**var["grid"], **(var["quick_grid"] if quick else {})}
+    return [pt for pt in grid_points(grid) if all(pt[k] in vals for k, vals in limits.items())]
+
+
+def bisect_settings(block: dict, variant: str) -> dict:
+    return {**block["bisect"], **block["variants"].get(variant, {}).get("bisect", {})}
 
 
 def _rel(measured, reference, scale=None):
@@ -278,7 +414,7 @@ def _long_run(spec, engine, integrator, steps):
     p, scene = build(spec["benchmark"], spec["params"])
     dt = scene.resolve_dt(dt_fraction=p["dt_fraction"])
     r = _engine(engine).run(scene, dt=dt, steps=steps, integrator=integrator, record_every=steps // 1000)
-    e = energy(scene, r)
+    e = scene.energy(r.x, r.v, r.w)
     t = np.asarray(r.t, float)
     trend = float(np.polyfit(t, e, 1)[0] * t[-1] / e[0]) if np.all(np.isfinite(e)) else math.nan
     osc = float(np.ptp(e) / e[0]) if np.all(np.isfinite(e)) else math.nan
@@ -290,7 +426,7 @@ def run_extreme(spec: dict, variant: str) -> dict:
     """Run one extreme in one engine variant and classify its outcome (never raises)."""
     from .benchmarks import run_case
 
-    engine, integrator = VARIANTS[variant]
+    engine, integrator = _variant(variant)
     row = {"id": spec["id"], "what": spec["what"], "benchmark": spec["benchmark"], "variant": variant,
            "engine": engine, "integrator": integrator, "params": spec["params"], "ref": spec["ref"],
            "outcome": "", "measured": None, "reference": None, "error": None, "tolerance": None,
@@ -304,10 +440,10 @@ def run_extreme(spec: dict, variant: str) -> dict:
             steps = spec.get("steps_by_engine", {}).get(engine, spec["steps"])
             out = _long_run(spec, engine, integrator, steps)
             row.update({k: out[k] for k in ("dt", "steps", "loop_s", "measured", "reference", "error")})
-            row["tolerance"] = TOL_DRIFT
+            row["tolerance"] = TOLERANCE["energy"]
             row["note"] = (f"secular energy drift over {steps:.0e} steps (linear trend / E0); the bounded "
                            f"oscillation is {out['energy_oscillation']:.2g} of E0; {out['us_per_step']:.3g} us/step")
-            ok = math.isfinite(out["error"]) and abs(out["error"]) <= TOL_DRIFT
+            ok = math.isfinite(out["error"]) and abs(out["error"]) <= TOLERANCE["energy"]
             row["outcome"] = "correct" if ok else "wrong"
             return row
         with warnings.catch_warnings(record=True) as caught:
@@ -342,13 +478,13 @@ def run_extreme(spec: dict, variant: str) -> dict:
     if spec["ref"] == "discrete-dt":
         ref = leapfrog_period(case["reference_discrete"]["period"], case["dt"])
         err = _rel(case["measured"]["period"], ref)
-        tol = TOL_DISCRETE
+        tol = TOLERANCE["discrete-dt"]
         row["note"] = "exact discrete period with the leapfrog's dt shift, pi dt / asin(pi dt / T)"
         row.update(measured=case["measured"]["period"], reference=ref)
     elif spec["ref"] == "converged":
         ref = _converged_reference(spec)
         err = _rel(case["measured"]["period"], ref)
-        tol = TOL_CONVERGED
+        tol = TOLERANCE["converged"]
         row["note"] = (f"native symplectic Euler at dt/10; Eq. 17 (Duffing) is off by "
                        f"{100 * case['rel_error']['period']:+.2g} % here: the Kirchhoff reduction, not the engine")
         row.update(measured=case["measured"]["period"], reference=ref)
@@ -356,7 +492,7 @@ def run_extreme(spec: dict, variant: str) -> dict:
         errs = case["rel_error"]
         q = max(errs, key=lambda k: abs(errs[k]))
         err = errs[q]
-        tol = TOL_IMPACT
+        tol = TOLERANCE["eq14-15"]
         row["note"] = f"Eq. 14-15; worst of V+ (rel. to |V-|) and omega+: {q}"
         if case["params"].get("tensile") == "cutoff" or (case["params"].get("tensile") is None
                                                           and getattr(_engine(engine), "default_tensile", "") == "cutoff"):
@@ -379,74 +515,63 @@ def _expect(row, spec):
     return row
 
 
-# --- the stability map -------------------------------------------------------------------------------
-
-MAP_FRACTIONS = (0.5, 0.9, 0.98, 1.02, 1.1, 1.5)
-MAP_RATIOS = (1.0, 10.0, 100.0, 1e3, 1e4, 1e5, 1e6)
-#: EA/T0 of the bisection per variant (the map's boundary); external engines get fewer
-BISECT_RATIOS = {"native": MAP_RATIOS, "native-vv": MAP_RATIOS, "liggghts": (1.0, 20.0, 1e3, 1e6),
-                 "yade": (20.0,)}
-STRING = {"n_particles": 25, "amplitude": 0.01}
-CHAIN = {"n_particles": 25}
-
-
-def map_point(variant: str, ratio: float, fraction: float, steps: int = 5000) -> dict:
-    engine, integrator = VARIANTS[variant]
-    params = {**STRING, "axial_stiffness": 10.0 * ratio}
-    p, scene = build("taut-string", params)
-    ok, why = trial(engine, integrator, scene, fraction * scene.stable_dt(), steps)
-    return {"variant": variant, "engine": engine, "integrator": integrator, "ratio": ratio,
-            "fraction": fraction, "stable": ok, "why": why, "steps": steps}
-
 
 # --- items, raw files and tables ---------------------------------------------------------------------
 
 
-def items(variants, quick: bool = False) -> list[dict]:
-    """Every unit of work: ``{"kind", "key", ...}`` (kind: extreme, stable, map)."""
+def _fmt(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _item(kind: str, benchmark: str, variant: str, key: str, **body) -> dict:
+    """A runner spec: ``sweep`` and ``variant`` name the folder, ``case_id`` the file (readable
+    key plus a hash of everything the item's result depends on)."""
+    engine, integrator = _variant(variant)
+    spec = {"kind": kind, "benchmark": benchmark, "variant": variant, "engine": engine, "integrator": integrator,
+            **body}
+    tag = hashlib.sha1(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:8]
+    return {"sweep": f"{SWEEP_DIR}/{benchmark}", "case_id": f"{kind}-{key}__{tag}", **spec}
+
+
+def items(variant_labels, quick: bool = False) -> list[dict]:
+    """Every unit of work of these variants, as runner specs (kind: extreme, stable, map)."""
     out = []
-    ext = [e for e in EXTREMES if not quick or e["id"] in QUICK_EXTREMES]
-    for v in variants:
-        for e in ext:
-            out.append({"kind": "extreme", "variant": v, "key": e["id"]})
-        ratios = BISECT_RATIOS[v] if not quick else (20.0,)
-        for r in ratios:
-            out.append({"kind": "stable", "variant": v, "key": f"taut-string-EA{r:g}", "benchmark": "taut-string",
-                        "params": {**STRING, "axial_stiffness": 10.0 * r}})
-        if not quick:
-            out.append({"kind": "stable", "variant": v, "key": "hanging-chain", "benchmark": "hanging-chain",
-                        "params": dict(CHAIN)})
-        if v in ("native", "native-vv") and not quick:
-            for r in MAP_RATIOS:
-                for f in MAP_FRACTIONS:
-                    out.append({"kind": "map", "variant": v, "key": f"EA{r:g}-f{f:g}", "ratio": r, "fraction": f})
-        elif v in ("liggghts", "yade") and not quick:
-            for r in ((1.0, 1e6) if v == "liggghts" else ()):
-                for f in (0.98, 1.02):
-                    out.append({"kind": "map", "variant": v, "key": f"EA{r:g}-f{f:g}", "ratio": r, "fraction": f})
+    for b in stability_names():
+        data = load(b)
+        for v in variant_labels:
+            for e in data["extremes"]:
+                if not quick or e.get("quick", False):
+                    out.append(_item("extreme", b, v, e["id"], extreme=e))
+            if data["stable"] is not None:
+                for pt in block_points(data["stable"], v, quick):
+                    key = "__".join(f"{k}-{_fmt(x)}" for k, x in pt.items()) or "default"
+                    out.append(_item("stable", b, v, key, point=pt, params={**data["stable"]["params"], **pt},
+                                     bisect=bisect_settings(data["stable"], v)))
+            if data["map"] is not None:
+                for pt in block_points(data["map"], v, quick):
+                    pt = dict(pt)
+                    fraction = pt.pop("fraction")
+                    key = "__".join(f"{k}-{_fmt(x)}" for k, x in pt.items()) + f"__f-{fraction:g}"
+                    out.append(_item("map", b, v, key, point=pt, params={**data["map"]["params"], **pt},
+                                     fraction=fraction, steps=data["map"]["steps"]))
     return out
 
 
-def _item_file(item, quick):
-    tag = hashlib.sha1(json.dumps(item, sort_keys=True).encode()).hexdigest()[:8]
-    return paths.study_root(quick) / "raw" / "stability" / item["variant"] / item["kind"] / f"{item['key']}__{tag}.json"
-
-
 def run_item(item: dict) -> dict:
-    """Compute one item (never raises for a physical or engine failure; a bug is recorded)."""
+    """Compute one item (never raises for a physical or engine failure; a bug is recorded with
+    status ``error`` and run again next time)."""
     t0 = time.perf_counter()
     try:
         if item["kind"] == "extreme":
-            spec = next(e for e in EXTREMES if e["id"] == item["key"])
-            rec = run_extreme(spec, item["variant"])
+            rec = run_extreme(item["extreme"], item["variant"])
         elif item["kind"] == "stable":
-            yade = VARIANTS[item["variant"]][0] == "yade"
-            rec = stable_fraction(item["benchmark"], item["params"], item["variant"],
-                                  lo=0.9 if yade else 0.8, hi=1.1 if yade else 1.2,
-                                  iterations=5 if yade else 12, steps=2000 if yade else 5000)
+            bis = item["bisect"]
+            rec = stable_fraction(item["benchmark"], item["params"], item["variant"], lo=bis["lo"], hi=bis["hi"],
+                                  iterations=bis["iterations"], steps=bis["steps"])
         else:
-            rec = map_point(item["variant"], item["ratio"], item["fraction"])
+            rec = map_point(item["benchmark"], item["params"], item["variant"], item["fraction"], item["steps"])
         rec["status"] = "ok"
+        rec.setdefault("message", "")
     except Exception as exc:  # noqa: BLE001
         rec = {"status": "error", "message": f"{type(exc).__name__}: {_first_line(exc)}",
                "traceback": traceback.format_exc()}
@@ -454,51 +579,36 @@ def run_item(item: dict) -> dict:
     return rec
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+def _file(item: dict, quick: bool):
+    return paths.case_file(item["sweep"], item["variant"], item["case_id"], quick)
 
 
-def run_all(variants, quick: bool = False, jobs: int = 1, stream=None) -> list[dict]:
-    """Run every item without a file yet (``jobs`` worker processes); return every record."""
-    from .study.runner import make_executor, read_record, write_atomic
+def run_all(variant_labels, quick: bool = False, jobs: int = 1, executor: str = "local", scheduler=None,
+            stream=None) -> dict:
+    """Run every item without a file of status ``ok`` (``jobs`` worker processes, or a dask
+    scheduler); returns the runner's counts."""
+    from .study.runner import read_record, run_specs
 
     stream = stream or sys.stderr
-    todo, records = [], []
-    all_items = items(variants, quick)
-    for it in all_items:
-        rec = read_record(_item_file(it, quick))
-        if rec is not None and rec.get("status") == "ok":
-            records.append(rec)
-        else:
-            todo.append(it)
+    all_items = items(variant_labels, quick)
+    todo = [it for it in all_items if (read_record(_file(it, quick)) or {}).get("status") != "ok"]
     print(f"[stability{' quick' if quick else ''}] {len(todo)} of {len(all_items)} items to run "
-          f"({', '.join(variants)})", file=stream, flush=True)
-    if todo:
-        ex = make_executor("local", min(jobs, len(todo)))
-        t0 = time.perf_counter()
-        try:
-            for k, (it, rec) in enumerate(ex.map_unordered(run_item, todo), 1):
-                rec = _jsonable(rec)
-                write_atomic(_item_file(it, quick), rec)
-                records.append(rec)
-                if rec["status"] != "ok":
-                    print(f"[stability] {it['variant']} {it['kind']} {it['key']}: {rec['message']}", file=stream)
-                if k % 20 == 0 or k == len(todo):
-                    print(f"[stability] {k}/{len(todo)} done, {time.perf_counter() - t0:.0f} s", file=stream,
-                          flush=True)
-        finally:
-            ex.close()
-    return records
+          f"({', '.join(variant_labels)})", file=stream, flush=True)
+    return run_specs(todo, run_item, label="stability", title=f"stability{' quick' if quick else ''}",
+                     total=len(all_items), quick=quick, jobs=jobs, executor=executor, scheduler=scheduler,
+                     stream=stream)
+
+
+def records(variant_labels, quick: bool = False) -> list[dict]:
+    """The records of these variants' items that have a file."""
+    from .study.runner import read_record
+
+    out = []
+    for it in items(variant_labels, quick):
+        rec = read_record(_file(it, quick))
+        if rec is not None:
+            out.append(rec)
+    return out
 
 
 EXTREME_COLUMNS = ["id", "what", "benchmark", "variant", "engine", "integrator", "outcome", "ref", "measured",
@@ -507,7 +617,38 @@ EXTREME_COLUMNS = ["id", "what", "benchmark", "variant", "engine", "integrator",
 STABLE_COLUMNS = ["benchmark", "axial_stiffness_ratio", "variant", "engine", "integrator", "fraction",
                   "resolution", "agrees_within_5pct", "dt_pred", "omega_max", "steps_per_trial", "iterations",
                   "lo_stable", "hi_unstable", "note"]
-MAP_COLUMNS = ["variant", "engine", "integrator", "ratio", "fraction", "stable", "why", "steps"]
+MAP_COLUMNS = ["variant", "engine", "integrator", "ratio", "fraction", "stable", "why", "steps", "benchmark"]
+
+
+def tables(variant_labels, quick: bool = False) -> dict:
+    """Write tables/stability.csv, stable_dt.csv, stability_map.csv from the item files of these
+    variants; return the DataFrames."""
+    import pandas as pd
+
+    ok = [r for r in records(variant_labels, quick) if r.get("status") == "ok"]
+    order = {v: k for k, v in enumerate(variants())}
+    ext_order = {e["id"]: k for k, e in enumerate(extremes())}
+    ext = sorted((r for r in ok if r["item"]["kind"] == "extreme"),
+                 key=lambda r: (ext_order[r["id"]], order[r["variant"]]))
+    stab = []
+    for r in sorted((r for r in ok if r["item"]["kind"] == "stable"),
+                    key=lambda r: (r["benchmark"], r["params"].get("axial_stiffness", 0), order[r["variant"]])):
+        f = r["fraction"]
+        note = "" if f is not None else (f"bracket failed: lo stable {r['lo_stable']} ({r['why_lo']}), "
+                                          f"hi unstable {r['hi_unstable']} ({r['why_hi']})")
+        stab.append({**r, "axial_stiffness_ratio": stiffness_ratio(r["benchmark"], r["item"]["point"]),
+                     "agrees_within_5pct": "" if f is None else bool(abs(f - 1) <= 0.05), "note": note})
+    mp = sorted((r for r in ok if r["item"]["kind"] == "map"),
+                key=lambda r: (order[r["variant"]], r["benchmark"], r["ratio"], r["fraction"]))
+    out = {}
+    for name, rows, cols in (("stability", ext, EXTREME_COLUMNS), ("stable_dt", stab, STABLE_COLUMNS),
+                             ("stability_map", mp, MAP_COLUMNS)):
+        df = pd.DataFrame([{c: _cell(r.get(c)) for c in cols} for r in rows], columns=cols)
+        path = paths.table(name, quick)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        df.to_csv(path, index=False)
+        out[name] = df
+    return out
 
 
 def _cell(v):
@@ -518,37 +659,6 @@ def _cell(v):
     if isinstance(v, dict):
         return json.dumps(v, sort_keys=True)
     return v
-
-
-def tables(records: list[dict], variants, quick: bool = False) -> dict:
-    """Write tables/stability.csv, stable_dt.csv, stability_map.csv; return the DataFrames."""
-    import pandas as pd
-
-    ok = [r for r in records if r.get("status") == "ok"]
-    order = {v: k for k, v in enumerate(VARIANTS)}
-    ext_order = {e["id"]: k for k, e in enumerate(EXTREMES)}
-    ext = sorted((r for r in ok if r["item"]["kind"] == "extreme" and r["variant"] in variants),
-                 key=lambda r: (ext_order[r["id"]], order[r["variant"]]))
-    stab = []
-    for r in sorted((r for r in ok if r["item"]["kind"] == "stable" and r["variant"] in variants),
-                    key=lambda r: (r["benchmark"], r["params"].get("axial_stiffness", 0), order[r["variant"]])):
-        f = r["fraction"]
-        ratio = r["params"]["axial_stiffness"] / 10.0 if r["benchmark"] == "taut-string" else ""
-        note = "" if f is not None else (f"bracket failed: lo stable {r['lo_stable']} ({r['why_lo']}), "
-                                          f"hi unstable {r['hi_unstable']} ({r['why_hi']})")
-        stab.append({**r, "axial_stiffness_ratio": ratio,
-                     "agrees_within_5pct": "" if f is None else bool(abs(f - 1) <= 0.05), "note": note})
-    mp = sorted((r for r in ok if r["item"]["kind"] == "map" and r["variant"] in variants),
-                key=lambda r: (order[r["variant"]], r["ratio"], r["fraction"]))
-    out = {}
-    for name, rows, cols in (("stability", ext, EXTREME_COLUMNS), ("stable_dt", stab, STABLE_COLUMNS),
-                             ("stability_map", mp, MAP_COLUMNS)):
-        df = pd.DataFrame([{c: _cell(r.get(c)) for c in cols} for r in rows], columns=cols)
-        path = paths.table(name, quick)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        df.to_csv(path, index=False)
-        out[name] = df
-    return out
 
 
 def figure(quick: bool = False):
@@ -563,8 +673,12 @@ def figure(quick: bool = False):
     mp = pd.read_csv(paths.table("stability_map", quick))
     st = pd.read_csv(paths.table("stable_dt", quick))
     st = st[st["benchmark"] == "taut-string"]
-    color = {"native": "C0", "native-vv": "C1", "liggghts": "C3", "yade": "C2"}
-    offset = {"native": 0.94, "native-vv": 1.0, "liggghts": 1.06, "yade": 1.12}
+    from .study.style import style
+
+    table = variants()
+    color = {v: style(v, engine)["color"] for v, (engine, _) in table.items()}
+    # the variants side by side at each stiffness ratio (a few per cent apart on the log axis)
+    offset = {v: 0.94 + 0.06 * k for k, v in enumerate(table)}
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for v, g in mp.groupby("variant"):
         s = g[g["stable"].astype(str) == "True"]
@@ -590,36 +704,48 @@ def figure(quick: bool = False):
     return path
 
 
-def available_variants(requested=None) -> tuple[list[str], dict]:
-    """The variants whose engine is available (among ``requested`` engine names), and why not."""
-    missing, out = {}, []
-    for v, (engine, _) in VARIANTS.items():
-        if requested is not None and engine not in requested:
-            continue
-        ok, why = engine_available(engine)
-        if ok:
+
+def available_variants(requested=None, stream=None) -> list[str]:
+    """The variants whose engine (among the ``requested`` engine names) is available; prints one
+    line per missing engine, saying how to install it."""
+    from .study.runner import engine_status, missing_line
+
+    from .engines import ENGINES
+
+    stream = stream or sys.stderr
+    table = variants(requested)
+    for name in ENGINES:
+        if (requested is None or name in requested) and name not in {e for e, _ in table.values()}:
+            print(f"[stability] {name}: not run, its adapter does not import", file=stream)
+    status = {}
+    out = []
+    for v, (engine, _) in table.items():
+        if engine not in status:
+            status[engine] = engine_status(engine)
+            if not status[engine]["available"]:
+                print(f"[stability] {missing_line(status[engine])}", file=stream)
+        if status[engine]["available"]:
             out.append(v)
-        else:
-            missing[engine] = why
-    return out, missing
+    return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fiberdem.stability", description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="the QUICK=1 subset")
-    ap.add_argument("--engines", default="native,liggghts,yade", help="comma-separated engine names")
-    ap.add_argument("--jobs", type=int, default=1)
-    args = ap.parse_args(argv)
-    variants, missing = available_variants(args.engines.split(","))
-    for engine, why in missing.items():
-        print(f"[stability] {engine}: not run, {why}", file=sys.stderr)
-    records = run_all(variants, args.quick, args.jobs)
-    errors = [r for r in records if r.get("status") != "ok"]
-    tables(records, variants, args.quick)
+def main(args) -> int:
+    engines = args.engines.split(",") if args.engines else None
+    labels = available_variants(engines)
+    summary = run_all(labels, args.quick, args.jobs, args.executor, args.scheduler)
+    tables(labels, args.quick)
     figure(args.quick)
     print(f"[stability] tables and figure written under {paths.study_root(args.quick)}", file=sys.stderr)
-    return 1 if errors else 0
+    return 1 if summary["errors"] else 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def add_cli(subparsers) -> None:
+    """``fiberdem stability``: run what is missing, then write the tables and the figure."""
+    p = subparsers.add_parser("stability", help="largest stable dt, stability map and extremes, per engine variant "
+                              "(tables/stability*.csv, stable_dt.csv, figures/stability_map.png)")
+    p.add_argument("--quick", action="store_true", help="the QUICK=1 subset, under results/quick/")
+    p.add_argument("--engines", default="", help="comma-separated engine names (default: every engine)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--executor", default="local", choices=("local", "dask"))
+    p.add_argument("--scheduler", default=None, help="a dask scheduler address (with --executor dask)")
+    p.set_defaults(func=main)

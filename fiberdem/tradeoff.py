@@ -1,18 +1,17 @@
-"""Speed against accuracy (issue 6): error and cost per case, the cheapest setting that reaches an
-error target, and the Pareto figures, per benchmark and engine variant.
+"""Speed against accuracy: error and cost per case, the cheapest setting that reaches an error
+target, and the Pareto figures, per benchmark and engine variant.
 
 The sweeps are TOML files in the study's format (:mod:`fiberdem.study.sweeps`) under
 ``fiberdem/sweeps/tradeoff/`` (a subfolder, so the generic study does not run them): one per
-benchmark, the grid over the knobs that cost time (dt as a fraction of the smallest period, N, the
-allowed overlap), one engine variant per integrator. External engines run a subset of the grid
-(:data:`ENGINE_GRID`: YADE costs 10-60 us/step).
+benchmark (:func:`benchmarks`: the files present), the grid over the knobs that cost time (dt as a
+fraction of the smallest period, N, the allowed overlap), one engine variant per integrator;
+an expensive external engine runs a subset of the grid, its ``[variants.<engine>.grid]``.
 
-Each case is run by :func:`run_one`: the study runner's :func:`~fiberdem.study.runner.run_one`
-(failures are data) plus the **CPU seconds** of the run (this process and its children, so an
-external engine's process counts) and, for native cases, after a warm-up run so that loading the
-compiled kernels is not charged to the first case. Case files go to the study's layout,
-``<root>/raw/tradeoff/<benchmark>/<variant>/<case>.json``, written atomically; a case with a file is
-not run again.
+The cases run through the study runner (:func:`fiberdem.study.runner.run_sweep`: its executors,
+one atomic file per case at ``<root>/raw/tradeoff/<benchmark>/<variant>/<case>.json``, resume,
+failures as data). The sweeps set ``cpu_time = true``, so each record also holds ``cpu_s``, the CPU
+seconds of the case (this process and its children, so an external engine's process counts; native
+cases after an untimed warm-up, so that loading the compiled kernels is not charged to them).
 
 Tables (``<root>/tables/``):
 
@@ -29,47 +28,31 @@ Tables (``<root>/tables/``):
 
 Figures: ``figures/tradeoff-<benchmark>.png``, error against CPU seconds (log-log), every variant
 on one figure, each variant's Pareto front (the cases no other case of that variant beats in both)
-drawn as a line. Command line::
+drawn as a line, the marker shape by the sweep's first grid axis other than dt. Command line::
 
-    python -m fiberdem.tradeoff [--quick] [--engines native,liggghts,yade] [--jobs 2]
+    fiberdem tradeoff [all|run|tables|figures] [--quick] [--engines native,liggghts,yade] [--jobs 2]
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import resource
 import sys
-import time
 
 from . import paths
 
-BENCHMARKS = ("rigid-impact", "taut-string", "hanging-chain")
 TARGETS = (1e-2, 1e-3, 1e-4)
 SWEEP_DIR = "tradeoff"
-
-#: the grid values external engines run (others are left out), per engine and benchmark
-ENGINE_GRID = {
-    "liggghts": {
-        "taut-string": {"n_particles": [13, 25, 49], "dt_fraction": [0.003, 0.01, 0.03, 0.1, 0.3]},
-        "hanging-chain": {"n_particles": [7, 13, 25], "dt_fraction": [0.01, 0.03, 0.1, 0.3]},
-        "rigid-impact": {"dt_fraction": [0.001, 0.01, 0.03, 0.1, 0.3]},
-    },
-    "yade": {
-        "taut-string": {"n_particles": [13, 25], "dt_fraction": [0.01, 0.1, 0.3]},
-        "hanging-chain": {"n_particles": [7, 13], "dt_fraction": [0.03, 0.1, 0.3]},
-        "rigid-impact": {"dt_fraction": [0.01, 0.1, 0.3]},
-    },
-}
-#: the same subsets in QUICK mode (applied after the sweep's [quick.grid])
-QUICK_ENGINE_GRID = {
-    "liggghts": {"taut-string": {"n_particles": [13]}, "hanging-chain": {"n_particles": [7]},
-                 "rigid-impact": {"max_overlap": [0.01]}},
-    "yade": {"taut-string": {"n_particles": [13], "dt_fraction": [0.1]},
-             "hanging-chain": {"n_particles": [7], "dt_fraction": [0.1]},
-             "rigid-impact": {"max_overlap": [0.01], "dt_fraction": [0.1]}},
-}
+#: the table's knob columns (a benchmark without one leaves it empty)
 KNOBS = ("n_particles", "dt_fraction", "max_overlap")
+
+
+def benchmarks() -> list[str]:
+    """The benchmarks with a tradeoff sweep file, in the benchmarks' listing order."""
+    from .benchmarks import benchmark_names
+
+    present = {p.stem for p in (paths.SWEEPS / SWEEP_DIR).glob("*.toml")}
+    listed = [b for b in benchmark_names() if b in present]
+    return listed + sorted(present - set(listed))
 
 
 def sweep_name(benchmark: str) -> str:
@@ -78,93 +61,30 @@ def sweep_name(benchmark: str) -> str:
 
 
 def cases(benchmark: str, variants=None, quick: bool = False):
-    """The cases of one benchmark's sweep, external engines restricted to :data:`ENGINE_GRID`."""
+    """The cases of one benchmark's sweep (each variant within its grid restriction)."""
     from .study.sweeps import load
 
-    sw = load(sweep_name(benchmark))
-    out = []
-    for c in sw.cases(quick=quick, variants=variants):
-        limits = {**ENGINE_GRID.get(c.engine, {}).get(benchmark, {})}
-        if quick:
-            limits.update(QUICK_ENGINE_GRID.get(c.engine, {}).get(benchmark, {}))
-        if all(c.point.get(k) in vals for k, vals in limits.items() if k in c.point):
-            out.append(c)
-    return out
+    return load(sweep_name(benchmark)).cases(quick=quick, variants=variants)
 
 
-_WARM = {"done": False}
+def run(variants=None, engines=None, quick: bool = False, jobs: int = 1, executor: str = "local",
+        scheduler=None, retry_failed: bool = False, stream=None) -> dict:
+    """Run every case without a file yet, one sweep after the other; returns the runner's counts,
+    summed."""
+    from .study.runner import run_sweep
+    from .study.sweeps import load
 
-
-def _warm_up():
-    """Load the native kernels once per process (numba's cache) before any timed case."""
-    if not _WARM["done"]:
-        from .benchmarks import run_case
-
-        run_case("taut-string", n_particles=5, cycles=3)
-        run_case("taut-string", n_particles=5, cycles=3, integrator="velocity-verlet")
-        run_case("rigid-impact")
-        _WARM["done"] = True
-
-
-def _cpu() -> float:
-    s = resource.getrusage(resource.RUSAGE_SELF)
-    c = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
-
-
-def run_one(spec: dict) -> dict:
-    """The study runner's record of one case plus ``cpu_s`` (CPU seconds of this process and its
-    children during the case)."""
-    from .study.runner import run_one as study_run_one
-
-    if spec["engine"] == "native":
-        _warm_up()
-    c0 = _cpu()
-    rec = study_run_one(spec)
-    rec["cpu_s"] = _cpu() - c0
-    return rec
-
-
-def run(variants=None, engines=None, quick: bool = False, jobs: int = 1, stream=None) -> dict:
-    """Run every case without a file yet; returns counts."""
-    from .study.runner import engine_status, is_done, make_executor, missing_line, write_atomic
-
-    stream = stream or sys.stderr
-    todo, summary, status = [], {"ran": 0, "skipped": 0, "failed": 0, "errors": 0, "missing": {}}, {}
-    for b in BENCHMARKS:
-        for c in cases(b, variants, quick):
-            if engines is not None and c.engine not in engines:
-                continue
-            if c.engine not in status:
-                status[c.engine] = engine_status(c.engine)
-            if not status[c.engine]["available"]:
-                summary["missing"][c.engine] = missing_line(status[c.engine])
-                continue
-            if is_done(paths.case_file(c.sweep, c.variant, c.case_id, quick)):
-                summary["skipped"] += 1
-            else:
-                todo.append(c)
-    for line in summary["missing"].values():
-        print(f"[tradeoff] {line}", file=stream)
-    print(f"[tradeoff{' quick' if quick else ''}] {len(todo)} cases to run, {summary['skipped']} done",
-          file=stream, flush=True)
-    if todo:
-        ex = make_executor("local", min(jobs, len(todo)))
-        t0 = time.perf_counter()
-        try:
-            for k, (spec, rec) in enumerate(ex.map_unordered(run_one, [c.spec() for c in todo]), 1):
-                write_atomic(paths.case_file(spec["sweep"], spec["variant"], spec["case_id"], quick), rec)
-                summary["ran"] += 1
-                summary["failed"] += rec["status"] == "failed"
-                summary["errors"] += rec["status"] == "error"
-                if rec["status"] != "ok":
-                    print(f"[tradeoff] {spec['sweep']}/{spec['variant']} {spec['case_id']}: {rec['status']}: "
-                          f"{rec['message']}", file=stream, flush=True)
-                if k % 25 == 0 or k == len(todo):
-                    print(f"[tradeoff] {k}/{len(todo)} cases, {time.perf_counter() - t0:.0f} s", file=stream,
-                          flush=True)
-        finally:
-            ex.close()
+    summary = {"ran": 0, "skipped": 0, "failed": 0, "errors": 0, "missing": {}}
+    for b in benchmarks():
+        sw = load(sweep_name(b))
+        if not any((variants is None or v in variants) and (engines is None or var.engine in engines)
+                   for v, var in sw.variants.items()):
+            continue
+        s = run_sweep(sweep_name(b), variants=variants, engines=engines, quick=quick, jobs=jobs,
+                      executor=executor, scheduler=scheduler, retry_failed=retry_failed, stream=stream)
+        for k in ("ran", "skipped", "failed", "errors"):
+            summary[k] += s[k]
+        summary["missing"].update(s["missing"])
     return summary
 
 
@@ -187,7 +107,7 @@ def table(quick: bool = False, variants=None):
     from .study.runner import read_record
 
     rows = []
-    for b in BENCHMARKS:
+    for b in benchmarks():
         for c in cases(b, variants, quick):
             rec = read_record(paths.case_file(c.sweep, c.variant, c.case_id, quick))
             if rec is None:
@@ -195,12 +115,8 @@ def table(quick: bool = False, variants=None):
             p = rec.get("params") or {}
             row = {"benchmark": b, "variant": c.variant, "engine": c.engine,
                    "integrator": rec.get("integrator") or p.get("integrator") or "",
-                   **{k: p.get(k, "") if k in p else "" for k in KNOBS},
+                   **{k: p.get(k, "") for k in KNOBS},
                    "status": rec.get("status"), "message": rec.get("message", ""), "case_id": c.case_id}
-            if b != "rigid-impact":
-                row["max_overlap"] = ""
-            if b == "rigid-impact":
-                row["n_particles"] = p.get("n_particles", "")
             if rec.get("status") == "ok":
                 err = rec.get("rel_error") or {}
                 disc = rec.get("rel_error_discrete") or {}
@@ -258,8 +174,12 @@ def cheapest(df=None, quick: bool = False):
 
 # --- figures -----------------------------------------------------------------------------------------
 
-COLOR = {"native": "C0", "native-vv": "C1", "liggghts": "C3", "yade": "C2"}
-MARKER = {"rigid-impact": "max_overlap", "taut-string": "n_particles", "hanging-chain": "n_particles"}
+def marker_knob(benchmark: str) -> str:
+    """The knob that sets a point's marker shape: the sweep's first grid axis other than dt."""
+    from .study.sweeps import load
+
+    grid = load(sweep_name(benchmark)).grid
+    return next((k for k in grid if k != "dt_fraction"), "dt_fraction")
 
 
 def pareto_front(cost, err):
@@ -280,25 +200,28 @@ def figures(quick: bool = False) -> list:
     import matplotlib.pyplot as plt
     import pandas as pd
 
+    from .study.style import style
+
     df = pd.read_csv(paths.table("tradeoff", quick), keep_default_na=False)
     ok = df[df["status"] == "ok"].copy()
     for k in ("error", "cpu_s"):
         ok[k] = pd.to_numeric(ok[k])
     out = []
     markers = "osD^vP*X"
-    for b in BENCHMARKS:
+    for b in benchmarks():
         fig, ax = plt.subplots(figsize=(7, 4.6))
         g = ok[ok["benchmark"] == b]
-        knob = MARKER[b]
+        knob = marker_knob(b)
         levels = sorted(set(g[knob])) if not g.empty else []
         for v, gv in g.groupby("variant", sort=False):
+            color = style(v, gv["engine"].iloc[0])["color"]
             for k, lev in enumerate(levels):
                 s = gv[gv[knob] == lev]
-                ax.scatter(s["cpu_s"], s["error"].clip(lower=1e-9), color=COLOR.get(v, "k"),
+                ax.scatter(s["cpu_s"], s["error"].clip(lower=1e-9), color=color,
                            marker=markers[k % len(markers)], s=22, alpha=0.75)
             front = pareto_front(list(gv["cpu_s"]), list(gv["error"]))
             f = gv.iloc[front]
-            ax.plot(f["cpu_s"], f["error"].clip(lower=1e-9), "-", color=COLOR.get(v, "k"), lw=1.2,
+            ax.plot(f["cpu_s"], f["error"].clip(lower=1e-9), "-", color=color, lw=1.2,
                     label=f"{v} ({gv['integrator'].iloc[0]}): Pareto front")
         for k, lev in enumerate(levels):
             ax.scatter([], [], color="0.4", marker=markers[k % len(markers)], label=f"{knob} = {lev}")
@@ -322,17 +245,14 @@ def figures(quick: bool = False) -> list:
     return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fiberdem.tradeoff", description=__doc__.split("\n")[0])
-    ap.add_argument("what", nargs="?", default="all", choices=("all", "run", "tables", "figures"))
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--engines", default="native,liggghts,yade")
-    ap.add_argument("--jobs", type=int, default=1)
-    args = ap.parse_args(argv)
-    engines = args.engines.split(",")
+def main(args) -> int:
+    engines = args.engines.split(",") if args.engines else None
     rc = 0
     if args.what in ("all", "run"):
-        s = run(engines=engines, quick=args.quick, jobs=args.jobs)
+        s = run(engines=engines, quick=args.quick, jobs=args.jobs, executor=args.executor,
+                scheduler=args.scheduler, retry_failed=args.retry_failed)
+        for line in s["missing"].values():
+            print(f"[tradeoff] {line}", file=sys.stderr)
         rc = 1 if s["errors"] else 0
     if args.what in ("all", "tables"):
         cheapest(table(args.quick), args.quick)
@@ -341,5 +261,15 @@ def main(argv=None) -> int:
     return rc
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def add_cli(subparsers) -> None:
+    """``fiberdem tradeoff [all|run|tables|figures]``."""
+    p = subparsers.add_parser("tradeoff", help="speed against accuracy: the sweeps of fiberdem/sweeps/tradeoff/ "
+                              "with CPU times, tables/tradeoff*.csv, figures/tradeoff-<benchmark>.png")
+    p.add_argument("what", nargs="?", default="all", choices=("all", "run", "tables", "figures"))
+    p.add_argument("--quick", action="store_true", help="the QUICK=1 subset, under results/quick/")
+    p.add_argument("--engines", default="", help="comma-separated engine names (default: every engine)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--executor", default="local", choices=("local", "dask"))
+    p.add_argument("--scheduler", default=None, help="a dask scheduler address (with --executor dask)")
+    p.add_argument("--retry-failed", action="store_true", help="run failed cases again")
+    p.set_defaults(func=main)

@@ -9,6 +9,13 @@
   unreadable output) or a non-finite measurement becomes a record with ``status = "failed"`` and
   the one-line message; any other exception (a bug) becomes ``status = "error"`` with its traceback,
   the other cases still run, and the runner reports the count and exits non-zero.
+- **Any unit of work**: :func:`run_specs` runs specs (plain dicts with ``sweep``, ``variant`` and
+  ``case_id``, which name the file) through any module-level function that returns a record;
+  :func:`run_sweep` is it for a sweep's cases and :func:`run_one`, the stability study for its
+  bisections, map points and extremes.
+- **CPU time**: a case of a sweep with ``cpu_time = true`` also records ``cpu_s``, the CPU seconds
+  of this process and its children (an external engine's process counts) during the case, after a
+  short untimed run of the native kernels the case uses (loading compiled kernels is not its cost).
 - **Executors** map :func:`run_one` over case specs (plain dicts): :class:`SerialExecutor`
   (``jobs = 1``), :class:`LocalExecutor` (a process pool of ``jobs`` workers, the default) and
   :class:`DaskExecutor` (a ``dask.distributed`` scheduler address; optional dependency). Workers
@@ -113,9 +120,54 @@ def _references(benchmark: str, overrides: dict, engine: str):
         return None, None, None
 
 
+def _cpu_seconds() -> float:
+    import resource
+
+    s = resource.getrusage(resource.RUSAGE_SELF)
+    c = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
+
+
+_WARM: set = set()
+
+
+def _warm_up(spec: dict) -> None:
+    """Load the compiled kernels a native case uses, once per process and (benchmark, integrator):
+    ten untimed steps of the case's own scene. A case that cannot be built is left to the timed run,
+    which records why."""
+    from ..benchmarks import get_benchmark
+    from ..engines import get_engine
+    from .sweeps import resolve
+
+    try:
+        bench = get_benchmark(spec["benchmark"])
+        p = resolve(bench, spec["overrides"], spec["engine"])
+        key = (spec["benchmark"], p.get("integrator"))
+        if key in _WARM:
+            return
+        scene = bench.build(p)
+        plan = bench.plan(scene, p)
+        get_engine(spec["engine"]).run(scene, dt=plan["dt"], steps=10, integrator=p["integrator"], record_every=1)
+        _WARM.add(key)
+    except Exception:  # noqa: BLE001 - the timed run reports the failure
+        return
+
+
 def run_one(spec: dict) -> dict:
     """Run one case spec (:meth:`Case.spec`) and return its record; never raises a
-    :class:`FiberdemError` or a bug's exception (both become records)."""
+    :class:`FiberdemError` or a bug's exception (both become records). With ``spec["cpu_time"]``
+    the record also holds ``cpu_s`` (see the module docstring)."""
+    if not spec.get("cpu_time"):
+        return _run_case(spec)
+    if spec["engine"] == "native":
+        _warm_up(spec)
+    c0 = _cpu_seconds()
+    rec = _run_case(spec)
+    rec["cpu_s"] = _cpu_seconds() - c0
+    return rec
+
+
+def _run_case(spec: dict) -> dict:
     from .. import __version__
     from ..benchmarks import run_case
     from ..provenance import git_commit
@@ -308,6 +360,41 @@ class Progress:
 # --- the runner ------------------------------------------------------------------------------------
 
 
+def run_specs(specs: list, fn=run_one, *, label: str, title: str | None = None, total: int | None = None,
+              quick: bool = False, jobs: int = 1, executor: str = "local", scheduler: str | None = None,
+              stream=None) -> dict:
+    """Run ``fn`` (a module-level function: workers import it) over the ``specs`` that are to run,
+    writing each record to ``paths.case_file(spec["sweep"], spec["variant"], spec["case_id"])``
+    atomically, as the records arrive. ``total`` counts the done cases too (for the progress line;
+    default: ``len(specs)``). Returns ``{"ran", "skipped", "failed", "errors"}``."""
+    stream = stream or sys.stderr
+    total = len(specs) if total is None else total
+    summary = {"ran": 0, "skipped": total - len(specs), "failed": 0, "errors": 0}
+    if not total:
+        return summary
+    prog = Progress(title or label, total, summary["skipped"], stream)
+    if not specs:
+        print(prog.line() + ": nothing to do", file=stream, flush=True)
+        return summary
+    ex = make_executor(executor, min(jobs, len(specs)) if executor == "local" else jobs, scheduler)
+    print(f"[{label}] running {len(specs)} of {total} cases with the {ex.name} executor"
+          + (f" ({jobs} workers)" if ex.name == "local" else ""), file=stream, flush=True)
+    try:
+        for spec, rec in ex.map_unordered(fn, specs):
+            rec = jsonable(rec)
+            write_atomic(paths.case_file(spec["sweep"], spec["variant"], spec["case_id"], quick), rec)
+            summary["ran"] += 1
+            summary["failed"] += rec["status"] == "failed"
+            summary["errors"] += rec["status"] == "error"
+            if rec["status"] != "ok":
+                print(f"[{spec['sweep']}/{spec['variant']}] {spec['case_id']}: {rec['status']}: {rec['message']}",
+                      file=stream, flush=True)
+            prog.update(rec["status"])
+    finally:
+        ex.close()
+    return summary
+
+
 def run_sweep(sweep: str, *, variants=None, engines=None, quick: bool = False, jobs: int = 1,
               executor: str = "local", scheduler: str | None = None, retry_failed: bool = False,
               stream=None) -> dict:
@@ -343,31 +430,11 @@ def run_sweep(sweep: str, *, variants=None, engines=None, quick: bool = False, j
             continue
         per_label[label] = cases
         todo += [c for c in cases if not is_done(paths.case_file(sweep, label, c.case_id, quick), retry_failed)]
-    total = sum(len(c) for c in per_label.values())
-    skipped = total - len(todo)
-    summary["skipped"] = skipped
+    summary.update(run_specs([c.spec() for c in todo], label=sweep, title=f"{sweep}{' quick' if quick else ''}: "
+                             f"{', '.join(per_label)}", total=sum(len(c) for c in per_label.values()),
+                             quick=quick, jobs=jobs, executor=executor, scheduler=scheduler, stream=stream))
     if not per_label:
         return summary
-    what = ", ".join(per_label)
-    prog = Progress(f"{sweep}{' quick' if quick else ''}: {what}", total, skipped, stream)
-    if not todo:
-        print(prog.line() + ": nothing to do", file=stream, flush=True)
-    else:
-        ex = make_executor(executor, min(jobs, len(todo)) if executor == "local" else jobs, scheduler)
-        print(f"[{sweep}] running {len(todo)} of {total} cases with the {ex.name} executor"
-              + (f" ({jobs} workers)" if ex.name == "local" else ""), file=stream, flush=True)
-        try:
-            for spec, rec in ex.map_unordered(run_one, [c.spec() for c in todo]):
-                write_atomic(paths.case_file(sweep, spec["variant"], spec["case_id"], quick), rec)
-                summary["ran"] += 1
-                summary["failed"] += rec["status"] == "failed"
-                summary["errors"] += rec["status"] == "error"
-                if rec["status"] != "ok":
-                    print(f"[{sweep}/{spec['variant']}] {spec['case_id']}: {rec['status']}: {rec['message']}",
-                          file=stream, flush=True)
-                prog.update(rec["status"])
-        finally:
-            ex.close()
     # the stamp of an engine: every case of every variant of that engine has its file
     for engine in {sw.variants[label].engine for label in per_label}:
         cases = [c for c in sw.cases(quick=quick) if c.engine == engine]
