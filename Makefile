@@ -18,7 +18,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[test,study]'
 	touch $@
 
-setup: $(STAMP) engines  ## virtual environment, package, engines
+setup: $(STAMP) engines  ## virtual environment, package, engines; the native kernels compiled into their cache
+	@$(VENV)/bin/fiberdem warmup
 
 engines:  ## install LIGGGHTS and YADE from Debian when missing (as root)
 	@bash scripts/install_engines.sh

@@ -114,10 +114,11 @@ def main(argv=None) -> int:
         _bench = None
     if _bench is not None and hasattr(_bench, "add_cli"):
         _bench.add_cli(sub)
-    from . import stability, tradeoff
+    from . import stability, tradeoff, warmup
 
     tradeoff.add_cli(sub)
     stability.add_cli(sub)
+    warmup.add_cli(sub)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -1,0 +1,79 @@
+"""``fiberdem warmup`` (run by ``make setup``): compile every kernel path of the native engine into
+its on-disk cache once, so that the first real run is as fast as the second.
+
+The native engine has three stepping paths (chain, rigid, general; :mod:`fiberdem.engines.native`),
+each one compiled function for both integrators. :func:`warm` runs a tiny scene through each path
+with each integrator; a path whose kernels are already cached loads them (well under a second), one
+that is not compiles them (15-25 s each on a 2-core machine) and stores them in the cache folder of
+:mod:`fiberdem.engines._numba_cache` (per user, one per version of the kernel sources).
+
+Dask (and any other pool of workers): a worker on the same machine and user finds the same folder;
+one on another machine either shares it (``NUMBA_CACHE_DIR`` on a shared file system, set in the
+worker's environment) or warms its own: ``client.run(fiberdem.warmup.warm)`` once before the cases.
+"""
+
+from __future__ import annotations
+
+import io
+import sys
+import time
+
+#: Integrators of the native engine (velocity Verlet and symplectic Euler share one compiled function
+#: per path; both are run so that each is known to work).
+INTEGRATORS = ("symplectic-euler", "velocity-verlet")
+
+
+def scenes():
+    """(path, scene) pairs: one tiny scene per stepping path of the native engine."""
+    import numpy as np
+
+    from .scene import ContactLaw, Scene
+
+    r, m, k = 0.01, 0.01, 1e4
+    chain = Scene(gravity=(0.0, -9.81))
+    chain.add_flexible_fiber(np.stack([np.arange(5) * 2 * r, np.zeros(5)], 1), r, m, k, 2 * r)
+    rigid = Scene(contact=ContactLaw(stiffness=k))
+    rigid.add_rigid_fiber((0.0, 0.05), 0.3, 5, 2 * r, m, velocity=(0.0, -1.0))
+    rigid.add_wall((0.0, 0.0), (0.0, 1.0))
+    general = Scene(gravity=(0.0, -9.81), contact=ContactLaw(stiffness=k, tangential_stiffness=k, friction=0.3))
+    general.add_rigid_fiber((0.0, 0.05), 0.3, 5, 2 * r, m, velocity=(0.0, -1.0))
+    general.add_sphere((0.03, 0.1), r, m, velocity=(0.0, -1.0))
+    general.add_wall((0.0, 0.0), (0.0, 1.0))
+    return (("chain", chain), ("rigid", rigid), ("general", general))
+
+
+def warm(log=print) -> dict:
+    """Compile (or load) every kernel path; returns {path: (seconds, "compiled" or "cached")}."""
+    from .engines import _numba_cache, native
+
+    t0 = time.perf_counter()
+    log(f"fiberdem warmup: the native engine's kernels, cached in {_numba_cache.cache_dir()}")
+    out = {}
+    for path, scene in scenes():
+        t = time.perf_counter()
+        with _numba_cache.announce_compilation(path, stream=io.StringIO()) as listener:
+            for integrator in INTEGRATORS:
+                res = native.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=3, integrator=integrator)
+                if res.counters["kernel"] != path:
+                    raise RuntimeError(f"warm-up scene of the {path} path ran on the {res.counters['kernel']} "
+                                       "path; fix fiberdem.warmup.scenes")
+        took = time.perf_counter() - t
+        out[path] = (took, "compiled" if listener.compiled else "cached")
+        log(f"  {path:<8} {out[path][1]:<9} {took:6.1f} s")
+    log(f"fiberdem warmup: done in {time.perf_counter() - t0:.1f} s")
+    return out
+
+
+def main(args=None) -> int:
+    warm(log=(lambda msg: None) if getattr(args, "quiet", False) else (lambda msg: print(msg, flush=True)))
+    return 0
+
+
+def add_cli(subparsers) -> None:
+    p = subparsers.add_parser("warmup", help="compile the native engine's kernels into their cache (make setup)")
+    p.add_argument("--quiet", action="store_true", help="print nothing")
+    p.set_defaults(func=main)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
