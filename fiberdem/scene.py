@@ -435,6 +435,102 @@ class Scene:
                              f"use dt_fraction <= {max_frac:.4g}")
         return float(dt_fraction * t_min)
 
+    # -- plain data -----------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """The scene as plain data (lists, floats, ints, bools, strings: ready for TOML and JSON),
+        every number exact, so that :meth:`from_dict` gives back identical arrays.
+
+        Keys: ``spheres`` (one table per sphere: ``position`` m, ``velocity`` m/s,
+        ``angular_velocity`` rad/s, ``radius`` m, ``mass`` kg, ``inertia`` kg m^2, ``fixed``),
+        ``bonds`` (``i``, ``j``, ``stiffness`` N/m, ``rest_length`` m, ``damping`` N s/m),
+        ``rigid_fibers`` (``members``, ``velocity``, ``angular_velocity``, ``member``),
+        ``flexible_fibers`` (``particles``, ``bonds``), ``walls`` (``point``, ``normal``), and
+        ``gravity`` (m/s^2) and ``contact`` (the :class:`ContactLaw` fields) when set."""
+        sp, b = self.spheres, self.bonds
+
+        def vec(a):
+            return [float(a[0]), float(a[1])]
+
+        out = {
+            "spheres": [{"position": vec(sp.position[k]), "velocity": vec(sp.velocity[k]),
+                         "angular_velocity": float(sp.angular_velocity[k]), "radius": float(sp.radius[k]),
+                         "mass": float(sp.mass[k]), "inertia": float(sp.inertia[k]), "fixed": bool(sp.fixed[k])}
+                        for k in range(sp.n)],
+            "bonds": [{"i": int(b.i[k]), "j": int(b.j[k]), "stiffness": float(b.stiffness[k]),
+                       "rest_length": float(b.rest_length[k]), "damping": float(b.damping[k])} for k in range(b.n)],
+            "rigid_fibers": [{"members": [int(i) for i in f.members], "velocity": vec(f.velocity),
+                              "angular_velocity": float(f.angular_velocity), "member": str(f.member)}
+                             for f in self.rigid_fibers],
+            "flexible_fibers": [{"particles": [int(i) for i in f.particles], "bonds": [int(i) for i in f.bonds]}
+                                for f in self.flexible_fibers],
+            "walls": [{"point": vec(w.point), "normal": vec(w.normal)} for w in self.walls],
+        }
+        if self.gravity is not None:
+            out["gravity"] = vec(self.gravity)
+        if self.contact is not None:
+            c = self.contact
+            out["contact"] = {"stiffness": float(c.stiffness), "damping": float(c.damping),
+                              "tangential_stiffness": float(c.tangential_stiffness), "friction": float(c.friction),
+                              "tensile": str(c.tensile), "sphere_sphere": bool(c.sphere_sphere)}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Scene:
+        """The scene of :meth:`to_dict`'s data. Optional entries take the builders' defaults: sphere
+        ``velocity`` (0, 0), ``angular_velocity`` 0, ``inertia`` 2/5 m r^2, ``fixed`` false; bond
+        ``damping`` 0; rigid fiber ``velocity`` (0, 0), ``angular_velocity`` 0, ``member`` sphere;
+        every list empty. Unknown keys raise :class:`SceneError`; the values are checked by
+        :meth:`validate` (scene files are checked key by key by :mod:`fiberdem.scenefile`)."""
+        def keys(where, d, known):
+            for key in d:
+                if key not in known:
+                    raise SceneError(f"{where}{key}", d[key], "one of " + ", ".join(known))
+
+        keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "gravity", "contact"))
+        rows = list(data.get("spheres", ()))
+        for k, s in enumerate(rows):
+            keys(f"spheres[{k}].", s, ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
+                                       "fixed"))
+        n = len(rows)
+        mass = np.array([s["mass"] for s in rows], float)
+        radius = np.array([s["radius"] for s in rows], float)
+        spheres = Spheres(
+            position=np.array([s["position"] for s in rows], float).reshape(n, 2),
+            velocity=np.array([s.get("velocity", (0.0, 0.0)) for s in rows], float).reshape(n, 2),
+            angular_velocity=np.array([s.get("angular_velocity", 0.0) for s in rows], float).reshape(n),
+            radius=radius, mass=mass,
+            inertia=np.array([s["inertia"] if "inertia" in s else MEMBER_INERTIA["sphere"] * m * r**2
+                              for s, m, r in zip(rows, mass, radius)], float).reshape(n),
+            fixed=np.array([bool(s.get("fixed", False)) for s in rows], bool).reshape(n))
+        rows = list(data.get("bonds", ()))
+        for k, s in enumerate(rows):
+            keys(f"bonds[{k}].", s, ("i", "j", "stiffness", "rest_length", "damping"))
+        bonds = Bonds(i=np.array([s["i"] for s in rows], np.int64), j=np.array([s["j"] for s in rows], np.int64),
+                      stiffness=np.array([s["stiffness"] for s in rows], float),
+                      rest_length=np.array([s["rest_length"] for s in rows], float),
+                      damping=np.array([s.get("damping", 0.0) for s in rows], float))
+        rigid = []
+        for k, f in enumerate(data.get("rigid_fibers", ())):
+            keys(f"rigid_fibers[{k}].", f, ("members", "velocity", "angular_velocity", "member"))
+            rigid.append(RigidFiber(np.array(f["members"], np.int64), np.array(f.get("velocity", (0.0, 0.0)), float),
+                                    float(f.get("angular_velocity", 0.0)), str(f.get("member", "sphere"))))
+        flexible = []
+        for k, f in enumerate(data.get("flexible_fibers", ())):
+            keys(f"flexible_fibers[{k}].", f, ("particles", "bonds"))
+            flexible.append(FlexibleFiber(np.array(f["particles"], np.int64), np.array(f["bonds"], np.int64)))
+        walls = []
+        for k, w in enumerate(data.get("walls", ())):
+            keys(f"walls[{k}].", w, ("point", "normal"))
+            walls.append(Wall(np.array(w["point"], float), np.array(w["normal"], float)))
+        gravity = data.get("gravity")
+        contact = data.get("contact")
+        if contact is not None:
+            keys("contact.", contact, ("stiffness", "damping", "tangential_stiffness", "friction", "tensile",
+                                       "sphere_sphere"))
+            contact = ContactLaw(**contact)
+        return cls(spheres=spheres, bonds=bonds, rigid_fibers=rigid, flexible_fibers=flexible, walls=walls,
+                   gravity=None if gravity is None else np.array(gravity, float), contact=contact)
+
     # -- validation ---------------------------------------------------------------------------
     def validate(self) -> Scene:
         """Check every field; raise :class:`~fiberdem.errors.SceneError` naming the first bad one."""
