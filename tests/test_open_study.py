@@ -1,9 +1,11 @@
-"""The study is open: a new benchmark is one module plus its sweep file, found by every listing.
+"""The study is open: a new benchmark is one module plus its sweep file, a new engine one module,
+each found by every listing.
 
-The test copies the source tree, adds a copy of a benchmark module under a new name (only its name
-string changed) and a copy of its sweep file (pointing at the new name), and checks that the copy
-appears in ``fiberdem list``, ``fiberdem study list``, ``make -n study QUICK=1`` (its sweep, table
-and report), and that its cases run, tabulate, draw and check claims with no other edit.
+The test copies the source tree and adds a copy of a benchmark module under a new name (only its
+name string changed) with a copy of its sweep file (pointing at the new name), and a copy of the
+native engine's module under a new name (only its name string changed). It checks that both appear
+in ``fiberdem list``, ``fiberdem study list`` and ``make -n study QUICK=1`` (the benchmark's sweep,
+table and report in every engine; the engine in every sweep), and that they run with no other edit.
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ def tree(tmp_path_factory):
     sweep = (root / "fiberdem/sweeps/taut-string.toml").read_text()
     (root / "fiberdem/sweeps/taut-string-copy.toml").write_text(
         sweep.replace('benchmark = "taut-string"', 'benchmark = "taut-string-copy"'))
+    engine = (root / "fiberdem/engines/native.py").read_text()
+    assert engine.count('NAME = "native"') == 1
+    (root / "fiberdem/engines/native_copy.py").write_text(engine.replace('NAME = "native"', 'NAME = "native_copy"'))
     return root
 
 
@@ -62,6 +67,7 @@ def test_fiberdem_list_shows_the_copy(tree):
     r = _fiberdem(tree, "list")
     assert r.returncode == 0, r.stderr
     assert "\ntaut-string-copy: " in r.stdout and "\ntaut-string: " in r.stdout
+    assert "\n  native_copy " in r.stdout
 
 
 def test_study_list_shows_the_copy(tree):
@@ -79,6 +85,21 @@ def test_make_study_quick_plans_the_copy(tree):
         assert f"study run taut-string-copy --engine {engine} " in r.stdout
     assert "study tables taut-string-copy --quick" in r.stdout
     assert "study report taut_string_copy --quick" in r.stdout
+    for sweep in ("rigid-impact", "taut-string", "hanging-chain", "taut-string-copy"):
+        assert f"study run {sweep} --engine native_copy " in r.stdout
+
+
+def test_the_copied_engine_runs_a_benchmark_like_the_original(tree):
+    import json
+
+    runs = {}
+    for engine in ("native", "native_copy"):
+        r = _fiberdem(tree, "run", "taut-string", "--engine", engine, "--set", "n_particles=7", "--set", "cycles=3",
+                      "--json")
+        assert r.returncode == 0, r.stderr
+        runs[engine] = json.loads(r.stdout)
+    assert runs["native_copy"]["engine"] == "native_copy"
+    assert runs["native_copy"]["measured"] == runs["native"]["measured"]  # the same kernels, bit for bit
 
 
 def test_the_copy_runs_tabulates_draws_and_checks_its_claims(tree, tmp_path):
