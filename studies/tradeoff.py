@@ -9,7 +9,7 @@
 # ---
 
 # %% [markdown]
-# # Speed against accuracy, and stability at the extremes (issue 6)
+# # Speed against accuracy, and stability at the extremes
 #
 # Users choose settings by trading speed for accuracy. The knobs that cost time are the time step
 # (here a fraction of the smallest period T_min = 2 pi / omega_max; the paper uses 1/10, the
@@ -25,7 +25,7 @@
 import pandas as pd
 from IPython.display import Image, Markdown, display
 
-from fiberdem import paths
+from fiberdem import paths, tradeoff
 from fiberdem.study.reports import quick_from_env
 
 QUICK = quick_from_env()
@@ -58,7 +58,7 @@ display(c[["benchmark", "variant", "target", "reached", "n_particles", "dt_fract
 # of that variant beats in both error and cost. Marker shape: N (strings) or the overlap (impact).
 
 # %%
-for b in ("rigid-impact", "taut-string", "hanging-chain"):
+for b in tradeoff.benchmarks():
     display(Image(filename=str(paths.figure(f"tradeoff-{b}", QUICK))))
 
 # %% [markdown]
@@ -80,7 +80,8 @@ def spread(df, knob):
     return pd.DataFrame(rows)
 
 
-for b, knob in (("taut-string", "n_particles"), ("hanging-chain", "n_particles"), ("rigid-impact", "max_overlap")):
+for b in tradeoff.benchmarks():
+    knob = tradeoff.marker_knob(b)
     display(Markdown(f"**{b}**: error at the smallest and the largest dt, per {knob}"))
     display(spread(ok[ok["benchmark"] == b], knob))
 
@@ -121,12 +122,12 @@ for b, knob in (("taut-string", "n_particles"), ("hanging-chain", "n_particles")
 # %%
 rows = []
 for (b, v), g in ok.groupby(["benchmark", "variant"]):
-    knob = "max_overlap" if b == "rigid-impact" else "n_particles"
+    knob = tradeoff.marker_knob(b)
     for k, gk in g.groupby(knob):
         a = gk[gk["dt_fraction"].round(6) == 0.1]
         z = gk[gk["dt_fraction"].round(6) == 0.3]
         if len(a) and len(z):
-            rows.append({"benchmark": b, "variant": v, knob if b != "rigid-impact" else "overlap": k,
+            rows.append({"benchmark": b, "variant": v, "knob": f"{knob} = {k}",
                          "error at T_min/10": a["error"].iloc[0], "error at 0.3 T_min": z["error"].iloc[0],
                          "cpu at T_min/10": a["cpu_s"].iloc[0], "cpu at 0.3 T_min": z["cpu_s"].iloc[0],
                          "cpu ratio": a["cpu_s"].iloc[0] / max(z["cpu_s"].iloc[0], 1e-9)})
