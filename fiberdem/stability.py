@@ -168,7 +168,8 @@ def bounded(scene, result, growth: float = GROWTH) -> tuple[bool, str]:
         a = np.asarray(getattr(result, name), float)
         if not np.all(np.isfinite(a)):
             return False, f"non-finite {name} in the records"
-    e = scene.energy(result.x, result.v, result.w)
+    with np.errstate(over="ignore", invalid="ignore"):  # a run beyond the limit may overflow: inf says it
+        e = scene.energy(result.x, result.v, result.w)
     if not np.all(np.isfinite(e)):
         return False, "non-finite energy"
     scale = max(abs(e[0]), 1e-300)
