@@ -15,7 +15,7 @@ help:  ## list the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test,study]'
+	$(PY) -m pip install -q -e '.[test,study,engines]'
 	touch $@
 
 setup: $(STAMP) engines  ## virtual environment, package, engines; the native kernels compiled into their cache
@@ -28,7 +28,7 @@ test: setup  ## run the whole test suite (engine tests included)
 	$(PY) -m pytest -q
 
 test-fast: $(STAMP)  ## the native-engine tests only
-	$(PY) -m pytest -q -m "not liggghts and not yade and not slow"
+	$(PY) -m pytest -q -m "not liggghts and not yade and not lammps and not slow"
 
 # ==== The study: a DAG of file targets ============================================================
 # raw case files -> tables -> figures -> reports; every file is made by one rule, raw results are

@@ -50,7 +50,7 @@ def test_run_rigid_impact_json_keys():
     (["run", "taut-string", "--set", "n_particles=abc"], "n_particles"),
     (["run", "taut-string", "--set", "foo=1"], "foo"),
     (["run", "taut-strin"], "taut-strin"),
-    (["run", "taut-string", "--engine", "lammps"], "lammps"),
+    (["run", "taut-string", "--engine", "lampps"], "lampps"),
 ])
 def test_bad_input_one_line_no_traceback(args, name):
     out = run(*args)

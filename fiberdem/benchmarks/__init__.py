@@ -122,19 +122,22 @@ class Benchmark:
     def resolve(self, overrides: dict, engine=None) -> dict:
         """Every parameter resolved: defaults, then ``overrides`` (parsed and range-checked). With
         an ``engine`` (module or name), the parameters left to the engine (``integrator``, and
-        ``tensile`` where a benchmark has it) take that engine's own choice."""
+        ``tensile`` where a benchmark has it) take that engine's own choice, and the engine's own
+        options (``Engine.options``, such as LAMMPS' ``ranks``) are accepted and kept."""
         known = {p.name: p for p in self.all_params()}
+        if isinstance(engine, str):
+            from ..engines import get_engine
+
+            engine = get_engine(engine)
+        options = dict(getattr(engine, "options", None) or {}) if engine is not None else {}
         for name in overrides:
-            if name not in known:
-                raise UnknownNameError(f"parameter of {self.name}", name, known)
+            if name not in known and name not in options:
+                raise UnknownNameError(f"parameter of {self.name}", name, {**known, **options})
         out = {}
         for name, p in known.items():
             out[name] = p.convert(overrides[name]) if name in overrides else p.default
         if engine is not None:
-            if isinstance(engine, str):
-                from ..engines import get_engine
-
-                engine = get_engine(engine)
+            out.update(engine.check_options({k: v for k, v in overrides.items() if k in options and k not in known}))
             if out.get("integrator") is None:
                 out["integrator"] = engine.default_integrator
             if "tensile" in out and out["tensile"] is None:
@@ -235,9 +238,10 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     p = bench.resolve(overrides, engine=eng)
     scene = bench.build(p)
     plan = bench.plan(scene, p)
+    options = {k: p[k] for k in (getattr(eng, "options", None) or {}) if k in p}
     result = eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=p["integrator"],
                      record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability,
-                     keep_run=keep_run)
+                     keep_run=keep_run, **options)
     measured = bench.measure(result, scene, p)
     reference, discrete = bench.references(p)
     params = dict(p)

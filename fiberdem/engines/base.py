@@ -392,11 +392,44 @@ def _kill_group(pgid: int) -> None:
         pass
 
 
+def _descendants(pid: int) -> list[int]:
+    """Every living descendant of ``pid`` (from /proc), so that a launcher's children that moved to a
+    process group of their own are found too."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc") if os.path.isdir("/proc") else ():
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), ()):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def _kill_tree(pid: int) -> None:
+    """Kill the process group led by ``pid`` and every descendant of ``pid`` (SIGKILL)."""
+    rest = _descendants(pid)
+    _kill_group(pid)
+    for p in rest:
+        try:
+            os.kill(p, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
 def run_limited(argv, *, cwd=None, env=None, time_limit: float, stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE) -> subprocess.CompletedProcess:
     """Run ``argv`` as the leader of a new process group (``start_new_session``) and wait at most ``time_limit``
-    seconds. Past the limit, or if this process is interrupted, the child's whole process group is
-    killed (``os.killpg``, SIGKILL) and :class:`TimeLimitExceeded` raised; after a normal exit any
+    seconds. Past the limit, or if this process is interrupted, the child's whole process group and
+    every descendant of the child are killed (``os.killpg``, SIGKILL) and :class:`TimeLimitExceeded`
+    raised; after a normal exit any
     process the child left behind in its group is killed too. Output goes to ``stdout``/``stderr``
     (pipes by default: returned as bytes)."""
     proc = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=stdout, stderr=stderr,
@@ -405,11 +438,11 @@ def run_limited(argv, *, cwd=None, env=None, time_limit: float, stdout=subproces
     try:
         out, err = proc.communicate(timeout=time_limit)
     except subprocess.TimeoutExpired:
-        _kill_group(pgid)
+        _kill_tree(pgid)
         proc.communicate()
         raise TimeLimitExceeded(time_limit) from None
     except BaseException:
-        _kill_group(pgid)
+        _kill_tree(pgid)
         proc.wait()
         raise
     _kill_group(pgid)  # stray children (a helper of an MPI launcher, ...)

@@ -1,0 +1,630 @@
+"""The LAMMPS engine: Scene -> deck (as data) -> files -> ``lmp`` (or ``mpiexec -n N lmp``) -> parse.
+
+LAMMPS comes from the package registry (``pip install lammps mpich``, done by ``make setup``): the
+wheel ships the executable ``lmp`` inside its package folder (``site-packages/lammps/lmp``, not on
+PATH); it needs ``libmpi.so.12``, which the ``mpich`` wheel puts in the environment's ``lib/``, so
+the child runs with that folder first on ``LD_LIBRARY_PATH`` and with ``OMP_NUM_THREADS=1``. With
+the engine option ``ranks`` = N > 1 (``--set ranks=N``) it runs as ``mpiexec.gforker -n N lmp``:
+MPICH's launcher that forks the ranks on this machine into the child's own process group (hydra's
+``mpiexec`` listens on every interface for its proxies and puts each rank in a session of its own),
+with MPICH's OFI transport on the loopback interface (``FI_PROVIDER=tcp``, ``FI_TCP_IFACE=lo``):
+nothing listens beyond 127.0.0.1. :func:`build_deck` returns the deck as ordered ``(command, args)`` stages,
+:func:`write_inputs` writes ``in.fiberdem``, ``data.fiberdem`` and (with rigid fibers)
+``rigid.fiberdem``; the run is the engine contract's template
+(:class:`fiberdem.engines.base.ExternalEngine`: time limit, process group, run folder deleted after
+a successful read unless kept). LAMMPS' ``ERROR`` lines are quoted.
+
+How the scene maps to LAMMPS (units ``si``: nothing is converted):
+
+- **Plane.** ``dimension 2`` (LAMMPS' 2D mode needs z periodic: ``boundary m m p``) with
+  ``fix enforce2d`` last, so forces stay in the plane and torques along z.
+- **Spheres.** ``atom_style sphere``, or ``hybrid sphere bond`` when the scene has bonds or rigid
+  fibers (molecule IDs). The data file's density only seeds the mass; ``set ... mass`` then sets
+  each sphere's mass to the scene's value and :meth:`Lammps.read` refuses a run whose dumped masses
+  differ from the scene's in any bit. Fixed spheres are in no integrating fix.
+- **Bonds.** ``bond_style harmonic``, energy K (r - r0)^2, so **K = k/2** for the scene's spring of
+  stiffness k (force k (r - r0)), one bond type per distinct (k, rest length); no dashpot (a scene
+  with bond damping is refused). ``comm_modify cutoff`` covers the longest bond (for MPI ranks).
+- **Rigid fibers.** ``fix rigid molecule`` (molecule ID = fiber index + 1) with ``infile
+  rigid.fiberdem``: each body's mass, centre of mass, inertia tensor (the members' own inertia,
+  2/5 m r^2 for ``sphere`` or 1/2 m r^2 for ``disk`` members, plus m d^2: izz =
+  :meth:`RigidFiber.inertia`), centre-of-mass velocity and angular momentum I W. LAMMPS integrates
+  the body with velocity Verlet and a Richardson-iterated quaternion (the native engine rotates by
+  exactly W dt).
+- **Contacts.** ``pair_style granular`` with ``hooke k_n eta_n damping velocity``: the normal force
+  k_n delta - eta_n v_n with the scene's absolute dashpot eta_n. ``tensile``: ``tail`` is the law as
+  written, ``cutoff`` is ``limit_damping`` (the total normal force is clipped at 0). Frictionless:
+  ``tangential linear_nohistory 0 0``; frictional: ``tangential linear_history k_s 0 mu`` (not
+  cross-checked against the native engine: no benchmark has friction). Walls ``fix wall/gran
+  granular`` with the same model, ``xplane``/``yplane`` with the scene's side as the lower or upper
+  plane (only walls normal to x or y). Sphere-sphere contacts only when ``contact.sphere_sphere``
+  and spheres of different bodies exist; bonded neighbours are excluded by ``special_bonds lj/coul
+  0.0 1.0 1.0``, members of one rigid fiber by ``neigh_modify exclude molecule/intra``
+  (``comm_modify vel yes``: the ghosts' velocities). Without contacts: ``pair_style none``.
+- **Integration.** ``fix nve/sphere`` (velocity Verlet, velocity-dependent forces with the
+  half-step velocity, as the native engine's velocity-verlet) on the free spheres, ``fix rigid`` on
+  the members, ``fix gravity`` only with gravity.
+- **Recording.** ``dump custom`` of ``id x y vx vy omegaz`` sorted by id at full precision
+  (%.17g) every ``record_every`` steps (0: the first and the last state); a second dump writes the
+  masses at step 0. The "Loop time" of the log is :attr:`RunResult.loop_s`.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import re
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
+from ..scene import Scene
+from .base import Capabilities, ExternalEngine, RunResult, probe, recorded_steps
+
+NAME = "lammps"
+#: The exact install command (``make setup`` installs the project's ``engines`` extra).
+INSTALL = "pip install lammps mpich (into the project's .venv: make setup)"
+default_integrator = "velocity-verlet"
+#: the end-of-contact convention this engine applies when a benchmark leaves it open
+default_tensile = "tail"
+supported_integrators = ("velocity-verlet",)
+
+#: The ``lmp`` executable: None finds the wheel's (``site-packages/lammps/lmp``); a path overrides.
+EXECUTABLE: str | None = None
+#: MPI launcher for ``ranks`` > 1: None finds the mpich wheel's ``mpiexec.gforker`` beside this Python.
+MPIEXEC: str | None = None
+#: The MPI transport of several ranks: OFI's tcp provider on the loopback interface only.
+MPI_ENV = {"MPIR_CVAR_CH4_NETMOD": "ofi", "FI_PROVIDER": "tcp", "FI_TCP_IFACE": "lo"}
+#: The MPI library the wheel's executable needs.
+LIBMPI = "libmpi.so.12"
+
+CAPABILITIES = Capabilities(
+    integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
+    friction=True, free_inertia=("sphere",), walls="axis-aligned", bonds_with_contacts=True,
+    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
+    why={"bond_damping": "bond_style harmonic has no dashpot",
+         "free_inertia": "LAMMPS' nve/sphere uses a solid sphere's inertia 2/5 m r^2",
+         "walls": "the engine writes walls as fix wall/gran xplane/yplane",
+         "integrators": "LAMMPS integrates with velocity Verlet"})
+
+DECK = "in.fiberdem"
+DATA = "data.fiberdem"
+RIGID = "rigid.fiberdem"
+DUMP = "dump.fiberdem"
+MASSES = "mass.fiberdem"
+LOG = "log.fiberdem"
+SCREEN = "screen.fiberdem"
+
+#: Columns of the recording dump, in order.
+DUMP_COLUMNS = ("id", "x", "y", "vx", "vy", "omegaz")
+
+
+def _num(x) -> str:
+    """A float as the shortest text that reads back to the same double."""
+    x = float(x)
+    return "0" if x == 0.0 else repr(x)
+
+
+def _ids(idx) -> str:
+    return " ".join(str(int(i) + 1) for i in idx)
+
+
+# -- where the wheel put things ------------------------------------------------------------------
+def _package_dir() -> Path | None:
+    spec = importlib.util.find_spec("lammps")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(list(spec.submodule_search_locations)[0])
+
+
+def _lib_dir() -> Path | None:
+    """The folder holding :data:`LIBMPI` (the environment's ``lib/``, where the mpich wheel puts it)."""
+    for prefix in (sys.prefix, sys.base_prefix, os.path.dirname(os.path.dirname(sys.executable))):
+        lib = Path(prefix) / "lib"
+        if (lib / LIBMPI).exists():
+            return lib
+    return None
+
+
+def executable() -> str:
+    """The path of ``lmp``, or :class:`EngineNotFoundError` (one line with the install command)."""
+    if EXECUTABLE is not None:
+        path = shutil.which(EXECUTABLE) or (EXECUTABLE if os.access(EXECUTABLE, os.X_OK) else None)
+    else:
+        pkg = _package_dir()
+        path = str(pkg / "lmp") if pkg is not None and os.access(pkg / "lmp", os.X_OK) else None
+    if path is None:
+        raise EngineNotFoundError(f"LAMMPS executable `lmp` of the lammps wheel not found; install it with: {INSTALL}")
+    return path
+
+
+def mpiexec() -> str:
+    """The mpich wheel's ``mpiexec.gforker`` (beside this Python), or :class:`EngineNotFoundError`."""
+    path = MPIEXEC or str(Path(sys.executable).parent / "mpiexec.gforker")
+    found = shutil.which(path) or (path if os.access(path, os.X_OK) else None)
+    if found is None:
+        raise EngineNotFoundError(f"`mpiexec` for LAMMPS on several ranks not found; install it with: {INSTALL}")
+    return found
+
+
+def child_env(ranks: int = 1) -> dict:
+    env = dict(os.environ)
+    env["OMP_NUM_THREADS"] = "1"
+    if ranks > 1:
+        env.update(MPI_ENV)
+    lib = _lib_dir()
+    if lib is not None:
+        env["LD_LIBRARY_PATH"] = os.pathsep.join([str(lib)] + [p for p in env.get("LD_LIBRARY_PATH", "").split(
+            os.pathsep) if p])
+    return env
+
+
+def available() -> bool:
+    return ENGINE.available()
+
+
+_VERSIONS: dict = {}
+
+
+def version() -> str:
+    """``"LAMMPS 22 Jul 2025 - Update 4"``, read from ``lmp -h`` (in a scratch folder, under the
+    contract's probe time limit)."""
+    exe = executable()
+    if exe not in _VERSIONS:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = probe([exe, "-h", "-log", "none"], cwd=tmp, env=child_env())
+        text = out.stdout + out.stderr
+        m = re.search(r"Simulator - ([0-9]+ \w+ [0-9]{4}(?: - Update [0-9]+)?)", text)
+        if m is None:
+            raise EngineError(NAME, f"cannot read a version from `{exe} -h`: {text.strip()[:200]!r}")
+        _VERSIONS[exe] = f"LAMMPS {m.group(1)}"
+    return _VERSIONS[exe]
+
+
+# -- scene -> LAMMPS quantities ------------------------------------------------------------------
+def density_for(mass: float, radius: float) -> float:
+    """A density (kg/m^3) that seeds the mass of a sphere (the deck then sets the mass exactly)."""
+    return mass / (4.0 / 3.0 * math.pi * radius**3)
+
+
+def _wall_plane(wall, k: int) -> tuple[str, str, str]:
+    """(``xplane``|``yplane``, lo, hi) of an axis-aligned wall: the scene's side of the wall is
+    above a lower plane (normal +x/+y) or below an upper one (normal -x/-y)."""
+    nx, ny = (float(c) for c in wall.normal)
+    for style, n, pos in (("xplane", nx, wall.point[0]), ("yplane", ny, wall.point[1])):
+        other = ny if style == "xplane" else nx
+        if abs(n) == 1.0 and other == 0.0:
+            return (style, _num(pos), "NULL") if n > 0 else (style, "NULL", _num(pos))
+    raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the deck")
+
+
+def _uses_sphere_contacts(scene: Scene) -> bool:
+    c = scene.contact
+    if not scene.needs_contacts or not c.sphere_sphere or scene.n_spheres < 2:
+        return False
+    body = scene.body_of()
+    labels = np.where(body >= 0, body, -1 - np.arange(scene.n_spheres))
+    return len(np.unique(labels)) > 1
+
+
+def _bond_types(scene: Scene):
+    """(types (nb,) int from 1, list of (k, rest_length)) with one type per distinct pair."""
+    b = scene.bonds
+    table, types = {}, np.zeros(b.n, np.int64)
+    for q in range(b.n):
+        key = (float(b.stiffness[q]), float(b.rest_length[q]))
+        if key not in table:
+            table[key] = len(table) + 1
+        types[q] = table[key]
+    return types, list(table)
+
+
+def _molecular(scene: Scene) -> bool:
+    """Whether the atoms need bonds and molecule IDs (``atom_style hybrid sphere bond``)."""
+    return bool(scene.bonds.n or scene.rigid_fibers)
+
+
+def _molecules(scene: Scene) -> np.ndarray:
+    """(n,) molecule IDs: fiber index + 1 for rigid-fiber members, a unique ID for every other sphere."""
+    body = scene.body_of()
+    nr = len(scene.rigid_fibers)
+    return np.where(body >= 0, body + 1, nr + 1 + np.arange(scene.n_spheres))
+
+
+def _skin(scene: Scene) -> float:
+    """The neighbor skin (m): the largest radius with sphere-sphere contacts; otherwise it only sets
+    the bin grid, and 2 % of the scene's extent keeps that grid small."""
+    sp = scene.spheres
+    skin = float(sp.radius.max())
+    if not _uses_sphere_contacts(scene):
+        skin = max(skin, 0.02 * float(np.ptp(sp.position, axis=0).max()))
+    return skin
+
+
+def _comm_cutoff(scene: Scene) -> float:
+    """Ghost cutoff (m) for bonds across MPI ranks: twice the longest bond, rest or current."""
+    b, sp = scene.bonds, scene.spheres
+    longest = max(float(b.rest_length.max()),
+                  float(np.linalg.norm(sp.position[b.j] - sp.position[b.i], axis=1).max()))
+    return 2.0 * longest + 2.0 * float(sp.radius.max()) + _skin(scene)
+
+
+def _model(scene: Scene) -> str:
+    """The granular model of pair_coeff and fix wall/gran: hooke with an absolute dashpot."""
+    c = scene.contact
+    if c.frictionless:
+        tangential = "tangential linear_nohistory 0 0"
+    else:
+        tangential = f"tangential linear_history {_num(c.tangential_stiffness)} 0 {_num(c.friction)}"
+    limit = " limit_damping" if c.tensile == "cutoff" else ""
+    return f"hooke {_num(c.stiffness)} {_num(c.damping)} damping velocity {tangential}{limit}"
+
+
+# -- the deck as data ----------------------------------------------------------------------------
+def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: int = 1) -> list[tuple[str, str]]:
+    """The LAMMPS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
+    ``("#", text)``). ``dt`` (s), ``steps``, ``record_every`` (0: first and last state only),
+    ``ranks`` (MPI ranks: only the processor grid depends on it)."""
+    scene.validate()
+    ENGINE.refuse_unsupported(scene)
+    sp = scene.spheres
+    n = sp.n
+    body = scene.body_of()
+    free = (body < 0) & ~sp.fixed
+    members = body >= 0
+    contacts = scene.needs_contacts
+    pair = _uses_sphere_contacts(scene)
+    g = scene.gravity
+    use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
+    deck: list[tuple[str, str]] = [
+        ("#", f"fiberdem scene: {n} spheres, {scene.bonds.n} bonds, {len(scene.rigid_fibers)} rigid fibers, "
+              f"{len(scene.walls)} walls, gravity {'on' if use_gravity else 'off'}, "
+              f"contacts {'on' if contacts else 'off'}"),
+        ("units", "si"),
+        ("dimension", "2"),
+        ("boundary", "m m p"),
+        ("atom_style", "hybrid sphere bond" if _molecular(scene) else "sphere"),
+        ("atom_modify", "map array sort 0 0"),
+        ("newton", "off"),
+        ("processors", "1 1 1" if ranks == 1 else "* * 1"),
+    ]
+    if scene.bonds.n:
+        deck.append(("bond_style", "harmonic"))
+        if pair:
+            deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
+    deck.append(("pair_style", "granular" if pair else "none"))
+    comm = []
+    if pair:
+        comm.append("vel yes")  # granular pairs need the ghosts' velocities
+    if scene.bonds.n:
+        comm.append(f"cutoff {_num(_comm_cutoff(scene))}")
+    if comm:
+        deck.append(("comm_modify", " ".join(comm)))
+    deck.append(("read_data", DATA))
+    masses = {}
+    for i, m in enumerate(sp.mass):
+        masses.setdefault(float(m), []).append(i)
+    if len(masses) == 1:
+        deck.append(("set", f"group all mass {_num(next(iter(masses)))}"))
+    else:
+        for k, (m, idx) in enumerate(masses.items()):
+            deck += [("group", f"mass{k} id {_ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
+    deck += [("neighbor", f"{_num(_skin(scene))} bin"), ("neigh_modify", "delay 0 every 1 check yes")]
+    if free.any():
+        deck.append(("group", f"free id {_ids(np.nonzero(free)[0])}"))
+    if members.any():
+        deck.append(("group", f"rigid id {_ids(np.nonzero(members)[0])}"))
+    if contacts:
+        model = _model(scene)
+        deck.append(("#", "contact law: k_n and the absolute dashpot eta_n of the scene (hooke, damping velocity)"))
+        if pair:
+            deck.append(("pair_coeff", f"* * {model}"))
+            if members.any():
+                deck.append(("neigh_modify", "exclude molecule/intra rigid"))
+        for k, wall in enumerate(scene.walls):
+            style, lo, hi = _wall_plane(wall, k)
+            deck.append(("fix", f"wall{k} all wall/gran granular {model} {style} {lo} {hi}"))
+    if use_gravity:
+        gv = np.asarray(g, float)
+        mag = float(np.hypot(gv[0], gv[1]))
+        deck.append(("fix", f"gravity all gravity {_num(mag)} vector {_num(gv[0] / mag)} {_num(gv[1] / mag)} 0"))
+    if free.any():
+        deck.append(("fix", "integrate free nve/sphere"))
+    if members.any():
+        deck.append(("fix", f"bodies rigid rigid molecule infile {RIGID}"))
+    deck.append(("#", "planar motion: after fix rigid, as LAMMPS requires"))
+    deck.append(("fix", "planar all enforce2d"))
+    deck.append(("timestep", _num(dt)))
+    every = record_every if record_every > 0 else max(steps, 1)
+    deck += [
+        ("dump", f"record all custom {every} {DUMP} {' '.join(DUMP_COLUMNS)}"),
+        ("dump_modify", 'record sort id format line "%d %.17g %.17g %.17g %.17g %.17g"'),
+        ("dump", f"masses all custom {steps + 1} {MASSES} id mass"),
+        ("dump_modify", 'masses sort id format line "%d %.17g"'),
+        # the thermo temperature is never used; a lone 2D rigid body would have a negative count of
+        # degrees of freedom after LAMMPS' default extra/dof of 2 ("degrees of freedom < 0")
+        ("compute_modify", "thermo_temp extra/dof 0"),
+        ("thermo_style", "custom step"),
+        ("thermo", str(max(steps, 1))),
+        ("run", str(int(steps))),
+    ]
+    return deck
+
+
+def deck_text(deck) -> str:
+    lines = []
+    for command, args in deck:
+        lines.append(f"# {args}" if command == "#" else f"{command} {args}".rstrip())
+    return "\n".join(lines) + "\n"
+
+
+def data_text(scene: Scene) -> str:
+    """The LAMMPS data file of ``scene``. Atoms: ``id type diameter density x y z`` (sphere) or
+    ``id type x y z diameter density molecule`` (hybrid sphere bond); Velocities ``id vx vy vz wx wy
+    wz``; Bond Coeffs ``type K r0`` with K = k/2; Bonds."""
+    sp = scene.spheres
+    n = sp.n
+    lo = sp.position.min(0) - sp.radius.max()
+    hi = sp.position.max(0) + sp.radius.max()
+    margin = 0.5 * float((hi - lo).max())
+    lo, hi = lo - margin, hi + margin
+    zr = max(2.0 * float(sp.radius.max()), _skin(scene))
+    molecular = _molecular(scene)
+    types, table = _bond_types(scene)
+    mol = _molecules(scene)
+    out = ["LAMMPS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
+    if scene.bonds.n:
+        out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
+    elif molecular:
+        out += ["0 bonds", "1 bond types"]
+    out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi", f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
+            f"{_num(-zr)} {_num(zr)} zlo zhi", "", "Atoms # " + ("hybrid" if molecular else "sphere"), ""]
+    for i in range(n):
+        r = float(sp.radius[i])
+        x, y = _num(sp.position[i, 0]), _num(sp.position[i, 1])
+        d, rho = _num(2 * r), _num(density_for(float(sp.mass[i]), r))
+        out.append(f"{i + 1} 1 {x} {y} 0 {d} {rho} {int(mol[i])}" if molecular else f"{i + 1} 1 {d} {rho} {x} {y} 0")
+    out += ["", "Velocities", ""]
+    for i in range(n):
+        out.append(f"{i + 1} {_num(sp.velocity[i, 0])} {_num(sp.velocity[i, 1])} 0 0 0 "
+                   f"{_num(sp.angular_velocity[i])}")
+    if scene.bonds.n:
+        out += ["", "Bond Coeffs", ""]
+        for t, (k, rest) in enumerate(table, start=1):
+            out.append(f"{t} {_num(k / 2.0)} {_num(rest)}")  # harmonic: E = K (r - r0)^2, K = k/2
+        out += ["", "Bonds", ""]
+        b = scene.bonds
+        for q in range(b.n):
+            out.append(f"{q + 1} {int(types[q])} {int(b.i[q]) + 1} {int(b.j[q]) + 1}")
+    return "\n".join(out) + "\n"
+
+
+def rigid_bodies(scene: Scene):
+    """Rows (id, mass, xcm, ycm, zcm, ixx, iyy, izz, ixy, ixz, iyz, vxcm, vycm, vzcm, lx, ly, lz) of
+    the rigid fibers: the inertia tensor about the centre of mass in the box axes (each member a
+    point mass plus its own inertia, so izz = RigidFiber.inertia exactly), the fiber's velocity and
+    its angular momentum I W about z."""
+    sp = scene.spheres
+    rows = []
+    for b, fib in enumerate(scene.rigid_fibers):
+        idx = fib.members
+        m = sp.mass[idx]
+        c = fib.center(sp)
+        r = sp.position[idx] - c
+        own = sp.inertia[idx]
+        ixx = float((own + m * r[:, 1] ** 2).sum())
+        iyy = float((own + m * r[:, 0] ** 2).sum())
+        izz = fib.inertia(sp)
+        ixy = float(-(m * r[:, 0] * r[:, 1]).sum())
+        vx, vy = (float(v) for v in fib.velocity)
+        rows.append((b + 1, fib.mass(sp), float(c[0]), float(c[1]), 0.0, ixx, iyy, izz, ixy, 0.0, 0.0,
+                     vx, vy, 0.0, 0.0, 0.0, izz * float(fib.angular_velocity)))
+    return rows
+
+
+def rigid_text(scene: Scene) -> str:
+    out = ["# fix rigid infile: id mass xcm ycm zcm ixx iyy izz ixy ixz iyz vxcm vycm vzcm lx ly lz "
+           "ixcm iycm izcm (SI; from the scene)", str(len(scene.rigid_fibers))]
+    for row in rigid_bodies(scene):
+        out.append(" ".join([str(row[0])] + [_num(v) for v in row[1:]] + ["0", "0", "0"]))
+    return "\n".join(out) + "\n"
+
+
+def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, ranks: int = 1) -> dict:
+    """Write the deck (:data:`DECK`), the data file (:data:`DATA`) and, with rigid fibers, the
+    bodies' file (:data:`RIGID`) into ``folder``; return their paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    deck = build_deck(scene, dt, steps, record_every, ranks)
+    paths = {"deck": folder / DECK, "data": folder / DATA}
+    paths["deck"].write_text(deck_text(deck))
+    paths["data"].write_text(data_text(scene))
+    if scene.rigid_fibers:
+        paths["rigid"] = folder / RIGID
+        paths["rigid"].write_text(rigid_text(scene))
+    return paths
+
+
+# -- reading the output --------------------------------------------------------------------------
+def read_dump(path, n: int, columns=DUMP_COLUMNS):
+    """Read a ``dump custom`` file of ``n`` atoms sorted by id: ``(steps (n_rec,) int, values
+    (n_rec, n, len(columns)) float)``; :class:`OutputError` on a missing, truncated or
+    inconsistent file."""
+    path = Path(path)
+    if not path.exists():
+        raise OutputError(f"LAMMPS wrote no dump file {path}")
+    blocks = path.read_text(errors="replace").split("ITEM: TIMESTEP\n")
+    if blocks[0].strip():
+        raise OutputError(f"{path}: does not start with 'ITEM: TIMESTEP'")
+    steps, values = [], []
+    header = "ITEM: ATOMS " + " ".join(columns)
+    for k, block in enumerate(blocks[1:]):
+        lines = block.split("\n")
+        try:
+            step, count = int(lines[0]), int(lines[2])
+        except (IndexError, ValueError):
+            raise OutputError(f"{path}: record {k} is truncated or unreadable") from None
+        if count != n:
+            raise OutputError(f"{path}: record {k} (step {step}) holds {count} atoms, expected {n}")
+        if len(lines) < 8 + n or lines[7].strip() != header:
+            raise OutputError(f"{path}: record {k} (step {step}) is truncated or has columns "
+                              f"{lines[7].strip() if len(lines) > 7 else '?'!r}, expected {header!r}")
+        try:
+            a = np.array(" ".join(lines[8:8 + n]).split(), dtype=float).reshape(n, len(columns))
+        except ValueError:
+            raise OutputError(f"{path}: record {k} (step {step}) is truncated") from None
+        if not np.array_equal(a[:, 0], np.arange(1, n + 1)):
+            raise OutputError(f"{path}: record {k} (step {step}) is not sorted by atom id")
+        steps.append(step)
+        values.append(a)
+    if not steps:
+        raise OutputError(f"{path}: no record")
+    return np.array(steps), np.array(values)
+
+
+def loop_time(log_text: str) -> float:
+    m = re.search(r"Loop time of ([0-9.eE+-]+) on", log_text)
+    if m is None:
+        raise OutputError("the LAMMPS log has no 'Loop time' line: the run did not finish")
+    return float(m.group(1))
+
+
+def _error_line(folder: Path, *texts) -> str | None:
+    sources = list(texts)
+    for name in (SCREEN, LOG):
+        p = folder / name
+        if p.exists():
+            sources.append(p.read_text(errors="replace"))
+    for text in sources:
+        for line in (text or "").splitlines():
+            if line.lstrip().startswith("ERROR"):
+                return line.strip()
+    return None
+
+
+def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
+         version: str, ranks: int = 1) -> RunResult:
+    """The finished run in ``folder`` as a :class:`RunResult`: the dump (every recorded step
+    present, else :class:`OutputError`), the masses (bit for bit the scene's, else
+    :class:`EngineError`) and the loop time of the log; :class:`InstabilityError` for a
+    non-finite state."""
+    folder = Path(folder)
+    log_path = folder / LOG
+    loop_s = loop_time(log_path.read_text(errors="replace") if log_path.exists() else "")
+    n = scene.n_spheres
+    rec_steps, vals = read_dump(folder / DUMP, n)
+    expected = recorded_steps(steps, record_every)
+    dumped = expected if not (record_every == 0 and steps == 0) else expected[:1]
+    if len(rec_steps) != len(dumped) or not np.array_equal(rec_steps, dumped):
+        raise OutputError(f"{folder / DUMP}: recorded steps {rec_steps[:3].tolist()}... "
+                          f"({len(rec_steps)} records), expected {len(dumped)} records "
+                          f"{dumped[:3].tolist()}...: the run is truncated")
+    _, mass = read_dump(folder / MASSES, n, ("id", "mass"))
+    got = mass[0, :, 1]
+    bad = got != scene.spheres.mass
+    if np.any(bad):
+        i = int(np.nonzero(bad)[0][0])
+        raise EngineError(NAME, f"atom {i + 1} has mass {got[i]!r} kg in LAMMPS, the scene "
+                          f"{scene.spheres.mass[i]!r} kg", str(folder))
+    if record_every == 0 and steps == 0:
+        vals = np.concatenate([vals, vals])
+    x, v, w = vals[:, :, 1:3].copy(), vals[:, :, 3:5].copy(), vals[:, :, 5].copy()
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
+        k = int(np.nonzero(~np.isfinite(vals).all(axis=(1, 2)))[0][0])
+        stable = scene.stable_dt()
+        raise InstabilityError(float(dt), 0.5 * min(dt, stable), int(expected[min(k, len(expected) - 1)]),
+                               "non-finite state in the LAMMPS dump")
+    return RunResult(
+        engine=NAME, engine_version=version, integrator=integrator, dt=float(dt), steps=int(steps),
+        t=expected.astype(float) * float(dt), x=x, v=v, w=w, loop_s=loop_s,
+        counters={"ranks": int(ranks), "contacts_enabled": bool(scene.needs_contacts),
+                  "sphere_contacts_enabled": _uses_sphere_contacts(scene),
+                  "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
+                  "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n)},
+    )
+
+
+# -- the engine ----------------------------------------------------------------------------------
+def _ranks(value) -> int:
+    ranks = int(value)
+    if ranks != float(value) or ranks < 1:
+        raise ValueError(value)
+    return ranks
+
+
+class Lammps(ExternalEngine):
+    """LAMMPS (the ``lammps`` wheel) under the engine contract: check -> :func:`write_inputs` ->
+    ``lmp -in`` or ``mpiexec.gforker -n N lmp -in`` (time limit, process group) -> :func:`read`."""
+
+    name = NAME
+    install = INSTALL
+    capabilities = CAPABILITIES
+    default_integrator = default_integrator
+    default_tensile = default_tensile
+    style = {"color": "C4", "marker": "P", "label": "LAMMPS"}
+    options = {"ranks": (_ranks, "an integer >= 1 (MPI ranks on this machine)")}
+    #: measured 17 us/step at N = 1000 and 171 at N = 10 000 (string, one rank); start-up above
+    cost = (2e-5, 5e-6)
+
+    def available(self) -> bool:
+        try:
+            executable()
+        except EngineNotFoundError:
+            return False
+        return EXECUTABLE is not None or _lib_dir() is not None
+
+    def version(self) -> str:
+        return version()
+
+    def not_found(self) -> EngineNotFoundError:
+        try:
+            executable()
+        except EngineNotFoundError as exc:
+            return exc
+        return EngineNotFoundError(f"{LIBMPI} (the mpich wheel) not found beside {sys.prefix}; install it "
+                                   f"with: {INSTALL}")
+
+    def child_env(self, ranks: int = 1, **options) -> dict:
+        return child_env(ranks)
+
+    def write_inputs(self, scene, folder, dt, steps, record_every, ranks: int = 1, **options) -> dict:
+        folder = Path(folder)
+        paths = write_inputs(scene, folder, dt, steps, record_every, ranks)
+        for name in (DUMP, MASSES, LOG, SCREEN):
+            (folder / name).unlink(missing_ok=True)
+        return paths
+
+    def command(self, folder, ranks: int = 1, **options) -> list:
+        lmp = [executable(), "-in", DECK, "-log", LOG, "-screen", SCREEN, "-nocite"]
+        if ranks == 1:
+            return lmp
+        return [mpiexec(), "-n", str(ranks)] + lmp
+
+    def error_line(self, folder, stdout, stderr):
+        return _error_line(Path(folder), stdout, stderr)
+
+    def read(self, folder, scene, *, dt, steps, record_every, integrator, version, ranks: int = 1,
+             **options) -> RunResult:
+        return read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator,
+                    version=version, ranks=ranks)
+
+
+ENGINE = Lammps()
+
+
+def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
+        run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
+        time_limit: float | None = None, ranks: int = 1) -> RunResult:
+    """Run ``scene`` in LAMMPS on ``ranks`` MPI ranks (:meth:`fiberdem.engines.base.ExternalEngine.run`)."""
+    return ENGINE.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
+                      run_dir=run_dir, check_stability=check_stability, keep_run=keep_run,
+                      time_limit=time_limit, ranks=ranks)
+
+
+__all__ = ["ENGINE", "NAME", "available", "version", "default_integrator", "supported_integrators", "run",
+           "build_deck", "write_inputs", "read_dump", "density_for", "executable", "mpiexec"]
