@@ -1,0 +1,275 @@
+"""``fiberdem compare``: one scene file in every engine that can represent it, against the native run
+with the same integrator.
+
+For each engine: the integrator is the file's (``run.integrator``; unset: symplectic-euler) wherever
+the engine has it, else the engine's own, and the reference is a native run with that same
+integrator, dt, steps and records. A row gives the largest position difference from the reference
+over every record and sphere (m, and relative to the scene's length scale: the diagonal of the box
+around the spheres at the start), the largest velocity difference (m/s, and relative to the largest
+speed of the reference run), the energy drift (the change of :meth:`Scene.energy` from the first to
+the last record, relative to the largest kinetic energy of the run; dashpots and friction make it
+negative) and the wall time. Status: ``ok``, ``deviates`` (a position difference beyond the tolerance
+times the length scale),
+``unsupported`` (the engine's one line naming the missing feature) or ``failed`` (the engine's error,
+or not installed).
+
+**Chaotic scenes.** Round-off differences grow in a scene with many collisions, so two correct
+engines part company after a while. The reference is run a second time with every body moved by
+:data:`PERTURBATION` times the length scale (a few ulp): the first record at which the two native
+runs differ by more than the tolerance is the scene's *divergence time*; where it falls inside the
+run the scene is called chaotic, and the engines are judged up to that time (the whole run is
+reported as well).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from .errors import FiberdemError, ParameterError
+
+#: Default tolerance: position difference relative to the length scale.
+TOLERANCE = 1e-6
+
+#: Displacement of every body of the perturbed reference run, relative to the length scale.
+PERTURBATION = 1e-15
+
+#: The integrator compared when the scene file leaves it unset (the paper's, and the native default).
+DEFAULT_INTEGRATOR = "symplectic-euler"
+
+STATUSES = ("ok", "deviates", "unsupported", "failed")
+
+
+def kinetic_energy(scene, result) -> np.ndarray:
+    """(n_rec,) J: translational and rotational kinetic energy of the moving spheres."""
+    sp = scene.spheres
+    free = ~sp.fixed
+    return 0.5 * ((sp.mass[None, free, None] * result.v[:, free, :] ** 2).sum((1, 2))
+                  + (sp.inertia[None, free] * result.w[:, free] ** 2).sum(1))
+
+
+def perturbed(scene, eps: float):
+    """A copy of ``scene`` with each rigid fiber and each moving single sphere shifted by ``eps`` (m)
+    in a direction of its own (fixed spheres stay)."""
+    from .scene import Scene
+
+    out = Scene.from_dict(scene.to_dict())
+    body = out.body_of()
+    nb = len(out.rigid_fibers)
+    k = np.where(body >= 0, body, nb + np.arange(out.n_spheres)).astype(float)
+    shift = eps * np.stack([np.cos(1.0 + k), np.sin(1.0 + k)], 1)
+    shift[out.spheres.fixed] = 0.0
+    out.spheres.position = out.spheres.position + shift
+    return out
+
+
+def differences(ref, res) -> dict:
+    """Largest differences of ``res`` from ``ref`` (same records): position (m, norm per sphere),
+    velocity (m/s), angular velocity (rad/s), with the record times of the position's largest and the
+    per-record position difference (``dx_t``)."""
+    if ref.x.shape != res.x.shape or not np.allclose(ref.t, res.t, rtol=1e-12, atol=0):
+        raise ValueError(f"records differ: {ref.x.shape} at t {ref.t[:3]}... vs {res.x.shape} at t {res.t[:3]}...")
+    dx_t = np.linalg.norm(res.x - ref.x, axis=2).max(1)
+    dv_t = np.linalg.norm(res.v - ref.v, axis=2).max(1)
+    dw_t = np.abs(res.w - ref.w).max(1) if ref.w.size else np.zeros(len(ref.t))
+    k = int(np.argmax(dx_t))
+    return {"dx_t": dx_t, "dv_t": dv_t, "dw_t": dw_t, "max_dx": float(dx_t.max()), "max_dv": float(dv_t.max()),
+            "max_dw": float(dw_t.max()), "t_max_dx": float(ref.t[k])}
+
+
+def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[dict]:
+    """Rows (dicts) of the comparison of the loaded scene file ``sf`` in ``engines`` (names; None:
+    every engine); see the module docstring. The native reference runs always."""
+    from . import scenefile
+    from .engines import ENGINES, get_engine
+
+    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+        raise ParameterError("--tolerance", tolerance, "a number > 0 (relative to the length scale)")
+    names = list(ENGINES) if engines is None else list(engines)
+    for name in names:
+        if name not in ENGINES:
+            get_engine(name)  # UnknownNameError with the closest name
+    names = ["native"] + [n for n in names if n != "native"]
+    scene = sf.scene
+    plan = sf.plan()
+    wanted = sf.run.get("integrator") or DEFAULT_INTEGRATOR
+    length = scenefile.length_scale(scene)
+    native = get_engine("native")
+    refs, horizons = {}, {}
+
+    def say(text):
+        if log is not None:
+            log(text)
+
+    def reference(integrator):
+        if integrator not in refs:
+            say(f"native reference, {integrator}")
+            res = refs[integrator] = _run(native, scene, plan, integrator)
+            twin = _run(native, perturbed(scene, PERTURBATION * length), plan, integrator)
+            sep = np.linalg.norm(twin.x - res.x, axis=2).max(1)
+            over = np.nonzero(sep > tolerance * length)[0]
+            horizons[integrator] = (float(res.t[over[0]]) if len(over) else None, float(sep.max()))
+        return refs[integrator]
+
+    rows = []
+    for name in names:
+        row = {"engine": name, "engine_version": None, "status": None, "integrator": None, "integrator_note": "",
+               "max_position_difference": None, "max_position_difference_rel": None,
+               "max_velocity_difference": None, "max_velocity_difference_rel": None,
+               "max_angular_velocity_difference": None, "time_of_max_position_difference": None,
+               "length_scale": length, "velocity_scale": None, "tolerance": tolerance,
+               "chaotic": None, "divergence_time": None, "max_position_difference_before_divergence": None,
+               "max_position_difference_before_divergence_rel": None,
+               "energy_start": None, "energy_end": None, "energy_drift": None, "wall_s": None, "loop_s": None,
+               "dt": plan["dt"], "steps": plan["steps"], "record_every": plan["record_every"], "available": None,
+               "reason": ""}
+        rows.append(row)
+        try:
+            eng = get_engine(name)
+        except ImportError as exc:
+            row.update(status="failed", reason=f"adapter not importable: {exc}")
+            continue
+        integrator = wanted if wanted in eng.supported_integrators else eng.default_integrator
+        row["integrator"] = integrator
+        if integrator != wanted:
+            row["integrator_note"] = f"{name} has no {wanted}: compared with native {integrator}"
+        line = eng.unsupported(scene, integrator)
+        if line:
+            row.update(status="unsupported", reason=line)
+            continue
+        row["available"] = bool(eng.available())
+        if not row["available"]:
+            row.update(status="failed", reason=str(eng.not_found()))
+            continue
+        try:
+            ref = reference(integrator)
+            if name == "native":
+                res = ref
+            else:
+                say(f"{name}, {integrator}")
+                res = _run(eng, scene, plan, integrator)
+        except FiberdemError as exc:
+            if name == "native":
+                raise
+            row.update(status="failed", reason=str(exc))
+            continue
+        d = differences(ref, res)
+        speed = float(np.linalg.norm(ref.v, axis=2).max()) if ref.v.size else 0.0
+        energy = scene.energy(res.x, res.v, res.w)
+        ke = float(kinetic_energy(scene, res).max())
+        t_div, _sep = horizons[integrator]
+        window = ref.t < t_div if t_div is not None else np.ones(len(ref.t), bool)
+        dx_win = float(d["dx_t"][window].max()) if window.any() else 0.0
+        dv_win = float(d["dv_t"][window].max()) if window.any() else 0.0
+        row.update(
+            engine_version=res.engine_version, max_position_difference=d["max_dx"],
+            max_position_difference_rel=d["max_dx"] / length, max_velocity_difference=d["max_dv"],
+            max_velocity_difference_rel=d["max_dv"] / speed if speed > 0 else None,
+            max_angular_velocity_difference=d["max_dw"], time_of_max_position_difference=d["t_max_dx"],
+            velocity_scale=speed, chaotic=t_div is not None, divergence_time=t_div,
+            max_position_difference_before_divergence=dx_win,
+            max_position_difference_before_divergence_rel=dx_win / length,
+            energy_start=float(energy[0]), energy_end=float(energy[-1]),
+            energy_drift=float(energy[-1] - energy[0]) / ke if ke > 0 else None,
+            wall_s=res.wall_s, loop_s=res.loop_s)
+        too_far = dx_win > tolerance * length
+        if name == "native":
+            row["status"] = "ok"
+            row["reason"] = "the reference" + (
+                f"; chaotic: a native run moved by {PERTURBATION:g} L parts from it by more than the tolerance at "
+                f"t = {t_div:.4g} s" if t_div is not None else "")
+        elif too_far:
+            row["status"] = "deviates"
+            row["reason"] = (f"position {dx_win / length:.2g} L (velocity {_g(dv_win / speed if speed else None)} of "
+                             f"the largest speed) from native {integrator} exceeds the tolerance {tolerance:g}"
+                             + (f" before the divergence time {t_div:.4g} s" if t_div is not None else ""))
+        else:
+            row["status"] = "ok"
+            row["reason"] = (f"within {tolerance:g} up to the divergence time {t_div:.4g} s (chaotic scene); "
+                             f"over the whole run {d['max_dx'] / length:.2g} L" if t_div is not None else "")
+    return rows
+
+
+def _run(eng, scene, plan, integrator):
+    from .scenefile import Progress
+
+    with Progress(f"{eng.name}, {plan['steps']} steps of {plan['dt']:.4g} s, {scene.n_spheres} spheres"):
+        return eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=integrator,
+                       record_every=plan["record_every"])
+
+
+def _g(v, fmt=".2e"):
+    return "-" if v is None else format(v, fmt)
+
+
+def format_table(sf, rows) -> str:
+    """The comparison as text: one row per engine, then the reasons."""
+    length = rows[0]["length_scale"] if rows else 0.0
+    head = (f"{sf.title} ({sf.path}): {sf.scene.n_spheres} spheres, dt = {rows[0]['dt']:.4g} s, "
+            f"{rows[0]['steps']} steps, length scale L = {length:.4g} m, tolerance {rows[0]['tolerance']:g}")
+    cols = ("engine", "status", "integrator", "max |dx| m", "|dx|/L", "max |dv| m/s", "|dv|/v_max",
+            "energy drift", "wall s")
+    table = [cols]
+    for r in rows:
+        table.append((r["engine"], r["status"], r["integrator"] or "-", _g(r["max_position_difference"]),
+                      _g(r["max_position_difference_rel"]), _g(r["max_velocity_difference"]),
+                      _g(r["max_velocity_difference_rel"]), _g(r["energy_drift"], "+.2e"), _g(r["wall_s"], ".2f")))
+    widths = [max(len(str(row[k])) for row in table) for k in range(len(cols))]
+    lines = [head] + ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
+    for r in rows:
+        notes = [n for n in (r["integrator_note"], r["reason"]) if n]
+        if r["chaotic"] and r["engine"] != "native" and r["status"] != "unsupported":
+            notes.append(f"before the divergence time: {_g(r['max_position_difference_before_divergence_rel'])} L")
+        if notes:
+            lines.append(f"  {r['engine']}: " + "; ".join(notes))
+    return "\n".join(lines)
+
+
+def exit_code(rows, named: bool = True) -> int:
+    """1 when an engine deviates or failed (an engine that is not installed only when the engines
+    were ``named``); else 0."""
+    bad = any(r["status"] == "deviates" or (r["status"] == "failed" and (named or r["available"] is not False))
+              for r in rows)
+    return 1 if bad else 0
+
+
+def cmd_compare(args) -> int:
+    from . import scenefile
+    from .study.runner import jsonable
+
+    if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
+        raise ParameterError("--tolerance", args.tolerance, "a number > 0 (relative to the length scale)")
+    engines = None
+    if args.engines:
+        engines = [e.strip() for e in args.engines.split(",") if e.strip()]
+        from .engines import get_engine
+
+        for e in engines:
+            get_engine(e)
+    sf = scenefile.load(args.scene, args.set)
+    t0 = time.perf_counter()
+    rows = compare(sf, engines, args.tolerance or TOLERANCE,
+                   log=None if args.json else (lambda s: print(f"fiberdem compare: {s}", file=sys.stderr)))
+    if args.json:
+        print(json.dumps(jsonable(rows)))
+    else:
+        print(format_table(sf, rows))
+        print(f"({time.perf_counter() - t0:.1f} s)")
+    return exit_code(rows, named=engines is not None)
+
+
+def add_cli(sub) -> None:
+    p = sub.add_parser("compare", help="run a scene file in every engine that can represent it and compare "
+                       "each with the native run (same integrator)")
+    p.add_argument("scene", help="a scene file, .toml or .json")
+    p.add_argument("--engines", default=None, help="comma-separated engines (default: every engine)")
+    p.add_argument("--tolerance", type=float, default=None,
+                   help=f"largest allowed position difference relative to the length scale (default "
+                   f"{TOLERANCE:g}); exit 1 beyond it")
+    p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE", help="override a key of the file")
+    p.add_argument("--json", action="store_true", help="print a JSON list, one object per engine")
+    p.set_defaults(func=cmd_compare)

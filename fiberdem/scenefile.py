@@ -1,0 +1,1217 @@
+"""Scene files: a scene of one's own and its run settings, as TOML or JSON (one schema), checked key by
+key; ``fiberdem simulate`` runs one in an engine and writes its trajectory.
+
+A scene file holds (SI units; the README's "Your own scene" lists every key, unit, default and range,
+from :data:`SCHEMA`):
+
+- ``spheres``, ``bonds``, ``rigid_fibers``, ``flexible_fibers``, ``walls``, ``gravity``, ``contact``:
+  the scene itself, explicitly, in the shape of :meth:`fiberdem.scene.Scene.to_dict` (a file written
+  by :func:`write` reads back to identical arrays);
+- ``fibers``: generators for what users write: a straight flexible fiber of N spheres between two
+  points (optionally plucked), a flexible fiber along an arc, a rigid fiber; with the axial rigidity
+  EA and a prestress or a spring constant and rest length, a mass per sphere or per length, fixed
+  ends, an initial velocity;
+- the contact law from k_n or the allowed overlap (Eq. 7), the damping absolute or from a
+  restitution with a damping mass (Eq. 6);
+- ``run``: duration or steps, dt or dt_fraction, integrator, record interval.
+
+Spheres are numbered in file order: the ``spheres`` entries first, then each row's spheres, then each
+fiber's spheres, fiber by fiber (``bonds`` and ``rigid_fibers.members`` use these numbers). Bonds: the ``bonds`` entries first,
+then the fibers' bonds.
+
+Every mistake raises :class:`SceneFileError` (a :class:`~fiberdem.errors.SceneError`, exit code 2)
+whose one line names the file, the key path (``fibers[2].n_particles``), the value received and what
+is allowed; an unknown key is refused with the closest valid key; spheres that touch or overlap at
+the start (where contacts act) are reported; a missing file, an empty file and a syntax error each get
+their own line. Nothing is run or written before the whole file has been accepted.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ParameterError, SceneError
+from .scene import MEMBER_INERTIA, Scene
+
+#: Suffixes of scene files and the formats they are read as.
+FORMATS = {".toml": "TOML", ".json": "JSON"}
+
+#: Suffixes of trajectory files ``fiberdem simulate --out`` writes.
+TRAJECTORY_FORMATS = (".csv", ".npz", ".parquet")
+
+#: Records a run keeps when the file gives no record interval (at most this many, plus the first).
+DEFAULT_RECORDS = 1000
+
+#: Spheres closer than this fraction of r_i + r_j beyond touching count as touching at the start:
+#: engines differ on whether a contact at exactly zero overlap acts (README, LIGGGHTS and YADE).
+TOUCH_RTOL = 1e-12
+
+#: Seconds after which a run prints a progress line, and the interval of the next ones.
+PROGRESS_AFTER_S = 3.0
+PROGRESS_EVERY_S = 10.0
+
+
+class SceneFileError(SceneError):
+    """A scene file is unreadable or holds a bad value: one line starting with the file's name.
+
+    ``name`` is the key path (None for a problem with the whole file: missing, empty, syntax)."""
+
+    def __init__(self, file, name, value=None, allowed: str = "", hint: str = "", *, text: str | None = None):
+        self.file = str(file)
+        if text is not None:
+            self.name, self.value, self.allowed = name, value, allowed
+            Exception.__init__(self, f"{self.file}: {text}")
+        else:
+            super().__init__(name, value, allowed, hint)
+            self.args = (f"{self.file}: {self.args[0]}",)
+
+
+# -- the schema as data ---------------------------------------------------------------------------------
+REQUIRED = "required"
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a scene file: its ``kind`` (float, int, bool, str, vec2, indices, table, tables,
+    fixed, damping_mass), unit, default (:data:`REQUIRED`, a value, or None: unset), the allowed range
+    in words (``allowed``; derived from the bounds when empty) and a description."""
+
+    name: str
+    kind: str
+    unit: str = ""
+    default: object = None
+    doc: str = ""
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple = ()
+    allowed_words: str = ""
+
+    def allowed(self) -> str:
+        if self.allowed_words:
+            return self.allowed_words
+        if self.choices:
+            return " or ".join(repr(c) for c in self.choices)
+        what = {"int": "an integer", "float": "a number", "vec2": "a 2-vector [x, y] of finite numbers",
+                "bool": "true or false", "str": "a string", "indices": "a list of sphere indices",
+                "table": "a table", "tables": "a list of tables"}.get(self.kind, self.kind)
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        return what + (" " + " and ".join(parts) if parts else "")
+
+
+def _f(name, unit, default, doc, low=None, high=None, low_open=False, high_open=False, allowed=""):
+    return Key(name, "float", unit, default, doc, low, high, low_open, high_open, (), allowed)
+
+
+def _i(name, default, doc, low=None, high=None):
+    return Key(name, "int", "", default, doc, low, high)
+
+
+def _v(name, unit, default, doc):
+    return Key(name, "vec2", unit, default, doc)
+
+
+def _s(name, default, doc, choices):
+    return Key(name, "str", "", default, doc, choices=tuple(choices))
+
+
+_POSITIVE = dict(low=0.0, low_open=True)
+
+RUN = (
+    _f("duration", "s", None, "simulated time (steps = ceil(duration / dt)); give duration or steps", **_POSITIVE),
+    _i("steps", None, "number of steps; give duration or steps", low=0),
+    _f("dt", "s", None, "time step; refused beyond the scene's stability limit omega_max dt = 2", **_POSITIVE),
+    _f("dt_fraction", "", 0.1, "time step as a fraction of the scene's smallest period (paper: 1/10), "
+       "used when dt is unset", low=0.0, low_open=True, high=1 / math.pi,
+       allowed="0 < dt_fraction <= 1/pi (the stability limit)"),
+    _s("integrator", None, "unset: the engine's own (native, YADE: symplectic-euler; LIGGGHTS: "
+       "velocity-verlet); `fiberdem compare` then uses symplectic-euler wherever an engine has it",
+       ("symplectic-euler", "velocity-verlet")),
+    _i("record_every", None, f"record every this many steps (0: the first and the last state); unset: "
+       f"at most {DEFAULT_RECORDS} records", low=0),
+    _f("record_interval", "s", None, "record every this much simulated time (rounded to whole steps); "
+       "instead of record_every", **_POSITIVE),
+)
+
+CONTACT = (
+    _f("stiffness", "N/m", None, "normal spring k_n (Eq. 2); give stiffness or allowed_overlap", **_POSITIVE),
+    _f("allowed_overlap", "r_min", None, "allowed overlap as a fraction of the smallest radius: k_n from "
+       "Eq. 7 with the smallest moving sphere's mass, impact_velocity and the restitution (1 if unset)",
+       low=0.0, high=0.5, low_open=True),
+    _f("impact_velocity", "m/s", None, "the largest normal speed of an impact (Eq. 7); required with "
+       "allowed_overlap", **_POSITIVE),
+    _f("damping", "N s/m", None, "absolute normal dashpot v_n (Eq. 2); unset: from restitution, else 0",
+       low=0.0),
+    _f("restitution", "", None, "coefficient of restitution e: v_n from Eq. 6 with damping_mass; instead of "
+       "damping", low=0.0, high=1.0, low_open=True),
+    Key("damping_mass", "damping_mass", "kg", "particle", "mass in Eq. 6: 'particle' (the smallest moving "
+        "sphere's mass, the paper's reading) or a mass in kg (for a rigid fiber's exact restitution its "
+        "effective mass 1/(1/M + h^2/I))", allowed_words="'particle' or a mass > 0 (kg)"),
+    _f("tangential_stiffness", "N/m", 0.0, "tangential spring k_s (Eq. 8; 0: frictionless)", low=0.0),
+    _f("friction", "", 0.0, "Coulomb coefficient mu_s (Eq. 8; 0: frictionless)", low=0.0),
+    _s("tensile", "tail", "end of a contact: 'tail' (Eq. 2 as written; the dashpot may pull) or 'cutoff' "
+       "(no tensile force; YADE's only law)", ("tail", "cutoff")),
+    Key("sphere_sphere", "bool", "", True, "whether spheres of different bodies touch each other (walls "
+        "always do; members of one rigid fiber and bonded neighbours never do)"),
+)
+
+SPHERE = (
+    _v("position", "m", REQUIRED, "centre [x, y]"),
+    _f("radius", "m", REQUIRED, "radius", **_POSITIVE),
+    _f("mass", "kg", REQUIRED, "mass", **_POSITIVE),
+    _v("velocity", "m/s", [0.0, 0.0], "initial velocity"),
+    _f("angular_velocity", "rad/s", 0.0, "initial angular velocity about +z (counter-clockwise)"),
+    _f("inertia", "kg m^2", "2/5 m r^2", "moment of inertia about its centre", **_POSITIVE),
+    Key("fixed", "bool", "", False, "a fixed sphere never moves (it still exerts bond and contact forces)"),
+)
+
+BOND = (
+    _i("i", REQUIRED, "first sphere (its number in file order)", low=0),
+    _i("j", REQUIRED, "second sphere", low=0),
+    _f("stiffness", "N/m", REQUIRED, "spring constant k", **_POSITIVE),
+    _f("rest_length", "m", "initial distance", "rest length l0", **_POSITIVE),
+    _f("damping", "N s/m", 0.0, "dashpot along the bond", low=0.0),
+)
+
+WALL = (
+    _v("point", "m", REQUIRED, "a point of the wall line"),
+    _v("normal", "", REQUIRED, "normal pointing into the allowed half-plane (normalised; the line is "
+       "infinite)"),
+)
+
+RIGID_EXPLICIT = (
+    Key("members", "indices", "", REQUIRED, "the member spheres, in order along the axis"),
+    _v("velocity", "m/s", [0.0, 0.0], "centre-of-mass velocity (the members' velocities must be this "
+       "rigid motion)"),
+    _f("angular_velocity", "rad/s", 0.0, "angular velocity about +z"),
+    _s("member", "sphere", "member inertia convention: 'sphere' (2/5 m r^2) or 'disk' (1/2 m r^2)",
+       MEMBER_INERTIA),
+)
+
+FLEXIBLE_EXPLICIT = (
+    Key("particles", "indices", "", REQUIRED, "the chain's spheres in order"),
+    Key("bonds", "indices", "", REQUIRED, "the chain's bonds (numbers of `bonds` entries) in order",
+        allowed_words="a list of bond indices"),
+)
+
+ROW = (
+    _v("start", "m", REQUIRED, "first sphere's centre"),
+    _v("end", "m", REQUIRED, "last sphere's centre"),
+    Key("n_particles", "int", "", REQUIRED, "number of spheres, equally spaced", low=2),
+    _f("radius", "m", REQUIRED, "radius of each sphere", **_POSITIVE),
+    _f("mass", "kg", REQUIRED, "mass of each sphere", **_POSITIVE),
+    Key("fixed", "bool", "", False, "whether the spheres are fixed (a row of fixed spheres is a bumpy "
+        "surface of finite length, e.g. a step)"),
+    _v("velocity", "m/s", [0.0, 0.0], "initial velocity of every sphere (moving rows)"),
+)
+
+_FIBER_KIND = _s("kind", REQUIRED, "'flexible' (spheres joined by springs, CFF) or 'rigid' (one rigid "
+                 "body, RF)", ("flexible", "rigid"))
+_N = _i("n_particles", REQUIRED, "number of spheres", low=2)
+_VEL = _v("velocity", "m/s", [0.0, 0.0], "initial velocity of every sphere")
+
+FLEXIBLE = (
+    _FIBER_KIND,
+    _s("shape", "line", "'line' (start to end) or 'arc' (centre, arc_radius, start and end angles)",
+       ("line", "arc")),
+    _v("start", "m", REQUIRED, "first sphere's centre (shape line)"),
+    _v("end", "m", REQUIRED, "last sphere's centre (shape line)"),
+    _v("center", "m", REQUIRED, "centre of the arc (shape arc)"),
+    _f("arc_radius", "m", REQUIRED, "radius of the arc through the centres (shape arc)", **_POSITIVE),
+    _f("start_angle_deg", "deg", REQUIRED, "angle of the first sphere from +x, counter-clockwise (shape arc)"),
+    _f("end_angle_deg", "deg", REQUIRED, "angle of the last sphere (shape arc; |end - start| < 360)"),
+    _N,
+    _f("radius", "m", "spacing / 2", "sphere radius (default: neighbours touch)", **_POSITIVE),
+    _f("particle_mass", "kg", None, "mass of each sphere; give particle_mass or linear_density", **_POSITIVE),
+    _f("linear_density", "kg/m", None, "mass per length: each sphere rho x spacing", **_POSITIVE),
+    _f("axial_rigidity", "N", None, "EA: k = (EA + T)/a, l0 = a EA/(EA + T) at the spacing a (Eq. 18 "
+       "corrected); give axial_rigidity or stiffness", **_POSITIVE),
+    _f("prestress", "N", 0.0, "tension T at the spacing (with axial_rigidity)", low=0.0),
+    _f("stiffness", "N/m", None, "spring constant of every bond; instead of axial_rigidity", **_POSITIVE),
+    _f("rest_length", "m", "spacing", "rest length of every bond (with stiffness)", **_POSITIVE),
+    _f("damping", "N s/m", 0.0, "dashpot of every bond", low=0.0),
+    Key("fixed", "fixed", "", "none", "fixed spheres: 'none', 'start', 'end', 'both' or a list of sphere "
+        "numbers within the fiber (0 .. n_particles - 1)",
+        allowed_words="'none', 'start', 'end', 'both' or a list of indices 0 .. n_particles - 1"),
+    _f("pluck_position", "", None, "shape line: where a triangular pluck peaks, as a fraction of the "
+       "length (the bonds are those of the straight fiber)", low=0.0, high=1.0, low_open=True, high_open=True),
+    _f("pluck_amplitude", "m", None, "shape line: the pluck's displacement at its peak, to the left of "
+       "start -> end; required with pluck_position"),
+    _VEL,
+)
+
+RIGID = (
+    _FIBER_KIND,
+    _v("center", "m", REQUIRED, "centre of the fiber (of mass, for equal spheres)"),
+    _f("angle_deg", "deg", 0.0, "axis angle from +y towards +x (sphere 0 is the lower end, on the -x side "
+       "for angles > 0)"),
+    Key("n_particles", "int", "", REQUIRED, "number of touching spheres", low=1),
+    _f("diameter", "m", REQUIRED, "sphere diameter d (the spacing)", **_POSITIVE),
+    _f("particle_mass", "kg", REQUIRED, "mass of each sphere", **_POSITIVE),
+    _VEL,
+    _f("angular_velocity", "rad/s", 0.0, "angular velocity about +z"),
+    _s("member", "sphere", "member inertia: 'sphere' (2/5 m r^2, the paper's) or 'disk' (1/2 m r^2)",
+       MEMBER_INERTIA),
+)
+
+TOP = (
+    Key("title", "str", "", None, "a name for the scene"),
+    Key("description", "str", "", None, "what the scene is"),
+    _v("gravity", "m/s^2", None, "gravitational acceleration [gx, gy]; unset: no gravity"),
+    Key("run", "table", "", REQUIRED, "run settings"),
+    Key("contact", "table", "", None, "the contact law; unset: nothing touches (no contact search)"),
+    Key("spheres", "tables", "", [], "single spheres"),
+    Key("rows", "tables", "", [], "rows of single spheres, equally spaced between two points"),
+    Key("fibers", "tables", "", [], "fiber generators (flexible: line or arc; rigid)"),
+    Key("bonds", "tables", "", [], "springs between spheres"),
+    Key("walls", "tables", "", [], "walls: infinite lines"),
+    Key("rigid_fibers", "tables", "", [], "rigid fibers of listed spheres (as written by `Scene.to_dict`)"),
+    Key("flexible_fibers", "tables", "", [], "chains of listed spheres and bonds (as written by "
+        "`Scene.to_dict`)"),
+)
+
+#: Every table of the schema: (heading, key path prefix, keys).
+SCHEMA = (
+    ("top level", "", TOP),
+    ("[run]", "run.", RUN),
+    ("[contact]", "contact.", CONTACT),
+    ("[[spheres]]", "spheres[k].", SPHERE),
+    ("[[rows]]", "rows[k].", ROW),
+    ("[[fibers]] kind = 'flexible'", "fibers[k].", FLEXIBLE),
+    ("[[fibers]] kind = 'rigid'", "fibers[k].", RIGID),
+    ("[[bonds]]", "bonds[k].", BOND),
+    ("[[walls]]", "walls[k].", WALL),
+    ("[[rigid_fibers]]", "rigid_fibers[k].", RIGID_EXPLICIT),
+    ("[[flexible_fibers]]", "flexible_fibers[k].", FLEXIBLE_EXPLICIT),
+)
+
+_LINE_ONLY = ("start", "end", "pluck_position", "pluck_amplitude")
+_ARC_ONLY = ("center", "arc_radius", "start_angle_deg", "end_angle_deg")
+
+
+def schema_table() -> str:
+    """The schema as Markdown tables (the README's reference is this text)."""
+    out = []
+    for heading, _prefix, keys in SCHEMA:
+        out.append(f"`{heading}`\n")
+        out.append("| key | unit | default | allowed | meaning |")
+        out.append("|---|---|---|---|---|")
+        for k in keys:
+            if k.default == REQUIRED:
+                default = "required"
+            elif k.default is None:
+                default = "unset"
+            elif isinstance(k.default, bool):
+                default = str(k.default).lower()
+            elif isinstance(k.default, str) and k.kind in ("str", "fixed", "damping_mass"):
+                default = f"'{k.default}'"
+            elif isinstance(k.default, list) and not k.default:
+                default = "none"
+            else:
+                default = str(k.default)
+            out.append(f"| `{k.name}` | {k.unit} | {default} | {k.allowed()} | {k.doc} |")
+        out.append("")
+    return "\n".join(out).rstrip() + "\n"
+
+
+# -- reading ----------------------------------------------------------------------------------------------
+def read(path) -> dict:
+    """The raw content of a scene file (a dict), or :class:`SceneFileError` for a missing, empty,
+    unreadable or malformed file."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise SceneFileError(path, None, text=f"not a scene file: expected a .toml or .json file "
+                             f"(got the suffix {path.suffix or 'none'!r})")
+    if not path.exists():
+        raise SceneFileError(path, None, text="no such file: give the path of a scene file (examples/*.toml "
+                             "are some)")
+    if not path.is_file():
+        raise SceneFileError(path, None, text="not a file (a folder?): give the path of a scene file")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneFileError(path, None, text=f"not UTF-8 text (byte {exc.start}): a scene file is "
+                             f"{FORMATS[suffix]} text") from None
+    except OSError as exc:
+        raise SceneFileError(path, None, text=f"cannot be read: {exc.strerror}") from None
+    if not text.strip():
+        raise SceneFileError(path, None, text="the file is empty: expected a scene (a [run] table and at "
+                             "least one sphere or fiber; see examples/)")
+    if suffix == ".toml":
+        import tomllib
+
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneFileError(path, None, text=f"TOML syntax error: {exc}") from None
+    else:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise SceneFileError(path, None, text=f"JSON syntax error: {exc.msg} (at line {exc.lineno}, "
+                                 f"column {exc.colno})") from None
+        if not isinstance(data, dict):
+            raise SceneFileError(path, "(top level)", type(data).__name__, "a JSON object (a table of keys)")
+    if not data:
+        raise SceneFileError(path, None, text="the file holds no keys: expected a scene (a [run] table and at "
+                             "least one sphere or fiber; see examples/)")
+    return data
+
+
+def _parse_path(text: str):
+    """``a.b[2].c`` -> ['a', 'b', 2, 'c'] (None if malformed)."""
+    import re
+
+    parts = []
+    for piece in text.split("."):
+        m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)", piece.strip())
+        if not m:
+            return None
+        parts.append(m.group(1))
+        parts += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
+    return parts
+
+
+def _parse_value(text: str):
+    """A ``--set`` value: a TOML value (number, true/false, string, array) or else the bare text."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_sets(data: dict, sets, file) -> dict:
+    """``data`` with each ``KEY.PATH=VALUE`` of ``sets`` applied (a table on the way is created when
+    missing; a list index must exist). The values are checked with the rest of the file."""
+    for item in sets or ():
+        if "=" not in item:
+            raise ParameterError("--set", item, "KEY.PATH=VALUE, e.g. contact.friction=0.3")
+        key, text = (s.strip() for s in item.split("=", 1))
+        parts = _parse_path(key)
+        if not parts:
+            raise ParameterError("--set", item, "a key path such as run.dt, contact.friction or "
+                                 "fibers[0].n_particles")
+        node, where = data, ""
+        for p, nxt in zip(parts[:-1], parts[1:]):
+            if isinstance(p, int):
+                if not isinstance(node, list) or p >= len(node):
+                    size = len(node) if isinstance(node, list) else 0
+                    raise SceneFileError(file, f"{where}[{p}]", f"--set {item}",
+                                         f"an existing entry: the file has {size} {where or 'entries'}")
+                where = f"{where}[{p}]"
+                node = node[p]
+            else:
+                if not isinstance(node, dict):
+                    raise SceneFileError(file, where, f"--set {item}", "a table here")
+                where = f"{where}.{p}" if where else p
+                if p not in node:
+                    node[p] = [] if isinstance(nxt, int) else {}
+                node = node[p]
+        last = parts[-1]
+        if isinstance(last, int) or not isinstance(node, dict):
+            raise SceneFileError(file, key, f"--set {item}", "a key of a table (KEY.PATH=VALUE)")
+        node[last] = _parse_value(text)
+    return data
+
+
+# -- checking values --------------------------------------------------------------------------------------
+class _Checker:
+    """Checks the tables of one file against :data:`SCHEMA`, raising :class:`SceneFileError`."""
+
+    def __init__(self, file):
+        self.file = file
+
+    def error(self, path, value, allowed, hint=""):
+        return SceneFileError(self.file, path, value, allowed, hint)
+
+    def table(self, path: str, value, keys, what: str, exclude=()) -> dict:
+        """``value`` as a dict whose keys are all in ``keys`` (less ``exclude``); unknown keys are
+        refused with the closest valid one."""
+        if not isinstance(value, dict):
+            raise self.error(path.rstrip(".") or "(top level)", value, f"a table ({what})")
+        names = [k.name for k in keys if k.name not in exclude]
+        for key in value:
+            if key not in names:
+                close = difflib.get_close_matches(key, names, n=1, cutoff=0.5)
+                hint = f"perhaps you meant `{path}{close[0]}`?" if close else ""
+                if not close and key in [k.name for k in keys]:
+                    hint = f"`{key}` does not apply here"
+                raise self.error(f"{path}{key}", value[key], f"a key of {what}: one of {', '.join(names)}", hint)
+        return value
+
+    def tables(self, path: str, value) -> list:
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise self.error(path, value, "a list of tables ([[...]] in TOML, a list of objects in JSON)")
+        return value
+
+    def get(self, table: dict, path: str, key: Key, given=True):
+        """The checked value of ``key`` in ``table`` (its default when absent; None when unset)."""
+        name = f"{path}{key.name}"
+        if key.name not in table:
+            if key.default == REQUIRED and given:
+                raise self.error(name, "missing", key.allowed(), f"`{key.name}` is required ({key.doc})")
+            if isinstance(key.default, str) and key.kind not in ("str", "fixed", "damping_mass"):
+                return None  # a default in words ("2/5 m r^2"): the caller computes it
+            return list(key.default) if isinstance(key.default, list) else key.default
+        return self.value(name, table[key.name], key)
+
+    def number(self, name, v, key: Key):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.error(name, v, key.allowed())
+        v = float(v)
+        if not math.isfinite(v):
+            raise self.error(name, v, key.allowed())
+        if key.low is not None and (v < key.low or (key.low_open and v == key.low)):
+            raise self.error(name, v, key.allowed())
+        if key.high is not None and (v > key.high or (key.high_open and v == key.high)):
+            raise self.error(name, v, key.allowed())
+        return v
+
+    def value(self, name, v, key: Key):
+        kind = key.kind
+        if kind == "float":
+            return self.number(name, v, key)
+        if kind == "int":
+            if isinstance(v, float) and v.is_integer():
+                v = int(v)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise self.error(name, v, key.allowed())
+            self.number(name, v, key)
+            return int(v)
+        if kind == "bool":
+            if not isinstance(v, bool):
+                raise self.error(name, v, "true or false")
+            return v
+        if kind == "str":
+            if not isinstance(v, str) or (key.choices and v not in key.choices):
+                raise self.error(name, v, key.allowed())
+            return v
+        if kind == "vec2":
+            if not (isinstance(v, list) and len(v) == 2 and all(
+                    isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in v)):
+                raise self.error(name, v, "a 2-vector [x, y] of finite numbers" + (f" ({key.unit})" if key.unit else ""))
+            return [float(v[0]), float(v[1])]
+        if kind == "indices":
+            if not (isinstance(v, list) and v and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
+                                                     for c in v)):
+                raise self.error(name, v, "a non-empty list of indices >= 0")
+            return [int(c) for c in v]
+        if kind == "fixed":
+            if isinstance(v, str) and v in ("none", "start", "end", "both"):
+                return v
+            if isinstance(v, list) and all(isinstance(c, int) and not isinstance(c, bool) for c in v):
+                return [int(c) for c in v]
+            raise self.error(name, v, key.allowed())
+        if kind == "damping_mass":
+            if v == "particle":
+                return v
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0:
+                return float(v)
+            raise self.error(name, v, key.allowed())
+        if kind == "table":
+            if not isinstance(v, dict):
+                raise self.error(name, v, "a table")
+            return v
+        if kind == "tables":
+            return self.tables(name, v)
+        raise AssertionError(kind)
+
+    def one_of(self, table, path, a: str, b: str, required: bool, what: str):
+        """Which of keys ``a``/``b`` the table gives (never both; one if ``required``)."""
+        if a in table and b in table:
+            raise self.error(f"{path}{b}", table[b], f"not together with `{path}{a}`: give one of them ({what})")
+        if required and a not in table and b not in table:
+            raise self.error(f"{path}{a}", "missing", f"`{path}{a}` or `{path}{b}` ({what})")
+        return a if a in table else (b if b in table else None)
+
+
+# -- the scene --------------------------------------------------------------------------------------------
+@dataclass
+class SceneFile:
+    """A checked scene file: the scene, its run settings and where each sphere came from.
+
+    Attributes
+    ----------
+    path : Path; data : dict, the file's content (after ``--set``)
+    scene : Scene (validated)
+    run : dict, the run settings as given (``duration``/``steps``, ``dt``/``dt_fraction``,
+        ``integrator`` or None, ``record_every``/``record_interval``)
+    origins : list of str, per sphere the key path it came from (``spheres[3]``, ``fibers[1] sphere 4``)
+    """
+
+    path: Path
+    data: dict
+    scene: Scene
+    run: dict
+    origins: list = field(default_factory=list)
+
+    @property
+    def title(self) -> str:
+        return str(self.data.get("title") or self.path.stem)
+
+    def plan(self, integrator: str | None = None) -> dict:
+        """``{"dt", "steps", "record_every", "integrator"}``: dt resolved against the scene's
+        stability limit, steps from the duration, the record interval in steps. ``integrator``: the
+        one to use when the file leaves it unset."""
+        run, scene = self.run, self.scene
+        try:
+            dt = scene.resolve_dt(dt=run.get("dt"), dt_fraction=run.get("dt_fraction"))
+        except SceneError as exc:
+            key = "run.dt" if run.get("dt") is not None else "run.dt_fraction"
+            raise SceneFileError(self.path, key, exc.value, exc.allowed,
+                                 str(exc).split("; ", 1)[1] if "; " in str(exc) else "") from None
+        if run.get("steps") is not None:
+            steps = int(run["steps"])
+        else:
+            steps = max(1, int(math.ceil(run["duration"] / dt - 1e-9)))
+        if run.get("record_every") is not None:
+            every = int(run["record_every"])
+        elif run.get("record_interval") is not None:
+            every = max(1, int(round(run["record_interval"] / dt)))
+        else:
+            every = max(1, int(math.ceil(steps / DEFAULT_RECORDS)))
+        return {"dt": float(dt), "steps": steps, "record_every": every,
+                "integrator": run.get("integrator") or integrator}
+
+    def length_scale(self) -> float:
+        """The scene's size (m): the diagonal of the box around every sphere at the start."""
+        return length_scale(self.scene)
+
+
+def length_scale(scene: Scene) -> float:
+    """The diagonal (m) of the bounding box of every sphere (centre +- radius) at the start."""
+    sp = scene.spheres
+    lo = (sp.position - sp.radius[:, None]).min(0)
+    hi = (sp.position + sp.radius[:, None]).max(0)
+    return float(np.hypot(*(hi - lo)))
+
+
+def _fiber_positions(c: _Checker, f: dict, p: str):
+    """(positions (N, 2), spacing a, straight positions for the bonds) of a flexible fiber."""
+    shape = c.get(f, p, FLEXIBLE[1])
+    keys = {k.name: k for k in FLEXIBLE}
+    n = c.get(f, p, keys["n_particles"])
+    other = _ARC_ONLY if shape == "line" else _LINE_ONLY
+    for name in other:
+        if name in f:
+            raise c.error(f"{p}{name}", f[name], f"a key of a flexible fiber of shape {shape!r} "
+                          f"(not {name}: that is shape {'arc' if shape == 'line' else 'line'})")
+    if shape == "line":
+        start = np.array(c.get(f, p, keys["start"]))
+        end = np.array(c.get(f, p, keys["end"]))
+        length = float(np.hypot(*(end - start)))
+        if length == 0:
+            raise c.error(f"{p}end", end.tolist(), f"a point different from `{p}start`")
+        s = np.arange(n) / (n - 1)
+        straight = start[None, :] + s[:, None] * (end - start)[None, :]
+        pos = straight.copy()
+        if "pluck_position" in f or "pluck_amplitude" in f:
+            if "pluck_position" not in f or "pluck_amplitude" not in f:
+                missing = "pluck_amplitude" if "pluck_position" in f else "pluck_position"
+                raise c.error(f"{p}{missing}", "missing", f"`{p}pluck_position` and `{p}pluck_amplitude` together")
+            peak = c.get(f, p, keys["pluck_position"])
+            amp = c.get(f, p, keys["pluck_amplitude"])
+            e = (end - start) / length
+            left = np.array([-e[1], e[0]])
+            shape_s = np.where(s <= peak, s / peak, (1 - s) / (1 - peak))
+            pos = straight + amp * shape_s[:, None] * left[None, :]
+        return pos, length / (n - 1), straight
+    center = np.array(c.get(f, p, keys["center"]))
+    radius = c.get(f, p, keys["arc_radius"])
+    a0 = c.get(f, p, keys["start_angle_deg"])
+    a1 = c.get(f, p, keys["end_angle_deg"])
+    if not (0 < abs(a1 - a0) < 360):
+        raise c.error(f"{p}end_angle_deg", a1, f"0 < |end_angle_deg - start_angle_deg| < 360 (start_angle_deg = {a0:g})")
+    th = np.radians(a0 + (a1 - a0) * np.arange(n) / (n - 1))
+    pos = center[None, :] + radius * np.stack([np.cos(th), np.sin(th)], 1)
+    return pos, float(2 * radius * math.sin(abs(math.radians(a1 - a0)) / (n - 1) / 2)), pos
+
+
+def _flexible(c: _Checker, f: dict, p: str, first: int):
+    """(sphere rows, bond rows with indices from ``first``) of a flexible fiber generator."""
+    from . import physics
+
+    keys = {k.name: k for k in FLEXIBLE}
+    c.table(p, f, FLEXIBLE, "a flexible fiber")
+    pos, spacing, straight = _fiber_positions(c, f, p)
+    n = len(pos)
+    radius = c.get(f, p, keys["radius"]) or 0.5 * spacing
+    which = c.one_of(f, p, "particle_mass", "linear_density", True, "kg per sphere or kg/m")
+    mass = c.get(f, p, keys[which]) * (1.0 if which == "particle_mass" else spacing)
+    which = c.one_of(f, p, "axial_rigidity", "stiffness", True, "EA in N, or a spring constant in N/m")
+    straight_len = np.linalg.norm(np.diff(straight, axis=0), axis=1)
+    if which == "axial_rigidity":
+        if "rest_length" in f:
+            raise c.error(f"{p}rest_length", f["rest_length"], f"not together with `{p}axial_rigidity` (the rest "
+                          "length follows from EA and the prestress; or give stiffness and rest_length)")
+        ea = c.get(f, p, keys["axial_rigidity"])
+        tension = c.get(f, p, keys["prestress"])
+        k_l0 = [physics.bond_for_tension(ea, float(a), tension) for a in straight_len]
+        k = [kl[0] for kl in k_l0]
+        l0 = [kl[1] for kl in k_l0]
+    else:
+        if "prestress" in f:
+            raise c.error(f"{p}prestress", f["prestress"], f"not together with `{p}stiffness` (give axial_rigidity "
+                          "and prestress, or stiffness and rest_length)")
+        k = [c.get(f, p, keys["stiffness"])] * (n - 1)
+        rest = c.get(f, p, keys["rest_length"])
+        l0 = [float(a) for a in straight_len] if rest is None else [rest] * (n - 1)
+    damping = c.get(f, p, keys["damping"])
+    fixed = c.get(f, p, keys["fixed"])
+    is_fixed = np.zeros(n, bool)
+    if fixed in ("start", "both"):
+        is_fixed[0] = True
+    if fixed in ("end", "both"):
+        is_fixed[-1] = True
+    if isinstance(fixed, list):
+        bad = [i for i in fixed if not 0 <= i < n]
+        if bad:
+            raise c.error(f"{p}fixed", fixed, f"'none', 'start', 'end', 'both' or indices 0 .. {n - 1} "
+                          f"(n_particles = {n})")
+        is_fixed[fixed] = True
+    vel = c.get(f, p, keys["velocity"])
+    inertia = MEMBER_INERTIA["sphere"] * mass * radius**2
+    spheres = [{"position": [float(x), float(y)], "velocity": [0.0, 0.0] if is_fixed[k] else list(vel),
+                "angular_velocity": 0.0, "radius": float(radius), "mass": float(mass), "inertia": float(inertia),
+                "fixed": bool(is_fixed[k])} for k, (x, y) in enumerate(pos)]
+    bonds = [{"i": first + k, "j": first + k + 1, "stiffness": float(k_), "rest_length": float(l_),
+              "damping": float(damping)} for k, (k_, l_) in enumerate(zip(k, l0))]
+    return spheres, bonds
+
+
+def _rigid(c: _Checker, f: dict, p: str):
+    """(sphere rows, rigid fiber row without members) of a rigid fiber generator; the arithmetic is
+    :meth:`Scene.add_rigid_fiber`'s."""
+    keys = {k.name: k for k in RIGID}
+    c.table(p, f, RIGID, "a rigid fiber")
+    center = np.asarray(c.get(f, p, keys["center"]), float)
+    angle = math.radians(c.get(f, p, keys["angle_deg"]))
+    n = c.get(f, p, keys["n_particles"])
+    d = c.get(f, p, keys["diameter"])
+    m = c.get(f, p, keys["particle_mass"])
+    v = np.asarray(c.get(f, p, keys["velocity"]), float)
+    w = c.get(f, p, keys["angular_velocity"])
+    member = c.get(f, p, keys["member"])
+    e = np.array([math.sin(angle), math.cos(angle)])
+    s = d * (np.arange(n) - 0.5 * (n - 1))
+    pos = center + s[:, None] * e
+    rel = pos - center
+    vel = v + w * np.stack([-rel[:, 1], rel[:, 0]], axis=1)
+    r = d / 2
+    inertia = MEMBER_INERTIA[member] * m * r**2
+    spheres = [{"position": [float(pos[k, 0]), float(pos[k, 1])], "velocity": [float(vel[k, 0]), float(vel[k, 1])],
+                "angular_velocity": float(w), "radius": float(r), "mass": float(m), "inertia": float(inertia),
+                "fixed": False} for k in range(n)]
+    return spheres, {"velocity": [float(v[0]), float(v[1])], "angular_velocity": float(w), "member": member}
+
+
+def _contact(c: _Checker, table: dict, spheres: list) -> dict:
+    from . import physics
+
+    p = "contact."
+    keys = {k.name: k for k in CONTACT}
+    c.table(p, table, CONTACT, "[contact]")
+    got = {k: c.get(table, p, keys[k]) for k in keys}
+    moving = [s for s in spheres if not s["fixed"]] or spheres
+    m_min = min(s["mass"] for s in moving)
+    r_min = min(s["radius"] for s in spheres)
+    e = got["restitution"]
+    if c.one_of(table, p, "stiffness", "allowed_overlap", True, "k_n in N/m, or the allowed overlap as a fraction "
+                "of the smallest radius (Eq. 7)") == "stiffness":
+        if "impact_velocity" in table:
+            raise c.error(f"{p}impact_velocity", table["impact_velocity"], "only with `contact.allowed_overlap`")
+        kn = got["stiffness"]
+    else:
+        if got["impact_velocity"] is None:
+            raise c.error(f"{p}impact_velocity", "missing", "a speed > 0 (m/s) together with `contact.allowed_overlap` "
+                          "(Eq. 7 limits the overlap of an impact at this speed)")
+        kn = physics.stiffness_for_overlap(m_min, got["impact_velocity"], got["allowed_overlap"] * r_min,
+                                           1.0 if e is None else e)
+    if c.one_of(table, p, "damping", "restitution", False, "") == "restitution":
+        dm = got["damping_mass"]
+        cn = physics.damping_coefficient(kn, e, m_min if dm == "particle" else dm)
+    else:
+        if "damping_mass" in table:
+            raise c.error(f"{p}damping_mass", table["damping_mass"], "only with `contact.restitution`")
+        cn = got["damping"] or 0.0
+    return {"stiffness": float(kn), "damping": float(cn), "tangential_stiffness": got["tangential_stiffness"],
+            "friction": got["friction"], "tensile": got["tensile"], "sphere_sphere": got["sphere_sphere"]}
+
+
+def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
+    """The file's ``data`` as :meth:`Scene.to_dict` data, its run settings and the sphere origins;
+    every key checked (:class:`SceneFileError`)."""
+    c = _Checker(file)
+    c.table("", data, TOP, "a scene file")
+    top = {k.name: k for k in TOP}
+    for k in TOP:
+        c.get(data, "", k)
+    run = c.table("run.", data["run"], RUN, "[run]")
+    run_keys = {k.name: k for k in RUN}
+    c.one_of(run, "run.", "duration", "steps", True, "the simulated time in s, or a number of steps")
+    c.one_of(run, "run.", "dt", "dt_fraction", False, "")
+    c.one_of(run, "run.", "record_every", "record_interval", False, "")
+    run = {k: c.get(run, "run.", run_keys[k]) for k in run_keys if k in run or k == "dt_fraction"}
+
+    spheres, origins = [], []
+    for k, s in enumerate(c.get(data, "", top["spheres"])):
+        p = f"spheres[{k}]."
+        c.table(p, s, SPHERE, "a sphere")
+        keys = {key.name: key for key in SPHERE}
+        row = {name: c.get(s, p, keys[name]) for name in keys}
+        if row["inertia"] is None:
+            row["inertia"] = MEMBER_INERTIA["sphere"] * row["mass"] * row["radius"] ** 2
+        spheres.append(row)
+        origins.append(f"spheres[{k}]")
+    for k, row in enumerate(c.get(data, "", top["rows"])):
+        p = f"rows[{k}]."
+        c.table(p, row, ROW, "a row of spheres")
+        keys = {key.name: key for key in ROW}
+        got = {name: c.get(row, p, keys[name]) for name in keys}
+        start, end = np.array(got["start"]), np.array(got["end"])
+        if np.array_equal(start, end):
+            raise c.error(f"{p}end", got["end"], f"a point different from `{p}start`")
+        s_ = np.arange(got["n_particles"]) / (got["n_particles"] - 1)
+        pos = start[None, :] + s_[:, None] * (end - start)[None, :]
+        inertia = MEMBER_INERTIA["sphere"] * got["mass"] * got["radius"] ** 2
+        for i, (x, y) in enumerate(pos):
+            spheres.append({"position": [float(x), float(y)],
+                            "velocity": [0.0, 0.0] if got["fixed"] else list(got["velocity"]),
+                            "angular_velocity": 0.0, "radius": got["radius"], "mass": got["mass"],
+                            "inertia": float(inertia), "fixed": got["fixed"]})
+            origins.append(f"rows[{k}] sphere {i}")
+
+    gen_bonds, rigid_gen, flexible_gen = [], [], []
+    for k, f in enumerate(c.get(data, "", top["fibers"])):
+        p = f"fibers[{k}]."
+        if "kind" not in f:
+            raise c.error(f"{p}kind", "missing", "'flexible' or 'rigid'", "every fiber says its kind")
+        kind = c.value(f"{p}kind", f["kind"], _FIBER_KIND)
+        first = len(spheres)
+        if kind == "flexible":
+            rows, bonds = _flexible(c, f, p, first)
+            flexible_gen.append((list(range(first, first + len(rows))), len(gen_bonds), len(bonds)))
+            gen_bonds += bonds
+        else:
+            rows, fib = _rigid(c, f, p)
+            fib["members"] = list(range(first, first + len(rows)))
+            rigid_gen.append(fib)
+        spheres += rows
+        origins += [f"fibers[{k}] sphere {i}" for i in range(len(rows))]
+    n = len(spheres)
+    if n == 0:
+        raise c.error("spheres", "none", "at least one sphere: a [[spheres]], [[rows]] or [[fibers]] entry")
+
+    def index(path, i, upto=n, what="a sphere"):
+        if not 0 <= i < upto:
+            raise c.error(path, i, f"{what} number in 0 .. {upto - 1} (spheres count `spheres` first, then each "
+                          "fiber's spheres)" if what == "a sphere" else f"{what} number in 0 .. {upto - 1}")
+        return i
+
+    bonds = []
+    for k, b in enumerate(c.get(data, "", top["bonds"])):
+        p = f"bonds[{k}]."
+        c.table(p, b, BOND, "a bond")
+        keys = {key.name: key for key in BOND}
+        row = {name: c.get(b, p, keys[name]) for name in keys}
+        index(f"{p}i", row["i"])
+        index(f"{p}j", row["j"])
+        if row["i"] == row["j"]:
+            raise c.error(f"{p}j", row["j"], f"a sphere other than i = {row['i']}")
+        dist = float(np.hypot(*(np.subtract(spheres[row["j"]]["position"], spheres[row["i"]]["position"]))))
+        if dist == 0:
+            raise c.error(f"{p}j", row["j"], f"a sphere at another position than sphere {row['i']}")
+        if row["rest_length"] is None:
+            row["rest_length"] = dist
+        bonds.append(row)
+    n_explicit_bonds = len(bonds)
+    bonds += gen_bonds
+
+    rigid = []
+    used = {}
+    for k, f in enumerate(c.get(data, "", top["rigid_fibers"])):
+        p = f"rigid_fibers[{k}]."
+        c.table(p, f, RIGID_EXPLICIT, "a rigid fiber of listed spheres")
+        keys = {key.name: key for key in RIGID_EXPLICIT}
+        row = {name: c.get(f, p, keys[name]) for name in keys}
+        for i in row["members"]:
+            index(f"{p}members", i)
+        rigid.append(row)
+    rigid += rigid_gen
+    for k, fib in enumerate(rigid):
+        for i in fib["members"]:
+            if i in used:
+                raise c.error(f"rigid_fibers[{k}].members", fib["members"], f"spheres of no other rigid fiber "
+                              f"(sphere {i}, {origins[i]}, is also in rigid fiber {used[i]})")
+            used[i] = k
+            if spheres[i]["fixed"]:
+                raise c.error(f"{origins[i]}.fixed", True, "false for a member of a rigid fiber")
+    for k, fib in enumerate(rigid[:len(rigid) - len(rigid_gen)]):
+        _check_rigid_motion(c, f"rigid_fibers[{k}]", fib, spheres)
+
+    flexible = []
+    for k, f in enumerate(c.get(data, "", top["flexible_fibers"])):
+        p = f"flexible_fibers[{k}]."
+        c.table(p, f, FLEXIBLE_EXPLICIT, "a chain of listed spheres and bonds")
+        keys = {key.name: key for key in FLEXIBLE_EXPLICIT}
+        row = {name: c.get(f, p, keys[name]) for name in keys}
+        for i in row["particles"]:
+            index(f"{p}particles", i)
+        for i in row["bonds"]:
+            index(f"{p}bonds", i, len(bonds), "a bond")
+        flexible.append(row)
+    for particles, b0, nb in flexible_gen:
+        flexible.append({"particles": particles,
+                         "bonds": list(range(n_explicit_bonds + b0, n_explicit_bonds + b0 + nb))})
+
+    walls = []
+    for k, w in enumerate(c.get(data, "", top["walls"])):
+        p = f"walls[{k}]."
+        c.table(p, w, WALL, "a wall")
+        point = c.get(w, p, WALL[0])
+        normal = np.array(c.get(w, p, WALL[1]))
+        norm = float(np.hypot(*normal))
+        if norm == 0:
+            raise c.error(f"{p}normal", normal.tolist(), "a non-zero vector")
+        if norm != 1.0:
+            normal = normal / np.linalg.norm(normal)
+        walls.append({"point": point, "normal": [float(normal[0]), float(normal[1])]})
+
+    out = {"spheres": spheres, "bonds": bonds, "rigid_fibers": rigid, "flexible_fibers": flexible, "walls": walls}
+    gravity = c.get(data, "", top["gravity"])
+    if gravity is not None:
+        out["gravity"] = gravity
+    if data.get("contact") is not None:
+        out["contact"] = _contact(c, data["contact"], spheres)
+    return out, run, origins
+
+
+def _check_rigid_motion(c: _Checker, path, fib, spheres):
+    """The members' velocities of an explicit rigid fiber are its rigid motion v + w x (x - x_cm)."""
+    idx = fib["members"]
+    m = np.array([spheres[i]["mass"] for i in idx])
+    x = np.array([spheres[i]["position"] for i in idx])
+    v = np.array([spheres[i]["velocity"] for i in idx])
+    cm = (m[:, None] * x).sum(0) / m.sum()
+    rel = x - cm
+    w = fib["angular_velocity"]
+    expect = np.asarray(fib["velocity"]) + w * np.stack([-rel[:, 1], rel[:, 0]], 1)
+    scale = float(np.abs(expect).max() + abs(w) * np.abs(rel).max() + 1e-300)
+    bad = np.abs(v - expect).max(1) > 1e-9 * scale
+    if bad.any():
+        i = idx[int(np.argmax(bad))]
+        raise c.error(f"spheres[{i}].velocity", spheres[i]["velocity"],
+                      f"the rigid motion of {path}: {[float(a) for a in expect[int(np.argmax(bad))]]} "
+                      f"(velocity + angular_velocity x (x - x_cm))")
+
+
+def check_start(scene: Scene, origins, file) -> None:
+    """Refuse spheres that touch or overlap at the start where contacts act: two spheres of different
+    bodies (not bonded, not both fixed) when sphere-sphere contacts are on, a moving sphere and a wall.
+    Touching counts (within :data:`TOUCH_RTOL`): engines differ on a contact at zero overlap."""
+    c = scene.contact
+    if c is None:
+        return
+    sp = scene.spheres
+    fixed = sp.fixed
+    for k, wall in enumerate(scene.walls):
+        gap = (sp.position - wall.point) @ wall.normal - sp.radius
+        bad = np.nonzero((gap <= TOUCH_RTOL * sp.radius) & ~fixed)[0]
+        if len(bad):
+            i = int(bad[np.argmin(gap[bad])])
+            what = "overlaps" if gap[i] < 0 else "touches"
+            raise SceneFileError(file, f"{origins[i]}", f"a sphere at {sp.position[i].tolist()} (radius "
+                                 f"{sp.radius[i]:g} m)", f"a sphere clear of walls[{k}] at the start: it {what} it"
+                                 + (f" by {-gap[i]:.3g} m" if gap[i] < 0 else ""),
+                                 "move it into the allowed half-plane, with a small gap (engines differ on a "
+                                 "contact at zero overlap)")
+    if not (c.sphere_sphere and sp.n > 1):
+        return
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(sp.position).query_pairs(2 * float(sp.radius.max()) * (1 + 1e-9), output_type="ndarray")
+    if not len(pairs):
+        return
+    i, j = pairs[:, 0], pairs[:, 1]
+    body = scene.body_of()
+    same_body = (body[i] >= 0) & (body[i] == body[j])
+    bonded = set(zip(scene.bonds.i.tolist(), scene.bonds.j.tolist()))
+    bonded |= {(b, a) for a, b in bonded}
+    is_bonded = np.array([(a, b) in bonded for a, b in zip(i.tolist(), j.tolist())], bool)
+    gap = np.linalg.norm(sp.position[j] - sp.position[i], axis=1) - sp.radius[i] - sp.radius[j]
+    bad = (gap <= TOUCH_RTOL * (sp.radius[i] + sp.radius[j])) & ~same_body & ~is_bonded & ~(fixed[i] & fixed[j])
+    if bad.any():
+        k = int(np.nonzero(bad)[0][np.argmin(gap[bad])])
+        a, b = int(i[k]), int(j[k])
+        what = f"overlap by {-gap[k]:.3g} m" if gap[k] < 0 else "touch"
+        raise SceneFileError(file, origins[a], f"a sphere at {sp.position[a].tolist()}",
+                             f"spheres apart at the start: it and {origins[b]} (at {sp.position[b].tolist()}) "
+                             f"{what}", "move them apart (engines differ on a contact at zero overlap), or set "
+                             "contact.sphere_sphere = false")
+
+
+def load(path, sets=()) -> SceneFile:
+    """Read, override (``sets``: ``KEY.PATH=VALUE``), check and build a scene file."""
+    path = Path(path)
+    data = apply_sets(read(path), sets, path)
+    scene_data, run, origins = expand(data, path)
+    scene = Scene.from_dict(scene_data)
+    try:
+        scene.validate()
+    except SceneError as exc:
+        raise SceneFileError(path, exc.name, exc.value, exc.allowed) from None
+    check_start(scene, origins, path)
+    return SceneFile(path=path, data=data, scene=scene, run=run, origins=origins)
+
+
+# -- writing ----------------------------------------------------------------------------------------------
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(data: dict) -> str:
+    """``data`` (a scene file's dict) as TOML: scalars and lists first (a list of tables one inline
+    table per line), then one ``[table]`` per dict. Floats are written with ``repr`` (exact)."""
+    lines, tables = [], []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            tables.append((key, value))
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            lines.append(f"{key} = [")
+            lines += [f"  {_toml_value(v)}," for v in value]
+            lines.append("]")
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    for key, table in tables:
+        lines += ["", f"[{key}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+def scene_file_data(scene: Scene, run: dict, title: str | None = None) -> dict:
+    """The content of a scene file holding ``scene`` explicitly and the ``run`` settings (keys of
+    :data:`RUN`; None values are left out)."""
+    data = {}
+    if title:
+        data["title"] = title
+    data.update({k: v for k, v in scene.to_dict().items() if v != []})
+    data["run"] = {k: v for k, v in run.items() if v is not None}
+    return data
+
+
+def write(path, scene: Scene, run: dict, title: str | None = None) -> Path:
+    """Write ``scene`` and its ``run`` settings to ``path`` (.toml or .json); :func:`load` reads it
+    back to identical arrays."""
+    path = Path(path)
+    data = scene_file_data(scene, run, title)
+    if path.suffix.lower() == ".json":
+        text = json.dumps(data, indent=1) + "\n"
+    elif path.suffix.lower() == ".toml":
+        text = dumps_toml(data)
+    else:
+        raise ParameterError("path", str(path), "a .toml or .json file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+# -- running ----------------------------------------------------------------------------------------------
+def choose_integrator(engine, wanted: str | None) -> tuple[str, str]:
+    """(integrator, note): ``wanted`` if the engine has it, else the engine's own and a note saying so
+    (only for an unset integrator; a requested one the engine lacks is refused by the engine)."""
+    if wanted is None:
+        return engine.default_integrator, f"{engine.default_integrator} (the {engine.name} engine's own; " \
+            "run.integrator unset)"
+    if wanted in engine.supported_integrators:
+        return wanted, wanted
+    return engine.default_integrator, f"{engine.default_integrator} ({engine.name} has no {wanted})"
+
+
+class Progress:
+    """A line on stderr for a run that lasts longer than :data:`PROGRESS_AFTER_S` seconds, every
+    :data:`PROGRESS_EVERY_S` seconds after that (the engines report no fraction done: it says the
+    elapsed time and what is running)."""
+
+    def __init__(self, what: str, stream=None, after=PROGRESS_AFTER_S, every=PROGRESS_EVERY_S):
+        self.what, self.stream, self.after, self.every = what, stream or sys.stderr, after, every
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self.printed = 0
+
+    def _loop(self):
+        t0 = time.perf_counter()
+        wait = self.after
+        while not self._stop.wait(wait):
+            print(f"fiberdem: {self.what}: running for {time.perf_counter() - t0:.0f} s", file=self.stream,
+                  flush=True)
+            self.printed += 1
+            wait = self.every
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        return False
+
+
+def run_file(sf: SceneFile, engine, integrator: str | None = None, keep_run=None, plan=None):
+    """Run a loaded scene file in ``engine`` (a name or an Engine): ``(result, plan, note)``. The
+    integrator is the file's, else ``integrator``, else the engine's own. Everything is checked before
+    the run (the engine's :meth:`unsupported`)."""
+    from .engines import get_engine
+
+    eng = get_engine(engine)
+    plan = dict(plan or sf.plan())
+    wanted = sf.run.get("integrator") or integrator
+    chosen, note = choose_integrator(eng, wanted)
+    if sf.run.get("integrator") and chosen != sf.run["integrator"]:
+        raise SceneFileError(sf.path, "run.integrator", sf.run["integrator"],
+                             " or ".join(repr(i) for i in eng.supported_integrators) + f" for {eng.name}",
+                             "leave run.integrator unset to use the engine's own, or use another engine")
+    line = eng.unsupported(sf.scene, chosen)
+    if line:
+        raise SceneFileError(sf.path, None, text=line)
+    eng.require()
+    plan["integrator"] = chosen
+    what = f"{eng.name}, {plan['steps']} steps of {plan['dt']:.4g} s, {sf.scene.n_spheres} spheres"
+    with Progress(what):
+        result = eng.run(sf.scene, dt=plan["dt"], steps=plan["steps"], integrator=chosen,
+                         record_every=plan["record_every"], keep_run=keep_run)
+    return result, plan, note
+
+
+def trajectory_table(result):
+    """The tidy table ``t, sphere, x, y, vx, vy, w`` of a run (one row per record and sphere)."""
+    import pandas as pd
+
+    n_rec, n = result.x.shape[:2]
+    return pd.DataFrame({
+        "t": np.repeat(result.t, n), "sphere": np.tile(np.arange(n), n_rec),
+        "x": result.x[:, :, 0].ravel(), "y": result.x[:, :, 1].ravel(),
+        "vx": result.v[:, :, 0].ravel(), "vy": result.v[:, :, 1].ravel(), "w": result.w.ravel()})
+
+
+def check_out(out) -> Path:
+    out = Path(out)
+    suffix = out.suffix.lower()
+    if suffix not in TRAJECTORY_FORMATS:
+        raise ParameterError("--out", str(out), "a file name ending in " + ", ".join(TRAJECTORY_FORMATS))
+    if suffix == ".parquet":
+        import importlib.util
+
+        if not any(importlib.util.find_spec(m) for m in ("pyarrow", "fastparquet")):
+            raise ParameterError("--out", str(out), "a .csv or .npz file (Parquet needs pyarrow: pip install "
+                                 "pyarrow)")
+    return out
+
+
+def write_trajectory(result, out: Path) -> Path:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    table = trajectory_table(result)
+    suffix = out.suffix.lower()
+    if suffix == ".csv":
+        table.to_csv(out, index=False, float_format="%.17g")
+    elif suffix == ".npz":
+        np.savez(out, **{c: table[c].to_numpy() for c in table.columns})
+    else:
+        table.to_parquet(out, index=False)
+    return out
+
+
+def summary(sf: SceneFile, result, plan: dict, note: str, sets=(), trajectory=None) -> dict:
+    """The summary of a run: engine and version, integrator, dt, steps, energy at the start and the
+    end, wall and loop time, the fiberdem commit."""
+    from . import __version__
+    from .provenance import git_commit
+
+    energy = sf.scene.energy(result.x[[0, -1]], result.v[[0, -1]], result.w[[0, -1]])
+    return {
+        "scene": str(sf.path), "title": sf.title, "overrides": list(sets or ()),
+        "engine": result.engine, "engine_version": result.engine_version, "integrator": result.integrator,
+        "integrator_note": note, "dt": result.dt, "steps": result.steps, "record_every": plan["record_every"],
+        "records": int(len(result.t)), "duration": float(result.steps * result.dt),
+        "n_spheres": sf.scene.n_spheres, "energy_start": float(energy[0]), "energy_end": float(energy[-1]),
+        "wall_s": result.wall_s, "loop_s": result.loop_s, "us_per_step": result.us_per_step,
+        "fiberdem_version": __version__, "git_commit": git_commit(),
+        "trajectory": None if trajectory is None else str(trajectory), "run_dir": result.run_dir,
+    }
+
+
+def default_out(sf: SceneFile, engine: str) -> Path:
+    from .paths import results
+
+    return results() / "simulate" / f"{sf.path.stem}-{engine}.csv"
+
+
+def cmd_simulate(args) -> int:
+    from .study.runner import jsonable
+
+    sf = load(args.scene, args.set)
+    out = check_out(args.out) if args.out else default_out(sf, args.engine)
+    result, plan, note = run_file(sf, args.engine, keep_run=True if args.keep_run else None)
+    write_trajectory(result, out)
+    info = summary(sf, result, plan, note, args.set, out)
+    info_path = out.with_suffix(".json")
+    info_path.write_text(json.dumps(jsonable(info), indent=1) + "\n")
+    if args.json:
+        print(json.dumps(jsonable(info)))
+    else:
+        print(f"{sf.title} in {result.engine} ({result.engine_version}), {note}, dt = {result.dt:.4g} s, "
+              f"{result.steps} steps, {sf.scene.n_spheres} spheres, {result.wall_s:.2f} s (loop {result.loop_s:.2f} s)")
+        print(f"  energy {info['energy_start']:.6g} J -> {info['energy_end']:.6g} J")
+        print(f"  trajectory {out} ({len(result.t)} records), summary {info_path}")
+    return 0
+
+
+def add_cli(sub) -> None:
+    p = sub.add_parser("simulate", help="run a scene file (examples/*.toml) in one engine; write its trajectory")
+    p.add_argument("scene", help="a scene file, .toml or .json")
+    p.add_argument("--engine", default="native")
+    p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                   help="override a key of the file, e.g. contact.friction=0.3 or fibers[0].n_particles=25")
+    p.add_argument("--out", default=None, help="trajectory file: .csv, .npz or .parquet (default "
+                   "results/simulate/<scene>-<engine>.csv); the summary goes beside it as .json")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--keep-run", action="store_true", help="keep an external engine's run folder")
+    p.set_defaults(func=cmd_simulate)
+
+
+__all__ = ["SCHEMA", "SceneFile", "SceneFileError", "apply_sets", "dumps_toml", "expand", "length_scale", "load",
+           "read", "run_file", "schema_table", "write"]
