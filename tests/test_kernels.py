@@ -281,3 +281,89 @@ def test_long_string_blocked_path_equals_the_general_path(monkeypatch, integrato
     assert np.ptp(a.v[-1]) > 0
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.v, b.v)
+
+
+# -- the trajectories of the kernels as they were before their state became named tuples -------------
+def _exact_scenes():
+    """(name, scene, dt, steps): one scene per path and variant, built without transcendental
+    functions or eigenproblems (whose last bits may depend on the platform's libm or LAPACK): the
+    chain path's fused scalar loop (13 spheres), vectorised loops (40), with dashpots, with
+    frictionless contacts; the rigid path; the general path with friction, and with a rigid fiber, a
+    free sphere and a wall."""
+    from fiberdem.scene import ContactLaw, Scene
+
+    out = []
+    for n, damping in ((13, 0.0), (40, 0.0), (40, 0.0625)):
+        s = Scene(gravity=(0.0, -9.75))
+        x = np.stack([np.arange(n) * 0.03125, np.where(np.arange(n) == n // 2, 0.0078125, 0.0)], 1)
+        fixed = np.zeros(n, bool)
+        fixed[[0, -1]] = True
+        s.add_flexible_fiber(x, 0.0078125, 0.015625, 1024.0, 0.03, damping=damping, fixed=fixed)
+        out.append((f"string-{n}-damping-{damping}", s, 2.0**-10, 400))
+    for friction in (0.0, 0.25):
+        r, m, k = 0.01, 0.01, 1e4
+        s = Scene(contact=ContactLaw(stiffness=k, damping=0.5, tangential_stiffness=k if friction else 0.0,
+                                     friction=friction, sphere_sphere=True))
+        s.add_flexible_fiber(np.stack([np.arange(6) * 2 * r, np.zeros(6)], 1), r, m, k, 2 * r, velocities=(0.0, 0.5))
+        s.add_flexible_fiber(np.stack([0.03 + np.arange(6) * 0.0153, 0.15 + np.arange(6) * 0.0129], 1), r, m, k,
+                             2 * r, velocities=(0.0, -0.5))
+        s.add_sphere((0.2, 0.01), r, m, velocity=(-0.4, 0.1))
+        out.append((f"fibers-friction-{friction}", s, 2e-4, 1500))
+    s = Scene(contact=ContactLaw(stiffness=1e4, damping=0.5, tensile="cutoff"))
+    s.add_rigid_fiber((0.0, 0.03), 0.0, 5, 0.01, 0.01, velocity=(0.0, -1.0), angular_velocity=2.0)
+    s.add_wall((0.0, 0.0), (0.0, 1.0))
+    out.append(("rigid-fiber", s, 1e-4, 600))
+    s = Scene(gravity=(0.0, -9.75), contact=ContactLaw(stiffness=1e4, damping=0.5, tangential_stiffness=1e4,
+                                                       friction=0.25))
+    s.add_rigid_fiber((0.0, 0.03), 0.0, 5, 0.01, 0.01, velocity=(0.0, -1.0), angular_velocity=2.0)
+    s.add_sphere((0.03, 0.05), 0.005, 0.005, velocity=(0.0, -1.5))
+    s.add_wall((0.0, 0.0), (0.0, 1.0))
+    out.append(("rigid-fiber-sphere-wall", s, 1e-4, 600))
+    return out
+
+
+def trajectory_hashes() -> dict:
+    """{"scene/integrator": (kernel, first 16 hex digits of the SHA-256 of t, x, v, w and the
+    counters)} of every :func:`_exact_scenes` run, recorded every 10 steps."""
+    import hashlib
+    import json
+
+    out = {}
+    for name, scene, dt, steps in _exact_scenes():
+        for integrator in INTEGRATORS:
+            r = native.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=10)
+            h = hashlib.sha256()
+            for a in (r.t, r.x, r.v, r.w):
+                h.update(np.ascontiguousarray(a).tobytes())
+            h.update(json.dumps(r.counters, sort_keys=True).encode())
+            out[f"{name}/{integrator}"] = (r.counters["kernel"], h.hexdigest()[:16])
+    return out
+
+
+#: :func:`trajectory_hashes` with the kernels of commit fadcc89 (before state and parameters became
+#: named tuples: 35-45 positional arguments per kernel), on the development machine (x86-64, numba
+#: 0.68.1), by `PYTHONPATH=<checkout of fadcc89> python -c "import test_kernels as t;
+#: print(t.trajectory_hashes())"` run in tests/. Only + - * / and sqrt act on the chain and general
+#: paths' state, so their bits do not depend on the platform; the rigid fibers' cos/sin of the angle
+#: come from the C library.
+TRAJECTORIES_AT_FADCC89 = {
+    "string-13-damping-0.0/symplectic-euler": ("chain", "965cb22b1576417b"),
+    "string-13-damping-0.0/velocity-verlet": ("chain", "95fe1091f0688358"),
+    "string-40-damping-0.0/symplectic-euler": ("chain", "e6c97feec028050c"),
+    "string-40-damping-0.0/velocity-verlet": ("chain", "6404c35a49e6cb35"),
+    "string-40-damping-0.0625/symplectic-euler": ("chain", "0d1054bf73b5bbe1"),
+    "string-40-damping-0.0625/velocity-verlet": ("chain", "ed0030b749afc37d"),
+    "fibers-friction-0.0/symplectic-euler": ("chain", "9b433e58af29fa8a"),
+    "fibers-friction-0.0/velocity-verlet": ("chain", "e959f16d10817aec"),
+    "fibers-friction-0.25/symplectic-euler": ("general", "a6a44c609f7f6345"),
+    "fibers-friction-0.25/velocity-verlet": ("general", "9e6326e27bcbeb62"),
+    "rigid-fiber/symplectic-euler": ("rigid", "f0d6c61390f67d5b"),
+    "rigid-fiber/velocity-verlet": ("rigid", "1bff9ba225e3808f"),
+    "rigid-fiber-sphere-wall/symplectic-euler": ("general", "d927d041688090ee"),
+    "rigid-fiber-sphere-wall/velocity-verlet": ("general", "ae310e874a6ca362"),
+}
+
+
+def test_trajectories_are_bitwise_those_of_the_positional_argument_kernels():
+    got = trajectory_hashes()
+    assert got == TRAJECTORIES_AT_FADCC89

@@ -129,3 +129,81 @@ def test_sliding_sphere_starts_rolling_at_5_7_of_its_speed():
     # measured here: -4e-6 and 1.4e-5 relative (dt = T_min/50)
     assert vx == pytest.approx(5 / 7, rel=1e-4)
     assert -w * r == pytest.approx(vx, rel=1e-4)  # rolling without slip
+
+
+# -- the on-disk cache of the compiled kernels ------------------------------------------------------
+def test_the_cache_folder_follows_the_compiled_sources(tmp_path):
+    # a changed force law (physics.py) must not reuse kernels compiled with the old one: numba's own
+    # check looks at the caller's file only
+    import shutil
+    from pathlib import Path
+
+    from fiberdem import __version__
+    from fiberdem.engines import _numba_cache
+
+    package = Path(_numba_cache.__file__).resolve().parent.parent
+    copy = tmp_path / "fiberdem"
+    for name in _numba_cache.SOURCES:
+        (copy / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(package / name, copy / name)
+    key = _numba_cache.source_key(copy)
+    assert key == _numba_cache.source_key()
+    with open(copy / "physics.py", "a") as fh:
+        fh.write("\n# changed\n")
+    assert _numba_cache.source_key(copy) != key
+    assert _numba_cache.cache_dir().name == f"fiberdem-{__version__}-{key}"
+
+
+def _python(code, env):
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+
+
+def test_importing_the_engine_changes_no_environment_variable():
+    import os
+
+    code = ("import os, numba; env = dict(os.environ); cache = numba.config.CACHE_DIR\n"
+            "import fiberdem.cli, fiberdem.engines.native, fiberdem.warmup\n"
+            "assert dict(os.environ) == env, set(os.environ.items()) ^ set(env.items())\n"
+            "assert numba.config.CACHE_DIR == cache, numba.config.CACHE_DIR\n")
+    p = _python(code, dict(os.environ))
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+
+
+def test_a_cold_cache_is_announced_before_compiling_then_used(tmp_path):
+    # NUMBA_CACHE_DIR: an empty cache folder; the rigid path is the quickest to compile (about 8 s)
+    import os
+    import time
+
+    code = ("from fiberdem.engines import native\nfrom fiberdem.scene import ContactLaw, Scene\n"
+            "s = Scene(contact=ContactLaw(stiffness=1e4))\n"
+            "s.add_rigid_fiber((0.0, 0.05), 0.3, 5, 0.01, 0.01, velocity=(0.0, -1.0))\n"
+            "s.add_wall((0.0, 0.0), (0.0, 1.0))\n"
+            "print(native.run(s, dt=1e-4, steps=5).counters['kernel'])\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    t0 = time.monotonic()
+    p = _python(code, env)
+    line = p.stderr.readline()
+    said = time.monotonic() - t0
+    out, err = p.communicate(timeout=300)
+    took = time.monotonic() - t0
+    assert p.returncode == 0, err
+    assert out.strip() == "rigid"
+    assert line.startswith("fiberdem: compiling the rigid kernels of the native engine (first run only")
+    assert said < took - 2.0, (said, took)  # before the compilation, not after it
+    assert list(tmp_path.glob("fiberdem-*/*/*.nbi"))  # the kernels went to the folder
+    p = _python(code, env)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0 and out.strip() == "rigid"
+    assert "compiling" not in err  # warm: loaded, nothing announced
+
+
+def test_each_warmup_scene_takes_its_path():
+    from fiberdem import warmup
+
+    for path, scene in warmup.scenes():
+        assert native.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=2).counters["kernel"] == path

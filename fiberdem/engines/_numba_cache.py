@@ -57,9 +57,10 @@ def cache_root() -> Path:
     return Path(xdg) / "fiberdem" if xdg else Path.home() / ".cache" / "fiberdem"
 
 
-def source_key() -> str:
-    """12 hex digits of the SHA-256 of the compiled sources."""
-    package = Path(__file__).resolve().parent.parent
+def source_key(package: Path | None = None) -> str:
+    """12 hex digits of the SHA-256 of the compiled sources (:data:`SOURCES` in ``package``, by
+    default this fiberdem)."""
+    package = Path(__file__).resolve().parent.parent if package is None else Path(package)
     h = hashlib.sha256()
     for name in SOURCES:
         h.update(name.encode())
