@@ -8,58 +8,77 @@
 #     name: python3
 # ---
 
-# %% [markdown]
-# # Benchmark report
-#
-# The report of one benchmark that has no notebook of its own: its claims per engine variant, the
-# generic error figure of each of its sweeps, and the complete tables. `fiberdem study report`
-# renders this template once per such benchmark (the benchmark is passed in the environment).
-# This report reads the study's tables; it runs no case.
-
 # %%
+# The report of a benchmark that has no notebook of its own: `fiberdem study report` renders this
+# template once per such benchmark (named in the environment, FIBERDEM_REPORT_BENCHMARK). Everything
+# a reader sees is output: the title and the findings from the benchmark's claims, the generic error
+# figure of each of its sweeps, the tables, and the benchmark's own description last. The HTML shows
+# the outputs only; this code stays in the notebook.
+import sys
+
 import pandas as pd
-from IPython.display import Image, Markdown, display
+from IPython.display import HTML, Image, Markdown, display
 
 from fiberdem import paths
 from fiberdem.benchmarks import get_benchmark
-from fiberdem.study import claims, tables
+from fiberdem.study import claims
+from fiberdem.study import present as P
+from fiberdem.study.figures import sweep_axis
 from fiberdem.study.reports import benchmark_from_env, quick_from_env
-from fiberdem.study.sweeps import load, sweep_names
-from fiberdem.study.tables import param_column
+from fiberdem.study.sweeps import load
 
 QUICK = quick_from_env()
 bench = get_benchmark(benchmark_from_env())
-sweeps = [s for s in sweep_names() if load(s).benchmark == bench.name]
-display(Markdown(f"## {bench.name}: {bench.title}\n\n" + (bench.__doc__ or type(bench).__module__)))
-print(f"study root: {paths.study_root(QUICK)}{'  (QUICK=1 subset)' if QUICK else ''}")
-
-# %% [markdown]
-# ## Claims, per engine variant
-
-# %%
-for sweep in sweeps:
-    df = tables.read(sweep, QUICK)
-    c = claims.check(sweep, df)
-    if c.empty:
-        display(Markdown(f"*{sweep}: the benchmark states no claim.*"))
-    for _, r in c.iterrows():
-        display(Markdown(f"- **{r['variant']}** ({r['integrator']}), {r['condition']}: {r['claim']}: "
-                         f"{r['measured']}: **{claims.verdict(r['holds'])}**"))
-
-# %% [markdown]
-# ## Error along the sweep's axis
+sweeps = P.sweep_tables(QUICK, benchmark=bench.name)
+c = pd.concat([claims.check(s, d) for s, d in sweeps.items()], ignore_index=True) if sweeps else pd.DataFrame()
+display(P.page_style())
+display(P.heading(bench.title or bench.name, 1))
+display(HTML(f"<p>The benchmark <code>{bench.name}</code> in every engine that ran it: which of its claims "
+             "hold, in which engine, and how its error moves along the sweep.</p>"))
+display(P.heading("Findings"))
+if c.empty:
+    display(HTML("<p>This benchmark states no claim; its errors are in the figures and tables below.</p>"))
+else:
+    display(P.findings(c))
+display(P.source_note([*sweeps, *[f"analytic-{s}" for s in sweeps if paths.table(f"analytic-{s}", QUICK).exists()]],
+                      QUICK, sweeps))
 
 # %%
+display(P.heading("Figures"))
 for sweep in sweeps:
     display(Image(filename=str(paths.figure(f"error-{sweep}", QUICK))))
-
-# %% [markdown]
-# ## Every case: measured, references and relative errors
+    axis = sweep_axis(load(sweep))
+    display(P.caption(
+        f"<b>{sweep}: |relative error| against {axis}</b>, one panel per measured quantity, one line per "
+        "engine variant, the worst case over the sweep's other parameters; solid against the benchmark's "
+        "reference, dotted against the exact discrete model. What to look at: where solid and dotted lines "
+        "part, the error is the model's (discretisation), not the engine's; lines of different engines on "
+        "top of each other mean the engines agree."))
 
 # %%
-with pd.option_context("display.max_rows", None, "display.max_columns", None):
-    for sweep in sweeps:
-        df = tables.read(sweep, QUICK)
-        grid = [param_column(k) for k in load(sweep).grid]
-        display(df[["variant", *grid, "quantity", "measured", "reference", "rel_error", "rel_error_discrete",
-                    "status", "message"]])
+if not c.empty:
+    display(P.heading("The claims, per engine variant"))
+    display(HTML("<p>A mark per engine variant; a variant's measurement is shown where it differs from the "
+                 "first one.</p>"))
+    display(P.claims_table(c))
+
+# %%
+display(P.heading("Tables"))
+for sweep, df in sweeps.items():
+    ok = df[df["status"] == "ok"]
+    if len(ok):
+        worst = ok.assign(e=ok["rel_error"].abs(), d=ok["rel_error_discrete"].abs())
+        worst = worst.groupby(["variant", "engine", "integrator", "quantity"], sort=False)[["e", "d"]].max()
+        display(HTML(f"<p>{sweep}: the largest |relative error| per engine variant and quantity, over every "
+                     "case.</p>"))
+        display(P.table(P.by_variant(worst.reset_index()).drop(columns="engine"), formats={"e": "pct", "d": "pct"},
+                        rename={"e": "max |error| vs reference", "d": "max |error| vs discrete model"}))
+    display(HTML(f"<p>{sweep}: failed cases, with their messages:</p>"))
+    display(P.failed_cases(df))
+    display(HTML(f"<p>{sweep}: every case, measured, references and relative errors.</p>"))
+    display(P.case_table(df, list(load(sweep).grid)))
+
+# %%
+display(P.heading("About the benchmark"))
+doc = sys.modules[type(bench).__module__].__doc__ or type(bench).__doc__ or ""
+display(Markdown(doc.replace("``", "`")))

@@ -11,74 +11,74 @@
 # %% [markdown]
 # # fiberdem cross-validation study: overview
 #
-# The paper's three benchmarks run in the native engine, LIGGGHTS and YADE from one scene, against
-# exact references. Per benchmark: [rigid impact](rigid_impact.html) (Fig. 7, 8),
-# [taut string](taut_string.html) (Fig. 10), [hanging chain](hanging_chain.html) (Fig. 12).
+# The paper's benchmarks run in every engine from one scene description, against exact references:
+# which of the paper's claims hold, in which engine, and how closely the engines agree. Each
+# benchmark has its own report (linked from its name below), with its figures and every case.
 #
-# This report reads the study's tables (`results/tables/*.csv`); it runs no case.
+# ## Findings
 
 # %%
+# The HTML a reader opens shows the outputs only; this code stays in the notebook.
 import pandas as pd
-from IPython.display import Image, Markdown, display
+from IPython.display import HTML, Image, display
 
 from fiberdem import paths
 from fiberdem.study import claims, tables
-from fiberdem.study.reports import quick_from_env
-from fiberdem.study.sweeps import sweep_names
+from fiberdem.study import present as P
+from fiberdem.study.reports import quick_from_env, report_names
 
 QUICK = quick_from_env()
-print(f"study root: {paths.study_root(QUICK)}{'  (QUICK=1 subset)' if QUICK else ''}")
-
-# %% [markdown]
-# ## Engines
-
-# %%
-eng = tables.read("engines", QUICK)
-for _, r in eng.iterrows():
-    if not r["available"]:
-        display(Markdown(f"- **{r['engine']}: missing**, {r['reason']}; install: `{r['install']}`"))
-eng
-
-# %% [markdown]
-# ## Cases per sweep, variant and status
-
-# %%
-sweeps = {s: tables.read(s, QUICK) for s in sweep_names() if paths.table(s, QUICK).exists()}
-counts = pd.concat([d.drop_duplicates(["variant", "case_id"]) for d in sweeps.values()])
-counts.pivot_table(index=["sweep", "variant", "engine", "integrator"], columns="status", values="case_id",
-                   aggfunc="count", fill_value=0)
-
-# %% [markdown]
-# ## The paper's claims, per engine variant
-
-# %%
+sweeps = P.sweep_tables(QUICK)
 allc = pd.concat([claims.check(s, d) for s, d in sweeps.items()], ignore_index=True)
-allc["verdict"] = allc["holds"].map(claims.verdict)
-for bench, g in allc.groupby("benchmark", sort=False):
-    n_ok = (g["holds"] == True).sum()  # noqa: E712
-    display(Markdown(f"**{bench}**: {n_ok} of {len(g)} checks hold"))
-allc[["benchmark", "variant", "integrator", "condition", "claim", "measured", "verdict"]]
+reports = set(report_names())
+links = {b: f"{b.replace('-', '_')}.html" for b in dict.fromkeys(allc["benchmark"]) if b.replace("-", "_") in reports}
+ag = tables.read("agreement", QUICK) if paths.table("agreement", QUICK).exists() else pd.DataFrame()
+display(P.page_style())
+display(P.findings(allc, links=links))
+display(HTML(f"<p><b>Engines agree</b>: {P.agreement_sentence(ag)}</p>"))
+display(P.source_note([*sweeps, "agreement", "engines"], QUICK, sweeps))
+
+# %% [markdown]
+# ## Every claim, per engine variant
+#
+# One row per claim of the paper and reading of it (the condition), one column per engine variant:
+# a green tick holds, a red cross does not, a grey question mark cannot be decided from the cases
+# run. The measurement shown is the first variant's; another variant's is shown where it differs.
+
+# %%
+P.claims_table(allc)
 
 # %% [markdown]
 # ## Cross-engine agreement
-#
-# Each LIGGGHTS and YADE row against the native row with the same integrator and parameters:
-# the difference of their errors, in % of the benchmark's error scale.
 
 # %%
 display(Image(filename=str(paths.figure("cross-engine-agreement", QUICK))))
-ag = tables.read("agreement", QUICK)
-if len(ag):
-    ag = ag.assign(abs_diff_pct=100 * ag["difference"].abs())
-    display(ag.groupby(["benchmark", "variant", "native_variant", "quantity"])["abs_diff_pct"]
-            .agg(["count", "median", "max"]))
-else:
-    display(Markdown("No external-engine rows to compare yet."))
 
 # %% [markdown]
-# ## Failed cases
+# **Each external engine against the native engine** with the same integrator and parameters: the
+# difference of the two relative errors per case, in the benchmark's own error scale, on a log axis
+# (dotted: double-precision epsilon; exact zeros are drawn at the bottom). What to look at: points
+# near or below the dotted line are round-off, which means the two engines run the same model; a point
+# far above it would be a real difference between engines.
 
 # %%
-bad = pd.concat([d[d["status"] != "ok"] for d in sweeps.values()])
-bad = bad[["sweep", "variant", "case_id", "status", "message"]].drop_duplicates()
-bad if len(bad) else Markdown("No failed case.")
+P.table(P.agreement_summary(ag), formats={"median |difference|": lambda x: P.sig(x, 2),
+                                          "max |difference|": lambda x: P.sig(x, 2)})
+
+# %% [markdown]
+# ## Engines and cases
+
+# %%
+eng = tables.read("engines", QUICK)
+for _, r in eng[~eng["available"].astype(bool)].iterrows():
+    display(HTML(f"<p><b>{r['engine']}: missing</b>, {r['reason']}; install with <code>{r['install']}</code></p>"))
+P.table(eng[["engine", "available", "version", "install"]])
+
+# %%
+P.table(P.case_counts(sweeps))
+
+# %% [markdown]
+# Failed cases, with their messages:
+
+# %%
+P.failed_cases(pd.concat(sweeps.values(), ignore_index=True) if sweeps else pd.DataFrame())

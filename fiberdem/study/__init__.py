@@ -9,9 +9,11 @@ The pieces, one module each (the Makefile's study section chains them as file ta
 - :mod:`~fiberdem.study.figures`: tables -> the paper's figures.
 - :mod:`~fiberdem.study.claims`: the paper's claims checked on the tables, per engine.
 - :mod:`~fiberdem.study.reports`: ``studies/<name>.py`` notebooks -> executed HTML reports.
+- :mod:`~fiberdem.study.present`: numbers, tables, verdicts and findings as the reports show them.
+- :mod:`~fiberdem.study.index`: the study on one page, ``reports/index.html``.
 
 Every path comes from :mod:`fiberdem.paths` (``results/`` or ``results/quick/`` for QUICK=1).
-Command line: ``fiberdem study list | probe | run | tables | figures | report | paths``.
+Command line: ``fiberdem study list | probe | run | tables | figures | report | index | paths``.
 """
 
 from __future__ import annotations
@@ -106,6 +108,13 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_index(args) -> int:
+    from .index import build
+
+    print(build(args.quick))
+    return 0
+
+
 def cmd_paths(args) -> int:
     q = args.quick
     for key, val in (("study", paths.study_root(q)), ("raw", paths.study_root(q) / "raw"),
@@ -155,6 +164,11 @@ def add_cli(sub) -> None:
     q.add_argument("names", nargs="*")
     _quick(q)
     q.set_defaults(func=cmd_report)
+
+    q = ss.add_parser("index", help="write reports/index.html: the study on one page, linking every report, "
+                      "figure and table")
+    _quick(q)
+    q.set_defaults(func=cmd_index)
 
     q = ss.add_parser("paths", help="where the study writes (the Makefile uses the same layout)")
     _quick(q)

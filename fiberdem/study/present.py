@@ -28,11 +28,13 @@ DIGITS = 4
 CSS = """
 <style>
 .fd-table-wrap { overflow-x: auto; margin: 0.4em 0 1.2em 0; }
-table.fd { border-collapse: collapse; font-size: 12.5px; font-variant-numeric: tabular-nums; }
-table.fd th, table.fd td { border-bottom: 1px solid #ddd; padding: 3px 9px; text-align: left;
+table.fd, .jp-RenderedHTMLCommon table.fd { border-collapse: collapse; font-size: 12.5px; margin: 0;
+  font-variant-numeric: tabular-nums; table-layout: auto; }
+table.fd th, table.fd td, .jp-RenderedHTMLCommon table.fd th, .jp-RenderedHTMLCommon table.fd td {
+  border: none; border-bottom: 1px solid #ddd; padding: 3px 9px; text-align: left !important;
   vertical-align: top; }
-table.fd th { background: #f3f4f6; font-weight: 600; position: sticky; top: 0; }
-table.fd td.num { text-align: right; white-space: nowrap; }
+table.fd th, .jp-RenderedHTMLCommon table.fd th { background: #f3f4f6; font-weight: 600; }
+table.fd td.num, .jp-RenderedHTMLCommon table.fd td.num { text-align: right !important; white-space: nowrap; }
 table.fd caption { caption-side: top; text-align: left; color: #444; padding-bottom: 4px; }
 .fd-mark { font-weight: 700; white-space: nowrap; }
 .fd-holds { color: #137333; }
@@ -107,11 +109,17 @@ def _sci(x: float, digits: int) -> str:
 
 
 def pct(x, digits: int = 2) -> str:
-    """A relative error (a fraction) in percent, ``digits`` significant: 0.0056 -> ``0.56 %``,
-    5.6e-8 -> ``5.6e-6 %``, 0 -> ``0 %``."""
+    """A relative error (a fraction) in percent, ``digits`` significant, trailing zeros kept:
+    0.0056 -> ``0.56 %``, 0.02 -> ``2.0 %``, 5.6e-8 -> ``5.6e-6 %``, 0 -> ``0 %``."""
     if _missing(x):
         return ""
-    return f"{sig(100 * float(x), digits)} %"
+    v = 100 * float(x)
+    if v == 0 or not math.isfinite(v):
+        return f"{sig(v)} %"
+    v = float(f"{v:.{digits}g}")
+    if 1e-3 <= abs(v) < 1e6:
+        return f"{_fixed(v, digits)} %"
+    return f"{_sci(v, digits)} %"
 
 
 def seconds(x, digits: int = 3) -> str:
@@ -256,12 +264,32 @@ def table_html(df: pd.DataFrame, formats: dict | None = None, caption: str | Non
 # --- findings from a claims table ------------------------------------------------------------------
 
 
+def benchmark_order(names) -> list[str]:
+    """The distinct benchmark names of ``names`` in the registry's order (the paper's first)."""
+    from ..benchmarks import benchmark_names
+
+    known = {b: i for i, b in enumerate(benchmark_names())}
+    names = list(dict.fromkeys(names))
+    return sorted(names, key=lambda b: (known.get(b, len(known)), names.index(b)))
+
+
 def _variant_order(c: pd.DataFrame) -> list[str]:
     from .style import order
 
     v = c[["variant", "engine"]].drop_duplicates()
     v = v.assign(k=v["engine"].map(order)).sort_values(["k", "variant"], kind="stable")
     return list(v["variant"])
+
+
+def by_variant(df: pd.DataFrame, then=()) -> pd.DataFrame:
+    """``df`` sorted by engine variant (native first, the order of the figures), then ``then``."""
+    from .style import order
+
+    if df.empty:
+        return df
+    eng = df["engine"] if "engine" in df.columns else df["variant"].str.split("-").str[0]
+    return (df.assign(_k=eng.map(order)).sort_values(["_k", "variant", *then], kind="stable")
+            .drop(columns="_k").reset_index(drop=True))
 
 
 def _and(items: list[str]) -> str:
@@ -290,25 +318,32 @@ def _outcome(g: pd.DataFrame) -> str:
 
 
 def _measured_text(g: pd.DataFrame, order: list[str]) -> str:
-    """What was measured: once if every variant measured the same text, else per variant."""
+    """What was measured: once if every variant measured the same text, else each text once with
+    the variants that measured it."""
     g = g.assign(k=g["variant"].map({v: i for i, v in enumerate(order)})).sort_values("k")
-    texts = list(dict.fromkeys(g["measured"].astype(str)))
+    texts: dict[str, list[str]] = {}
+    for _, r in g.iterrows():
+        texts.setdefault(str(r["measured"]), []).append(str(r["variant"]))
     if len(texts) == 1:
-        return html.escape(texts[0]) + (" in every engine variant" if len(g) > 1 else f" ({g['variant'].iloc[0]})")
-    return "; ".join(f"{html.escape(str(r['variant']))}: {html.escape(str(r['measured']))}"
-                     for _, r in g.iterrows())
+        text = next(iter(texts))
+        only = html.escape(str(g["variant"].iloc[0]))
+        return html.escape(text) + (" in every engine variant" if len(g) > 1 else f" ({only})")
+    return "; ".join(f"{html.escape(t)} ({html.escape(_and(vs))})" for t, vs in texts.items())
 
 
-def findings_html(c: pd.DataFrame, notes: dict | None = None, headline: bool = True) -> str:
+def findings_html(c: pd.DataFrame, notes: dict | None = None, headline: bool = True, lines: bool = True,
+                  links: dict | None = None) -> str:
     """The findings a report opens with, from a claims table: per benchmark a headline (how many
     claims hold in every engine variant, how many in none, how many split), then one line per claim
     and condition with its verdict mark, where it holds and what was measured. ``notes``: condition
-    (or claim) -> a sentence saying why, added to its lines."""
+    (or claim) -> a sentence saying why, added to its lines. ``lines=False``: the headlines only.
+    ``links``: benchmark -> the address of its report (its name becomes a link)."""
     notes = notes or {}
+    links = links or {}
     if c.empty:
         return '<div class="fd-findings"><p>No claim to check: the tables have no result yet.</p></div>'
     out = ['<div class="fd-findings">']
-    for bench in dict.fromkeys(c["benchmark"]):
+    for bench in benchmark_order(c["benchmark"]):
         cb = c[c["benchmark"] == bench]
         order = _variant_order(cb)
         groups = list(claim_groups(cb))
@@ -321,39 +356,78 @@ def findings_html(c: pd.DataFrame, notes: dict | None = None, headline: bool = T
                 parts.append(f"{counts['mixed']} in some")
             if counts["undecided"]:
                 parts.append(f"{counts['undecided']} cannot be decided from these cases")
+            # where the claims repeat under several conditions (readings of the paper) and the
+            # outcome depends on the reading, say how many hold under each
             conds = list(dict.fromkeys(cb["condition"]))
-            by_cond = []
-            if len(conds) > 1:
+            by_cond, held = [], []
+            if 1 < len(conds) < len(groups):
                 for cond in conds:
                     gs = [g for b, cd, _, g in groups if cd == cond]
                     n_hold = sum(_outcome(g) == "holds" for g in gs)
+                    held.append(n_hold / len(gs))
                     by_cond.append(f"{html.escape(cond)}: {n_hold} of {len(gs)}")
+                if len(set(held)) == 1:
+                    by_cond = []
             variants = html.escape(", ".join(order))
-            out.append(f"<p><b>{html.escape(bench)}</b> ({len(order)} engine variants: {variants}): "
+            name = html.escape(bench)
+            if bench in links:
+                name = f'<a href="{html.escape(links[bench])}">{name}</a>'
+            out.append(f"<p><b>{name}</b> ({len(order)} engine variants: {variants}): "
                        + "; ".join(parts) + (" (" + "; ".join(by_cond) + ")" if by_cond else "") + ".</p>")
+        if not lines:
+            continue
+        conds = list(dict.fromkeys(cb["condition"]))
+        nested = 1 < len(conds) < len(groups)  # the same claims under several readings: one list each
         out.append("<ul>")
-        for _, cond, claim, g in groups:
-            o = _outcome(g)
-            m = {"holds": mark(True), "fails": mark(False), "undecided": mark(None)}.get(o)
-            if o == "mixed":
-                yes = [v for v in order if any(_holds_key(h) is True for h in g[g["variant"] == v]["holds"])]
-                no = [v for v in order if any(_holds_key(h) is False for h in g[g["variant"] == v]["holds"])]
-                m = (f'{mark(True, words=False)} holds in {html.escape(_and(yes))}, {mark(False, words=False)} '
-                     f"not in {html.escape(_and(no))}")
-            note = notes.get(cond) or notes.get(claim)
-            where = f" <i>({html.escape(cond)})</i>" if cond else ""
-            out.append(f"<li>{m}: {html.escape(claim)}{where}. Measured: {_measured_text(g, order)}."
-                       + (f" {html.escape(note)}" if note else "") + "</li>")
+        for cond in conds if nested else [None]:
+            if nested:
+                note = notes.get(cond)
+                out.append(f"<li><i>{html.escape(cond)}</i>" + (f": {html.escape(note)}" if note else "") + "<ul>")
+            for _, cd, claim, g in groups:
+                if nested and cd != cond:
+                    continue
+                note = None if nested else (notes.get(cd) or notes.get(claim))
+                where = f" <i>({html.escape(cd)})</i>" if cd and not nested else ""
+                out.append(f"<li>{_outcome_mark(g, order)}: {html.escape(claim)}{where}. Measured: "
+                           f"{_measured_text(g, order)}." + (f" {html.escape(note)}" if note else "") + "</li>")
+            if nested:
+                out.append("</ul></li>")
         out.append("</ul>")
     out.append("</div>")
     return "".join(out)
 
 
-def findings(c: pd.DataFrame, notes: dict | None = None, headline: bool = True):
+def _outcome_mark(g: pd.DataFrame, order: list[str]) -> str:
+    o = _outcome(g)
+    if o != "mixed":
+        return {"holds": mark(True), "fails": mark(False), "undecided": mark(None)}[o]
+    yes = [v for v in order if any(_holds_key(h) is True for h in g[g["variant"] == v]["holds"])]
+    no = [v for v in order if any(_holds_key(h) is False for h in g[g["variant"] == v]["holds"])]
+    return (f"{mark(True, words=False)} holds in {html.escape(_and(yes))}, {mark(False, words=False)} "
+            f"not in {html.escape(_and(no))}")
+
+
+def findings(c: pd.DataFrame, notes: dict | None = None, headline: bool = True, lines: bool = True,
+             links: dict | None = None):
     """:func:`findings_html` for display."""
     from IPython.display import HTML
 
-    return HTML(findings_html(c, notes, headline))
+    return HTML(findings_html(c, notes, headline, lines, links))
+
+
+def agreement_sentence(ag: pd.DataFrame) -> str:
+    """One sentence on how closely the external engines agree with their native twins."""
+    s = agreement_summary(ag)
+    if s.empty:
+        return "No external-engine result to compare with the native engine yet."
+    worst = s.loc[s["max |difference|"].idxmax()]
+    per = s.groupby("variant", sort=False)["max |difference|"].max()
+    parts = ", ".join(f"{html.escape(v)} {sig(d, 2)}" for v, d in per.items())
+    return (f"Each external engine against the native engine with the same integrator and parameters, "
+            f"{int(s['cases'].sum())} comparisons: the largest difference of their relative errors is "
+            f"{sig(worst['max |difference|'], 2)} ({html.escape(worst['variant'])} vs "
+            f"{html.escape(worst['native twin'])}, {html.escape(worst['benchmark'])}, "
+            f"{html.escape(worst['quantity'])}); per engine variant: {parts}.")
 
 
 def claims_matrix(c: pd.DataFrame) -> pd.DataFrame:
@@ -363,6 +437,8 @@ def claims_matrix(c: pd.DataFrame) -> pd.DataFrame:
     if c.empty:
         return pd.DataFrame(columns=["benchmark", "condition", "claim", "measured"])
     order = _variant_order(c)
+    rank = {b: i for i, b in enumerate(benchmark_order(c["benchmark"]))}
+    c = c.assign(_k=c["benchmark"].map(rank)).sort_values("_k", kind="stable").drop(columns="_k")
     rows = []
     for b, cond, claim, g in claim_groups(c):
         by_v = {r["variant"]: r for _, r in g.iterrows()}
@@ -370,7 +446,7 @@ def claims_matrix(c: pd.DataFrame) -> pd.DataFrame:
         row = {"benchmark": b, "condition": cond, "claim": claim, "measured": str(first["measured"])}
         for v in order:
             if v not in by_v:
-                row[v] = '<span class="fd-note">not run</span>'
+                row[v] = '<span class="fd-note" title="no result of this variant for this benchmark">&ndash;</span>'
                 continue
             r = by_v[v]
             differs = str(r["measured"]) != row["measured"]
@@ -397,3 +473,119 @@ def caption(text: str):
     from IPython.display import HTML
 
     return HTML(f'<p class="fd-caption">{text}</p>')
+
+
+# --- the study's tables, summarised ---------------------------------------------------------------
+
+
+def sweep_tables(quick: bool = False, benchmark: str | None = None) -> dict:
+    """sweep -> its written table (only the sweeps whose table exists; of ``benchmark`` if given)."""
+    from .. import paths
+    from . import tables
+    from .sweeps import load, sweep_names
+
+    return {s: tables.read(s, quick) for s in sweep_names()
+            if paths.table(s, quick).exists() and (benchmark is None or load(s).benchmark == benchmark)}
+
+
+def case_counts(sweeps: dict) -> pd.DataFrame:
+    """One row per sweep and engine variant: engine, integrator, engine version, cases, ok, failed."""
+    from .style import order
+
+    rows = []
+    for sweep, df in sweeps.items():
+        if df.empty:
+            continue
+        d = df.drop_duplicates(["variant", "case_id"])
+        for variant, g in d.groupby("variant", sort=False):
+            versions = [v for v in dict.fromkeys(g["engine_version"].astype(str)) if v and v != "nan"]
+            rows.append({"sweep": sweep, "variant": variant, "engine": g["engine"].iloc[0],
+                         "integrator": g["integrator"].iloc[0], "engine version": ", ".join(versions),
+                         "cases": len(g), "ok": int((g["status"] == "ok").sum()),
+                         "failed": int((g["status"] != "ok").sum())})
+    out = pd.DataFrame(rows, columns=["sweep", "variant", "engine", "integrator", "engine version", "cases", "ok",
+                                      "failed"])
+    if out.empty:
+        return out
+    k = out["engine"].map(order)
+    return out.assign(_k=k).sort_values(["sweep", "_k", "variant"], kind="stable").drop(columns="_k")
+
+
+def agreement_summary(ag: pd.DataFrame) -> pd.DataFrame:
+    """Per benchmark, external variant, its native twin and quantity: cases compared, median and
+    worst |difference| of the two engines' relative errors (in the benchmark's error scale)."""
+    cols = ["benchmark", "variant", "native twin", "quantity", "cases", "median |difference|", "max |difference|"]
+    if ag.empty:
+        return pd.DataFrame(columns=cols)
+    a = ag.assign(d=ag["difference"].abs())
+    g = a.groupby(["benchmark", "variant", "native_variant", "quantity"], sort=False)["d"]
+    out = g.agg(["count", "median", "max"]).reset_index()
+    out.columns = cols
+    return out
+
+
+def provenance(sweeps: dict) -> str:
+    """fiberdem version and commit(s) the tables' cases were run at, as a phrase."""
+    commits, versions = [], []
+    for df in sweeps.values():
+        if df.empty:
+            continue
+        commits += [str(c) for c in df["git_commit"].dropna().unique()]
+        versions += [str(v) for v in df["fiberdem_version"].dropna().unique()]
+    commits = list(dict.fromkeys(c for c in commits if c and c != "nan"))
+    versions = list(dict.fromkeys(versions))
+    if not commits:
+        return "fiberdem " + (", ".join(versions) or "(unknown version)")
+    dirty = any(c.endswith("+dirty") for c in commits)
+    short = list(dict.fromkeys(c.replace("+dirty", "")[:7] for c in commits))
+    what = f"commit {short[0]}" if len(short) == 1 else f"commits {', '.join(short)}"
+    return (f"fiberdem {', '.join(versions)} at {what}" + (" (with uncommitted changes)" if dirty else ""))
+
+
+def source_note(names, quick: bool = False, sweeps: dict | None = None):
+    """Where a report's numbers come from: links to its tables (relative to the reports folder),
+    which study (full or the QUICK=1 subset) and the fiberdem commit of the cases."""
+    from IPython.display import HTML
+
+    from .. import paths
+
+    links = []
+    for n in names:
+        p = paths.table(n, quick)
+        links.append(f'<a href="../tables/{n}.csv">{html.escape(n)}.csv</a>' if p.exists()
+                     else f"{html.escape(n)}.csv (not written)")
+    which = "the QUICK=1 subset of the study" if quick else "the full study"
+    prov = f"; cases run with {html.escape(provenance(sweeps))}" if sweeps else ""
+    return HTML(f'<p class="fd-note">Numbers from {which}, tables {", ".join(links)} under '
+                f"{html.escape(str(paths.study_root(quick)))}{prov}. This report reads the tables; it runs no "
+                "case.</p>")
+
+
+def heading(text: str, level: int = 2):
+    """A heading as HTML output (for headings whose text comes from the data)."""
+    from IPython.display import HTML
+
+    return HTML(f"<h{level}>{html.escape(text)}</h{level}>")
+
+
+def case_table(df: pd.DataFrame, grid, fold_above: int = 40):
+    """Every case of a sweep table: variant, the grid's columns, quantity, measured, references and
+    relative errors, status and message; complete, folded when long."""
+    cols = ["variant", *[g for g in grid if g in df.columns], "quantity", "measured", "reference", "rel_error",
+            "reference_discrete", "rel_error_discrete", "status", "message"]
+    d = df[[c for c in cols if c in df.columns]]
+    n_cases = d.drop_duplicates(["variant", *[g for g in grid if g in d.columns]]).shape[0] if len(d) else 0
+    return table(d, fold_above=fold_above, summary=f"show all {len(d)} rows ({n_cases} cases x quantities)",
+                 rename={"rel_error": "error vs reference", "rel_error_discrete": "error vs discrete model",
+                         "reference_discrete": "discrete model"})
+
+
+def failed_cases(df: pd.DataFrame):
+    """The failed cases of a table with their messages, or one line saying there is none."""
+    from IPython.display import HTML
+
+    if df.empty or (df["status"] == "ok").all():
+        return HTML('<p>No case failed.</p>')
+    keep = [c for c in ("sweep", "variant", "case_id", "status", "message") if c in df.columns]
+    bad = df[df["status"] != "ok"][keep].drop_duplicates()
+    return table(bad)

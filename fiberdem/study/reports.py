@@ -56,11 +56,14 @@ def report_names() -> list[str]:
     return sorted(own | set(_benchmark_reports()))
 
 
-def render(name: str, quick: bool = False, timeout: int = 600) -> Path:
-    """Execute ``studies/<name>.py`` and write ``reports/<name>.html`` (atomically)."""
+def render(name: str, quick: bool = False, timeout: int = 600, template: bool = False,
+           out: Path | None = None) -> Path:
+    """Execute ``studies/<name>.py`` and write ``reports/<name>.html`` (atomically). A benchmark's
+    report without a notebook of its own (or with ``template=True``) comes from the template;
+    ``out``: write there instead."""
     src = paths.notebook(name)
     extra = {}
-    if not src.exists() or name.startswith("_"):
+    if template or not src.exists() or name.startswith("_"):
         benchmarks = _benchmark_reports()
         if name not in benchmarks or not paths.notebook(TEMPLATE).exists():
             if not paths.NOTEBOOKS.exists():
@@ -68,7 +71,7 @@ def render(name: str, quick: bool = False, timeout: int = 600) -> Path:
                                     "are rendered from a source checkout of fiberdem)")
             raise UnknownNameError("report", name, report_names())
         src, extra = paths.notebook(TEMPLATE), {BENCHMARK_ENV: benchmarks[name]}
-    out = paths.report(name, quick)
+    out = Path(out) if out is not None else paths.report(name, quick)
     out.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, FIBERDEM_RESULTS=str(paths.results()), **{QUICK_ENV: "1" if quick else "0"},
                MPLBACKEND="Agg", **extra)
