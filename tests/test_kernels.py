@@ -1,7 +1,7 @@
 """The compiled kernels against a plain numpy stepper: speed must never change results.
 
 :func:`reference_run` is an independent, uncompiled implementation of the integrators documented in
-:func:`fiberdem.engines._kernels.run` (symplectic Euler; velocity Verlet with the half-step velocity
+:func:`fiberdem.engines._kernels.run_general` (symplectic Euler; velocity Verlet with the half-step velocity
 in velocity-dependent forces; rigid fibers as one body each, members following it), written with
 the pure force laws of :mod:`fiberdem.physics` and whole-array numpy. It supports what the three
 benchmarks hold: bonds (with dashpots), gravity, frictionless sphere-wall contacts, rigid fibers.
@@ -13,7 +13,8 @@ largest force term sets, see :func:`_force_scale`).
 Single chains with at least ``_kernels.SMALL_CHAIN`` (32) spheres go through the vectorised loops
 of the chain path, smaller ones through its fused scalar loop, the rigid fiber through the rigid
 path; the general path (neighbour list) is checked against the chain path in tests/test_native.py
-and against a sort and sweep at every step below.
+and against a sort and sweep at every step below. Every path's trajectories of a set of exact
+scenes are bitwise those the kernels gave before their state became named tuples (saved hashes).
 """
 
 import math
