@@ -92,7 +92,7 @@ TABLE_SRC := fiberdem/study/tables.py fiberdem/study/sweeps.py fiberdem/study/ru
 # runner looks again (and runs only the cases whose id changed)
 BENCHMARK_SRC := $(wildcard fiberdem/benchmarks/*.py)
 
-study: setup $(STUDY_TABLES) $(FIGURES_DRAWN) $(REPORTS)  ## the cross-validation study: sweeps in every engine, tables, figures, HTML reports (QUICK=1: small subset under results/quick/; JOBS=N workers)
+study: setup $(STUDY_TABLES) $(FIGURES_DRAWN) $(REPORTS) $(STUDY)/reports/index.html  ## the cross-validation study: sweeps in every engine, tables, figures, HTML reports (QUICK=1: small subset under results/quick/; JOBS=N workers)
 	@echo "study done: $(STUDY)/reports/ ($(notdir $(REPORTS)))"
 
 # which engines are there: runs every time, rewrites a status file only when it changes, so a sweep
@@ -130,6 +130,10 @@ $(STUDY)/reports/$(1).html: $(or $(wildcard studies/$(1).py),studies/_benchmark.
 	@$$(FD) study report $(1) $(QFLAG)
 endef
 $(foreach r,$(REPORT_NAMES),$(eval $(call study_report_rule,$(r))))
+
+# the study on one page: links every report, figure and table present
+$(STUDY)/reports/index.html: $(STUDY_TABLES) $(FIGURES_DRAWN) $(REPORTS) fiberdem/study/index.py fiberdem/study/present.py
+	@$(FD) study index $(QFLAG)
 
 study-docs: $(RESULTS)/figures/.drawn  ## copy the README's figure from the full study into docs/figures/
 	@mkdir -p docs/figures && cp $(RESULTS)/figures/$(README_FIGURE).png docs/figures/ && echo "docs/figures/$(README_FIGURE).png"
