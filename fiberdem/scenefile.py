@@ -16,8 +16,8 @@ from :data:`SCHEMA`):
 - ``run``: duration or steps, dt or dt_fraction, integrator, record interval.
 
 Spheres are numbered in file order: the ``spheres`` entries first, then each row's spheres, then each
-fiber's spheres, fiber by fiber (``bonds`` and ``rigid_fibers.members`` use these numbers). Bonds: the ``bonds`` entries first,
-then the fibers' bonds.
+fiber's spheres, fiber by fiber (``bonds`` and ``rigid_fibers.members`` use these numbers). Bonds: the
+``bonds`` entries first, then the fibers' bonds.
 
 Every mistake raises :class:`SceneFileError` (a :class:`~fiberdem.errors.SceneError`, exit code 2)
 whose one line names the file, the key path (``fibers[2].n_particles``), the value received and what
@@ -475,14 +475,14 @@ class _Checker:
     def number(self, name, v, key: Key):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.error(name, v, key.allowed())
-        v = float(v)
-        if not math.isfinite(v):
+        x = float(v)
+        if not math.isfinite(x):
             raise self.error(name, v, key.allowed())
-        if key.low is not None and (v < key.low or (key.low_open and v == key.low)):
+        if key.low is not None and (x < key.low or (key.low_open and x == key.low)):
             raise self.error(name, v, key.allowed())
-        if key.high is not None and (v > key.high or (key.high_open and v == key.high)):
+        if key.high is not None and (x > key.high or (key.high_open and x == key.high)):
             raise self.error(name, v, key.allowed())
-        return v
+        return x
 
     def value(self, name, v, key: Key):
         kind = key.kind
@@ -506,7 +506,8 @@ class _Checker:
         if kind == "vec2":
             if not (isinstance(v, list) and len(v) == 2 and all(
                     isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in v)):
-                raise self.error(name, v, "a 2-vector [x, y] of finite numbers" + (f" ({key.unit})" if key.unit else ""))
+                unit = f" ({key.unit})" if key.unit else ""
+                raise self.error(name, v, f"a 2-vector [x, y] of finite numbers{unit}")
             return [float(v[0]), float(v[1])]
         if kind == "indices":
             if not (isinstance(v, list) and v and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
@@ -604,7 +605,8 @@ def length_scale(scene: Scene) -> float:
 
 
 def _fiber_positions(c: _Checker, f: dict, p: str):
-    """(positions (N, 2), spacing a, straight positions for the bonds) of a flexible fiber."""
+    """(positions (N, 2), the spacing a of its bonds) of a flexible fiber (a plucked line: its bonds
+    are the straight line's)."""
     shape = c.get(f, p, FLEXIBLE[1])
     keys = {k.name: k for k in FLEXIBLE}
     n = c.get(f, p, keys["n_particles"])
@@ -621,7 +623,7 @@ def _fiber_positions(c: _Checker, f: dict, p: str):
             raise c.error(f"{p}end", end.tolist(), f"a point different from `{p}start`")
         s = np.arange(n) / (n - 1)
         straight = start[None, :] + s[:, None] * (end - start)[None, :]
-        pos = straight.copy()
+        pos = straight
         if "pluck_position" in f or "pluck_amplitude" in f:
             if "pluck_position" not in f or "pluck_amplitude" not in f:
                 missing = "pluck_amplitude" if "pluck_position" in f else "pluck_position"
@@ -632,16 +634,17 @@ def _fiber_positions(c: _Checker, f: dict, p: str):
             left = np.array([-e[1], e[0]])
             shape_s = np.where(s <= peak, s / peak, (1 - s) / (1 - peak))
             pos = straight + amp * shape_s[:, None] * left[None, :]
-        return pos, length / (n - 1), straight
+        return pos, length / (n - 1)
     center = np.array(c.get(f, p, keys["center"]))
     radius = c.get(f, p, keys["arc_radius"])
     a0 = c.get(f, p, keys["start_angle_deg"])
     a1 = c.get(f, p, keys["end_angle_deg"])
     if not (0 < abs(a1 - a0) < 360):
-        raise c.error(f"{p}end_angle_deg", a1, f"0 < |end_angle_deg - start_angle_deg| < 360 (start_angle_deg = {a0:g})")
+        raise c.error(f"{p}end_angle_deg", a1,
+                      f"0 < |end_angle_deg - start_angle_deg| < 360 (start_angle_deg = {a0:g})")
     th = np.radians(a0 + (a1 - a0) * np.arange(n) / (n - 1))
     pos = center[None, :] + radius * np.stack([np.cos(th), np.sin(th)], 1)
-    return pos, float(2 * radius * math.sin(abs(math.radians(a1 - a0)) / (n - 1) / 2)), pos
+    return pos, float(2 * radius * math.sin(abs(math.radians(a1 - a0)) / (n - 1) / 2))
 
 
 def _flexible(c: _Checker, f: dict, p: str, first: int):
@@ -650,13 +653,13 @@ def _flexible(c: _Checker, f: dict, p: str, first: int):
 
     keys = {k.name: k for k in FLEXIBLE}
     c.table(p, f, FLEXIBLE, "a flexible fiber")
-    pos, spacing, straight = _fiber_positions(c, f, p)
+    pos, spacing = _fiber_positions(c, f, p)
     n = len(pos)
     radius = c.get(f, p, keys["radius"]) or 0.5 * spacing
     which = c.one_of(f, p, "particle_mass", "linear_density", True, "kg per sphere or kg/m")
     mass = c.get(f, p, keys[which]) * (1.0 if which == "particle_mass" else spacing)
     which = c.one_of(f, p, "axial_rigidity", "stiffness", True, "EA in N, or a spring constant in N/m")
-    straight_len = np.linalg.norm(np.diff(straight, axis=0), axis=1)
+    straight_len = np.full(n - 1, spacing)  # every bond the nominal spacing (the line's or the arc's chord)
     if which == "axial_rigidity":
         if "rest_length" in f:
             raise c.error(f"{p}rest_length", f["rest_length"], f"not together with `{p}axial_rigidity` (the rest "
@@ -821,8 +824,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
 
     def index(path, i, upto=n, what="a sphere"):
         if not 0 <= i < upto:
-            raise c.error(path, i, f"{what} number in 0 .. {upto - 1} (spheres count `spheres` first, then each "
-                          "fiber's spheres)" if what == "a sphere" else f"{what} number in 0 .. {upto - 1}")
+            order = " (spheres count `spheres` first, then each row's, then each fiber's spheres)"
+            raise c.error(path, i, f"{what} number in 0 .. {upto - 1}" + (order if what == "a sphere" else ""))
         return i
 
     bonds = []
