@@ -3,7 +3,8 @@
 # YADE (package yade, used as a module from /usr/bin/python3). As root this runs apt-get (with one
 # `apt-get update` first); otherwise it prints the exact command and carries on, so that what does
 # not need the engines still runs. Exit status 0 either way; `make test` then fails loudly in the
-# engine tests if an engine is still missing.
+# engine tests if an engine is still missing. Engines from the package registry (LAMMPS: the lammps
+# and mpich wheels) are the `engines` extra of pyproject.toml, installed into .venv by `make setup`.
 set -u
 missing=()
 command -v liggghts >/dev/null 2>&1 || missing+=(liggghts)

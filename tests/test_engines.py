@@ -45,7 +45,7 @@ def _results_in_tmp(tmp_path, monkeypatch):
 # -- discovery ------------------------------------------------------------------------------------------
 def test_discovery_lists_every_engine_module():
     assert list(ENGINES)[0] == "native"
-    assert {"native", "liggghts", "yade"} <= set(ENGINES)
+    assert {"native", "liggghts", "yade", "lammps"} <= set(ENGINES)
     here = Path(engines_pkg.__file__).parent
     modules = {p.stem for p in here.glob("*.py") if not p.stem.startswith("_") and p.stem != "base"}
     assert set(ENGINES) == modules
@@ -62,6 +62,7 @@ def test_figure_styles_are_the_declared_ones():
     assert get_engine("native").style == {"color": "C0", "marker": "o", "label": "native"}
     assert get_engine("liggghts").style == {"color": "C3", "marker": "D", "label": "LIGGGHTS"}
     assert get_engine("yade").style == {"color": "C2", "marker": "v", "label": "YADE"}
+    assert get_engine("lammps").style == {"color": "C4", "marker": "P", "label": "LAMMPS"}
 
 
 def test_a_new_module_is_a_new_engine(tmp_path, monkeypatch):
@@ -135,8 +136,12 @@ CASES = {
 }
 
 
+for _build, _expected in CASES.values():  # LAMMPS maps the scene as LIGGGHTS does (harmonic bonds, plane walls)
+    _expected["lammps"] = _expected["liggghts"]
+
+
 @pytest.mark.parametrize("case", list(CASES))
-@pytest.mark.parametrize("engine", ["native", "liggghts", "yade"])
+@pytest.mark.parametrize("engine", ["native", "liggghts", "yade", "lammps"])
 def test_unsupported_names_the_first_missing_feature(case, engine):
     build, expected = CASES[case]
     scene = build()
@@ -235,6 +240,15 @@ def test_a_hung_engine_is_killed_at_its_limit_with_its_process_group(tmp_path):
     for name in ("leader.pid", "child.pid"):
         pid = int((folder / name).read_text())
         assert _gone(pid), f"{name} {pid} outlived the time limit"
+
+
+def test_a_descendant_in_its_own_session_is_killed_too(tmp_path):
+    """A launcher whose child left the process group (setsid, as MPI launchers do) is still cleaned up."""
+    folder = tmp_path / "escaped"
+    eng = Script(tail="setsid sleep 300 &\necho $! > escaped.pid\nwait")
+    with pytest.raises(EngineError, match="time limit"):
+        eng.run(_taut(), dt=1e-4, steps=10, run_dir=folder, time_limit=1.0)
+    assert _gone(int((folder / "escaped.pid").read_text()))
 
 
 def test_the_time_limit_comes_from_the_environment(tmp_path, monkeypatch):

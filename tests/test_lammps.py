@@ -1,0 +1,376 @@
+"""The LAMMPS engine against the native engine, on one rank and two, its errors, its inputs.
+
+Every test needs the lammps and mpich wheels (``make setup`` installs them into .venv) and carries
+the ``lammps`` marker; none skips: without them they fail with the pip command.
+
+Measured (LAMMPS 22 Jul 2025 - Update 4 vs the native engine, velocity Verlet, same dt):
+- taut-string and hanging-chain periods on every case of their sweeps (35 and 32 cases): relative
+  differences at most 9.0e-16 and 2.4e-15: the same velocity Verlet on the same harmonic springs;
+- rigid impact: V+ differs by 6.4e-8 |V-| at beta = 40 deg (0 at beta = 0), shrinking as dt^2
+  (1.4e-8 at dt/2, 3.2e-9 at dt/4): LAMMPS' Richardson-iterated quaternion update against the
+  native exact rotation by W dt; LAMMPS and LIGGGHTS (the same fix rigid) agree to 2e-14 |V-|;
+- two MPI ranks give the same dump as one rank, bit for bit, for a 1000-sphere string and the
+  rigid impact.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fiberdem.benchmarks import BENCHMARKS, get_benchmark, run_case, write_reference_inputs
+from fiberdem.engines import get_engine, lammps
+from fiberdem.errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError
+from fiberdem.scene import ContactLaw, Scene
+from fiberdem.study.sweeps import load
+
+pytestmark = pytest.mark.lammps
+
+#: the acceptance bound on periods (measured: <= 2.4e-15, see the module docstring)
+PERIOD_RTOL = 1e-12
+#: rigid impact, times |V-|: the measured quaternion residue 6.4e-8 with a margin
+VELOCITY_ATOL = 1e-7
+
+
+@pytest.fixture(autouse=True)
+def _results_in_tmp(tmp_path, monkeypatch):
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path / "results"))
+
+
+def test_lammps_is_installed():
+    assert lammps.available(), f"LAMMPS is missing: install it with `{lammps.INSTALL}`"
+    assert lammps.version().startswith("LAMMPS 22 Jul 2025")
+    eng = get_engine("lammps")
+    assert eng is lammps.ENGINE and eng.style["label"] == "LAMMPS" and "ranks" in eng.options
+
+
+# -- agreement with the native engine ------------------------------------------------------------
+def _cases(sweep, quick):
+    return [c.overrides for c in load(sweep).cases(quick=quick, variants=["liggghts"])]
+
+
+@pytest.mark.parametrize("sweep", ["taut-string", "hanging-chain"])
+def test_periods_equal_native_on_every_sweep_case(sweep):
+    """Every string and chain case of the sweeps (the full grids): same dt, same steps, periods
+    within 1e-12 relative."""
+    worst = 0.0
+    for ov in _cases(sweep, quick=False):
+        ov = {k: v for k, v in ov.items() if k != "integrator"}
+        nat = run_case(sweep, engine="native", integrator="velocity-verlet", **ov)
+        lmp = run_case(sweep, engine="lammps", **ov)
+        assert lmp["dt"] == nat["dt"] and lmp["steps"] == nat["steps"] and lmp["run_dir"] is None
+        np.testing.assert_allclose(lmp["measured"]["period"], nat["measured"]["period"], rtol=PERIOD_RTOL,
+                                   err_msg=str(ov))
+        worst = max(worst, abs(lmp["measured"]["period"] / nat["measured"]["period"] - 1))
+    print(f"{sweep}: largest relative period difference {worst:.2e}")
+
+
+@pytest.mark.parametrize("angle", [0.0, 40.0, 80.0])
+def test_post_impact_velocity_agrees_with_native(angle):
+    nat = run_case("rigid-impact", engine="native", integrator="velocity-verlet", angle_deg=angle)
+    lmp = run_case("rigid-impact", engine="lammps", angle_deg=angle)
+    v_minus = abs(nat["params"]["velocity"])
+    diff = abs(lmp["measured"]["velocity_after"] - nat["measured"]["velocity_after"])
+    assert diff <= VELOCITY_ATOL * v_minus, (lmp["measured"], nat["measured"])
+    if angle == 0.0:  # no rotation: no quaternion, the same arithmetic
+        assert diff <= 1e-13 * v_minus
+
+
+def test_rigid_impact_residue_is_second_order_in_dt():
+    """The residue is the rotation update (LAMMPS' quaternion vs the exact W dt): it falls as dt^2
+    (measured 6.4e-8, 1.4e-8, 3.2e-9 |V-| at dt_fraction 0.1, 0.05, 0.025), so it is not a modelling
+    difference."""
+    diffs = []
+    for frac in (0.1, 0.05, 0.025):
+        nat = run_case("rigid-impact", engine="native", integrator="velocity-verlet", angle_deg=40.0,
+                       dt_fraction=frac)
+        lmp = run_case("rigid-impact", engine="lammps", angle_deg=40.0, dt_fraction=frac)
+        diffs.append(abs(lmp["measured"]["velocity_after"] - nat["measured"]["velocity_after"]))
+    assert diffs[0] / diffs[1] > 3.5 and diffs[1] / diffs[2] > 3.5, diffs
+
+
+def test_rigid_fiber_mass_inertia_and_spin():
+    """A spinning, drifting rigid fiber with disk members (1/2 m r^2) and no contact: the body's
+    inertia from the infile; the same trajectory as native to the quaternion residue."""
+    scene = Scene()
+    scene.add_rigid_fiber(center=(0.0, 0.0), angle=0.3, n_particles=4, diameter=0.02, particle_mass=0.01,
+                          velocity=(0.5, -0.2), angular_velocity=7.0, member="disk")
+    rows = lammps.rigid_bodies(scene)
+    assert rows[0][7] == scene.rigid_fibers[0].inertia(scene.spheres)
+    assert rows[0][16] == rows[0][7] * 7.0  # angular momentum I W
+    nat = get_engine("native").run(scene, dt=1e-4, steps=500, record_every=100, integrator="velocity-verlet")
+    lmp = lammps.run(scene, dt=1e-4, steps=500, record_every=100)
+    np.testing.assert_allclose(lmp.x, nat.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(lmp.w[:, 0], 7.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("tensile", ["tail", "cutoff"])
+def test_sphere_sphere_contact_and_wall_agree_with_native(tensile):
+    """pair granular hooke with an absolute dashpot between two free spheres (oblique,
+    frictionless) and a sphere on a wall; ``cutoff`` is ``limit_damping``."""
+    scene = Scene(contact=ContactLaw(stiffness=1e5, damping=3.0, tensile=tensile))
+    scene.add_sphere((0.0, 0.0), 0.01, 0.01, velocity=(1.0, 0.0))
+    scene.add_sphere((0.0200001, 0.003), 0.01, 0.02, velocity=(-0.5, 0.0))
+    wall = Scene(contact=ContactLaw(stiffness=1e5, damping=3.0, tensile=tensile))
+    wall.add_sphere((0.0, 0.0102), 0.01, 0.01, velocity=(0.3, -1.0))
+    wall.add_wall((0.0, 0.0), (0.0, 1.0))
+    for s in (scene, wall):
+        rn = get_engine("native").run(s, dt=2e-5, steps=400, integrator="velocity-verlet")
+        rl = lammps.run(s, dt=2e-5, steps=400)
+        np.testing.assert_allclose(rl.x, rn.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rl.v, rn.v, rtol=0, atol=1e-9)
+
+
+# -- MPI ------------------------------------------------------------------------------------------
+def test_two_ranks_equal_one_rank():
+    """A 1000-sphere string (bonds across the two ranks' boundary) and the rigid impact (contacts):
+    measured bit for bit; held to 1e-12 m and 1e-9 m/s."""
+    b = get_benchmark("taut-string")
+    p = b.resolve({"n_particles": 1000, "amplitude": 0.01})
+    scene = b.build(p)
+    dt = scene.resolve_dt(dt_fraction=0.1)
+    one = lammps.run(scene, dt=dt, steps=400, record_every=200)
+    two = lammps.run(scene, dt=dt, steps=400, record_every=200, ranks=2)
+    assert two.counters["ranks"] == 2
+    np.testing.assert_allclose(two.x, one.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(two.v, one.v, rtol=0, atol=1e-9)
+    r1 = run_case("rigid-impact", engine="lammps", angle_deg=40.0)
+    r2 = run_case("rigid-impact", engine="lammps", angle_deg=40.0, ranks=2)
+    assert r2["params"]["ranks"] == 2
+    for k in r1["measured"]:
+        assert r2["measured"][k] == pytest.approx(r1["measured"][k], rel=1e-12, abs=1e-12)
+
+
+def _listening_tcp() -> dict[str, str]:
+    """inode -> local address (hex ip:port) of every listening TCP socket."""
+    out = {}
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = Path(name).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            if len(f) > 9 and f[3] == "0A":
+                out[f[9]] = f[1]
+    return out
+
+
+def _sockets(pid: int) -> set[str]:
+    out = set()
+    try:
+        for fd in Path(f"/proc/{pid}/fd").iterdir():
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                out.add(target[8:-1])
+    except OSError:
+        pass
+    return out
+
+
+def _descendants(pid: int) -> set[int]:
+    from fiberdem.engines.base import _descendants as desc
+
+    return set(desc(pid))
+
+
+LOOPBACK = ("0100007F", "00000000000000000000000001000000")
+
+
+def test_two_ranks_listen_on_loopback_only():
+    """While two ranks run, every listening socket of the children is bound to 127.0.0.1 (MPICH's
+    tcp transport on lo; the gforker launcher opens no port)."""
+    seen, bad = set(), {}
+    done = threading.Event()
+
+    def poll():
+        while not done.is_set():
+            listening = _listening_tcp()
+            for pid in _descendants(os.getpid()):
+                seen.add(pid)
+                for inode in _sockets(pid) & set(listening):
+                    if not listening[inode].split(":")[0] in LOOPBACK:
+                        bad[inode] = listening[inode]
+            time.sleep(0.01)
+
+    t = threading.Thread(target=poll)
+    t.start()
+    try:
+        b = get_benchmark("taut-string")
+        scene = b.build(b.resolve({"n_particles": 1000, "amplitude": 0.01}))
+        lammps.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=4000, record_every=0, ranks=2)
+    finally:
+        done.set()
+        t.join()
+    assert len(seen) >= 3, "the poller did not see the launcher and its two ranks"
+    assert not bad, f"listening sockets beyond the loopback interface: {bad}"
+
+
+def test_time_limit_kills_every_rank(tmp_path):
+    b = get_benchmark("taut-string")
+    p = b.resolve({"n_particles": 2000, "amplitude": 0.01})
+    scene = b.build(p)
+    folder = tmp_path / "hung"
+    with pytest.raises(EngineError) as info:
+        lammps.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=10**8, record_every=0, ranks=2,
+                   run_dir=folder, time_limit=3.0)
+    assert "time limit of 3 s" in str(info.value) and str(folder) in str(info.value)
+    time.sleep(0.5)
+    left = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if os.readlink(d / "cwd") == str(folder) and "Z" not in (d / "stat").read_text().split(")")[1][:3]:
+                    left.append(int(d.name))
+            except OSError:
+                continue
+    assert not left, f"processes left running in {folder}: {left}"
+
+
+# -- the scene as LAMMPS holds it -------------------------------------------------------------------
+def test_masses_are_bit_exact_and_checked(monkeypatch):
+    b = get_benchmark("taut-string")
+    scene = b.build(b.resolve({"n_particles": 13}))
+    res = lammps.run(scene, dt=1e-5, steps=10, keep_run=True)
+    _, mass = lammps.read_dump(Path(res.run_dir) / lammps.MASSES, scene.n_spheres, ("id", "mass"))
+    np.testing.assert_array_equal(mass[0, :, 1], scene.spheres.mass)
+    real = lammps.build_deck
+
+    def wrong_mass(*args, **kw):
+        return [(c, a.replace("mass 0.", "mass 1.") if c == "set" else a) for c, a in real(*args, **kw)]
+
+    monkeypatch.setattr(lammps, "build_deck", wrong_mass)
+    with pytest.raises(EngineError, match="has mass"):
+        lammps.run(scene, dt=1e-5, steps=10)
+
+
+def _commands(deck) -> str:
+    """The deck's commands as text, without its comments."""
+    return lammps.deck_text([c for c in deck if c[0] != "#"])
+
+
+def test_deck_holds_only_what_the_scene_needs():
+    b = get_benchmark("taut-string")
+    text = _commands(lammps.build_deck(b.build(b.resolve({})), 1e-4, 10, 1))
+    assert "pair_style none" in text and "bond_style harmonic" in text and "dimension 2" in text
+    for absent in ("granular", "wall/gran", "gravity", "rigid", "processors * * 1"):
+        assert absent not in text, absent
+    b = get_benchmark("rigid-impact")
+    text = _commands(lammps.build_deck(b.build(b.resolve({})), 1e-5, 10, 1, ranks=2))
+    assert "pair_style none" in text and "wall/gran granular hooke" in text and "limit_damping" not in text
+    assert "fix bodies rigid rigid molecule infile rigid.fiberdem" in text and "processors * * 1" in text
+    assert text.index("fix bodies rigid") < text.index("enforce2d")
+    text = _commands(lammps.build_deck(b.build(b.resolve({"tensile": "cutoff"})), 1e-5, 10, 1))
+    assert "limit_damping" in text
+
+
+def test_bond_coefficient_is_half_the_spring_constant():
+    scene = Scene()
+    scene.add_flexible_fiber([[0, 0], [0.1, 0], [0.2, 0]], radius=0.025, mass=0.01, stiffness=400.0,
+                             rest_length=0.1, fixed=[True, False, True])
+    assert "Bond Coeffs\n\n1 200.0 0.1\n" in lammps.data_text(scene)
+
+
+# -- errors ---------------------------------------------------------------------------------------------
+def _small():
+    b = get_benchmark("taut-string")
+    return b.build(b.resolve({"n_particles": 5}))
+
+
+def test_missing_executable_is_one_line_with_the_install_command(monkeypatch, tmp_path):
+    monkeypatch.setattr(lammps, "EXECUTABLE", str(tmp_path / "no" / "lmp"))
+    assert not lammps.available()
+    with pytest.raises(EngineNotFoundError) as info:
+        lammps.run(_small(), dt=1e-5, steps=10)
+    msg = str(info.value)
+    assert "pip install lammps mpich" in msg and "\n" not in msg
+
+
+def test_lammps_error_is_quoted_and_the_run_folder_kept(monkeypatch, tmp_path):
+    real = lammps.build_deck
+    monkeypatch.setattr(lammps, "build_deck",
+                        lambda *a, **k: real(*a, **k)[:-1] + [("fix", "bogus all no_such_fix_style"), ("run", "10")])
+    folder = tmp_path / "broken"
+    with pytest.raises(EngineError) as info:
+        lammps.run(_small(), dt=1e-5, steps=10, run_dir=folder, keep_run=False)
+    err = info.value
+    assert err.quote.startswith("ERROR") and "no_such_fix_style" in err.quote
+    assert err.run_dir == str(folder) and (folder / lammps.DECK).is_file()
+
+
+def test_refused_scenes_and_options(tmp_path):
+    s = _small()
+    s.bonds.damping[:] = 0.1
+    with pytest.raises(ParameterError, match="harmonic has no dashpot"):
+        lammps.run(s, dt=1e-5, steps=10, run_dir=tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+    with pytest.raises(ParameterError, match="ranks"):
+        lammps.run(_small(), dt=1e-5, steps=10, ranks=0)
+    with pytest.raises(ParameterError, match="integrator"):
+        lammps.run(_small(), dt=1e-5, steps=10, integrator="symplectic-euler")
+
+
+def test_truncated_dump_raises_output_error(tmp_path):
+    res = lammps.run(_small(), dt=1e-5, steps=20, record_every=5, keep_run=True)
+    dump = Path(res.run_dir) / lammps.DUMP
+    steps, values = lammps.read_dump(dump, 5)
+    assert steps.tolist() == [0, 5, 10, 15, 20]
+    np.testing.assert_array_equal(values[:, :, 1:3], res.x)
+    cut = tmp_path / "cut"
+    cut.write_text(dump.read_text()[:-40])
+    with pytest.raises(OutputError):
+        lammps.read_dump(cut, 5)
+
+
+def test_stable_dt_is_two_over_omega_max():
+    """Velocity Verlet is stable up to omega_max dt = 2 (the scene's stable_dt): the taut string
+    stays bounded at 0.99 of it and grows without bound at 1.02 (measured: a non-finite state)."""
+    b = get_benchmark("taut-string")
+    scene = b.build(b.resolve({"n_particles": 13, "amplitude": 0.001}))
+    limit = scene.stable_dt()
+    steps = 20000
+    ok = lammps.run(scene, dt=0.99 * limit, steps=steps, record_every=steps)
+    assert np.ptp(ok.x[:, :, 1]) < 1.0
+    with pytest.raises((InstabilityError, EngineError)):
+        res = lammps.run(scene, dt=1.02 * limit, steps=steps, record_every=steps, check_stability=False)
+        assert np.abs(res.x).max() < 1e3, "bounded beyond the stability limit"
+
+
+# -- reference inputs -------------------------------------------------------------------------------------
+def test_reference_inputs_regenerate_identically(tmp_path):
+    from fiberdem.paths import REFERENCE_INPUTS
+
+    write_reference_inputs("lammps", tmp_path)
+    for name in BENCHMARKS:
+        for f in sorted(p.name for p in (tmp_path / name).iterdir()):
+            assert (tmp_path / name / f).read_text() == (REFERENCE_INPUTS / "lammps" / name / f).read_text(), (
+                f"reference_inputs/lammps/{name}/{f} is stale: regenerate with `make reference-inputs`")
+
+
+@pytest.mark.parametrize("name", BENCHMARKS)
+def test_reference_inputs_run_by_hand(name, tmp_path):
+    from fiberdem.paths import REFERENCE_INPUTS
+
+    folder = tmp_path / name
+    shutil.copytree(REFERENCE_INPUTS / "lammps" / name, folder)
+    proc = subprocess.run([lammps.executable(), "-in", lammps.DECK], cwd=folder, capture_output=True, text=True,
+                          stdin=subprocess.DEVNULL, timeout=300, env=lammps.child_env())
+    assert proc.returncode == 0 and "ERROR" not in proc.stdout, proc.stdout[-2000:]
+    b = get_benchmark(name)
+    p = b.resolve({}, engine="lammps")
+    scene = b.build(p)
+    plan = b.plan(scene, p)
+    steps, _ = lammps.read_dump(folder / lammps.DUMP, scene.n_spheres)
+    assert steps[-1] == plan["steps"] - plan["steps"] % plan["record_every"]
+    assert math.isfinite(float(_.max()))
