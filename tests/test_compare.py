@@ -1,0 +1,129 @@
+"""``fiberdem compare``: the rows and their statuses, the divergence time of a chaotic scene, and every
+example in every engine that can represent it, against the native run with the same integrator.
+
+The bounds of the engine tests are measured figures (``fiberdem compare examples/X.toml
+--tolerance 1e-9``), each with its reason beside it."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fiberdem import compare, scenefile
+from fiberdem.engines import get_engine
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+
+
+def _load(name, *sets):
+    return scenefile.load(EXAMPLES / f"{name}.toml", sets)
+
+
+def test_rows_hold_the_documented_keys_and_unsupported_engines_say_why():
+    sf = _load("damped-string", "run.duration=0.05")
+    rows = compare.compare(sf, ["native", "yade"], tolerance=1e-9)
+    assert [r["engine"] for r in rows] == ["native", "yade"]
+    for r in rows:
+        for key in ("engine", "status", "integrator", "max_position_difference", "max_velocity_difference",
+                    "length_scale", "reason", "energy_drift", "wall_s", "divergence_time"):
+            assert key in r
+        assert r["status"] in compare.STATUSES
+    native, yade = rows
+    assert native["status"] == "ok" and native["max_position_difference"] == 0.0
+    assert native["energy_drift"] < 0  # the bond dashpots take energy out
+    assert yade["status"] == "unsupported" and "`bonds.damping`" in yade["reason"]
+    assert native["length_scale"] == pytest.approx(scenefile.length_scale(sf.scene))
+
+
+def test_a_chaotic_scene_is_named_and_judged_up_to_its_divergence_time():
+    sf = _load("rigid-staircase")
+    (native,) = compare.compare(sf, ["native"], tolerance=1e-9)
+    assert native["chaotic"] and 0 < native["divergence_time"] < sf.plan()["steps"] * sf.plan()["dt"]
+    assert "chaotic" in native["reason"]
+    (calm,) = compare.compare(_load("two-spheres"), ["native"], tolerance=1e-9)
+    assert not calm["chaotic"] and calm["divergence_time"] is None
+
+
+def test_perturbed_scene_moves_bodies_rigidly_and_leaves_fixed_spheres():
+    sc = _load("rigid-staircase").scene
+    moved = compare.perturbed(sc, 1e-9)
+    d = moved.spheres.position - sc.spheres.position
+    assert np.all(d[sc.spheres.fixed] == 0)
+    members = sc.rigid_fibers[0].members
+    np.testing.assert_allclose(d[members], d[members[:1]].repeat(len(members), 0), atol=1e-17)
+    assert np.all(np.linalg.norm(d[members], axis=1) > 0.5e-9)
+
+
+def test_compare_cli_json_and_exit_code(tmp_path):
+    cmd = [sys.executable, "-m", "fiberdem.cli", "compare", str(EXAMPLES / "damped-string.toml"), "--engines",
+           "native,yade", "--set", "run.duration=0.02", "--json"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert [r["status"] for r in rows] == ["ok", "unsupported"]
+    bad = subprocess.run(cmd[:5] + ["--tolerance", "-1"], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "`--tolerance`" in bad.stderr
+
+
+def test_a_deviation_beyond_the_tolerance_exits_1():
+    rows = [{"status": "ok", "available": True}, {"status": "deviates", "available": True}]
+    assert compare.exit_code(rows) == 1
+    assert compare.exit_code([{"status": "ok", "available": True},
+                              {"status": "failed", "available": False}], named=False) == 0
+
+
+# -- every example in every engine that can represent it ----------------------------------------------------
+#: (example, engine) -> the largest position difference from native (same integrator) allowed, relative
+#: to the length scale, over the whole run (non-chaotic) or up to the divergence time (chaotic); measured
+#: with `fiberdem compare examples/X.toml --tolerance 1e-9` (figures in the README). None: the engine
+#: cannot represent the example (its unsupported line is checked instead).
+BOUNDS = {
+    # springs and gravity: the same arithmetic in every engine (measured 1.1e-14 L)
+    ("chain-pendulum", "liggghts"): 1e-9, ("chain-pendulum", "lammps"): 1e-9, ("chain-pendulum", "yade"): 1e-9,
+    # springs and frictionless sphere-sphere contacts (measured 6.3e-14 L; YADE: bonds with contacts refused)
+    ("colliding-fibers", "liggghts"): 1e-9, ("colliding-fibers", "lammps"): 1e-9, ("colliding-fibers", "yade"): None,
+    # sphere-wall and sphere-sphere contacts of two spheres (measured 5e-16 L)
+    ("two-spheres", "liggghts"): 1e-9, ("two-spheres", "lammps"): 1e-9, ("two-spheres", "yade"): 1e-9,
+    # bond dashpots: no external engine has them
+    ("damped-string", "liggghts"): None, ("damped-string", "lammps"): None, ("damped-string", "yade"): None,
+    # chaotic; YADE's clump update agrees to round-off before the divergence (measured 3e-10 L); the
+    # LAMMPS-family fix rigid rotates by its Richardson-iterated quaternion, not by exactly W dt, a
+    # difference the collisions magnify (measured 8.3e-5 L before the divergence time)
+    ("rigid-staircase", "yade"): 1e-8, ("rigid-staircase", "liggghts"): 1e-3, ("rigid-staircase", "lammps"): 1e-3,
+    # friction: the tangential history of LAMMPS and LIGGGHTS is not the native Eq. 8 step for step
+    # (frictionless, the same drop agrees to 8e-11 L up to its divergence time); measured up to the
+    # divergence time: 2.3e-5 L (LAMMPS), 0.099 L (LIGGGHTS, whose friction differs most): for LIGGGHTS the
+    # test only holds that it runs and the fiber stays in the scene's box
+    ("frictional-drop", "lammps"): 1e-4, ("frictional-drop", "liggghts"): 0.5, ("frictional-drop", "yade"): None,
+}
+
+MARKS = {"liggghts": pytest.mark.liggghts, "yade": pytest.mark.yade, "lammps": pytest.mark.lammps}
+
+
+def test_every_example_has_a_bound_per_external_engine():
+    examples = {p.stem for p in EXAMPLES.glob("*.toml")}
+    assert examples == {e for e, _ in BOUNDS}
+    assert len(examples) >= 5
+
+
+@pytest.mark.parametrize("example, engine", [pytest.param(e, g, marks=MARKS[g]) for e, g in sorted(BOUNDS)])
+def test_example_in_engine_agrees_with_native(example, engine):
+    eng = get_engine(engine)
+    assert eng.available(), f"{engine} is missing: install it with `{eng.install}`"
+    sf = _load(example)
+    rows = compare.compare(sf, ["native", engine], tolerance=1e-9)
+    row = rows[1]
+    bound = BOUNDS[(example, engine)]
+    if bound is None:
+        assert row["status"] == "unsupported" and f"not supported by {engine}" in row["reason"]
+        return
+    assert row["status"] in ("ok", "deviates"), row["reason"]
+    assert row["integrator"] == (sf.run.get("integrator") or "symplectic-euler"
+                                 if (sf.run.get("integrator") or "symplectic-euler") in eng.supported_integrators
+                                 else eng.default_integrator)
+    got = row["max_position_difference_before_divergence_rel"]
+    assert got <= bound, f"{example} in {engine}: {got:.3g} L from native (bound {bound:g} L); {row['reason']}"
