@@ -24,6 +24,7 @@ REPO = Path(__file__).resolve().parent.parent
 TINY = """
 benchmark = "taut-string"
 title = "tiny"
+engines = []
 [params]
 cycles = 3
 [grid]
@@ -92,12 +93,24 @@ def test_case_id_is_stable_and_follows_every_parameter(root):
     assert a[0].case_id != c[0].case_id  # a shared parameter changed: a different case
 
 
+def test_every_engine_runs_a_sweep_unless_it_says_which(root):
+    from fiberdem.engines import ENGINES
+
+    (paths.SWEEPS / "all.toml").write_text(TINY.replace("engines = []\n", ""))
+    assert {v.engine for v in sweeps.load("all").variants.values()} == set(ENGINES)
+    (paths.SWEEPS / "two.toml").write_text(TINY.replace("engines = []", 'engines = ["native", "yade"]'))
+    assert list(sweeps.load("two").variants) == ["native", "yade"]  # its own native variant, then yade's
+    (paths.SWEEPS / "bad.toml").write_text(TINY.replace("engines = []", 'engines = ["lampps"]'))
+    with pytest.raises(Exception, match="lampps"):
+        sweeps.load("bad")
+
+
 def test_bad_sweep_fails_before_any_run(root):
     (paths.SWEEPS / "bad.toml").write_text(TINY.replace("n_particles = [5, 7]", "n_particles = [2]"))
     with pytest.raises(ParameterError, match="n_particles"):
         sweeps.load("bad").cases()
-    (paths.SWEEPS / "bad.toml").write_text(TINY.replace("[variants.native]", "[variants.lammps]"))
-    with pytest.raises(Exception, match="lammps"):
+    (paths.SWEEPS / "bad.toml").write_text(TINY.replace("[variants.native]", "[variants.lampps]"))
+    with pytest.raises(Exception, match="lampps"):
         sweeps.load("bad")
 
 
