@@ -138,8 +138,8 @@ RUN = (
     _f("dt_fraction", "", 0.1, "time step as a fraction of the scene's smallest period (paper: 1/10), "
        "used when dt is unset", low=0.0, low_open=True, high=1 / math.pi,
        allowed="0 < dt_fraction <= 1/pi (the stability limit)"),
-    _s("integrator", None, "unset: the engine's own (native, YADE: symplectic-euler; LIGGGHTS: "
-       "velocity-verlet); `fiberdem compare` then uses symplectic-euler wherever an engine has it",
+    _s("integrator", None, "unset: the engine's own (native, YADE: symplectic-euler; LIGGGHTS, "
+       "LAMMPS: velocity-verlet); `fiberdem compare` then uses symplectic-euler wherever an engine has it",
        ("symplectic-euler", "velocity-verlet")),
     _i("record_every", None, f"record every this many steps (0: the first and the last state); unset: "
        f"at most {DEFAULT_RECORDS} records", low=0),
@@ -233,7 +233,7 @@ FLEXIBLE = (
     _v("center", "m", REQUIRED, "centre of the arc (shape arc)"),
     _f("arc_radius", "m", REQUIRED, "radius of the arc through the centres (shape arc)", **_POSITIVE),
     _f("start_angle_deg", "deg", REQUIRED, "angle of the first sphere from +x, counter-clockwise (shape arc)"),
-    _f("end_angle_deg", "deg", REQUIRED, "angle of the last sphere (shape arc; |end - start| < 360)"),
+    _f("end_angle_deg", "deg", REQUIRED, "angle of the last sphere (shape arc; within 360 deg of the start, either way)"),
     _N,
     _f("radius", "m", "spacing / 2", "sphere radius (default: neighbours touch)", **_POSITIVE),
     _f("particle_mass", "kg", None, "mass of each sphere; give particle_mass or linear_density", **_POSITIVE),

@@ -95,7 +95,7 @@ BOUNDS = {
     # difference the collisions magnify (measured 8.3e-5 L before the divergence time)
     ("rigid-staircase", "yade"): 1e-8, ("rigid-staircase", "liggghts"): 1e-3, ("rigid-staircase", "lammps"): 1e-3,
     # friction: the tangential history of LAMMPS and LIGGGHTS is not the native Eq. 8 step for step
-    # (frictionless, the same drop agrees to 8e-11 L up to its divergence time); measured up to the
+    # (frictionless, the same drop agrees to 2.1e-10 L up to its divergence time); measured up to the
     # divergence time: 2.3e-5 L (LAMMPS), 0.099 L (LIGGGHTS, whose friction differs most): for LIGGGHTS the
     # test only holds that it runs and the fiber stays in the scene's box
     ("frictional-drop", "lammps"): 1e-4, ("frictional-drop", "liggghts"): 0.5, ("frictional-drop", "yade"): None,
