@@ -200,7 +200,7 @@ def test_two_ranks_listen_on_loopback_only():
             for pid in _descendants(os.getpid()):
                 seen.add(pid)
                 for inode in _sockets(pid) & set(listening):
-                    if not listening[inode].split(":")[0] in LOOPBACK:
+                    if listening[inode].split(":")[0] not in LOOPBACK:
                         bad[inode] = listening[inode]
             time.sleep(0.01)
 
