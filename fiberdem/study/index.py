@@ -26,25 +26,6 @@ from .. import paths
 from . import present as P
 
 
-def report_title(name: str) -> str:
-    """A report's title: the first ``# `` heading of its notebook, or the benchmark's title for a
-    report from the template."""
-    from .reports import TEMPLATE, _benchmark_reports
-
-    src = paths.notebook(name)
-    if src.exists() and not name.startswith("_"):
-        for line in src.read_text(encoding="utf-8").splitlines():
-            m = re.match(r"#\s+#\s+(.+)", line)
-            if m:
-                return m.group(1).strip()
-    bench = _benchmark_reports().get(name)
-    if bench and paths.notebook(TEMPLATE).exists():
-        from ..benchmarks import get_benchmark
-
-        return get_benchmark(bench).title or bench
-    return name
-
-
 def _figure_caption(name: str) -> str:
     """A short caption of a figure from its name (the figures carry their own titles)."""
     from .figures import PAPER_FIGURES, SUMMARY_FIGURES
@@ -110,7 +91,7 @@ def build_html(quick: bool = False) -> str:
     """The index page's HTML for the study root of ``quick``."""
     from ..benchmarks import benchmark_names
     from . import claims, tables
-    from .reports import report_names
+    from .reports import report_names, report_title
 
     sweeps = P.sweep_tables(quick)
     parts = [c for c in (claims.check(s, d) for s, d in sweeps.items()) if not c.empty]

@@ -180,23 +180,39 @@ KINDS = (
     (re.compile(r"(^|[_ ])pct([_ ]|$)|%"), lambda x: "" if _missing(x) else f"{sig(float(x), 3)} %"),
     (re.compile(r"(^|[_ ])(rel_)?error([_ ]|$)|^rel_|difference|tolerance"), pct),
     (re.compile(r"^us_per_step$|_us$"), lambda x: "" if _missing(x) else seconds(float(x) * 1e-6)),
-    (re.compile(r"^(param_)?dt$|(^|_)(wall|loop|cpu)(_s)?$|_s$"), seconds),
+    (re.compile(r"^(param_)?dt$|(^|_)(wall|loop|cpu)(_s)?$|_s$|^cpu at "), seconds),
 )
 
 
 def formatter(column: str, series: pd.Series | None = None):
     """The formatter of one column: by its name (:data:`KINDS`), else by its values (numbers to
     :data:`DIGITS` significant digits, integers whole, text as is)."""
+    numeric = series is None or pd.api.types.is_numeric_dtype(series) or _numbers_as_text(series)
     for pattern, f in KINDS:
-        if pattern.search(str(column)) and (series is None or pd.api.types.is_numeric_dtype(series)):
+        if pattern.search(str(column)) and numeric:
             return f
     return sig
+
+
+def _numbers_as_text(series: pd.Series) -> bool:
+    """Is every non-empty value of an object column a number written as text?"""
+    vals = [v for v in series if not _missing(v) and v != ""]
+    return bool(vals) and all(isinstance(v, (int, float, np.integer, np.floating))
+                              or (isinstance(v, str) and FLOAT_TEXT.match(v)) for v in vals)
+
+
+#: a string that is a float (a table read with ``keep_default_na=False`` keeps a column of numbers
+#: with empty cells as strings)
+FLOAT_TEXT = re.compile(r"^\s*[-+]?(\d+\.\d*|\.\d+|\d+)([eE][-+]?\d+)?\s*$")
 
 
 def _cell(value, f) -> tuple[str, bool]:
     """(escaped text, is it a number)."""
     if isinstance(value, str):
-        return html.escape(value), False
+        if FLOAT_TEXT.match(value) and ("." in value or "e" in value.lower()):
+            value = float(value)
+        else:
+            return html.escape(value), False
     if isinstance(value, (bool, np.bool_)):
         return ("yes" if value else "no"), False
     try:

@@ -17,6 +17,7 @@ cells, truncated tables, numbers of more than 6 significant digits in a table, t
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -56,6 +57,23 @@ def report_names() -> list[str]:
     return sorted(own | set(_benchmark_reports()))
 
 
+def report_title(name: str, template: bool = False) -> str:
+    """A report's title: the first ``# `` heading of its notebook, or the benchmark's title for a
+    report from the template."""
+    src = paths.notebook(name)
+    if src.exists() and not name.startswith("_") and not template:
+        for line in src.read_text(encoding="utf-8").splitlines():
+            m = re.match(r"#\s+#\s+(.+)", line)
+            if m:
+                return m.group(1).strip()
+    bench = _benchmark_reports().get(name)
+    if bench and paths.notebook(TEMPLATE).exists():
+        from ..benchmarks import get_benchmark
+
+        return get_benchmark(bench).title or bench
+    return name
+
+
 def render(name: str, quick: bool = False, timeout: int = 600, template: bool = False,
            out: Path | None = None) -> Path:
     """Execute ``studies/<name>.py`` and write ``reports/<name>.html`` (atomically). A benchmark's
@@ -89,6 +107,10 @@ def render(name: str, quick: bool = False, timeout: int = 600, template: bool = 
             if r.returncode != 0:
                 tail = (r.stderr or r.stdout).strip().splitlines()[-12:]
                 raise FiberdemError(f"report {name}: `{' '.join(cmd[2:4])}` failed:\n" + "\n".join(tail))
+            if cmd is steps[0]:  # the page's title: the report's, not the file's name
+                doc = json.loads(nb.read_text(encoding="utf-8"))
+                doc.setdefault("metadata", {})["title"] = report_title(name, src == paths.notebook(TEMPLATE))
+                nb.write_text(json.dumps(doc), encoding="utf-8")
         os.replace(Path(tmp) / f"{name}.html", out)
     return out
 
