@@ -21,11 +21,41 @@
 #
 # This report reads the tables of `fiberdem.tradeoff` and `fiberdem.stability`; it runs no case.
 
+# %% [markdown]
+# ## Findings
+#
+# (The numbers behind them are in the cheapest-setting table and the spreads below.)
+#
+# - **Taut string: dt barely matters anywhere in the stable range.** The mode-1 period is hundreds
+#   of steps long even at the stability limit (the axial springs set T_min), so the time-stepping
+#   error, (omega_1 dt)^2/24, stays below 1e-5; the error is the beaded string's dispersion,
+#   about (pi / (2 (N-1)))^2 / 6 (0.29 % at N = 13, 0.07 % at N = 25, 0.018 % at N = 49), plus the
+#   Duffing reduction at A = 0.01 L. **N buys accuracy; a larger dt buys speed for free.** The
+#   cheapest native setting of almost every target uses the largest dt of the sweep (0.3 T_min);
+#   where it does not, the CPU times of the candidates differ by less than their noise.
+# - **Hanging chain: the same**, more so: the pendulum modes are far slower than the axial springs.
+#   The error is the discrete-vs-continuous one (second order in 1/N with L = (N - 1/2) a).
+# - **Rigid impact: dt and the overlap both matter.** A contact lasts only a few steps at the
+#   paper's dt (1-2 % error at T_min/10), and the overlap sets a floor (the bar turns during a
+#   contact of finite duration): reaching 0.1 % needs both a smaller dt and a smaller overlap,
+#   0.01 % needs T_min/1000 and 0.01 % overlap. The error is not monotone in dt (a contact of a few
+#   steps can cancel its errors by luck), so the cheapest-setting table only counts a setting whose
+#   every smaller dt also reaches the target. T_min itself shrinks with the overlap (the stiffness
+#   of Eq. 7 grows as 1/overlap^2), so a smaller overlap costs proportionally more steps.
+# - **Engines**: YADE's contact law cuts the tensile force off, so its impact error keeps a floor of
+#   about 0.1 % against Eq. 14-15 (Eq. 6's restitution is exact only with the tensile tail).
+#   An external engine's CPU time is dominated by its start-up (LIGGGHTS about 0.07 s, YADE about
+#   1 s) for all but the longest runs.
+# - **Integrators**: for the linear modes of the strings, symplectic Euler and velocity Verlet give
+#   the same positions (both are the leapfrog map), so their errors coincide; they differ only in
+#   the contact (dashpot) and at large amplitude.
+
 # %%
 import pandas as pd
 from IPython.display import Image, Markdown, display
 
 from fiberdem import paths, tradeoff
+from fiberdem.study import present as P
 from fiberdem.study.reports import quick_from_env
 
 QUICK = quick_from_env()
@@ -34,11 +64,11 @@ t = pd.read_csv(paths.table("tradeoff", QUICK), keep_default_na=False)
 ok = t[t["status"] == "ok"].copy()
 for k in ("error", "cpu_s", "dt_fraction"):
     ok[k] = pd.to_numeric(ok[k])
-print(f"study root: {paths.study_root(QUICK)}{'  (QUICK=1 subset)' if QUICK else ''}")
-print("cases by benchmark and variant:", t.groupby(["benchmark", "variant"]).size().to_dict())
+display(P.page_style())
+display(P.source_note(["tradeoff", "tradeoff_cheapest", "stable_dt", "stability_map", "stability"], QUICK))
 failed = t[t["status"] != "ok"]
 if len(failed):
-    display(failed[["benchmark", "variant", "n_particles", "dt_fraction", "max_overlap", "message"]])
+    display(P.table(failed[["benchmark", "variant", "n_particles", "dt_fraction", "max_overlap", "message"]]))
 
 # %% [markdown]
 # ## The cheapest setting that reaches 1 %, 0.1 % and 0.01 %
@@ -48,8 +78,8 @@ if len(failed):
 
 # %%
 c = pd.read_csv(paths.table("tradeoff_cheapest", QUICK), keep_default_na=False)
-display(c[["benchmark", "variant", "target", "reached", "n_particles", "dt_fraction", "max_overlap", "error",
-           "cpu_s", "steps", "best_error"]])
+display(P.table(c[["benchmark", "variant", "target", "reached", "n_particles", "dt_fraction", "max_overlap",
+                   "error", "cpu_s", "steps", "best_error"]], formats={"target": "pct", "max_overlap": "pct"}))
 
 # %% [markdown]
 # ## Pareto figures: error against cost
@@ -83,34 +113,7 @@ def spread(df, knob):
 for b in tradeoff.benchmarks():
     knob = tradeoff.marker_knob(b)
     display(Markdown(f"**{b}**: error at the smallest and the largest dt, per {knob}"))
-    display(spread(ok[ok["benchmark"] == b], knob))
-
-# %% [markdown]
-# Reading the tables (the figures are in the cheapest-setting table and the spreads above):
-#
-# - **Taut string: dt barely matters anywhere in the stable range.** The mode-1 period is hundreds
-#   of steps long even at the stability limit (the axial springs set T_min), so the time-stepping
-#   error, (omega_1 dt)^2/24, stays below 1e-5; the error is the beaded string's dispersion,
-#   about (pi / (2 (N-1)))^2 / 6 (0.29 % at N = 13, 0.07 % at N = 25, 0.018 % at N = 49), plus the
-#   Duffing reduction at A = 0.01 L. **N buys accuracy; a larger dt buys speed for free.** The
-#   cheapest native setting of almost every target uses the largest dt of the sweep (0.3 T_min);
-#   where it does not, the CPU times of the candidates differ by less than their noise.
-# - **Hanging chain: the same**, more so: the pendulum modes are far slower than the axial springs.
-#   The error is the discrete-vs-continuous one (second order in 1/N with L = (N - 1/2) a).
-# - **Rigid impact: dt and the overlap both matter.** A contact lasts only a few steps at the
-#   paper's dt (1-2 % error at T_min/10), and the overlap sets a floor (the bar turns during a
-#   contact of finite duration): reaching 0.1 % needs both a smaller dt and a smaller overlap,
-#   0.01 % needs T_min/1000 and 0.01 % overlap. The error is not monotone in dt (a contact of a few
-#   steps can cancel its errors by luck), so the cheapest-setting table only counts a setting whose
-#   every smaller dt also reaches the target. T_min itself shrinks with the overlap (the stiffness
-#   of Eq. 7 grows as 1/overlap^2), so a smaller overlap costs proportionally more steps.
-# - **Engines**: YADE's contact law cuts the tensile force off, so its impact error keeps a floor of
-#   about 0.1 % against Eq. 14-15 (Eq. 6's restitution is exact only with the tensile tail).
-#   An external engine's CPU time is dominated by its start-up (LIGGGHTS about 0.07 s, YADE about
-#   1 s) for all but the longest runs.
-# - **Integrators**: for the linear modes of the strings, symplectic Euler and velocity Verlet give
-#   the same positions (both are the leapfrog map), so their errors coincide; they differ only in
-#   the contact (dashpot) and at large amplitude.
+    display(P.table(spread(ok[ok["benchmark"] == b], knob)))
 
 # %% [markdown]
 # ## What the paper's dt rule costs against the stability limit
@@ -131,7 +134,7 @@ for (b, v), g in ok.groupby(["benchmark", "variant"]):
                          "error at T_min/10": a["error"].iloc[0], "error at 0.3 T_min": z["error"].iloc[0],
                          "cpu at T_min/10": a["cpu_s"].iloc[0], "cpu at 0.3 T_min": z["cpu_s"].iloc[0],
                          "cpu ratio": a["cpu_s"].iloc[0] / max(z["cpu_s"].iloc[0], 1e-9)})
-display(pd.DataFrame(rows))
+display(P.table(pd.DataFrame(rows)))
 
 # %% [markdown]
 # For the strings the rule buys nothing: the error at 0.3 T_min equals the error at T_min/10 to
@@ -148,8 +151,9 @@ display(pd.DataFrame(rows))
 
 # %%
 s = pd.read_csv(paths.table("stable_dt", QUICK), keep_default_na=False)
-display(s[["benchmark", "axial_stiffness_ratio", "variant", "integrator", "fraction", "resolution",
-           "agrees_within_5pct", "steps_per_trial", "note"]])
+display(P.table(s[["benchmark", "axial_stiffness_ratio", "variant", "integrator", "fraction", "resolution",
+                   "agrees_within_5pct", "steps_per_trial", "note"]],
+                formats={"fraction": lambda v: P.sig(v, 6), "resolution": lambda v: P.sig(v, 2)}))
 display(Image(filename=str(paths.figure("stability_map", QUICK))))
 
 # %% [markdown]
@@ -168,8 +172,9 @@ display(Image(filename=str(paths.figure("stability_map", QUICK))))
 
 # %%
 x = pd.read_csv(paths.table("stability", QUICK), keep_default_na=False)
-display(x[["id", "variant", "outcome", "ref", "error", "tolerance", "rel_error_paper", "steps", "message", "note"]])
-display(x.pivot_table(index="id", columns="variant", values="outcome", aggfunc="first"))
+display(P.table(x[["id", "variant", "outcome", "ref", "error", "tolerance", "rel_error_paper", "steps", "message",
+                   "note"]]))
+display(P.table(x.pivot_table(index="id", columns="variant", values="outcome", aggfunc="first"), index=True))
 
 # %% [markdown]
 # Notes on the extremes:
