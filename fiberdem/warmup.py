@@ -43,14 +43,14 @@ def scenes():
 
 
 def warm(log=print) -> dict:
-    """Compile (or load) every kernel path; returns {path: (seconds, "compiled" or "cached")}."""
+    """Compile (or load) every kernel path; returns {path: (wall seconds, "compiled" or "cached")}."""
     from .engines import _numba_cache, native
 
     t0 = time.perf_counter()
     log(f"fiberdem warmup: the native engine's kernels, cached in {_numba_cache.cache_dir()}")
     out = {}
     for path, scene in scenes():
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.process_time()
         with _numba_cache.announce_compilation(path, stream=io.StringIO()) as listener:
             for integrator in INTEGRATORS:
                 res = native.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=3, integrator=integrator)
@@ -59,7 +59,7 @@ def warm(log=print) -> dict:
                                        "path; fix fiberdem.warmup.scenes")
         took = time.perf_counter() - t
         out[path] = (took, "compiled" if listener.compiled else "cached")
-        log(f"  {path:<8} {out[path][1]:<9} {took:6.1f} s")
+        log(f"  {path:<8} {out[path][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)")
     log(f"fiberdem warmup: done in {time.perf_counter() - t0:.1f} s")
     return out
 
