@@ -126,7 +126,7 @@ $(FIGURES_DRAWN): $(STUDY_TABLES) fiberdem/study/figures.py fiberdem/study/style
 	@$(FD) study figures $(QFLAG) >/dev/null && touch $@
 
 define study_report_rule
-$(STUDY)/reports/$(1).html: $(or $(wildcard studies/$(1).py),studies/_benchmark.py) $(STUDY_TABLES) $(FIGURES_DRAWN) fiberdem/study/claims.py fiberdem/study/reports.py
+$(STUDY)/reports/$(1).html: $(or $(wildcard studies/$(1).py),studies/_benchmark.py) $(STUDY_TABLES) $(FIGURES_DRAWN) fiberdem/study/claims.py fiberdem/study/reports.py fiberdem/study/present.py
 	@$$(FD) study report $(1) $(QFLAG)
 endef
 $(foreach r,$(REPORT_NAMES),$(eval $(call study_report_rule,$(r))))

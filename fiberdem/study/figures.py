@@ -341,8 +341,8 @@ def sweep_error(t: Tables, sweep: str):
     axes[0].set_ylabel("|relative error| (worst over the other axes)")
     if quantities:
         axes[0].legend(fontsize=7)
-    fig.suptitle(f"{sw.title}: solid vs the benchmark's reference, dotted vs the exact discrete model",
-                 fontsize=10)
+    fig.suptitle(f"{sw.title}\nsolid: against the benchmark's reference; dotted: against the exact discrete model",
+                 fontsize=9)
     _failed_note(fig, df)
     fig.tight_layout()
     return fig
