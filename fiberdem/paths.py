@@ -3,7 +3,8 @@
 ``results/`` (or ``$FIBERDEM_RESULTS``) under the current directory holds everything generated
 (from a source checkout or an installed package alike):
 ``runs/<engine>/<case>/`` the kept run folders of external engines, ``raw/`` one JSON file per
-finished study case, the CSV tables, ``figures/`` and ``reports/``.
+finished study case, ``cache/references/`` the exact references of the discrete models, the CSV
+tables, ``figures/`` and ``reports/``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,12 @@ def results() -> Path:
 
 def runs(engine: str) -> Path:
     return results() / "runs" / engine
+
+
+def reference_cache() -> Path:
+    """``results/cache/references/``: the exact references of the discrete models, one file per
+    physical case (:mod:`fiberdem.benchmarks._budget`); shared by the full and the QUICK study."""
+    return results() / "cache" / "references"
 
 
 def new_run_dir(engine: str, label: str = "case") -> Path:

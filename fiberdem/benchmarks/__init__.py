@@ -13,9 +13,14 @@ imports one. :func:`run_case` is the one entry point:
 
 Each case result (a plain dict, JSON-ready) holds ``benchmark``, ``engine``, ``engine_version``,
 ``params`` (every resolved parameter), ``measured``, ``reference`` (the paper's reference) and
-``rel_error``, ``reference_discrete`` and ``rel_error_discrete`` (the exact reference of the
-discrete model, so that discretisation and model reduction can be told apart), ``dt``, ``steps``,
-``wall_s``, ``loop_s``, ``integrator``, ``fiberdem_version``, ``git_commit`` and ``run_dir``.
+``rel_error``, ``reference_discrete`` and ``rel_error_discrete`` (the exact solution of the
+discrete model at the case's own amplitude, overlap and contact law, so that the time step's error
+is seen on its own), ``reference_linear`` and ``rel_error_linear`` (its limit in closed form: the
+linear beaded string or chain, Eq. 14-15), ``error_budget`` (``{quantity: {time_step,
+discretisation, model, interaction, total}}``, relative and signed, or None for a benchmark without
+one; see :mod:`fiberdem.benchmarks._budget`), ``reference_cpu_s`` (the CPU seconds of the
+references, 0 for a cached exact solve), ``dt``, ``steps``, ``wall_s``, ``loop_s``, ``integrator``,
+``fiberdem_version``, ``git_commit`` and ``run_dir``.
 """
 
 from __future__ import annotations
@@ -243,7 +248,13 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
                      record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability,
                      keep_run=keep_run, **options)
     measured = bench.measure(result, scene, p)
+    import time
+
+    c0 = time.process_time()
     reference, discrete = bench.references(p)
+    linear = bench.reference_linear(p) if hasattr(bench, "reference_linear") else discrete
+    budget = bench.error_budget(measured, p) if hasattr(bench, "error_budget") else None
+    reference_cpu_s = time.process_time() - c0
     params = dict(p)
     params["integrator"] = result.integrator
     return {
@@ -257,6 +268,10 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
         "rel_error": bench.rel_error(measured, reference, p),
         "reference_discrete": discrete,
         "rel_error_discrete": bench.rel_error(measured, discrete, p),
+        "reference_linear": linear,
+        "rel_error_linear": bench.rel_error(measured, linear, p),
+        "error_budget": budget,
+        "reference_cpu_s": reference_cpu_s,
         "dt": result.dt,
         "steps": result.steps,
         "wall_s": result.wall_s,

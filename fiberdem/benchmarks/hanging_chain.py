@@ -21,7 +21,11 @@ displacements on the exact discrete mode shape, whose period comes from its zero
 crossings of one particle are biased by up to 0.9 %).
 
 References: Eq. 21, T_n = 4 pi / k_n sqrt(L/g) (:func:`fiberdem.analytic.hanging_string_period`);
-the discrete chain's exact eigenperiod (:func:`fiberdem.analytic.hanging_chain_periods`).
+the exact solution of the discrete model at the case's own amplitude and axial stiffness
+(``reference_discrete``: :meth:`HangingChain.reference_exact`, by :mod:`fiberdem.references`); its
+linear limit, the discrete chain's exact eigenperiod (``reference_linear``:
+:func:`fiberdem.analytic.hanging_chain_periods`). The error budget (:meth:`HangingChain.error_budget`)
+splits the error into time step, discretisation (the eigenproblem against Eq. 21) and amplitude.
 """
 
 from __future__ import annotations
@@ -91,7 +95,7 @@ class HangingChain(Benchmark):
 
     def plan(self, scene, p):
         dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
-        period = self.references(p)[1]["period"]
+        period = self.reference_linear(p)["period"]
         steps = steps_for(p["cycles"] * period, dt)
         return {"dt": dt, "steps": steps, "record_every": max(1, int(period / (80 * dt)))}
 
@@ -100,10 +104,50 @@ class HangingChain(Benchmark):
         q = result.x[:, :, 0] @ shapes[p["mode"] - 1]
         return {"period": period_from_zero_crossings(result.t, q)}
 
-    def references(self, p):
-        ref = analytic.hanging_string_period(p["length"], p["gravity"], p["mode"])
+    def reference_paper(self, p):
+        """Eq. 21, the continuous string's period of the mode."""
+        return {"period": float(analytic.hanging_string_period(p["length"], p["gravity"], p["mode"]))}
+
+    def reference_linear(self, p):
+        """The discrete chain's exact eigenperiod: the discrete model in the limit A -> 0."""
         disc = analytic.hanging_chain_periods(p["n_particles"], spacing(p), p["gravity"], p["mode"])[-1]
-        return {"period": float(ref)}, {"period": float(disc)}
+        return {"period": float(disc)}
+
+    def reference_exact(self, p):
+        """The discrete model's exact period at the case's amplitude and axial stiffness: the same
+        spheres, bonds, gravity and J0 start integrated by :func:`fiberdem.references.chain_signal`
+        (DOP853, rtol 1e-12), projected on the same discrete mode shape at the engine's record times,
+        its period by the same zero-crossing fit as :meth:`measure`. Returns
+        ``({"period": s}, cpu_s)``."""
+        from . import _budget
+
+        scene = self.build(p)
+        plan = self.plan(scene, p)
+        _, shapes = analytic.hanging_chain_modes(p["n_particles"], spacing(p), p["gravity"], p["mode"])
+        sig, cpu = _budget.chain_signal(scene, shapes[p["mode"] - 1], axis=0,
+                                        period=self.reference_linear(p)["period"], cycles=p["cycles"],
+                                        amplitude=p["amplitude"] * p["length"])
+        t = _budget.record_times(plan)
+        return {"period": period_from_zero_crossings(t, sig(t))}, cpu
+
+    def references(self, p):
+        """``(Eq. 21, the exact discrete model at the case's amplitude)``."""
+        return self.reference_paper(p), self.reference_exact(p)[0]
+
+    def error_budget(self, measured, p):
+        """The period error split into its sources (:mod:`fiberdem.benchmarks._budget`), each relative
+        to Eq. 21's period P0: ``time_step`` (P - P_exact)/P0; ``discretisation`` the discrete
+        eigenperiod against Eq. 21, P_lin/P0 - 1 (the limit Eq. 21 describes: small amplitude);
+        ``model`` P_exact/P_lin - 1, the finite amplitude (and the other discrete modes the J0 start
+        excites) that Eq. 21 leaves out; ``interaction`` = discretisation x model."""
+        from . import _budget
+
+        paper = self.reference_paper(p)["period"]
+        exact = self.reference_exact(p)[0]["period"]
+        lin = self.reference_linear(p)["period"]
+        P = measured["period"]
+        return _budget.budget({"period": (P - paper) / paper}, {"period": (P - exact) / paper},
+                              {"period": lin / paper - 1.0}, {"period": exact / lin - 1.0})
 
     def claims(self, df):
         """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and

@@ -20,7 +20,11 @@ beta > 38 deg the far end touches later), read from the recorded member states: 
 ended at the first record after it began at which no sphere overlaps the plate (after that the
 fiber flies free until its far end lands, so the values are exact there).
 
-Reference: Eq. 14-15 with the model's own inertia (:func:`fiberdem.analytic.rigid_impact`). Errors:
+Reference: Eq. 14-15 with the model's own inertia (:func:`fiberdem.analytic.rigid_impact`; also
+``reference_linear``, the limit of an instantaneous contact); ``reference_discrete``: the exact
+solution of the model itself, the rigid body with the case's contact law integrated through the
+contact (:meth:`RigidImpact.reference_exact`, by :mod:`fiberdem.references`), which tells the time
+step's error from the overlap floor (:meth:`RigidImpact.error_budget`). Errors:
 V+ relative to |V-| (V+ changes sign near 43 deg); omega+ relative to |omega+| of the reference, or
 to |V-|/(L/2) where that is zero (beta = 0).
 """
@@ -44,6 +48,10 @@ def contact_mass(p) -> tuple[float, float, float]:
     inertia = analytic.rigid_fiber_inertia(n, d, mp, p["member"])
     h = 0.5 * (n - 1) * d * math.sin(math.radians(p["angle_deg"]))
     return M, inertia, h
+
+
+#: the exact references computed in this process, by the case's parameters (a solve costs about 0.02 s)
+_EXACT: dict = {}
 
 
 class RigidImpact(Benchmark):
@@ -143,12 +151,61 @@ class RigidImpact(Benchmark):
         omega = (rel[0] * dv[1] - rel[1] * dv[0]) / (rel @ rel)
         return {"velocity_after": float(vcm[1]), "angular_velocity_after": float(omega)}
 
-    def references(self, p):
+    def reference_paper(self, p):
+        """Eq. 14-15 with the model's own mass, inertia and span (instantaneous contact)."""
         M, inertia, _ = contact_mass(p)
         L = (p["n_particles"] - 1) * p["diameter"]
         v, w = analytic.rigid_impact(M, inertia, L, p["angle_deg"], p["restitution"], p["velocity"])
-        ref = {"velocity_after": float(v), "angular_velocity_after": float(w)}
-        return ref, dict(ref)
+        return {"velocity_after": float(v), "angular_velocity_after": float(w)}
+
+    def reference_linear(self, p):
+        """The limit of a contact of vanishing duration: Eq. 14-15 again (the former discrete reference)."""
+        return self.reference_paper(p)
+
+    def reference_exact(self, p):
+        """The discrete model's exact impact: the rigid body with the case's spring-dashpot contact
+        law (k_n, v_n, tensile) on every member sphere, from the same start, integrated by
+        :func:`fiberdem.references.rigid_wall_impact` (DOP853, rtol 1e-12, an event at every onset and
+        end of a contact force) to the end of the first contact, where :meth:`measure` reads the run.
+        Returns ``({velocity_after, angular_velocity_after}, cpu_s)``; cached per parameters."""
+        key = tuple(sorted((k, v) for k, v in p.items() if k not in ("dt", "dt_fraction", "integrator", "run_time")))
+        if key in _EXACT:
+            return _EXACT[key], 0.0
+        from .. import references
+
+        scene = self.build(p)
+        law = scene.contact
+        M, inertia, _ = contact_mass(p)
+        n, d = p["n_particles"], p["diameter"]
+        offsets = d * (np.arange(n) - 0.5 * (n - 1))
+        fib = scene.rigid_fibers[0]
+        out = references.rigid_wall_impact(M, inertia, offsets, d / 2, float(fib.center(scene.spheres)[1]),
+                                           math.radians(p["angle_deg"]), p["velocity"], law.stiffness,
+                                           law.damping, law.tensile)
+        ref = {"velocity_after": out["velocity_after"], "angular_velocity_after": out["angular_velocity_after"]}
+        _EXACT[key] = ref
+        return ref, out["cpu_s"]
+
+    def references(self, p):
+        """``(Eq. 14-15, the exact discrete model with its contact law)``."""
+        return self.reference_paper(p), self.reference_exact(p)[0]
+
+    def error_budget(self, measured, p):
+        """V+ and omega+ errors split into their sources (:mod:`fiberdem.benchmarks._budget`), in the
+        scales of :meth:`rel_error` against Eq. 14-15 (|V-|; |omega+| of Eq. 14-15):
+        ``time_step`` measured - exact; ``discretisation`` 0 (Eq. 14-15 use the model's own inertia
+        and span: nothing of the body is discretised); ``model`` exact - Eq. 14-15, the finite
+        contact duration and overlap (the bar turns while it touches) and the restitution the
+        contact law really gives; they add up exactly (``interaction`` 0 to rounding)."""
+        from . import _budget
+
+        paper = self.reference_paper(p)
+        exact = self.reference_exact(p)[0]
+        total = self.rel_error(measured, paper, p)
+        # the differences in the scale of the paper's reference: rel_error(x, paper) - rel_error(y, paper)
+        step = {q: total[q] - self.rel_error(exact, paper, p)[q] for q in total}
+        model = self.rel_error(exact, paper, p)
+        return _budget.budget(total, step, {q: 0.0 for q in total}, model)
 
     def rel_error(self, measured, reference, p):
         L = (p["n_particles"] - 1) * p["diameter"]

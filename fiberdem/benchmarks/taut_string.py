@@ -13,8 +13,12 @@ Observable: the modal coordinate q(t) = sum_j y_j(t) sin(m pi j / (N-1)); its pe
 cycles from the zero crossings (:func:`~fiberdem.benchmarks._signal.period_from_zero_crossings`).
 
 References: the paper's Duffing equation (Eq. 17) in closed form
-(:func:`fiberdem.analytic.taut_string_period`); the exact linear period of the beaded string
-(:func:`fiberdem.analytic.beaded_string_period`), exact for the discrete model at small amplitude.
+(:func:`fiberdem.analytic.taut_string_period`); the exact solution of the discrete model at the
+case's own amplitude (``reference_discrete``: :meth:`TautString.reference_exact`, by
+:mod:`fiberdem.references`); its linear limit, the beaded string's exact period
+(``reference_linear``: :func:`fiberdem.analytic.beaded_string_period`). The error budget
+(:meth:`TautString.error_budget`) splits the error into time step, dispersion and the Duffing
+reduction.
 
 Defaults: L = 1 m, rho = 0.01 kg/m, T0 = 10 N, EA = 200 N (EA/T0 = 20: A = 0.1 L raises the
 frequency by 17 %), N = 25, A = 0.01 L, mode 1.
@@ -92,7 +96,7 @@ class TautString(Benchmark):
 
     def plan(self, scene, p):
         dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
-        period = self.references(p)[0]["period"]
+        period = self.reference_paper(p)["period"]
         steps = steps_for(p["cycles"] * period, dt)
         return {"dt": dt, "steps": steps, "record_every": max(1, int(period / (80 * dt)))}
 
@@ -102,11 +106,54 @@ class TautString(Benchmark):
         q = result.x[:, :, 1] @ phi
         return {"period": period_from_zero_crossings(result.t, q)}
 
-    def references(self, p):
+    def reference_paper(self, p):
+        """Eq. 17 (Duffing) in closed form at the case's amplitude."""
         L, rho, T0 = p["length"], p["linear_density"], p["tension"]
         ref = analytic.taut_string_period(L, rho, T0, p["axial_stiffness"], p["amplitude"] * L, p["mode"])
-        disc = analytic.beaded_string_period(p["n_particles"], L, rho, T0, p["mode"])
-        return {"period": float(ref)}, {"period": float(disc)}
+        return {"period": float(ref)}
+
+    def reference_linear(self, p):
+        """The beaded string's exact linear period: the discrete model in the limit A -> 0."""
+        disc = analytic.beaded_string_period(p["n_particles"], p["length"], p["linear_density"], p["tension"],
+                                             p["mode"])
+        return {"period": float(disc)}
+
+    def reference_exact(self, p):
+        """The discrete model's exact period at the case's amplitude: the same N spheres and bonds
+        from the same start integrated by :func:`fiberdem.references.chain_signal` (DOP853,
+        rtol 1e-12), the modal coordinate read at the engine's record times and its period taken
+        by the same zero-crossing fit as :meth:`measure`. Returns ``({"period": s}, cpu_s)``."""
+        from . import _budget
+
+        scene = self.build(p)
+        plan = self.plan(scene, p)
+        n = p["n_particles"]
+        phi = np.sin(p["mode"] * np.pi * np.arange(n) / (n - 1))
+        sig, cpu = _budget.chain_signal(scene, phi, axis=1, period=self.reference_paper(p)["period"],
+                                        cycles=p["cycles"], amplitude=p["amplitude"] * p["length"])
+        t = _budget.record_times(plan)
+        return {"period": period_from_zero_crossings(t, sig(t))}, cpu
+
+    def references(self, p):
+        """``(Eq. 17, the exact discrete model at the case's amplitude)``."""
+        return self.reference_paper(p), self.reference_exact(p)[0]
+
+    def error_budget(self, measured, p):
+        """The period error split into its sources (:mod:`fiberdem.benchmarks._budget`), each relative
+        to the Duffing period P0 of Eq. 17: ``time_step`` (P - P_exact)/P0; ``discretisation`` the
+        beaded string's dispersion P_lin/P_lin,cont - 1 (both linear, exact closed forms);
+        ``model`` (P_exact/P_lin) / (P0/P_lin,cont) - 1, the discrete model's amplitude dependence
+        against the Duffing reduction's; ``interaction`` = discretisation x model."""
+        from . import _budget
+
+        paper = self.reference_paper(p)["period"]
+        exact = self.reference_exact(p)[0]["period"]
+        lin = self.reference_linear(p)["period"]
+        cont = float(analytic.taut_string_period(p["length"], p["linear_density"], p["tension"], 0.0, 0.0,
+                                                 p["mode"]))
+        P = measured["period"]
+        return _budget.budget({"period": (P - paper) / paper}, {"period": (P - exact) / paper},
+                              {"period": lin / cont - 1.0}, {"period": (exact / lin) / (paper / cont) - 1.0})
 
     def claims(self, df):
         """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and

@@ -1,0 +1,143 @@
+"""The exact references of the discrete models, cached, and the error budget built from them.
+
+A case's error against the paper's reference splits into (all relative and signed, in the scale
+of the benchmark's own ``rel_error``):
+
+- ``time_step``: the measured value against the exact solution of the discrete model at the case's
+  own amplitude, overlap and contact law (:mod:`fiberdem.references`), extracted by the same
+  measurement (the same record times, the same zero-crossing fit): what the time step alone does;
+- ``discretisation``: the discrete model against the continuum (or rigid body) in the limit the
+  paper's reference describes (the linear beaded string or hanging chain against the continuous
+  string; zero for the rigid impact, whose reference uses the model's own inertia and span);
+- ``model``: what the paper's reference leaves out (the Duffing reduction at finite amplitude, the
+  hanging chain's finite amplitude, the rigid impact's finite contact duration and overlap);
+- ``interaction``: ``total - (time_step + discretisation + model)``, the product terms of the parts
+  that multiply (``discretisation x model`` for the strings; zero for the rigid impact);
+- ``total``: the case's ``rel_error``.
+
+The exact chain solves are cached by everything that defines them (the model's arrays, the
+projection, the duration, the sampling, the tolerance and :data:`VERSION`) in memory and on disk,
+under ``<results>/cache/references/`` (:func:`fiberdem.paths.reference_cache`): one solve per
+physical case, whatever the time step or the engine, and none on a second study run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+
+import numpy as np
+
+#: bump when the reference solve or its sampling changes (invalidates the disk cache)
+VERSION = 1
+#: samples of the exact signal per period of its mode (quintic Hermite: relative error ~1e-12)
+SAMPLES_PER_PERIOD = 100
+#: the exact signal covers this many periods beyond the run's ``cycles`` (dt < T_min/pi << period)
+EXTRA_CYCLES = 0.5
+
+_MEMORY: dict = {}
+_MEMORY_MAX = 64
+
+
+def record_times(plan: dict) -> np.ndarray:
+    """The times (s) of an engine's records for a run ``plan`` (``dt``, ``steps``,
+    ``record_every``): every ``record_every`` steps from t = 0, as the native engine records."""
+    every = int(plan["record_every"])
+    return np.arange(int(plan["steps"]) // every + 1) * every * float(plan["dt"])
+
+
+def _key(arrays: dict, scalars: dict) -> str:
+    h = hashlib.sha256()
+    h.update(json.dumps({**scalars, "version": VERSION}, sort_keys=True).encode())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(name.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
+    return h.hexdigest()[:24]
+
+
+def _cache_dir():
+    from ..paths import reference_cache
+
+    return reference_cache()
+
+
+def _load(key):
+    from ..references import Signal
+
+    if key in _MEMORY:
+        return _MEMORY[key], True
+    path = _cache_dir() / f"{key}.npz"
+    if path.is_file():
+        try:
+            with np.load(path) as z:
+                sig = Signal(float(z["t0"]), float(z["h"]), z["q"].copy(), z["qdot"].copy(), z["qddot"].copy(),
+                             int(z["nfev"]), float(z["cpu_s"]))
+            _remember(key, sig)
+            return sig, True
+        except Exception:  # noqa: BLE001 - an unreadable cache file is recomputed
+            pass
+    return None, False
+
+
+def _remember(key, sig):
+    if len(_MEMORY) >= _MEMORY_MAX:
+        _MEMORY.pop(next(iter(_MEMORY)))
+    _MEMORY[key] = sig
+
+
+def _store(key, sig):
+    _remember(key, sig)
+    folder = _cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, t0=sig.t0, h=sig.h, q=sig.q, qdot=sig.qdot, qddot=sig.qddot, nfev=sig.nfev,
+                     cpu_s=sig.cpu_s)
+        os.replace(tmp, folder / f"{key}.npz")
+    except OSError:  # a read-only results folder: the memory cache still holds it
+        pass
+
+
+def chain_signal(scene, projection, axis: int, period: float, cycles: float, amplitude: float):
+    """The exact signal ``projection . x[:, axis]`` of the scene's bonded chain over ``cycles +``
+    :data:`EXTRA_CYCLES` periods ``period`` (s), sampled :data:`SAMPLES_PER_PERIOD` times a period
+    (:func:`fiberdem.references.chain_signal`), from the cache when it holds it. Returns
+    ``(signal, cpu_s)``, the CPU seconds spent here (0 on a cache hit)."""
+    from .. import references
+
+    sp, bo = scene.spheres, scene.bonds
+    gravity = np.zeros(2) if scene.gravity is None else np.asarray(scene.gravity, float)
+    t_end = (cycles + EXTRA_CYCLES) * period
+    sample_dt = period / SAMPLES_PER_PERIOD
+    arrays = {"position": sp.position, "velocity": sp.velocity, "mass": sp.mass, "fixed": sp.fixed,
+              "i": bo.i, "j": bo.j, "k": bo.stiffness, "l0": bo.rest_length, "c": bo.damping,
+              "projection": np.asarray(projection, float), "gravity": gravity}
+    scalars = {"axis": int(axis), "t_end": float(t_end), "sample_dt": float(sample_dt),
+               "amplitude": float(amplitude), "rtol": references.RTOL}
+    if np.any(bo.damping != 0):
+        raise ValueError("the exact chain reference has no bond dashpots; this scene has some")
+    key = _key(arrays, scalars)
+    sig, hit = _load(key)
+    if hit:
+        return sig, 0.0
+    sig = references.chain_signal(sp.position, sp.mass, sp.fixed, bo.i, bo.j, bo.stiffness, bo.rest_length,
+                                  projection=projection, axis=axis, t_end=t_end, sample_dt=sample_dt,
+                                  gravity=gravity, velocity=sp.velocity, amplitude=amplitude)
+    _store(key, sig)
+    return sig, sig.cpu_s
+
+
+def budget(total: dict, time_step: dict, discretisation: dict, model: dict) -> dict:
+    """``{quantity: {time_step, discretisation, model, interaction, total}}`` from the parts (dicts
+    over the quantities); ``interaction = total - (time_step + discretisation + model)``."""
+    out = {}
+    for q in total:
+        parts = {"time_step": float(time_step[q]), "discretisation": float(discretisation[q]),
+                 "model": float(model[q])}
+        parts["interaction"] = float(total[q]) - sum(parts.values())
+        parts["total"] = float(total[q])
+        out[q] = parts
+    return out
