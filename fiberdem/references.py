@@ -36,6 +36,7 @@ periods about 2 s, a rigid impact about 0.03 s; see the measured figures in the 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba
@@ -81,9 +82,34 @@ class Signal:
         if t.size and (t.min() < self.t0 - 1e-9 * self.h or t.max() > self.t_end + 1e-9 * self.h):
             raise ValueError(f"times {t.min():.6g}..{t.max():.6g} s outside the signal's "
                              f"{self.t0:.6g}..{self.t_end:.6g} s")
+        return self._poly(t)
+
+    @functools.cached_property
+    def _poly(self):
         times = self.t0 + self.h * np.arange(len(self.q))
-        poly = interpolate.BPoly.from_derivatives(times, np.stack([self.q, self.qdot, self.qddot], axis=1))
-        return poly(t)
+        return interpolate.BPoly.from_derivatives(times, np.stack([self.q, self.qdot, self.qddot], axis=1))
+
+    def zeros(self, t_max=None) -> np.ndarray:
+        """The times (s) at which the interpolant crosses zero between two samples of opposite sign,
+        up to ``t_max`` (default: the end): the root of the quintic Hermite piece there, free of
+        any sampling of the signal."""
+        q, d1, d2, h = self.q, self.qdot * self.h, self.qddot * self.h**2, self.h
+        idx = np.nonzero(np.sign(q[:-1]) * np.sign(q[1:]) < 0)[0]
+        out = []
+        for k in idx:
+            # quintic in s = (t - t_k)/h with value, slope and curvature of both ends
+            p0, p1, v0, v1, a0, a1 = q[k], q[k + 1], d1[k], d1[k + 1], d2[k], d2[k + 1]
+            c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+            c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+            c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+            r = np.roots([c5, c4, c3, 0.5 * a0, v0, p0])
+            r = r[(np.abs(r.imag) < 1e-9) & (r.real >= -1e-12) & (r.real <= 1 + 1e-12)].real
+            if len(r):
+                # the root nearest the linear interpolation's (one crossing per interval)
+                s_lin = p0 / (p0 - p1)
+                out.append(self.t0 + h * (k + r[np.argmin(np.abs(r - s_lin))]))
+        out = np.asarray(out)
+        return out if t_max is None else out[out <= t_max]
 
 
 def _chain_accel_numpy(x0, free, inv_m, bi, bj, k, l0, g, n):

@@ -17,7 +17,7 @@ Each case result (a plain dict, JSON-ready) holds ``benchmark``, ``engine``, ``e
 discrete model at the case's own amplitude, overlap and contact law, so that the time step's error
 is seen on its own), ``reference_linear`` and ``rel_error_linear`` (its limit in closed form: the
 linear beaded string or chain, Eq. 14-15), ``error_budget`` (``{quantity: {time_step,
-discretisation, model, interaction, total}}``, relative and signed, or None for a benchmark without
+discretisation, model, measurement, interaction, total}}``, relative and signed, or None for a benchmark without
 one; see :mod:`fiberdem.benchmarks._budget`), ``reference_cpu_s`` (the CPU seconds of the
 references, 0 for a cached exact solve), ``dt``, ``steps``, ``wall_s``, ``loop_s``, ``integrator``,
 ``fiberdem_version``, ``git_commit`` and ``run_dir``.

@@ -11,8 +11,12 @@ of the benchmark's own ``rel_error``):
   string; zero for the rigid impact, whose reference uses the model's own inertia and span);
 - ``model``: what the paper's reference leaves out (the Duffing reduction at finite amplitude, the
   hanging chain's finite amplitude, the rigid impact's finite contact duration and overlap);
-- ``interaction``: ``total - (time_step + discretisation + model)``, the product terms of the parts
-  that multiply (``discretisation x model`` for the strings; zero for the rigid impact);
+- ``measurement``: what reading the observable at the engine's record times does (the periods'
+  zero crossings interpolated between records, about 80 a period), the exact solution read that way
+  against its own exact crossings (zero for the rigid impact, read after the contact, in free
+  flight); it is part of ``rel_error_discrete`` and cancels in ``time_step``;
+- ``interaction``: ``total - (time_step + discretisation + model + measurement)``, the product terms
+  of the parts that multiply (``discretisation x model`` for the strings; zero for the rigid impact);
 - ``total``: the case's ``rel_error``.
 
 The exact chain solves are cached by everything that defines them (the model's arrays, the
@@ -101,11 +105,36 @@ def _store(key, sig):
         pass
 
 
+def exact_periods(scene, plan: dict, projection, axis: int, period: float, cycles: float, amplitude: float):
+    """The exact chain's period read as an engine's run is read (``plan``'s record times and the
+    zero-crossing fit of :func:`~fiberdem.benchmarks._signal.period_from_zero_crossings`), and from
+    its own exact crossings over the same run: ``(period_read, period_exact, cpu_s)`` (s, s, s).
+    Remembered per signal and plan in this process."""
+    from ._signal import period_from_zero_crossings
+
+    sig, cpu, key = _chain_signal(scene, projection, axis, period, cycles, amplitude)
+    memo = (key, int(plan["steps"]), int(plan["record_every"]), float(plan["dt"]))
+    if memo not in _READ:
+        t = record_times(plan)
+        if len(_READ) >= _MEMORY_MAX:
+            _READ.pop(next(iter(_READ)))
+        _READ[memo] = (period_from_zero_crossings(t, sig(t)), exact_period(sig, t[-1]))
+    return (*_READ[memo], cpu)
+
+
+_READ: dict = {}
+
+
 def chain_signal(scene, projection, axis: int, period: float, cycles: float, amplitude: float):
+    """See :func:`_chain_signal`; returns ``(signal, cpu_s)``."""
+    return _chain_signal(scene, projection, axis, period, cycles, amplitude)[:2]
+
+
+def _chain_signal(scene, projection, axis: int, period: float, cycles: float, amplitude: float):
     """The exact signal ``projection . x[:, axis]`` of the scene's bonded chain over ``cycles +``
     :data:`EXTRA_CYCLES` periods ``period`` (s), sampled :data:`SAMPLES_PER_PERIOD` times a period
     (:func:`fiberdem.references.chain_signal`), from the cache when it holds it. Returns
-    ``(signal, cpu_s)``, the CPU seconds spent here (0 on a cache hit)."""
+    ``(signal, cpu_s, key)``, the CPU seconds spent here (0 on a cache hit) and the cache key."""
     from .. import references
 
     sp, bo = scene.spheres, scene.bonds
@@ -122,21 +151,30 @@ def chain_signal(scene, projection, axis: int, period: float, cycles: float, amp
     key = _key(arrays, scalars)
     sig, hit = _load(key)
     if hit:
-        return sig, 0.0
+        return sig, 0.0, key
     sig = references.chain_signal(sp.position, sp.mass, sp.fixed, bo.i, bo.j, bo.stiffness, bo.rest_length,
                                   projection=projection, axis=axis, t_end=t_end, sample_dt=sample_dt,
                                   gravity=gravity, velocity=sp.velocity, amplitude=amplitude)
     _store(key, sig)
-    return sig, sig.cpu_s
+    return sig, sig.cpu_s, key
 
 
-def budget(total: dict, time_step: dict, discretisation: dict, model: dict) -> dict:
-    """``{quantity: {time_step, discretisation, model, interaction, total}}`` from the parts (dicts
-    over the quantities); ``interaction = total - (time_step + discretisation + model)``."""
+def exact_period(signal, t_max: float) -> float:
+    """The period (s) of an exact signal from its own zero crossings up to ``t_max`` (the roots of
+    its interpolant, no sampling): twice the slope of a least-squares line through the crossing
+    times against their index, the fit of :func:`~fiberdem.benchmarks._signal.period_from_zero_crossings`."""
+    tc = signal.zeros(t_max)
+    return float(2.0 * np.polyfit(np.arange(len(tc)), tc, 1)[0])
+
+
+def budget(total: dict, time_step: dict, discretisation: dict, model: dict, measurement: dict | None = None) -> dict:
+    """``{quantity: {time_step, discretisation, model, measurement, interaction, total}}`` from the
+    parts (dicts over the quantities; ``measurement`` 0 where not given);
+    ``interaction = total - (time_step + discretisation + model + measurement)``."""
     out = {}
     for q in total:
         parts = {"time_step": float(time_step[q]), "discretisation": float(discretisation[q]),
-                 "model": float(model[q])}
+                 "model": float(model[q]), "measurement": float((measurement or {}).get(q, 0.0))}
         parts["interaction"] = float(total[q]) - sum(parts.values())
         parts["total"] = float(total[q])
         out[q] = parts

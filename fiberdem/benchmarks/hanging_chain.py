@@ -118,17 +118,17 @@ class HangingChain(Benchmark):
         spheres, bonds, gravity and J0 start integrated by :func:`fiberdem.references.chain_signal`
         (DOP853, rtol 1e-12), projected on the same discrete mode shape at the engine's record times,
         its period by the same zero-crossing fit as :meth:`measure`. Returns
-        ``({"period": s}, cpu_s)``."""
+        ``({"period": s}, cpu_s, period_s)``, the last from the exact signal's own zero crossings
+        over the same run (no sampling)."""
         from . import _budget
 
         scene = self.build(p)
         plan = self.plan(scene, p)
         _, shapes = analytic.hanging_chain_modes(p["n_particles"], spacing(p), p["gravity"], p["mode"])
-        sig, cpu = _budget.chain_signal(scene, shapes[p["mode"] - 1], axis=0,
-                                        period=self.reference_linear(p)["period"], cycles=p["cycles"],
-                                        amplitude=p["amplitude"] * p["length"])
-        t = _budget.record_times(plan)
-        return {"period": period_from_zero_crossings(t, sig(t))}, cpu
+        read, exact, cpu = _budget.exact_periods(scene, plan, shapes[p["mode"] - 1], axis=0,
+                                                 period=self.reference_linear(p)["period"], cycles=p["cycles"],
+                                                 amplitude=p["amplitude"] * p["length"])
+        return {"period": read}, cpu, exact
 
     def references(self, p):
         """``(Eq. 21, the exact discrete model at the case's amplitude)``."""
@@ -139,15 +139,19 @@ class HangingChain(Benchmark):
         to Eq. 21's period P0: ``time_step`` (P - P_exact)/P0; ``discretisation`` the discrete
         eigenperiod against Eq. 21, P_lin/P0 - 1 (the limit Eq. 21 describes: small amplitude);
         ``model`` P_exact/P_lin - 1, the finite amplitude (and the other discrete modes the J0 start
-        excites) that Eq. 21 leaves out; ``interaction`` = discretisation x model."""
+        excites) that Eq. 21 leaves out; ``measurement`` the exact solution read at the record times
+        against its own zero crossings; ``interaction`` = discretisation x model. P_exact in
+        ``time_step`` is read at the record times (``reference_discrete``), in ``model`` from the
+        exact crossings."""
         from . import _budget
 
         paper = self.reference_paper(p)["period"]
-        exact = self.reference_exact(p)[0]["period"]
+        exact_ref, _, exact = self.reference_exact(p)
         lin = self.reference_linear(p)["period"]
-        P = measured["period"]
-        return _budget.budget({"period": (P - paper) / paper}, {"period": (P - exact) / paper},
-                              {"period": lin / paper - 1.0}, {"period": exact / lin - 1.0})
+        P, read = measured["period"], exact_ref["period"]
+        return _budget.budget({"period": (P - paper) / paper}, {"period": (P - read) / paper},
+                              {"period": lin / paper - 1.0}, {"period": exact / lin - 1.0},
+                              {"period": (read - exact) / paper})
 
     def claims(self, df):
         """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and

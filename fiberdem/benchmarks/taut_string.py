@@ -122,17 +122,18 @@ class TautString(Benchmark):
         """The discrete model's exact period at the case's amplitude: the same N spheres and bonds
         from the same start integrated by :func:`fiberdem.references.chain_signal` (DOP853,
         rtol 1e-12), the modal coordinate read at the engine's record times and its period taken
-        by the same zero-crossing fit as :meth:`measure`. Returns ``({"period": s}, cpu_s)``."""
+        by the same zero-crossing fit as :meth:`measure`. Returns ``({"period": s}, cpu_s,
+        period_s)``, the last from the exact signal's own zero crossings over the same run (no
+        sampling)."""
         from . import _budget
 
         scene = self.build(p)
         plan = self.plan(scene, p)
         n = p["n_particles"]
         phi = np.sin(p["mode"] * np.pi * np.arange(n) / (n - 1))
-        sig, cpu = _budget.chain_signal(scene, phi, axis=1, period=self.reference_paper(p)["period"],
-                                        cycles=p["cycles"], amplitude=p["amplitude"] * p["length"])
-        t = _budget.record_times(plan)
-        return {"period": period_from_zero_crossings(t, sig(t))}, cpu
+        read, exact, cpu = _budget.exact_periods(scene, plan, phi, axis=1, period=self.reference_paper(p)["period"],
+                                                 cycles=p["cycles"], amplitude=p["amplitude"] * p["length"])
+        return {"period": read}, cpu, exact
 
     def references(self, p):
         """``(Eq. 17, the exact discrete model at the case's amplitude)``."""
@@ -143,17 +144,21 @@ class TautString(Benchmark):
         to the Duffing period P0 of Eq. 17: ``time_step`` (P - P_exact)/P0; ``discretisation`` the
         beaded string's dispersion P_lin/P_lin,cont - 1 (both linear, exact closed forms);
         ``model`` (P_exact/P_lin) / (P0/P_lin,cont) - 1, the discrete model's amplitude dependence
-        against the Duffing reduction's; ``interaction`` = discretisation x model."""
+        against the Duffing reduction's; ``measurement`` the exact solution read at the record times
+        against its own zero crossings; ``interaction`` = discretisation x model. P_exact in
+        ``time_step`` is read at the record times (``reference_discrete``), in ``model`` from the
+        exact crossings."""
         from . import _budget
 
         paper = self.reference_paper(p)["period"]
-        exact = self.reference_exact(p)[0]["period"]
+        exact_ref, _, exact = self.reference_exact(p)
         lin = self.reference_linear(p)["period"]
         cont = float(analytic.taut_string_period(p["length"], p["linear_density"], p["tension"], 0.0, 0.0,
                                                  p["mode"]))
-        P = measured["period"]
-        return _budget.budget({"period": (P - paper) / paper}, {"period": (P - exact) / paper},
-                              {"period": lin / cont - 1.0}, {"period": (exact / lin) / (paper / cont) - 1.0})
+        P, read = measured["period"], exact_ref["period"]
+        return _budget.budget({"period": (P - paper) / paper}, {"period": (P - read) / paper},
+                              {"period": lin / cont - 1.0}, {"period": (exact / lin) / (paper / cont) - 1.0},
+                              {"period": (read - exact) / paper})
 
     def claims(self, df):
         """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and

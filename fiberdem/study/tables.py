@@ -8,7 +8,8 @@ references and empty measured values, so a missing number always says why. Rows 
 of the sweep file (variants, then the grid, last axis fastest), so two runs give identical tables
 apart from :data:`TIMING`.
 
-``tables/analytic-<sweep>.csv``: the benchmark's references on the sweep's fine ``[analytic.grid]``.
+``tables/analytic-<sweep>.csv``: the benchmark's references on the sweep's fine ``[analytic.grid]``
+(``reference_discrete`` there is the discrete model's closed-form limit, ``reference_linear``).
 ``tables/agreement.csv``: each external-engine row next to the native row with identical parameters
 (integrator included). ``tables/engines.csv``: which engines ran, which are missing and why.
 """
@@ -27,7 +28,11 @@ from .sweeps import load, sweep_names
 
 LEADING = ("sweep", "variant", "case_id", "benchmark", "engine", "engine_version", "integrator", "status",
            "message")
-VALUES = ("quantity", "measured", "reference", "rel_error", "reference_discrete", "rel_error_discrete")
+VALUES = ("quantity", "measured", "reference", "rel_error", "reference_discrete", "rel_error_discrete",
+          "reference_linear", "rel_error_linear")
+#: the error budget of a case (``error_budget`` of :func:`fiberdem.benchmarks.run_case`): columns
+#: ``error_<part>``, relative and signed, adding up to ``rel_error`` (empty where a benchmark has none)
+BUDGET = ("time_step", "discretisation", "model", "measurement", "interaction")
 TRAILING = ("dt", "steps", "wall_s", "loop_s", "us_per_step", "fiberdem_version", "git_commit")
 #: columns that differ between two runs of the same cases
 TIMING = ("wall_s", "loop_s", "us_per_step")
@@ -41,11 +46,15 @@ def param_names(benchmark: str) -> list[str]:
 def param_column(name: str) -> str:
     """The column of parameter ``name``: its name, or ``param_<name>`` where a result column has
     that name (``param_dt`` is the requested step, empty when dt_fraction set it; ``dt`` the one used)."""
-    return f"param_{name}" if name in (*LEADING, *VALUES, *TRAILING) else name
+    return f"param_{name}" if name in (*LEADING, *VALUES, *budget_columns(), *TRAILING) else name
+
+
+def budget_columns() -> list[str]:
+    return [f"error_{part}" for part in BUDGET]
 
 
 def columns(benchmark: str) -> list[str]:
-    return [*LEADING, *map(param_column, param_names(benchmark)), *VALUES, *TRAILING]
+    return [*LEADING, *map(param_column, param_names(benchmark)), *VALUES, *budget_columns(), *TRAILING]
 
 
 def _quantities(rec: dict) -> list[str]:
@@ -75,13 +84,16 @@ def sweep_table(sweep: str, quick: bool = False, stream=None) -> pd.DataFrame:
             row["quantity"] = q
             for part in VALUES[1:]:
                 row[part] = (rec.get(part) or {}).get(q)
+            budget = (rec.get("error_budget") or {}).get(q) or {}
+            for part in BUDGET:
+                row[f"error_{part}"] = budget.get(part)
             rows.append(row)
     for variant, n in absent.items():
         print(f"[tables {sweep}] {variant}: {n} cases have no result (engine missing or not run yet)",
               file=stream)
     df = pd.DataFrame(rows, columns=columns(sw.benchmark))
     df["message"] = df["message"].fillna("")
-    for col in (*VALUES[1:], *TRAILING[:-2]):
+    for col in (*VALUES[1:], *budget_columns(), *TRAILING[:-2]):
         df[col] = pd.to_numeric(df[col])
     return df
 
@@ -94,7 +106,10 @@ def analytic_table(sweep: str) -> pd.DataFrame:
     rows = []
     for point in sw.analytic_points():
         p = bench.resolve(point)
-        ref, disc = bench.references(p)
+        # on a fine grid the discrete model's closed-form limit (the discretisation part of the error
+        # budget), not its exact solution at the amplitude (a solve per point)
+        ref, disc = ((bench.reference_paper(p), bench.reference_linear(p)) if hasattr(bench, "reference_linear")
+                     else bench.references(p))
         errs = bench.rel_error(disc, ref, p)
         for q in ref:
             rows.append({"benchmark": sw.benchmark, **{param_column(k): p[k] for k in names}, "quantity": q,
