@@ -19,7 +19,13 @@ def _parse_sets(items):
 
             raise ParameterError("--set", item, "NAME=VALUE")
         k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
+        k = k.strip()
+        if k in out:
+            from .errors import ParameterError
+
+            raise ParameterError(k, v.strip(), f"one --set {k}=VALUE (it was already set to {out[k]!r})",
+                                 "give each parameter once")
+        out[k] = v.strip()
     return out
 
 
@@ -54,7 +60,8 @@ def cmd_run(args) -> int:
     from .benchmarks import run_case
 
     case = run_case(args.benchmark, engine=args.engine, run_dir=args.run_dir,
-                    keep_run=True if args.keep_run else None, **_parse_sets(args.set))
+                    keep_run=True if args.keep_run else None, allow_large=True if args.allow_large else None,
+                    **_parse_sets(args.set))
     if args.json:
         from .study.runner import jsonable
 
@@ -81,10 +88,17 @@ def cmd_reference_inputs(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """A command-line mistake is one line too (argparse's usage block is left to ``-h``)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+
+
 def main(argv=None) -> int:
     from .errors import FiberdemError
 
-    parser = argparse.ArgumentParser(prog="fiberdem", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="fiberdem", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p_list = sub.add_parser("list", help="benchmarks, their parameters (defaults, units) and engines")
     p_list.set_defaults(func=cmd_list)
@@ -96,6 +110,8 @@ def main(argv=None) -> int:
     p_run.add_argument("--run-dir", default=None, help="folder for an external engine's run (kept)")
     p_run.add_argument("--keep-run", action="store_true",
                        help="keep an external engine's run folder after a successful run (also FIBERDEM_KEEP_RUNS=1)")
+    p_run.add_argument("--allow-large", action="store_true",
+                       help="run a case beyond the step and memory budgets (also FIBERDEM_ALLOW_LARGE=1)")
     p_run.set_defaults(func=cmd_run)
     p_ref = sub.add_parser("reference-inputs", help="write reference_inputs/<engine>/<benchmark>/: every "
                            "benchmark's default case as each engine's input files")

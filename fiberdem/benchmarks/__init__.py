@@ -27,7 +27,11 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+import re
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..errors import ParameterError, UnknownNameError
 
@@ -66,32 +70,44 @@ class Param:
         return s + (" (or unset)" if self.optional else "")
 
     def convert(self, value):
-        """Parse and check ``value`` (a string from the command line or a Python value)."""
+        """Parse and check ``value`` (a string from the command line or a Python value). Nothing is
+        reinterpreted: an integer parameter takes an integer (``13``, ``"13"``; not ``13.7``,
+        ``"13.0"`` or ``"1e3"``), a number takes a number or its decimal text (not a boolean, not
+        ``"1_0"``), and every number must be finite and within :meth:`allowed`."""
         if value is None or (self.optional and isinstance(value, str) and value.lower() in ("", "none", "auto")):
             if self.optional or self.default is None:
                 return None
             raise ParameterError(self.name, value, self.allowed())
+        if isinstance(value, (bool, np.bool_)):
+            raise ParameterError(self.name, value, self.allowed(), "a boolean is not a value of this parameter")
         if self.kind is str:
-            v = str(value)
-            if self.choices and v not in self.choices:
-                raise ParameterError(self.name, v, self.allowed())
-            return v
-        try:
-            if self.kind is int:
-                if isinstance(value, float) and not value.is_integer():
-                    raise ValueError
-                v = int(float(value)) if isinstance(value, str) and "." in value else int(value)
-            else:
-                v = float(value)
-        except (TypeError, ValueError):
-            raise ParameterError(self.name, value, self.allowed()) from None
-        if isinstance(v, float) and not math.isfinite(v):
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
+                raise ParameterError(self.name, value, self.allowed())
+            return value
+        v = None
+        if self.kind is int:
+            if isinstance(value, (int, np.integer)):
+                v = int(value)
+            elif isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer():
+                v = int(value)
+            elif isinstance(value, str) and _INT_TEXT.fullmatch(value.strip()):
+                v = int(value.strip())
+        elif isinstance(value, (int, float, np.integer, np.floating)):
+            v = float(value)
+        elif isinstance(value, str) and _FLOAT_TEXT.fullmatch(value.strip()):
+            v = float(value.strip())
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
             raise ParameterError(self.name, value, self.allowed())
         if self.low is not None and (v < self.low or (self.low_open and v == self.low)):
             raise ParameterError(self.name, v, self.allowed())
         if self.high is not None and (v > self.high or (self.high_open and v == self.high)):
             raise ParameterError(self.name, v, self.allowed())
         return v
+
+
+#: an integer as text (digits, an optional sign) and a number as decimal text (no ``_``, no ``inf``)
+_INT_TEXT = re.compile(r"[+-]?[0-9]+")
+_FLOAT_TEXT = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
 
 
 #: Parameters every benchmark takes (the run controls).
@@ -102,8 +118,79 @@ COMMON = (
     Param("dt", None, "s", "time step; unset: dt_fraction times the scene's smallest period",
           float, low=0.0, low_open=True, optional=True),
     Param("dt_fraction", 0.1, "", "time step as a fraction of the smallest period (paper: 1/10; "
-          "stable up to 1/pi)", float, low=0.0, low_open=True),
+          "stable up to 1/pi, the scene's check before any run); used when dt is unset", float, low=0.0,
+          low_open=True),
 )
+
+#: The budget of one case, checked by :func:`check_cost` before anything is allocated: at most this
+#: many steps (a native chain of 25 spheres steps about 2e7 times a second: 1e9 steps is about a
+#: minute there and hours in an external engine), raised with ``$FIBERDEM_MAX_STEPS``.
+MAX_STEPS = 10**9
+#: Bytes a run holds per sphere and record: position and velocity (2 floats each) and the angular
+#: velocity, 8 bytes each, four times over (the engine's records, the result, and an external
+#: engine's dump as text and parsed). The budget is half the machine's RAM (``$FIBERDEM_MAX_MEMORY``,
+#: bytes).
+BYTES_PER_RECORD = 5 * 8 * 4
+MAX_STEPS_ENV = "FIBERDEM_MAX_STEPS"
+MAX_MEMORY_ENV = "FIBERDEM_MAX_MEMORY"
+#: ``1``: lift both budgets (also ``fiberdem run --allow-large`` and ``run_case(allow_large=True)``)
+ALLOW_LARGE_ENV = "FIBERDEM_ALLOW_LARGE"
+
+
+def _env_budget(env: str, default: float) -> float:
+    text = os.environ.get(env, "").strip()
+    if not text:
+        return float(default)
+    if not _FLOAT_TEXT.fullmatch(text) or not float(text) > 0:
+        raise ParameterError(env, text, "a positive number")
+    return float(text)
+
+
+def memory_budget() -> float:
+    """Half of this machine's physical memory (bytes), or ``$FIBERDEM_MAX_MEMORY``."""
+    try:
+        ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        ram = 8 * 2**30
+    return _env_budget(MAX_MEMORY_ENV, ram / 2)
+
+
+def _size(nbytes: float) -> str:
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{nbytes / 2**10:.3g} KiB"
+
+
+def estimate_cost(scene, plan: dict) -> dict:
+    """``{"steps", "records", "bytes"}`` of a run of ``scene`` by ``plan`` (see :data:`BYTES_PER_RECORD`)."""
+    steps, every = int(plan["steps"]), int(plan["record_every"])
+    records = steps // every + 1 if every > 0 else 2
+    return {"steps": steps, "records": records, "bytes": float(records) * scene.n_spheres * BYTES_PER_RECORD}
+
+
+def check_cost(scene, plan: dict, overrides: dict, allow_large: bool | None = None) -> dict:
+    """:func:`estimate_cost`, refused (:class:`ParameterError`, one line naming the estimate, the
+    budget and the parameters set) beyond :data:`MAX_STEPS` steps or :func:`memory_budget` bytes,
+    unless ``allow_large`` (default ``$FIBERDEM_ALLOW_LARGE`` = 1)."""
+    cost = estimate_cost(scene, plan)
+    if allow_large is None:
+        allow_large = os.environ.get(ALLOW_LARGE_ENV, "").strip().lower() in ("1", "yes", "true", "on")
+    if allow_large:
+        return cost
+    given = ", ".join(f"{k} = {v}" for k, v in overrides.items()) or "the defaults"
+    opt_in = f"or opt in with --allow-large (${ALLOW_LARGE_ENV}=1)"
+    max_steps = _env_budget(MAX_STEPS_ENV, MAX_STEPS)
+    if cost["steps"] > max_steps:
+        raise ParameterError("steps", float(f"{cost['steps']:.4g}"), f"at most {max_steps:.3g} steps per case (${MAX_STEPS_ENV})",
+                             f"this case ({given}) needs {cost['steps']:.3g} steps of dt = {plan['dt']:.3g} s: "
+                             f"shorten the run or raise dt, {opt_in}")
+    budget = memory_budget()
+    if cost["bytes"] > budget:
+        raise ParameterError("memory", _size(cost["bytes"]), f"at most {_size(budget)} (half this machine's RAM; "
+                             f"${MAX_MEMORY_ENV})", f"this case ({given}) records {cost['records']:.3g} states of "
+                             f"{scene.n_spheres} spheres: fewer spheres or a shorter run, {opt_in}")
+    return cost
 
 
 class Benchmark:
@@ -138,6 +225,9 @@ class Benchmark:
         for name in overrides:
             if name not in known and name not in options:
                 raise UnknownNameError(f"parameter of {self.name}", name, {**known, **options})
+        if overrides.get("dt") not in (None, "", "none", "auto") and "dt_fraction" in overrides:
+            raise ParameterError("dt_fraction", overrides["dt_fraction"], f"unset when dt is given (dt = "
+                                 f"{overrides['dt']})", "give dt or dt_fraction, not both")
         out = {}
         for name, p in known.items():
             out[name] = p.convert(overrides[name]) if name in overrides else p.default
@@ -232,8 +322,9 @@ def steps_for(duration: float, dt: float) -> int:
 
 
 def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stability: bool = True,
-             keep_run: bool | None = None, **overrides) -> dict:
-    """Build, run and measure one case of ``benchmark`` in ``engine``; see the module docstring."""
+             keep_run: bool | None = None, allow_large: bool | None = None, **overrides) -> dict:
+    """Build, run and measure one case of ``benchmark`` in ``engine``; see the module docstring.
+    Its cost is checked before the run (:func:`check_cost`; ``allow_large`` lifts the budgets)."""
     from .. import __version__
     from ..engines import get_engine
     from ..provenance import git_commit
@@ -243,6 +334,7 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     p = bench.resolve(overrides, engine=eng)
     scene = bench.build(p)
     plan = bench.plan(scene, p)
+    check_cost(scene, plan, overrides, allow_large)
     options = {k: p[k] for k in (getattr(eng, "options", None) or {}) if k in p}
     result = eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=p["integrator"],
                      record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability,
@@ -309,5 +401,6 @@ def write_reference_inputs(engine: str, root=None) -> list:
     return folders
 
 
-__all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "benchmark_names", "get_benchmark", "run_case",
+__all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "benchmark_names", "check_cost", "estimate_cost",
+           "get_benchmark", "run_case",
            "write_reference_inputs"]

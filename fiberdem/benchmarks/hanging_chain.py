@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import analytic, physics
-from ..errors import ParameterError
+from ..errors import FiberdemError, ParameterError
 from ..scene import Scene
 from . import Benchmark, Param, steps_for
 from ._signal import period_from_zero_crossings
@@ -52,18 +52,19 @@ class HangingChain(Benchmark):
     bench_case = {"n_particles": 49}
     CLAIM_MAX_ERROR = 5.0
     params = (
-        Param("n_particles", 25, "", "spheres including the fixed top one (paper: 13..97)", int, low=3),
+        Param("n_particles", 25, "", "spheres including the fixed top one (paper: 13..97)", int, low=3,
+              high=2000),
         Param("length", 1.0, "m", "string length L of the reference (see length_convention)",
-              low=0.0, low_open=True),
-        Param("linear_density", 0.1, "kg/m", "mass per length rho", low=0.0, low_open=True),
-        Param("axial_stiffness", 500.0, "N", "axial rigidity EA (unstretched)", low=0.0, low_open=True),
-        Param("gravity", 9.81, "m/s^2", "gravitational acceleration g", low=0.0, low_open=True),
+              low=1e-4, high=1e4),
+        Param("linear_density", 0.1, "kg/m", "mass per length rho", low=1e-9, high=1e6),
+        Param("axial_stiffness", 500.0, "N", "axial rigidity EA (unstretched)", low=1e-9, high=1e12),
+        Param("gravity", 9.81, "m/s^2", "gravitational acceleration g", low=1e-2, high=1e3),
         Param("amplitude", 1e-3, "L", "bottom displacement of the J0 start, as a fraction of L",
               low=0.0, high=0.05, low_open=True),
-        Param("mode", 1, "", "mode number n (1..4 in the paper)", int, low=1),
+        Param("mode", 1, "", "mode number n (1..4 in the paper)", int, low=1, high=8),
         Param("length_convention", "edge", "", "which L the reference uses: edge = (N-1/2) a, "
               "span = (N-1) a", str, choices=("edge", "span")),
-        Param("cycles", 10.0, "", "run length in periods of the mode", low=2.0),
+        Param("cycles", 10.0, "", "run length in periods of the mode", low=2.0, high=1e4),
     )
 
     def check(self, p):
@@ -123,7 +124,10 @@ class HangingChain(Benchmark):
         from . import _budget
 
         scene = self.build(p)
-        plan = self.plan(scene, p)
+        try:
+            plan = self.plan(scene, p)
+        except FiberdemError:  # no run (e.g. an unstable dt): the exact period itself, unsampled
+            plan = None
         _, shapes = analytic.hanging_chain_modes(p["n_particles"], spacing(p), p["gravity"], p["mode"])
         read, exact, cpu = _budget.exact_periods(scene, plan, shapes[p["mode"] - 1], axis=0,
                                                  period=self.reference_linear(p)["period"], cycles=p["cycles"],

@@ -62,17 +62,17 @@ class RigidImpact(Benchmark):
     bench_case = {"tensile": "cutoff"}
     CLAIM_MAX_ERROR = 2.5
     params = (
-        Param("n_particles", 5, "", "spheres in the fiber (Table 1: 5)", int, low=2),
-        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=0.0, low_open=True),
-        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=0.0, low_open=True),
+        Param("n_particles", 5, "", "spheres in the fiber (Table 1: 5)", int, low=2, high=1000),
+        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=1e-6, high=1.0),
+        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=1e-12, high=1e3),
         Param("restitution", 0.9, "", "coefficient of restitution e (Table 1: 0.9)", low=0.0, high=1.0,
               low_open=True),
         Param("velocity", -2.0, "m/s", "CM y-velocity before impact V-, negative towards the plate "
-              "(Table 1: -2.0)", high=0.0, high_open=True),
+              "(Table 1: -2.0)", low=-1e3, high=0.0, high_open=True),
         Param("angle_deg", 0.0, "deg", "angle beta between the y axis and the fiber (paper: 0..85)",
               low=0.0, high=90.0, high_open=True),
         Param("max_overlap", 0.01, "r", "allowed overlap as a fraction of the radius (Eq. 7; paper 1 %)",
-              low=0.0, high=0.5, low_open=True),
+              low=1e-6, high=0.5),
         Param("damping_mass", "particle", "", "mass in Eq. 6: particle (paper) or effective "
               "(1/(1/M + h^2/I), exact restitution)", str, choices=("particle", "effective")),
         Param("tensile", None, "", "end of contact: tail (Eq. 2 as written) or cutoff (no tensile "
@@ -81,7 +81,7 @@ class RigidImpact(Benchmark):
         Param("member", "sphere", "", "member inertia: sphere (2/5 m r^2, paper) or disk (1/2 m r^2)",
               str, choices=("sphere", "disk")),
         Param("run_time", None, "s", "simulated time; unset: twice the longest possible contact",
-              low=0.0, low_open=True, optional=True),
+              low=0.0, low_open=True, high=1e3, optional=True),
     )
 
     def contact_law(self, p) -> ContactLaw:

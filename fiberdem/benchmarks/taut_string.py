@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import analytic, physics
-from ..errors import ParameterError
+from ..errors import FiberdemError, ParameterError
 from ..scene import Scene
 from . import Benchmark, Param, steps_for
 from ._signal import period_from_zero_crossings
@@ -63,15 +63,16 @@ class TautString(Benchmark):
     bench_sizes = (13, 49, 193, 1000, 10_000, 100_000)
     CLAIM_MAX_ERROR = 2.0
     params = (
-        Param("n_particles", 25, "", "spheres including both fixed ends (paper: 13..49)", int, low=3),
-        Param("length", 1.0, "m", "string length L", low=0.0, low_open=True),
-        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=0.0, low_open=True),
-        Param("tension", 10.0, "N", "prestress T0", low=0.0, low_open=True),
-        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=0.0, low_open=True),
+        Param("n_particles", 25, "", "spheres including both fixed ends (paper: 13..49)", int, low=3,
+              high=100_000),
+        Param("length", 1.0, "m", "string length L", low=1e-4, high=1e4),
+        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=1e-9, high=1e6),
+        Param("tension", 10.0, "N", "prestress T0", low=1e-9, high=1e9),
+        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=1e-9, high=1e12),
         Param("amplitude", 0.01, "L", "initial amplitude A as a fraction of L (paper: 0.001..0.1)",
               low=0.0, high=0.5, low_open=True),
-        Param("mode", 1, "", "mode number m of the sinusoidal start", int, low=1),
-        Param("cycles", 20.0, "", "run length in periods of the Duffing reference", low=2.0),
+        Param("mode", 1, "", "mode number m of the sinusoidal start", int, low=1, high=100_000),
+        Param("cycles", 20.0, "", "run length in periods of the Duffing reference", low=2.0, high=1e4),
     )
 
     def check(self, p):
@@ -128,7 +129,10 @@ class TautString(Benchmark):
         from . import _budget
 
         scene = self.build(p)
-        plan = self.plan(scene, p)
+        try:
+            plan = self.plan(scene, p)
+        except FiberdemError:  # no run (e.g. an unstable dt): the exact period itself, unsampled
+            plan = None
         n = p["n_particles"]
         phi = np.sin(p["mode"] * np.pi * np.arange(n) / (n - 1))
         read, exact, cpu = _budget.exact_periods(scene, plan, phi, axis=1, period=self.reference_paper(p)["period"],

@@ -5,6 +5,13 @@
   collects results, so a file is either complete or absent, whatever interrupts the run.
 - **Resume**: a case whose file exists with status ``ok`` or ``failed`` is not run again; ``error``
   (a bug, not a physical failure) is retried, and so is ``failed`` with ``retry_failed``.
+- **Claims**: a case is claimed (a locked ``.<case-id>.claim`` file beside its case file) just before
+  it starts and released once its file is written, so several runners on one results folder share
+  the cases and none is computed twice; a dead runner's claim is stale (the kernel dropped its lock)
+  and is taken over.
+- **Ctrl-C**: once, the finished cases are kept, the running ones stopped (workers and their
+  engines' process groups) and the runner exits within a few seconds; twice, at once. Workers die
+  with their runner, even when it is killed with SIGKILL.
 - **Failures are data**: a :class:`~fiberdem.errors.FiberdemError` (unstable dt, engine failure,
   unreadable output) or a non-finite measurement becomes a record with ``status = "failed"`` and
   the one-line message; any other exception (a bug) becomes ``status = "error"`` with its traceback,
@@ -240,19 +247,97 @@ def is_done(path: Path, retry_failed: bool = False) -> bool:
 
 
 # --- executors -------------------------------------------------------------------------------------
+#
+# An executor runs one spec at a time through ``submit`` (a future), ``wait`` (the futures done
+# within a timeout), ``stop`` (abandon the running specs: gently, or at once) and ``close``; its
+# ``capacity`` is how many specs run at once, so that the runner claims a case only when a worker is
+# free for it (concurrent runners then share the cases).
+
+
+def _done_future(fn, spec):
+    from concurrent.futures import Future
+
+    fut = Future()
+    fut.set_result(fn(spec))
+    return fut
 
 
 class SerialExecutor:
-    """Runs the specs one after the other in this process."""
+    """Runs the specs one after the other in this process (a Ctrl-C interrupts the running case:
+    an external engine's process group is killed by the engine contract)."""
 
     name = "serial"
+    capacity = 1
+
+    def submit(self, fn, spec):
+        return _done_future(fn, spec)
+
+    def wait(self, futures, timeout):
+        return set(futures)
 
     def map_unordered(self, fn, specs):
         for spec in specs:
             yield spec, fn(spec)
 
-    def close(self):
+    def stop(self, now: bool = False):
         pass
+
+    def close(self, wait: bool = True):
+        pass
+
+
+def _die_with_parent() -> None:
+    """Linux: this process gets SIGKILL when its parent dies (a runner killed with SIGKILL leaves
+    no worker behind)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, 9)  # PR_SET_PDEATHSIG, SIGKILL
+    except (OSError, AttributeError):
+        pass
+
+
+_BUSY = False
+
+
+def _worker_stop(signum, frame):
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once: the clean-up that follows is not interrupted
+    if not _BUSY:
+        os._exit(0)  # an idle worker just leaves
+    raise KeyboardInterrupt
+
+
+def _call(fn, spec):
+    """``fn(spec)`` in a pool worker, marked busy (a stop then abandons the case, see :func:`_worker_stop`)."""
+    global _BUSY
+    _BUSY = True
+    try:
+        return fn(spec)
+    finally:
+        _BUSY = False
+
+
+def _worker_init() -> None:
+    """A pool worker: SIGINT ignored (a Ctrl-C reaches the runner, which stops its workers with one
+    SIGTERM each: the running case is abandoned, an external engine's process group killed), and
+    killed with its runner."""
+    import signal
+
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_stop)
+
+
+def _kill_tree(pid: int, sig) -> None:
+    from ..engines.base import _descendants
+
+    for q in [pid] + (_descendants(pid) if sig != 15 else []):
+        try:
+            os.kill(q, sig)
+        except (ProcessLookupError, PermissionError):
+            pass
 
 
 class LocalExecutor:
@@ -264,7 +349,17 @@ class LocalExecutor:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+        self.capacity = jobs
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                                        initializer=_worker_init)
+
+    def submit(self, fn, spec):
+        return self.pool.submit(_call, fn, spec)
+
+    def wait(self, futures, timeout):
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        return wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)[0]
 
     def map_unordered(self, fn, specs):
         from concurrent.futures import as_completed
@@ -273,8 +368,19 @@ class LocalExecutor:
         for fut in as_completed(futures):
             yield futures[fut], fut.result()
 
-    def close(self):
-        self.pool.shutdown(wait=True, cancel_futures=True)
+    def _pids(self):
+        return [p.pid for p in list((getattr(self.pool, "_processes", None) or {}).values()) if p.pid]
+
+    def stop(self, now: bool = False):
+        """Abandon the running specs: each worker gets one SIGTERM (it abandons its case and kills
+        its engine's process group), or with ``now`` SIGKILL, with everything it started."""
+        import signal
+
+        for pid in self._pids():
+            _kill_tree(pid, signal.SIGKILL if now else signal.SIGTERM)
+
+    def close(self, wait: bool = True):
+        self.pool.shutdown(wait=wait, cancel_futures=True)
 
 
 class DaskExecutor:
@@ -282,6 +388,7 @@ class DaskExecutor:
     The workers need fiberdem (and the engines) installed; they return records, this process writes."""
 
     name = "dask"
+    capacity = 1 << 30  # every case at once: the scheduler queues them
 
     def __init__(self, address: str):
         try:
@@ -292,6 +399,21 @@ class DaskExecutor:
         if not address:
             raise ParameterError("--scheduler", address, "a scheduler address such as tcp://127.0.0.1:8786")
         self.client = Client(address, timeout=30)
+        self.futures = []
+
+    def submit(self, fn, spec):
+        fut = self.client.submit(fn, spec, pure=False,
+                                 key=f"fiberdem-{spec['sweep']}-{spec['variant']}-{spec['case_id']}")
+        self.futures.append(fut)
+        return fut
+
+    def wait(self, futures, timeout):
+        from distributed import wait
+
+        try:
+            return set(wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done)
+        except TimeoutError:
+            return set()
 
     def map_unordered(self, fn, specs):
         from distributed import as_completed
@@ -303,7 +425,10 @@ class DaskExecutor:
         for fut in as_completed([f for f, _ in futures.values()]):
             yield futures[fut.key][1], fut.result()
 
-    def close(self):
+    def stop(self, now: bool = False):
+        self.client.cancel(self.futures, force=True)
+
+    def close(self, wait: bool = True):
         self.client.close()
 
 
@@ -312,9 +437,63 @@ def make_executor(kind: str = "local", jobs: int = 1, scheduler: str | None = No
         return DaskExecutor(scheduler)
     if kind != "local":
         raise ParameterError("--executor", kind, "local or dask")
-    if jobs < 1:
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
         raise ParameterError("--jobs", jobs, "an integer >= 1")
     return SerialExecutor() if jobs == 1 else LocalExecutor(jobs)
+
+
+# --- claims ----------------------------------------------------------------------------------------
+
+
+def claim_file(case_path: Path) -> Path:
+    """The claim of a case: ``.<case-id>.claim`` beside its case file."""
+    case_path = Path(case_path)
+    return case_path.with_name(f".{case_path.stem}.claim")
+
+
+def claim(case_path: Path) -> int | None:
+    """Claim the case of ``case_path`` for this process: its claim file, created if need be and
+    locked (``flock``, exclusive). Returns the open descriptor (the claim lasts while it is open:
+    :func:`release`), or None when a living runner holds it. The kernel drops the lock of a runner
+    that dies however it dies, so a dead runner's claim is stale and simply taken over."""
+    import fcntl
+
+    lock = claim_file(case_path)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(100):
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            return None
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"pid {os.getpid()} since {time.time():.3f}\n".encode())
+            return fd
+        os.close(fd)  # its owner released and removed it meanwhile: claim the new one
+    return None
+
+
+def release(case_path: Path, fd: int) -> None:
+    """End a claim (after the case file is written, or when the case is abandoned)."""
+    try:
+        os.unlink(claim_file(case_path))
+    except FileNotFoundError:
+        pass
+    os.close(fd)
+
+
+def _stat(path: Path):
+    try:
+        st = os.stat(path)
+        return (st.st_ino, st.st_mtime_ns, st.st_size)
+    except FileNotFoundError:
+        return None
 
 
 # --- progress --------------------------------------------------------------------------------------
@@ -360,16 +539,31 @@ class Progress:
 # --- the runner ------------------------------------------------------------------------------------
 
 
+#: After the first Ctrl-C: how long the running cases may take to stop (s) before their workers are
+#: killed; a second Ctrl-C kills them at once.
+STOP_GRACE_S = 3.0
+
+
 def run_specs(specs: list, fn=run_one, *, label: str, title: str | None = None, total: int | None = None,
               quick: bool = False, jobs: int = 1, executor: str = "local", scheduler: str | None = None,
               stream=None) -> dict:
     """Run ``fn`` (a module-level function: workers import it) over the ``specs`` that are to run,
     writing each record to ``paths.case_file(spec["sweep"], spec["variant"], spec["case_id"])``
     atomically, as the records arrive. ``total`` counts the done cases too (for the progress line;
-    default: ``len(specs)``). Returns ``{"ran", "skipped", "failed", "errors"}``."""
+    default: ``len(specs)``). Returns ``{"ran", "skipped", "failed", "errors", "elsewhere"}``.
+
+    Each case is claimed (:func:`claim`) just before it starts, so runners sharing a results folder
+    share its cases: a case claimed by another living runner, or finished by one since this run
+    began, is left to it (``elsewhere``). Ctrl-C: the cases that finished are kept, the running ones
+    are stopped (their workers and engines within :data:`STOP_GRACE_S`), and
+    :class:`KeyboardInterrupt` is raised; a second Ctrl-C kills them at once."""
+    import collections
+    import signal
+    import threading
+
     stream = stream or sys.stderr
     total = len(specs) if total is None else total
-    summary = {"ran": 0, "skipped": total - len(specs), "failed": 0, "errors": 0}
+    summary = {"ran": 0, "skipped": total - len(specs), "failed": 0, "errors": 0, "elsewhere": 0}
     if not total:
         return summary
     prog = Progress(title or label, total, summary["skipped"], stream)
@@ -379,19 +573,109 @@ def run_specs(specs: list, fn=run_one, *, label: str, title: str | None = None, 
     ex = make_executor(executor, min(jobs, len(specs)) if executor == "local" else jobs, scheduler)
     print(f"[{label}] running {len(specs)} of {total} cases with the {ex.name} executor"
           + (f" ({jobs} workers)" if ex.name == "local" else ""), file=stream, flush=True)
+
+    def case_path(spec):
+        return paths.case_file(spec["sweep"], spec["variant"], spec["case_id"], quick)
+
+    first = {id(spec): _stat(case_path(spec)) for spec in specs}  # the case files as this run found them
+    pending = collections.deque(specs)
+    busy = []  # claimed by another runner when we came to them
+    running = {}  # future -> (spec, path, claim fd)
+    interrupts = []  # times of Ctrl-C presses
+
+    def finished_elsewhere(spec, path) -> bool:
+        rec = read_record(path)
+        if rec is None or rec.get("status") not in ("ok", "failed"):
+            return False
+        return rec.get("status") == "ok" or _stat(path) != first[id(spec)]
+
+    def start(spec) -> bool:
+        path = case_path(spec)
+        if finished_elsewhere(spec, path):
+            summary["elsewhere"] += 1
+            return False
+        fd = claim(path)
+        if fd is None:
+            busy.append(spec)
+            return False
+        if finished_elsewhere(spec, path):  # finished while we were claiming it
+            release(path, fd)
+            summary["elsewhere"] += 1
+            return False
+        try:
+            fut = ex.submit(fn, spec)
+        except BaseException:
+            release(path, fd)
+            raise
+        running[fut] = (spec, path, fd)
+        return True
+
+    def collect(fut):
+        spec, path, fd = running.pop(fut)
+        try:
+            rec = fut.result()
+        except BaseException:  # noqa: BLE001 - a stopped worker's case: abandoned, not recorded
+            release(path, fd)
+            if interrupts:
+                return
+            raise
+        rec = jsonable(rec)
+        write_atomic(path, rec)
+        release(path, fd)
+        summary["ran"] += 1
+        summary["failed"] += rec["status"] == "failed"
+        summary["errors"] += rec["status"] == "error"
+        if rec["status"] != "ok":
+            print(f"[{spec['sweep']}/{spec['variant']}] {spec['case_id']}: {rec['status']}: {rec['message']}",
+                  file=stream, flush=True)
+        prog.update(rec["status"])
+
+    def on_sigint(signum, frame):
+        interrupts.append(time.monotonic())
+        if len(interrupts) == 1:
+            print(f"[{label}] interrupted: stopping the running cases (the finished ones are kept); "
+                  "Ctrl-C again to stop at once", file=stream, flush=True)
+            ex.stop(now=False)
+        else:
+            ex.stop(now=True)
+            raise KeyboardInterrupt
+
+    handler = threading.current_thread() is threading.main_thread() and ex.name != "serial"
+    old = signal.signal(signal.SIGINT, on_sigint) if handler else None
     try:
-        for spec, rec in ex.map_unordered(fn, specs):
-            rec = jsonable(rec)
-            write_atomic(paths.case_file(spec["sweep"], spec["variant"], spec["case_id"], quick), rec)
-            summary["ran"] += 1
-            summary["failed"] += rec["status"] == "failed"
-            summary["errors"] += rec["status"] == "error"
-            if rec["status"] != "ok":
-                print(f"[{spec['sweep']}/{spec['variant']}] {spec['case_id']}: {rec['status']}: {rec['message']}",
-                      file=stream, flush=True)
-            prog.update(rec["status"])
+        while pending or running or busy:
+            while pending and len(running) < ex.capacity and not interrupts:
+                start(pending.popleft())
+            if not running and not pending:
+                # only cases claimed by other runners are left: take over any whose runner has died
+                again, busy[:] = list(busy), []
+                for spec in again:
+                    if interrupts or not start(spec):
+                        continue
+                if not running:
+                    break
+            if interrupts and time.monotonic() - interrupts[0] > STOP_GRACE_S:
+                ex.stop(now=True)
+            for fut in ex.wait(set(running), timeout=0.2):
+                collect(fut)
+            if interrupts and not running:
+                break
+        summary["elsewhere"] += len(busy)
+        if summary["elsewhere"]:
+            print(f"[{label}] {summary['ran']} cases run here, {summary['elsewhere']} by another runner on "
+                  "this results folder", file=stream, flush=True)
+        if interrupts:
+            raise KeyboardInterrupt
+    except BaseException:
+        for fut, (_spec, path, fd) in list(running.items()):
+            release(path, fd)
+        running.clear()
+        ex.stop(now=True)
+        raise
     finally:
-        ex.close()
+        if handler:
+            signal.signal(signal.SIGINT, old)
+        ex.close(wait=not interrupts)
     return summary
 
 

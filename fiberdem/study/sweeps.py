@@ -114,36 +114,90 @@ def case_id(point: dict, benchmark: str, engine: str, resolved: dict) -> str:
     return f"{readable}__{digest}" if readable else digest
 
 
-def expand_axis(name: str, spec) -> list:
-    """A grid axis: a list, or a range ``{start, stop, step}`` (stop included) or
-    ``{start, stop, num, scale = "linear" | "log"}``."""
+#: At most this many values on one axis and cases in one grid (counted before anything is built).
+MAX_AXIS = 100_000
+MAX_GRID = 100_000
+_RANGE_KEYS = ("start", "stop", "step", "num", "scale")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def axis_length(name: str, spec) -> int:
+    """How many values the axis ``spec`` expands to, counted without building them;
+    :class:`ParameterError` (naming ``name``, the key path) for a malformed axis."""
     if isinstance(spec, list):
         if not spec:
             raise ParameterError(name, spec, "a non-empty list of values")
-        return list(spec)
-    if not isinstance(spec, dict) or not {"start", "stop"} <= set(spec):
-        raise ParameterError(name, spec, "a list or a range {start, stop, step} / {start, stop, num}")
+        return len(spec)
+    if not isinstance(spec, dict):
+        raise ParameterError(name, spec, "a list of values or a range {start, stop, step} / {start, stop, num}")
+    extra = sorted(set(spec) - set(_RANGE_KEYS))
+    if extra:
+        raise UnknownNameError(f"key of the range {name}", extra[0], _RANGE_KEYS)
+    for key in ("start", "stop"):
+        if key not in spec:
+            raise ParameterError(f"{name}.{key}", None, "a number (a range needs start and stop)")
+        if not _is_number(spec[key]):
+            raise ParameterError(f"{name}.{key}", spec[key], "a finite number")
+    if ("step" in spec) == ("num" in spec):
+        raise ParameterError(name, spec, "a range with either step or num (not both, not neither)")
     start, stop = spec["start"], spec["stop"]
     if "step" in spec:
         step = spec["step"]
-        if step <= 0 or stop < start:
-            raise ParameterError(name, spec, "step > 0 and stop >= start")
-        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if not _is_number(step) or step <= 0:
+            raise ParameterError(f"{name}.step", step, "a number > 0")
+        if stop < start:
+            raise ParameterError(f"{name}.stop", stop, f"stop >= start = {start}")
+        if "scale" in spec:
+            raise ParameterError(f"{name}.scale", spec["scale"], "unset with step (scale goes with num)")
+        n = math.floor((stop - start) / step + 1e-9) + 1
+    else:
+        num = spec["num"]
+        if not (isinstance(num, int) and not isinstance(num, bool)) or num < 2:
+            raise ParameterError(f"{name}.num", num, "an integer >= 2")
+        scale = spec.get("scale", "linear")
+        if scale not in ("linear", "log"):
+            raise ParameterError(f"{name}.scale", scale, "'linear' or 'log'")
+        if scale == "log" and (start <= 0 or stop <= 0):
+            raise ParameterError(name, spec, "start > 0 and stop > 0 on a log scale")
+        n = num
+    if n > MAX_AXIS:
+        raise ParameterError(name, spec, f"a range of at most {MAX_AXIS} values (this one has {n:.4g})",
+                             "use a larger step or a smaller num")
+    return int(n)
+
+
+def expand_axis(name: str, spec) -> list:
+    """A grid axis: a list, or a range ``{start, stop, step}`` (stop included) or
+    ``{start, stop, num, scale = "linear" | "log"}``; its length is counted (:func:`axis_length`)
+    before it is built."""
+    n = axis_length(name, spec)
+    if isinstance(spec, list):
+        return list(spec)
+    start, stop = spec["start"], spec["stop"]
+    if "step" in spec:
+        step = spec["step"]
         vals = [start + k * step for k in range(n)]
         return [int(v) if all(isinstance(x, int) for x in (start, step)) else round(v, 12) for v in vals]
-    num = int(spec.get("num", 0))
-    if num < 2:
-        raise ParameterError(f"{name}.num", spec.get("num"), "an integer >= 2")
+    num = n
     if spec.get("scale", "linear") == "log":
-        if start <= 0 or stop <= 0:
-            raise ParameterError(name, spec, "start > 0 and stop > 0 on a log scale")
         a, b = math.log10(start), math.log10(stop)
         return [float(f"{10 ** (a + (b - a) * k / (num - 1)):.12g}") for k in range(num)]
     return [float(f"{start + (stop - start) * k / (num - 1):.12g}") for k in range(num)]
 
 
-def grid_points(grid: dict) -> list[dict]:
-    axes = [(k, expand_axis(k, v)) for k, v in grid.items()]
+def grid_points(grid: dict, where: str = "grid") -> list[dict]:
+    """The Cartesian product of the axes of ``grid`` (the last fastest), counted before it is built
+    (at most :data:`MAX_GRID` points); ``where`` is the table's key path for the messages."""
+    total = 1
+    for k, v in grid.items():
+        total *= axis_length(f"{where}.{k}", v)
+    if total > MAX_GRID:
+        raise ParameterError(where, f"{total} points", f"a grid of at most {MAX_GRID} points",
+                             "use fewer values per axis")
+    axes = [(k, expand_axis(f"{where}.{k}", v)) for k, v in grid.items()]
     return [dict(zip([k for k, _ in axes], vals)) for vals in product(*[v for _, v in axes])]
 
 
@@ -182,6 +236,8 @@ class Sweep:
                 except ParameterError as exc:
                     raise ParameterError(exc.name, exc.value, exc.allowed,
                                          f"in sweep {paths.sweep_file(self.name)}, variant {label}") from None
+                except UnknownNameError as exc:
+                    raise _in_file(exc, f"sweep {paths.sweep_file(self.name)}, variant {label}") from None
                 out.append(Case(self.name, label, var.engine, self.benchmark,
                                 case_id(point, self.benchmark, var.engine, resolved), overrides, point,
                                 self.cpu_time))
@@ -215,8 +271,66 @@ def sweep_names() -> list[str]:
     return sorted(p.stem for p in paths.SWEEPS.glob("*.toml"))
 
 
+def _table(where: str, value, keys=None) -> dict:
+    """``value`` if it is a TOML table (whose keys are among ``keys``, if given), else the one-line
+    error naming the key path ``where``."""
+    if not isinstance(value, dict):
+        raise ParameterError(where, value, "a table (" + ("keys " + ", ".join(keys) if keys else "name = value")
+                             + ")")
+    if keys is not None:
+        extra = sorted(set(value) - set(keys))
+        if extra:
+            raise UnknownNameError(f"key of [{where}]", extra[0], keys)
+    return value
+
+
+def _check_value(bench, where: str, key: str, value) -> None:
+    """A value of a benchmark parameter as the file gives it: a string for a string parameter, a
+    number (not a boolean, not a string) for a numeric one; the range is the benchmark's
+    (:meth:`~fiberdem.benchmarks.Benchmark.resolve`, when the cases are expanded)."""
+    param = {q.name: q for q in bench.all_params()}.get(key)
+    if param is None:
+        return  # an engine option or an unknown name: resolve() names it
+    if param.kind is str:
+        ok = isinstance(value, str)
+    else:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not ok:
+        raise ParameterError(where, value, param.allowed() + (" (a string)" if param.kind is str else
+                                                              " (a number, not a string or a boolean)"))
+
+
+def _check_params(bench, where: str, table) -> dict:
+    for key, value in _table(where, table).items():
+        _check_value(bench, f"{where}.{key}", key, value)
+    return dict(table)
+
+
+def _check_grid(bench, where: str, table) -> dict:
+    for key, spec in _table(where, table).items():
+        axis_length(f"{where}.{key}", spec)
+        if isinstance(spec, list):
+            seen = []
+            for i, v in enumerate(spec):
+                _check_value(bench, f"{where}.{key}[{i}]", key, v)
+                if v in seen:
+                    raise ParameterError(f"{where}.{key}[{i}]", v, "a value not already in the list "
+                                         "(a repeated value would be one case computed twice)")
+                seen.append(v)
+    return dict(table)
+
+
+def _in_file(exc: Exception, path) -> Exception:
+    """``exc`` with ``in <path>`` added to its message (once)."""
+    msg = str(exc)
+    if str(path) not in msg:
+        exc.args = (f"{msg}; in {path}" if isinstance(exc, ParameterError) else f"{msg} (in {path})",)
+    return exc
+
+
 def load(name: str) -> Sweep:
-    """The sweep ``fiberdem/sweeps/<name>.toml``, checked."""
+    """The sweep ``fiberdem/sweeps/<name>.toml``, checked key by key: every error is one line naming
+    the file, the key path, the value and what is allowed."""
     path = paths.sweep_file(name)
     if not path.exists():
         raise UnknownNameError("sweep", name, sweep_names())
@@ -225,44 +339,67 @@ def load(name: str) -> Sweep:
             data = tomllib.load(fh)
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError("sweep file", str(path), "valid TOML", str(exc)) from None
+    try:
+        return _load(name, data, path)
+    except (ParameterError, UnknownNameError) as exc:
+        raise _in_file(exc, path) from None
+
+
+def _load(name: str, data: dict, path) -> Sweep:
     unknown = set(data) - _TOP_KEYS
     if unknown:
-        raise UnknownNameError(f"key of sweep file {path}", sorted(unknown)[0], _TOP_KEYS)
+        raise UnknownNameError("key of the sweep file", sorted(unknown)[0], _TOP_KEYS)
     if "benchmark" not in data:
-        raise ParameterError("benchmark", None, "a benchmark name", f"set it in {path}")
-    get_benchmark(data["benchmark"])
-    grid = data.get("grid", {})
-    quick_grid = data.get("quick", {}).get("grid", {})
+        raise ParameterError("benchmark", None, "a benchmark name", "set it in the file")
+    if not isinstance(data["benchmark"], str):
+        raise ParameterError("benchmark", data["benchmark"], "a benchmark name (a string)")
+    bench = get_benchmark(data["benchmark"])
+    for key, kind in (("title", str), ("cpu_time", bool)):
+        if key in data and not isinstance(data[key], kind):
+            raise ParameterError(key, data[key], "a string" if kind is str else "true or false")
+    params = _check_params(bench, "params", data.get("params", {}))
+    grid = _check_grid(bench, "grid", data.get("grid", {}))
+    both = sorted(set(params) & set(grid))
+    if both:
+        raise ParameterError(f"params.{both[0]}", params[both[0]], "a parameter set in [params] or in [grid], "
+                             "not both")
+    quick_grid = _check_grid(bench, "quick.grid", _table("quick", data.get("quick", {}), ("grid",)).get("grid", {}))
     for key in quick_grid:
         if key not in grid:
-            raise ParameterError(f"quick.grid.{key}", quick_grid[key], f"a key of [grid] ({', '.join(grid)})",
-                                 f"in {path}")
+            raise ParameterError(f"quick.grid.{key}", quick_grid[key], f"a key of [grid] ({', '.join(grid)})")
     variants = {}
-    for label, body in data.get("variants", {}).items():
-        extra = set(body) - set(_VARIANT_KEYS)
-        if extra:
-            raise UnknownNameError(f"key of variant {label} in {path}", sorted(extra)[0], _VARIANT_KEYS)
-        limits = body.get("grid", {})
-        quick_limits = body.get("quick", {}).get("grid", {})
+    for label, body in _table("variants", data.get("variants", {})).items():
+        body = _table(f"variants.{label}", body, _VARIANT_KEYS)
+        if "note" in body and not isinstance(body["note"], str):
+            raise ParameterError(f"variants.{label}.note", body["note"], "a string")
+        overrides = _check_params(bench, f"variants.{label}.params", body.get("params", {}))
+        for key in overrides:
+            if key in grid:
+                raise ParameterError(f"variants.{label}.params.{key}", overrides[key],
+                                     "a parameter that is not a [grid] axis (restrict the axis with "
+                                     f"[variants.{label}.grid] instead)")
+        limits = _check_grid(bench, f"variants.{label}.grid", body.get("grid", {}))
+        quick_limits = _check_grid(bench, f"variants.{label}.quick.grid",
+                                   _table(f"variants.{label}.quick", body.get("quick", {}), ("grid",)).get("grid", {}))
         for where, keys in ((f"variants.{label}.grid", limits), (f"variants.{label}.quick.grid", quick_limits)):
             for key in keys:
                 if key not in grid:
-                    raise ParameterError(f"{where}.{key}", keys[key], f"a key of [grid] ({', '.join(grid)})",
-                                         f"in {path}")
-        variants[label] = Variant(label, engine_of(label), dict(body.get("params", {})), dict(limits),
-                                  dict(quick_limits))
+                    raise ParameterError(f"{where}.{key}", keys[key], f"a key of [grid] ({', '.join(grid)})")
+        variants[label] = Variant(label, engine_of(label), overrides, limits, quick_limits)
     # every engine runs the sweep: those without a variant table of their own get a plain one (their
     # own defaults), unless `engines` lists which do
     auto = data.get("engines", list(ENGINES))
     if not isinstance(auto, list) or not all(isinstance(e, str) for e in auto):
-        raise ParameterError("engines", auto, "a list of engine names (default: every engine)", f"in {path}")
+        raise ParameterError("engines", auto, "a list of engine names (default: every engine)")
     for engine in auto:
         if engine not in ENGINES:
-            raise UnknownNameError(f"engine in `engines` of {path}", engine, ENGINES)
+            raise UnknownNameError("engine in `engines`", engine, ENGINES)
         if not any(v.engine == engine for v in variants.values()):
             variants[engine] = Variant(engine, engine)
     if not variants:
-        raise ParameterError("variants", None, "at least one [variants.<engine>] table", f"in {path}")
-    return Sweep(name, data["benchmark"], data.get("title", name), dict(data.get("params", {})), grid,
-                 quick_grid, variants, data.get("analytic", {}).get("grid", {}), _figure(data, grid, path),
-                 bool(data.get("cpu_time", False)))
+        raise ParameterError("variants", None, "at least one [variants.<engine>] table")
+    analytic = _check_grid(bench, "analytic.grid",
+                           _table("analytic", data.get("analytic", {}), ("grid",)).get("grid", {}))
+    _table("figure", data.get("figure", {}), ("x",))
+    return Sweep(name, data["benchmark"], data.get("title", name), params, grid, quick_grid, variants, analytic,
+                 _figure(data, grid, path), bool(data.get("cpu_time", False)))
