@@ -12,12 +12,16 @@ their kernels, not the force laws of :mod:`fiberdem.physics`): each equation is 
 below from the paper (with the errata of ``NOTES.md``). The callers pass the model's parameters as
 plain numbers and arrays.
 
-Solvers. ``scipy.integrate.solve_ivp`` with DOP853 (explicit Runge-Kutta of order 8, dense output of
-order 7) at ``rtol`` = :data:`RTOL` and an absolute tolerance of :data:`RTOL` times the scale of
-each variable (the motion's amplitude, not the coordinates' size: the chains integrate the
-displacement from the start, the rigid body its height above the start); every switch of the
-contact force (onset, end of the overlap, the force of a ``cutoff`` law reaching zero) is an event
-at which the integration stops and restarts, so each segment is smooth.
+Solvers. DOP853 (explicit Runge-Kutta of order 8 with error estimators of orders 5 and 3) at
+``rtol`` = :data:`RTOL`, with absolute tolerances of :data:`RTOL` times each variable's scale (the
+motion's amplitude, not the coordinates' size: the chains integrate the displacements from the
+start; the rigid body's heights to 1e-2 of that of the radius, so the overlap is resolved). The
+rigid body uses ``scipy.integrate.solve_ivp``; every switch of its contact force (onset, end of an
+overlap, the force of a ``cutoff`` law reaching zero) is an event at which the integration stops and
+restarts, so each segment is smooth. The chains use scipy's DOP853 (its tableau, error norm and
+step-size control) compiled with numba, because their axial modes make them stiff for an explicit
+solver (10^5-10^6 steps) and scipy's Python loop would take minutes; ``solver="scipy"`` runs
+``solve_ivp`` itself on the same equations, and the tests hold the two together.
 
 Contents
 --------
@@ -30,8 +34,10 @@ Contents
     ``tail`` or ``cutoff`` at the end of the contact: its velocity and spin when the first contact
     ends.
 
-Cost (one core): a string of 25 spheres over 20 periods about 1 s, a hanging chain of 25 over 10
-periods about 2 s, a rigid impact about 0.03 s; see the measured figures in the functions' notes.
+Cost (CPU seconds on one core, measured): a string of 25 spheres over 20 periods 0.04 s, of 1000
+over 3 periods 7.5 s; a hanging chain of 25 spheres over 10 periods 1.2 s, of 97 up to 18 s; a
+rigid impact 0.01-0.02 s. The compiled chain solver is built by numba once (about 5 s) and cached
+on disk with the package.
 """
 
 from __future__ import annotations
@@ -292,11 +298,13 @@ def chain_signal(position, mass, fixed, bond_i, bond_j, stiffness, rest_length, 
 
     ``solver``: ``"compiled"`` (default) is scipy's DOP853 (its tableau, error norm and step-size
     control) compiled with numba, every step ending on the sampling grid; ``"scipy"`` is
-    ``scipy.integrate.solve_ivp(method="DOP853")`` on the same right-hand side in numpy, 50 to 100
-    times slower (about 45 us per evaluation against 0.3 us at N = 25), against which the compiled
-    one is tested. A stiff chain (the hanging chain: omega_max / omega_1 of about 900 at N = 25,
-    whose axial modes the start excites at about 1e-8 m) needs about 1e5 steps over 10 periods:
-    2 s with scipy per ... see :data:`COST`.
+    ``scipy.integrate.solve_ivp(method="DOP853")`` on the same right-hand side in numpy, against
+    which the compiled one is tested (the two agree to 7e-14 of the amplitude). The compiled solve
+    costs about 1 us per right-hand side at N = 25 against 45 us in numpy; the number of evaluations
+    is set by the fastest (axial) modes, which the start excites slightly and which must be followed
+    to the tolerance: omega_max/omega_1 is about 70 for the string of N = 25 (5e4 evaluations over
+    20 periods, 0.04 s) and about 900 for the hanging chain of N = 25 (1.25e6 over 10 periods,
+    1.2 s; N = 97: 4.7e6, 15 s).
 
     Parameters
     ----------

@@ -105,14 +105,18 @@ def _store(key, sig):
         pass
 
 
-def exact_periods(scene, plan: dict, projection, axis: int, period: float, cycles: float, amplitude: float):
+def exact_periods(scene, plan: dict | None, projection, axis: int, period: float, cycles: float, amplitude: float):
     """The exact chain's period read as an engine's run is read (``plan``'s record times and the
     zero-crossing fit of :func:`~fiberdem.benchmarks._signal.period_from_zero_crossings`), and from
     its own exact crossings over the same run: ``(period_read, period_exact, cpu_s)`` (s, s, s).
-    Remembered per signal and plan in this process."""
+    Remembered per signal and plan in this process. Without a plan (a case whose run cannot be
+    planned, e.g. an unstable dt) both are the exact crossings' period over ``cycles`` periods."""
     from ._signal import period_from_zero_crossings
 
     sig, cpu, key = _chain_signal(scene, projection, axis, period, cycles, amplitude)
+    if plan is None:
+        exact = exact_period(sig, cycles * period)
+        return exact, exact, cpu
     memo = (key, int(plan["steps"]), int(plan["record_every"]), float(plan["dt"]))
     if memo not in _READ:
         t = record_times(plan)
