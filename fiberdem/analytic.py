@@ -493,3 +493,430 @@ def hanging_chain_length(n_particles, spacing, convention="edge"):
     if convention == "span":
         return float((n_particles - 1) * spacing)
     raise ValueError(f"unknown convention {convention!r}; expected 'edge' or 'span'")
+
+
+# ----------------------------------------------------------------------------
+# Bending-stiff fibers: the stiff string, the cantilever, the elastica
+# ----------------------------------------------------------------------------
+def stiff_string_period(length, linear_density, tension, bending_stiffness, mode=1):
+    """Linear period of a pinned stiff string (Fletcher 1964), exact for the linear pinned
+    Euler-Bernoulli string rho y_tt = T0 y_xx - EI y_xxxx with y = y_xx = 0 at both ends::
+
+        f_n = n c / (2 L) sqrt(1 + B n^2),   c = sqrt(T0 / rho),   B = pi^2 EI / (T0 L^2)
+
+    Parameters: ``length`` L [m], ``linear_density`` rho [kg/m], ``tension`` T0 [N],
+    ``bending_stiffness`` EI [N m^2], ``mode`` n >= 1. Returns the period 1/f_n [s]."""
+    if mode < 1:
+        raise ValueError(f"mode must be >= 1, got {mode}")
+    c = np.sqrt(tension / linear_density)
+    b = np.pi**2 * bending_stiffness / (tension * length**2)
+    return float(2.0 * length / (mode * c * np.sqrt(1.0 + b * mode**2)))
+
+
+def stiff_beaded_string_period(n_particles, length, linear_density, tension, bending_stiffness, mode=1):
+    """Exact linear period of the discrete pinned stiff string of the ``angle`` formulation: N
+    particles with both ends fixed, spacing a = L/(N-1), free masses rho a, tension T0 and a
+    three-body spring k_b = EI/a at each of the N-2 interior particles (none at the ends: zero
+    moment, a pinned end). Its modes are the sines y_j = sin(k pi j/(N-1)) (the missing end springs
+    are those an odd continuation of the sine would give zero), with::
+
+        m omega_k^2 = (T0/a) 4 s^2 + (k_b/a^2) 16 s^4,   s = sin(k pi / (2 (N-1)))
+
+    (the beaded string of :func:`beaded_string_period` plus the squared second difference of the
+    bending energy). The relative error against :func:`stiff_string_period` is second order,
+    -(k pi/(N-1))^2 (1 + 2 B k^2) / (24 (1 + B k^2)) in the frequency. Returns the period [s]."""
+    n = int(n_particles)
+    if mode < 1 or mode > n - 2:
+        raise ValueError(f"mode must be in 1..N-2 = 1..{n - 2}, got {mode}")
+    a = length / (n - 1)
+    m = linear_density * a
+    s2 = np.sin(mode * np.pi / (2.0 * (n - 1))) ** 2
+    kb = bending_stiffness / a
+    omega = np.sqrt((4.0 * tension * s2 / a + 16.0 * kb * s2**2 / a**2) / m)
+    return float(2.0 * np.pi / omega)
+
+
+def cantilever_roots(n_modes=3):
+    """The first ``n_modes`` roots beta_n L of cos x cosh x = -1 (the clamped-free Euler-Bernoulli
+    beam): 1.8751041, 4.6940911, 7.8547574, 10.9955407, ... (brentq on cos x + 1/cosh x, bracketed
+    by (n - 1/2) pi +- 0.5; the tabulated 1.87510, 4.69409, 7.85476 of the literature)."""
+    from scipy.optimize import brentq
+
+    def f(x):
+        return np.cos(x) + 1.0 / np.cosh(x)
+
+    return np.array([brentq(f, (k - 0.5) * np.pi - 0.5 if k > 1 else 1.0, (k - 0.5) * np.pi + 0.5, xtol=1e-15,
+                            rtol=1e-15) for k in range(1, n_modes + 1)])
+
+
+def cantilever_period(length, linear_density, bending_stiffness, mode=1):
+    """Euler-Bernoulli cantilever (clamped at x = 0, free at L): omega_n = (beta_n L)^2
+    sqrt(EI / (rho L^4)) with beta_n L from :func:`cantilever_roots`. ``length`` L [m],
+    ``linear_density`` rho [kg/m], ``bending_stiffness`` EI [N m^2]. Returns the period [s]."""
+    bl = cantilever_roots(mode)[mode - 1]
+    omega = bl**2 * np.sqrt(bending_stiffness / (linear_density * length**4))
+    return float(2.0 * np.pi / omega)
+
+
+def _cantilever_angle_matrices(n_particles, spacing, linear_density, bending_stiffness):
+    """Stiffness and mass matrices of the transverse motion of the ``angle`` cantilever: spheres 0
+    and 1 fixed (the clamp), springs k_b = EI/a at spheres 1..N-2, equal masses rho a; free
+    transverse coordinates y_2..y_{N-1}. Energy 1/2 (k_b/a^2) sum_j (y_{j+1} - 2 y_j + y_{j-1})^2."""
+    n, a = int(n_particles), float(spacing)
+    d = np.zeros((n - 2, n))
+    for j in range(1, n - 1):
+        d[j - 1, j - 1:j + 2] = (1.0, -2.0, 1.0)
+    k = (bending_stiffness / a**3) * d.T @ d
+    free = np.arange(2, n)
+    return k[np.ix_(free, free)], np.full(n - 2, linear_density * a)
+
+
+def _cantilever_beam_matrices(n_particles, spacing, linear_density, bending_stiffness, inertia_factor=0.4):
+    """Stiffness and (diagonal) mass matrices of the transverse motion of the ``beam`` cantilever:
+    sphere 0 fixed (the clamp), each bond a two-node Euler-Bernoulli (cubic Hermite) element, the
+    stiffness of a bending spring k_r = EI/a on the relative rotation and a shear spring
+    k_s = 12 EI/a^3 on w_j - w_i - a (phi_i + phi_j)/2; masses rho a and rotary inertias
+    ``inertia_factor`` m r^2 (spheres of radius a/2). Coordinates (y_1, phi_1, ..., y_{N-1}, phi_{N-1})."""
+    n, a = int(n_particles), float(spacing)
+    ke = (bending_stiffness / a**3) * np.array([[12, 6 * a, -12, 6 * a], [6 * a, 4 * a * a, -6 * a, 2 * a * a],
+                                                 [-12, -6 * a, 12, -6 * a], [6 * a, 2 * a * a, -6 * a, 4 * a * a]])
+    k = np.zeros((2 * n, 2 * n))
+    for e in range(n - 1):
+        idx = slice(2 * e, 2 * e + 4)
+        k[idx, idx] += ke
+    m = linear_density * a
+    mass = np.tile([m, inertia_factor * m * (a / 2) ** 2], n)
+    return k[2:, 2:], mass[2:]
+
+
+def cantilever_chain_modes(n_particles, spacing, linear_density, bending_stiffness, n_modes=3, model="angle"):
+    """Exact linear modes of the discrete cantilever (transverse motion; the axial motion of a
+    straight fiber decouples): the generalised eigenproblem K v = omega^2 M v of
+    :func:`_cantilever_angle_matrices` (``model`` = "angle") or :func:`_cantilever_beam_matrices`
+    ("beam"), by ``scipy.linalg.eigh``. Returns ``(periods (n_modes,) s, shapes)``: ``shapes``
+    (n_modes, N) the transverse displacements of every sphere (0 at the clamped ones) for "angle",
+    (n_modes, N, 2) the displacement and the rotation (rad per unit displacement) for "beam",
+    scaled to a free-end displacement of +1. Which length L the chain stands for:
+    :func:`cantilever_length`."""
+    n = int(n_particles)
+    if model == "angle":
+        k, m = _cantilever_angle_matrices(n, spacing, linear_density, bending_stiffness)
+    elif model == "beam":
+        k, m = _cantilever_beam_matrices(n, spacing, linear_density, bending_stiffness)
+    else:
+        raise ValueError(f"unknown model {model!r}; expected 'angle' or 'beam'")
+    if n_modes < 1 or n_modes > len(m):
+        raise ValueError(f"n_modes must be in 1..{len(m)}, got {n_modes}")
+    lam, vec = linalg.eigh(k, np.diag(m), subset_by_index=(0, n_modes - 1))
+    periods = 2.0 * np.pi / np.sqrt(lam)
+    if model == "angle":
+        shapes = np.zeros((n_modes, n))
+        shapes[:, 2:] = vec.T
+        shapes /= shapes[:, -1:]
+    else:
+        shapes = np.zeros((n_modes, n, 2))
+        shapes[:, 1:, 0] = vec[0::2].T
+        shapes[:, 1:, 1] = vec[1::2].T
+        shapes /= shapes[:, -1:, :1]
+    return periods, shapes
+
+
+def cantilever_length(n_particles, spacing, model="angle", load="modes"):
+    """The length L of the continuous cantilever a chain of N spheres (spacing a, diameter a)
+    stands for, chosen so that the discrete-vs-continuous error is second order in 1/N:
+
+    * ``angle`` (spheres 0 and 1 fixed): the clamp is midway between the two fixed spheres
+      (x = a/2), the beam ends at the outer edge of the last sphere (x = (N - 1/2) a):
+      L = (N - 1) a for the modes; a tip load acts at the last sphere's centre, so the loaded
+      cantilever is L = (N - 3/2) a long (the unloaded half spacing beyond carries no moment).
+    * ``beam`` (sphere 0 fixed, rotation too): the clamp is at the centre of sphere 0:
+      L = (N - 1/2) a for the modes (the last sphere's edge, as :func:`hanging_chain_length`'s
+      ``edge``); L = (N - 1) a under a tip load (the Hermite element is exact there).
+
+    Measured (:func:`cantilever_chain_modes` against :func:`cantilever_period`, mode 1 / mode 3):
+    angle -2.3e-4 / -5.3e-4 at N = 49 (with L = (N - 3/2) a: -2.1e-2, first order); beam
+    -1.3e-6 / -1.1e-3."""
+    n, a = int(n_particles), float(spacing)
+    table = {("angle", "modes"): n - 1.0, ("angle", "static"): n - 1.5, ("beam", "modes"): n - 0.5,
+             ("beam", "static"): n - 1.0}
+    if (model, load) not in table:
+        raise ValueError(f"unknown model/load {model!r}/{load!r}")
+    return float(table[model, load] * a)
+
+
+def elastica_tip(load_parameter, tol=1e-10):
+    """The cantilever elastica under a tip load of fixed direction, perpendicular to the undeformed
+    beam: EI theta'' = -P cos theta, theta(0) = 0, theta'(L) = 0 (inextensible, unshearable), for
+    ``load_parameter`` alpha = P L^2 / EI (0 <= alpha, tested to 10). Solved with
+    ``scipy.integrate.solve_bvp`` in s/L (theta, theta', x, y), by continuation from the linear
+    solution, to ``tol``. Returns ``(deflection, shortening, tip_angle)``: the tip's displacement
+    along the load and its shortening along the beam, as fractions of L, and theta(L) (rad).
+    Bisshopp & Drucker (1945), Table 1, at alpha = 1: 0.30172 and 0.05643; small alpha:
+    alpha/3, alpha^2 / 15 ... and alpha/2 (the linear cantilever)."""
+    from scipy.integrate import solve_bvp
+
+    alpha = float(load_parameter)
+    if alpha == 0:
+        return 0.0, 0.0, 0.0
+    s = np.linspace(0.0, 1.0, 401)
+    steps = max(1, int(np.ceil(alpha / 0.5)))
+    a0 = alpha / steps
+    th = a0 * (s - s**2 / 2)
+    y = np.vstack([th, a0 * (1 - s), s, a0 * (s**2 / 2 - s**3 / 6)])
+    sol = None
+    for k in range(1, steps + 1):
+        a = alpha * k / steps
+
+        def f(_s, u, a=a):
+            return np.vstack([u[1], -a * np.cos(u[0]), np.cos(u[0]), np.sin(u[0])])
+
+        def bc(u0, u1):
+            return np.array([u0[0], u1[1], u0[2], u0[3]])
+
+        sol = solve_bvp(f, bc, s, y, tol=tol, max_nodes=200000)
+        if not sol.success:
+            raise RuntimeError(f"the elastica did not converge at alpha = {a}: {sol.message}")
+        s, y = sol.x, sol.y
+    end = sol.sol(1.0)
+    return float(end[3]), float(1.0 - end[2]), float(end[0])
+
+
+def discrete_elastica_angle(n_particles, spacing, bending_stiffness, axial_stiffness, load):
+    """The exact equilibrium of the discrete ``angle`` cantilever under a tip load: spheres 0 and 1
+    fixed along +x, bonds of stiffness EA/a and rest length a, springs k_b = EI/a at spheres 1..N-2,
+    a force ``load`` P (N) on sphere N-1 perpendicular to the clamp's axis, of fixed direction.
+
+    Equilibrium (derived here, not taken from the engine): the angle springs' forces are
+    perpendicular to the bonds and their moment about sphere j is k_b theta_j, so the moment of
+    the spheres beyond j about x_j balances the load: k_b theta_j = |(x_tip - x_j) x F| for
+    j = 1..N-2 (theta_j = phi_j - phi_{j-1}, phi the bond directions, phi_0 = 0), and each bond
+    carries the load's component along it: l_j = a + (F . e_j) a / EA. Solved for the N-2 bond
+    directions with ``scipy.optimize.root`` (hybr, continuation in P). Returns
+    ``(deflection, shortening, tip_angle)`` of sphere N-1: its displacement along the load (m), its
+    displacement against the beam's axis (m), and the direction of the last bond (rad)."""
+    from scipy.optimize import root
+
+    n, a = int(n_particles), float(spacing)
+    kb = bending_stiffness / a
+    ka = axial_stiffness / a
+
+    def geometry(phi, p):
+        ang = np.concatenate([[0.0], phi])  # bonds 1..N-2 (bond 0 joins the fixed spheres)
+        e = np.stack([np.cos(ang), np.sin(ang)], 1)[1:]  # bonds 1..N-2
+        lengths = a + p * e[:, 1] / ka
+        seg = lengths[:, None] * e
+        return ang, seg
+
+    def residual(phi, p):
+        ang, seg = geometry(phi, p)
+        arm = np.cumsum(seg[::-1], axis=0)[::-1]  # x_tip - x_j for j = 1..N-2
+        theta = np.diff(ang)  # at spheres 1..N-2
+        return kb * theta - p * arm[:, 0]
+
+    phi = np.zeros(n - 2)
+    steps = max(1, int(np.ceil(load * (a * (n - 1.5)) ** 2 / bending_stiffness / 0.5)))
+    for k in range(1, steps + 1):
+        p = load * k / steps
+        sol = root(residual, phi, args=(p,), method="hybr", options={"xtol": 1e-13})
+        if not (sol.success or np.abs(residual(sol.x, p)).max() <= 1e-12 * max(abs(p) * a * n, 1e-300)):
+            raise RuntimeError(f"the discrete elastica did not converge at P = {p}: {sol.message}")
+        phi = sol.x
+    _, seg = geometry(phi, load)
+    tip = np.array([a, 0.0]) + seg.sum(0)
+    return float(tip[1]), float((n - 1) * a - tip[0]), float(phi[-1])
+
+
+# ----------------------------------------------------------------------------
+# Friction (Eq. 8): the incline and the sliding impact
+# ----------------------------------------------------------------------------
+def incline_acceleration(angle_deg, friction, body="fiber", gravity=9.81):
+    """Acceleration down a plane inclined at ``angle_deg`` (deg) with Coulomb friction ``friction``
+    mu (m/s^2, positive downhill), for a body starting at rest, exact for rigid bodies.
+
+    ``body="fiber"`` (a body that cannot roll: a rigid fiber lying along the slope): it sticks
+    (0) while tan a <= mu, else slides with g (sin a - mu cos a). ``body="sphere"`` (a solid sphere,
+    I = 2/5 m r^2): it rolls without slipping, a = 5/7 g sin a, while the friction this needs,
+    2/7 m g sin a, is within mu m g cos a, i.e. tan a <= 7 mu / 2; else it slides with
+    g (sin a - mu cos a) while spinning up."""
+    a = np.deg2rad(np.asarray(angle_deg, dtype=float))
+    g = float(gravity)
+    sliding = g * (np.sin(a) - friction * np.cos(a))
+    if body == "fiber":
+        out = np.where(np.tan(a) > friction, sliding, 0.0)
+    elif body == "sphere":
+        out = np.where(np.tan(a) > 3.5 * friction, sliding, 5.0 / 7.0 * g * np.sin(a))
+    else:
+        raise ValueError(f"body must be 'fiber' or 'sphere', not {body!r}")
+    return _scalar_or_array(out)
+
+
+def incline_slip_rate(angle_deg, friction, body="fiber", gravity=9.81):
+    """Acceleration of the contact point's slip (m/s^2) on the incline of :func:`incline_acceleration`:
+    0 while the body sticks (fiber) or rolls (sphere); a sliding fiber slips with its acceleration,
+    a sliding sphere with g (sin a - 7/2 mu cos a) (its spin, 5 mu g cos a / (2 r) per second,
+    takes up part of the motion)."""
+    a = np.deg2rad(np.asarray(angle_deg, dtype=float))
+    g = float(gravity)
+    if body == "fiber":
+        out = np.where(np.tan(a) > friction, g * (np.sin(a) - friction * np.cos(a)), 0.0)
+    elif body == "sphere":
+        out = np.where(np.tan(a) > 3.5 * friction, g * (np.sin(a) - 3.5 * friction * np.cos(a)), 0.0)
+    else:
+        raise ValueError(f"body must be 'fiber' or 'sphere', not {body!r}")
+    return _scalar_or_array(out)
+
+
+def stick_slip_creep(load, limit, stiffness):
+    """Largest displacement (m) of a block on a tangential spring ``stiffness`` k (N/m) with the
+    Coulomb limit ``limit`` L (N) when a constant load ``load`` F < L (N) is switched on at rest with
+    the spring unstretched (no damping): the spring overshoots to 2F/k; where that exceeds L/k the
+    element slides until the block stops, L/k + L (2F - L) / (2 k (L - F)) in all (energy balance of
+    the stick phase to L/k, then a deceleration (L - F)/m). Infinite at F = L: the creep diverges at
+    the stick-slip threshold."""
+    F, L, k = float(load), float(limit), float(stiffness)
+    if F >= L:
+        return float("inf")
+    if 2.0 * F <= L:
+        return 2.0 * F / k
+    return L / k + L * (2.0 * F - L) / (2.0 * k * (L - F))
+
+
+def stick_slip_displacement(load, limit, stiffness, mass, time):
+    """Displacement (m) at ``time`` (s) of the block of :func:`stick_slip_creep` (``mass`` m kg) when
+    the load exceeds the limit, F > L: it sticks while the spring stretches,
+    x = (F/k)(1 - cos(omega t)) with omega = sqrt(k/m), until the spring holds L at
+    omega t_1 = acos(1 - L/F), with the velocity v_1 = (F/k) omega sin(omega t_1); then it slides,
+    x = L/k + v_1 (t - t_1) + (F - L)/(2 m) (t - t_1)^2. For F <= L: :func:`stick_slip_creep`."""
+    F, L, k, m, t = float(load), float(limit), float(stiffness), float(mass), float(time)
+    if F <= L:
+        return stick_slip_creep(F, L, k)
+    w = np.sqrt(k / m)
+    t1 = np.arccos(1.0 - L / F) / w
+    if t <= t1:
+        return float(F / k * (1.0 - np.cos(w * t)))
+    v1 = F / k * w * np.sin(w * t1)
+    return float(L / k + v1 * (t - t1) + 0.5 * (F - L) / m * (t - t1) ** 2)
+
+
+def restitution_of_contact(damping, stiffness, mass, tensile="tail"):
+    """The coefficient of restitution of the damped linear spring (Eq. 2) on a body of ``mass`` m
+    (kg): ``damping`` c (N s/m), ``stiffness`` k (N/m), exact in continuous time.
+
+    With zeta = c / (2 sqrt(k m)) < 1 and omega = omega_0 sqrt(1 - zeta^2): ``tensile="tail"`` (the
+    contact ends when the overlap returns to 0, at omega t = pi) gives exp(-pi zeta / sqrt(1 - zeta^2)),
+    the inverse of Eq. 6; ``"cutoff"`` (it ends when the force k x + c x' first vanishes, where the
+    acceleration does, at omega t = pi - atan2(2 zeta s, 1 - 2 zeta^2), s = sqrt(1 - zeta^2)) gives
+    the larger exp(-zeta / s (pi - atan2(2 zeta s, 1 - 2 zeta^2))) (Schwager & Poeschel 2007; YADE's
+    ``get_en_from_cn`` is the same formula). For Eq. 6's damping at e = 0.8: 0.8 and 0.80816."""
+    k, m = float(stiffness), float(mass)
+    zeta = float(damping) / (2.0 * np.sqrt(k * m))
+    if zeta == 0.0:
+        return 1.0
+    if zeta >= 1.0:
+        raise ValueError(f"the contact is overdamped (zeta = {zeta:.4g} >= 1): no bounce")
+    s = np.sqrt(1.0 - zeta * zeta)
+    if tensile == "tail":
+        return float(np.exp(-np.pi * zeta / s))
+    if tensile == "cutoff":
+        return float(np.exp(-zeta / s * (np.pi - np.arctan2(2.0 * zeta * s, 1.0 - 2.0 * zeta * zeta))))
+    raise ValueError(f"tensile must be 'tail' or 'cutoff', not {tensile!r}")
+
+
+def friction_impulse_ratio(damping, stiffness, mass, tensile="tail", friction_limit="absolute"):
+    """The integral of the Coulomb limit's normal force over a contact, in units of the normal impulse
+    m (1 + e_tail) |v_n| of the tail, for the damped linear spring of :func:`restitution_of_contact`:
+    what a sliding contact's friction impulse is, divided by mu m |v_n|.
+
+    ``cutoff``: 1 + e_cut (the normal force is never tensile). ``tail`` with the ``compressive``
+    limit mu max(F_n, 0): the compressive impulse, 1 + e_cut (the force vanishes where the cutoff
+    would end the contact; after that it pulls). ``tail`` with the ``absolute`` limit mu |F_n`
+    (Eq. 8 as written): the tensile impulse m v_n (e_cut - e) counts too, 1 + 2 e_cut - e. For Eq. 6's
+    damping at e = 0.8: 1.80816 (cutoff, compressive) and 1.81632 (absolute tail; 0.9 % above
+    mu (1 + e) m |v_n|)."""
+    e_tail = restitution_of_contact(damping, stiffness, mass, "tail")
+    e_cut = restitution_of_contact(damping, stiffness, mass, "cutoff")
+    if tensile == "tail" and friction_limit == "absolute":
+        return 1.0 + 2.0 * e_cut - e_tail
+    return 1.0 + e_cut
+
+
+def sliding_impact_sphere(velocity, tangential_velocity, friction, restitution, radius,
+                          friction_impulse=None):
+    """A solid sphere (I = 2/5 m r^2, no spin before) hitting a fixed plate with normal velocity
+    ``velocity`` v_n < 0 and tangential velocity ``tangential_velocity`` v_t (m/s), Coulomb
+    friction ``friction`` mu, coefficient of restitution ``restitution`` e, ``radius`` r (m).
+    Rigid-body impulse-momentum with Coulomb's law.
+
+    Normal impulse J_n = m (1 + e) |v_n|, v_n+ = -e v_n. Gross sliding (the contact point slips the
+    same way throughout: |v_t| > 7/2 mu (1 + e) |v_n|): the friction impulse is mu J_n against the
+    slip, so v_t+ = v_t - sign(v_t) mu (1 + e) |v_n| and omega+ = 5 (v_t+ - v_t) / (2 r) (rolling
+    sense: clockwise for v_t > 0 on a plate below). Otherwise the slip stops during the contact and
+    the sphere leaves rolling: v_t+ = 5/7 v_t, omega+ = -v_t+ / r (with a rigid contact; an elastic
+    tangential spring makes the difference, Maw, Barber & Fawcett 1976).
+
+    ``friction_impulse``: the friction impulse in units of mu m |v_n| instead of 1 + e (for a
+    contact law whose friction does not follow its normal impulse, :func:`friction_impulse_ratio`).
+    Returns ``(v_n+, v_t+, omega+)``."""
+    vn, vt = float(velocity), float(tangential_velocity)
+    e, mu, r = float(restitution), float(friction), float(radius)
+    ratio = (1.0 + e) if friction_impulse is None else float(friction_impulse)
+    dvt = mu * ratio * abs(vn)
+    if abs(vt) > 3.5 * dvt:  # gross sliding
+        vt_after = vt - np.sign(vt) * dvt
+    else:
+        vt_after = 5.0 / 7.0 * vt
+    return -e * vn, float(vt_after), float(2.5 * (vt_after - vt) / r)
+
+
+def fiber_contact_arm(n_particles, diameter, angle_deg):
+    """(r_x, r_y): the contact point of the lower end of a rigid fiber on a plate below, relative
+    to its centre of mass (m); fiber of ``n_particles`` spheres of ``diameter`` d at ``angle_deg``
+    beta from the y axis, the lower end on the -x side (as in :func:`rigid_impact`):
+    r = (-(L/2) sin beta, -(L/2) cos beta - d/2), L = (N - 1) d."""
+    b = np.deg2rad(float(angle_deg))
+    half = 0.5 * (int(n_particles) - 1) * float(diameter)
+    return -half * np.sin(b), -half * np.cos(b) - 0.5 * float(diameter)
+
+
+def sliding_effective_mass(mass, inertia, arm, friction, slip_sign=1.0):
+    """The mass (kg) that the normal motion of a sliding contact point sees: with the friction force
+    -s mu F_n along x while the point at ``arm`` (r_x, r_y) from the centre of mass slips with sign
+    s = ``slip_sign``, the normal acceleration of the point is F_n / m' with
+    1/m' = 1/M + r_x^2 / I + s mu r_x r_y / I (for mu = 0 :func:`effective_mass` with h = |r_x|).
+    Raises ValueError where 1/m' <= 0 (the sliding solution does not exist: Painleve's paradox)."""
+    rx, ry = arm
+    inv = 1.0 / mass + rx * rx / inertia + slip_sign * friction * rx * ry / inertia
+    if inv <= 0.0:
+        raise ValueError(f"1/m' = {inv:.4g} <= 0: no sliding solution (Painleve's paradox)")
+    return 1.0 / inv
+
+
+def sliding_impact_fiber(mass, inertia, arm, velocity, tangential_velocity, friction, restitution,
+                         friction_impulse=None):
+    """A rigid body (``mass`` M kg, ``inertia`` I kg m^2, no spin before) that hits a fixed plate
+    (normal +y) at the contact point ``arm`` (r_x, r_y) from its centre of mass (m), with centre-of-mass
+    velocity (``tangential_velocity``, ``velocity``) (m/s, velocity < 0), in gross sliding with
+    Coulomb friction ``friction`` mu and restitution ``restitution`` e.
+
+    While the contact point slips one way (sign s of its tangential velocity), the friction impulse
+    is -s mu times the normal impulse at every instant, so the normal velocity of the contact point
+    is linear in the normal impulse with the mass m' of :func:`sliding_effective_mass`: Newton's
+    (kinematic) and Poisson's (kinetic) restitution then coincide, J_n = (1 + e) m' |v_cn| (the
+    DEM's contact, a damped oscillator of the normal coordinate with that mass, follows both).
+    Then V+ = V + (P_t, J_n)/M, omega+ = (r_x J_n - r_y P_t)/I with P_t = -s mu J_n
+    (``friction_impulse``: P_t = -s mu m' |v_cn| times that ratio instead).
+
+    Returns ``(V_y+, V_x+, omega+, slip_after)``: slip_after is the contact point's tangential
+    velocity after the impact; gross sliding holds while it keeps the sign s (the caller checks)."""
+    rx, ry = arm
+    M, I, mu, e = float(mass), float(inertia), float(friction), float(restitution)
+    vx, vy = float(tangential_velocity), float(velocity)
+    s = 1.0 if vx >= 0 else -1.0
+    m1 = sliding_effective_mass(M, I, arm, mu, s)
+    vcn = vy  # no spin before: the contact point moves with the centre of mass
+    jn = (1.0 + e) * m1 * abs(vcn)
+    pt = -s * mu * (jn if friction_impulse is None else float(friction_impulse) * m1 * abs(vcn))
+    vx1 = vx + pt / M
+    vy1 = vy + jn / M
+    w1 = (rx * jn - ry * pt) / I
+    return vy1, vx1, w1, vx1 - w1 * ry

@@ -43,20 +43,34 @@ def normal_force(overlap: float, normal_velocity: float, stiffness: float, dampi
     return f
 
 
+def friction_limit(normal: float, friction: float, compressive: bool = False) -> float:
+    """The Coulomb limit of the tangential force (N) for the normal force ``normal`` F_n (N, repulsive
+    positive) and the coefficient ``friction`` mu_s: mu_s |F_n|, Eq. 8 as written (``absolute``, also
+    LIGGGHTS' and LAMMPS' law), or with ``compressive`` mu_s max(F_n, 0) (YADE's law): a tensile
+    normal force, which the dashpot of the ``tail`` convention produces at the end of a contact,
+    does not press the surfaces together and then carries no friction. Under ``cutoff`` F_n >= 0
+    and the two are the same."""
+    if compressive:
+        return friction * max(normal, 0.0)
+    return friction * abs(normal)
+
+
 def tangential_force(history: float, tangential_velocity: float, dt: float, normal: float,
-                     stiffness: float, friction: float) -> tuple[float, float]:
+                     stiffness: float, friction: float, compressive: bool = False) -> tuple[float, float]:
     """Tangential spring with Coulomb slip and contact history, Eq. 8 (2D: one tangential axis).
 
     The spring extension ``history`` xi (m) integrates the tangential relative velocity at the
     contact point since the contact began (t_0 of Eq. 8): xi <- xi + (dv_c . s) dt. The force on i
     is k_s xi along s (it drags i along with j); when |k_s xi| >= mu_s |F_n| the element slides and
     the extension is reset so that the force equals the sliding friction mu_s |F_n| (Eq. 8, second
-    line). ``tangential_velocity`` (m/s), ``dt`` (s), ``normal`` |F_n| (N), ``stiffness`` k_s (N/m),
-    ``friction`` mu_s. Returns ``(force, new_history)``.
+    line). ``tangential_velocity`` (m/s), ``dt`` (s), ``normal`` F_n (N, repulsive positive),
+    ``stiffness`` k_s (N/m), ``friction`` mu_s; ``compressive``: the limit mu_s max(F_n, 0) instead
+    of mu_s |F_n| (:func:`friction_limit`). No tangential dashpot (Eq. 8 has none). Returns
+    ``(force, new_history)``.
     """
     xi = history + tangential_velocity * dt
     f = stiffness * xi
-    limit = friction * abs(normal)
+    limit = friction * max(normal, 0.0) if compressive else friction * abs(normal)
     if abs(f) >= limit:
         f = math.copysign(limit, f) if f != 0.0 else 0.0
         xi = f / stiffness if stiffness > 0 else 0.0
@@ -123,3 +137,33 @@ def bond_for_tension(axial_stiffness: float, spacing: float, tension: float) -> 
     """
     k = (axial_stiffness + tension) / spacing
     return k, spacing * axial_stiffness / (axial_stiffness + tension)
+
+
+# -- bending ------------------------------------------------------------------------------------
+def angle_stiffness(bending_stiffness: float, spacing: float) -> float:
+    """The three-body spring constant k_b = EI / a (N m) of the ``angle`` formulation for a fiber of
+    bending stiffness ``bending_stiffness`` EI (N m^2) and spacing ``spacing`` a (m): the energy
+    1/2 k_b theta^2 of a turning angle theta over one spacing is 1/2 EI kappa^2 a with the curvature
+    kappa = theta / a (Euler-Bernoulli, M = EI kappa)."""
+    return bending_stiffness / spacing
+
+
+def turning_angle(ux: float, uy: float, wx: float, wy: float) -> float:
+    """The turning angle theta (rad, in (-pi, pi], counter-clockwise positive) from the bond vector
+    u = x_j - x_i to w = x_k - x_j: theta = atan2(u x w, u . w); 0 for three spheres in a line."""
+    return math.atan2(ux * wy - uy * wx, ux * wx + uy * wy)
+
+
+def angle_forces(ux: float, uy: float, wx: float, wy: float, stiffness: float, rest_angle: float):
+    """Forces (N) of a three-body bending spring (the ``angle`` formulation) on its spheres i, j, k,
+    with u = x_j - x_i and w = x_k - x_j (m): the energy 1/2 k_b (theta - theta0)^2 of the turning
+    angle theta (:func:`turning_angle`), ``stiffness`` k_b (N m), ``rest_angle`` theta0 (rad).
+
+    F = -k_b (theta - theta0) d theta / dx with d theta / dx_i = (-u_y, u_x) / |u|^2,
+    d theta / dx_k = (-w_y, w_x) / |w|^2 and d theta / dx_j = -(d theta / dx_i + d theta / dx_k):
+    forces perpendicular to the bonds, of moment k_b (theta - theta0) about j, summing to zero.
+    Returns ``(fix, fiy, fkx, fky)``; the force on j is ``(-fix - fkx, -fiy - fky)``."""
+    m = stiffness * (math.atan2(ux * wy - uy * wx, ux * wx + uy * wy) - rest_angle)  # turning_angle
+    cu = m / (ux * ux + uy * uy)
+    cw = m / (wx * wx + wy * wy)
+    return cu * uy, -cu * ux, cw * wy, -cw * wx

@@ -27,6 +27,10 @@ import numpy as np
 
 from .errors import SceneError
 
+#: The Coulomb limits of :class:`ContactLaw` (``friction_limit``): mu_s |F_n| (Eq. 8 as written) or
+#: mu_s max(F_n, 0).
+FRICTION_LIMITS = ("absolute", "compressive")
+
 #: Moment of inertia factor of a member about its own centre, I = c m r^2.
 MEMBER_INERTIA = {"sphere": 2.0 / 5.0, "disk": 1.0 / 2.0}
 
@@ -180,13 +184,85 @@ class RigidFiber:
 
 @dataclass
 class FlexibleFiber:
-    """A completely flexible fiber (CFF): an ordered chain of spheres joined by bonds.
+    """A flexible fiber: an ordered chain of spheres joined by bonds; completely flexible (CFF)
+    unless it has a bending stiffness.
 
-    Attributes: ``particles`` (N,) sphere indices in chain order; ``bonds`` (N-1,) bond indices.
+    Attributes: ``particles`` (N,) sphere indices in chain order; ``bonds`` (N-1,) bond indices;
+    ``bending_stiffness`` EI (N m^2, 0: completely flexible) and ``bending_model`` (one of
+    :data:`BENDING_MODELS`, None without bending), as built by :meth:`Scene.add_flexible_fiber`
+    (the springs themselves are :attr:`Scene.bending`'s entries).
     """
 
     particles: np.ndarray
     bonds: np.ndarray
+    bending_stiffness: float = 0.0
+    bending_model: str | None = None
+
+
+#: Formulations of bending stiffness (:class:`Bending`): ``"angle"``, three-body springs on
+#: consecutive bonds (no sphere rotation); ``"beam"``, bonds that carry a moment from the relative
+#: rotation of their two spheres.
+BENDING_MODELS = ("angle", "beam")
+
+
+@dataclass
+class Angles:
+    """Three-body bending springs (the ``angle`` formulation), arrays over the na triplets.
+
+    Triplet (i, j, k): sphere j is the middle; theta is the turning angle from the bond vector
+    u = x_j - x_i to w = x_k - x_j (counter-clockwise positive, 0 for a straight fiber; in
+    (-pi, pi]). Energy 1/2 k_b (theta - theta0)^2, moment k_b (theta - theta0)
+    (:func:`fiberdem.physics.angle_forces`). For a fiber of bending stiffness EI and spacing a,
+    k_b = EI / a (:func:`fiberdem.physics.angle_stiffness`): the discrete energy
+    sum 1/2 (EI/a) theta^2 is 1/2 integral EI kappa^2 ds with the curvature kappa = theta / a.
+
+    Attributes
+    ----------
+    i, j, k : (na,) int, sphere indices (j the middle)
+    stiffness : (na,) float, k_b in N m (per rad^2 of energy: N m / rad of moment)
+    rest_angle : (na,) float, theta0 in rad
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    k: np.ndarray
+    stiffness: np.ndarray
+    rest_angle: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.i)
+
+    @classmethod
+    def empty(cls) -> Angles:
+        z = np.zeros(0, np.int64)
+        return cls(z, z.copy(), z.copy(), np.zeros(0), np.zeros(0))
+
+    def append(self, i, j, k, stiffness, rest_angle=0.0) -> None:
+        i = np.atleast_1d(np.asarray(i, np.int64))
+        n = len(i)
+        self.i = np.concatenate([self.i, i])
+        self.j = np.concatenate([self.j, np.atleast_1d(np.asarray(j, np.int64))])
+        self.k = np.concatenate([self.k, np.atleast_1d(np.asarray(k, np.int64))])
+        self.stiffness = np.concatenate([self.stiffness, np.broadcast_to(np.asarray(stiffness, float), (n,))])
+        self.rest_angle = np.concatenate([self.rest_angle, np.broadcast_to(np.asarray(rest_angle, float), (n,))])
+
+
+@dataclass
+class Bending:
+    """The bending springs of a scene's flexible fibers: :class:`Angles` (the ``angle``
+    formulation). ``n`` counts them all (0: no bending anywhere)."""
+
+    angles: Angles = field(default_factory=Angles.empty)
+
+    @property
+    def n(self) -> int:
+        return self.angles.n
+
+    @property
+    def models(self) -> tuple:
+        """The formulations present, in :data:`BENDING_MODELS` order."""
+        return tuple(m for m, k in (("angle", self.angles.n),) if k)
 
 
 @dataclass
@@ -215,6 +291,15 @@ class ContactLaw:
         force at zero (YADE's viscoelastic law; LIGGGHTS ``limitForce on``).
     sphere_sphere : bool, whether spheres of different bodies also touch each other (walls always
         do); spheres of one rigid fiber and bonded neighbours never do.
+    friction_limit : ``"absolute"`` or ``"compressive"``: the Coulomb limit of Eq. 8.
+        ``"absolute"`` is Eq. 8 as written, mu_s |F_n| (LIGGGHTS, LAMMPS); ``"compressive"`` is
+        mu_s max(F_n, 0) (YADE): a tensile normal force (the dashpot pulling at the end of a
+        ``"tail"`` contact) carries no friction. The same under ``"cutoff"``
+        (:func:`fiberdem.physics.friction_limit`).
+
+    A friction coefficient needs a tangential spring: ``friction > 0`` with
+    ``tangential_stiffness = 0`` is refused (Eq. 8's force is k_s times the extension, so it would
+    do nothing); ``tangential_stiffness > 0`` with ``friction = 0`` is frictionless (the limit is 0).
     """
 
     stiffness: float
@@ -223,6 +308,7 @@ class ContactLaw:
     friction: float = 0.0
     tensile: str = "tail"
     sphere_sphere: bool = True
+    friction_limit: str = "absolute"
 
     @property
     def frictionless(self) -> bool:
@@ -243,6 +329,7 @@ class Scene:
     walls: list = field(default_factory=list)
     gravity: np.ndarray | None = None
     contact: ContactLaw | None = None
+    bending: Bending = field(default_factory=Bending)
 
     # -- builders -----------------------------------------------------------------------------
     def add_sphere(self, position, radius, mass, velocity=(0.0, 0.0), fixed=False, member="sphere"):
@@ -272,10 +359,17 @@ class Scene:
         return fiber
 
     def add_flexible_fiber(self, positions, radius, mass, stiffness, rest_length, damping=0.0,
-                           fixed=False, velocities=(0.0, 0.0)) -> FlexibleFiber:
+                           fixed=False, velocities=(0.0, 0.0), bending_stiffness=0.0,
+                           bending_model="angle", spacing=None) -> FlexibleFiber:
         """Add a chain of spheres at ``positions`` ((N, 2), m) joined in order by N-1 linear springs
         of ``stiffness`` (N/m), ``rest_length`` (m) and ``damping`` (N s/m), each scalar or per bond;
-        ``fixed`` scalar or (N,) bool; ``mass`` (kg) and ``radius`` (m) scalar or (N,)."""
+        ``fixed`` scalar or (N,) bool; ``mass`` (kg) and ``radius`` (m) scalar or (N,).
+
+        ``bending_stiffness`` EI (N m^2; 0: completely flexible) adds bending in the formulation
+        ``bending_model`` (:data:`BENDING_MODELS`): ``"angle"``, a spring of k_b = EI / a on each of
+        the N-2 pairs of consecutive bonds, at rest when straight (theta0 = 0, whatever the start's
+        shape). ``spacing`` a (m): the nominal spacing of k_b (default: the mean distance of
+        consecutive ``positions``)."""
         positions = np.atleast_2d(np.asarray(positions, float))
         r = np.broadcast_to(np.asarray(radius, float), (len(positions),))
         m = np.broadcast_to(np.asarray(mass, float), (len(positions),))
@@ -283,6 +377,22 @@ class Scene:
         b0 = self.bonds.n
         self.bonds.append(idx[:-1], idx[1:], stiffness, rest_length, damping)
         fiber = FlexibleFiber(idx, np.arange(b0, self.bonds.n))
+        if bending_stiffness:
+            if bending_model not in BENDING_MODELS:
+                raise SceneError("bending_model", bending_model, " or ".join(repr(m) for m in BENDING_MODELS))
+            if not (math.isfinite(bending_stiffness) and bending_stiffness > 0):
+                raise SceneError("bending_stiffness", bending_stiffness, "a positive EI in N m^2")
+            if bending_model != "angle":
+                raise SceneError("bending_model", bending_model, "'angle'")
+            if len(idx) < 3:
+                raise SceneError("bending_stiffness", bending_stiffness, "a fiber of at least 3 spheres")
+            a = float(spacing) if spacing is not None else float(
+                np.linalg.norm(np.diff(positions, axis=0), axis=1).mean())
+            from .physics import angle_stiffness
+
+            self.bending.angles.append(idx[:-2], idx[1:-1], idx[2:], angle_stiffness(bending_stiffness, a), 0.0)
+            fiber.bending_stiffness = float(bending_stiffness)
+            fiber.bending_model = bending_model
         self.flexible_fibers.append(fiber)
         return fiber
 
@@ -363,6 +473,8 @@ class Scene:
                     rows.append(2 * a + p)
                     cols.append(2 * c + q)
                     vals.append(s * blk[:, p, q])
+        if self.bending.n:
+            self._bending_entries(rows, cols, vals)
         K = sps.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n))
         dof = np.repeat(free, 2)
         minv = 1.0 / np.sqrt(np.repeat(sp.mass, 2))
@@ -375,6 +487,28 @@ class Scene:
         if not exact:
             return float(abs(A).sum(axis=1).max())
         return float(np.linalg.eigvalsh(A.toarray()).max())
+
+    def _bending_entries(self, rows, cols, vals):
+        """Append the stiffness entries of the bending springs (:meth:`_bond_omega2`'s sparse lists):
+        for an angle spring k_b g g^T with g = d theta / d(x_i, x_j, x_k) (the Gauss-Newton part of
+        the Hessian; the part (theta - theta0) d^2 theta vanishes at rest and is of the order of the
+        bending strain elsewhere)."""
+        x = self.spheres.position
+        an = self.bending.angles
+        if an.n:
+            u = x[an.j] - x[an.i]
+            w = x[an.k] - x[an.j]
+            gi = np.stack([-u[:, 1], u[:, 0]], 1) / (u**2).sum(1)[:, None]
+            gk = np.stack([-w[:, 1], w[:, 0]], 1) / (w**2).sum(1)[:, None]
+            g = {0: gi, 1: -(gi + gk), 2: gk}
+            idx = {0: an.i, 1: an.j, 2: an.k}
+            for a in range(3):
+                for c in range(3):
+                    for p in range(2):
+                        for q in range(2):
+                            rows.append(2 * idx[a] + p)
+                            cols.append(2 * idx[c] + q)
+                            vals.append(an.stiffness * g[a][:, p] * g[c][:, q])
 
     def smallest_period(self) -> float:
         """2 pi / omega_max (s): the paper's "smallest period of motion" (Sec. 2.4)."""
@@ -390,6 +524,7 @@ class Scene:
         """Mechanical energy (J) of recorded states of this scene, whichever engine recorded them.
 
         ``E = sum_free (m |v|^2 + I w^2) / 2 + sum_bonds k (l - l0)^2 / 2 + sum_walls k_n alpha^2 / 2
+        + sum_angles k_b (theta - theta0)^2 / 2
         - sum_free m g . x``: kinetic energy of the free spheres (members of a rigid fiber summed
         this way give the fiber's own kinetic energy, Eq. 10-11), bond springs, normal springs of
         sphere-wall contacts (overlap alpha > 0) and gravity (zero at x = 0). Sphere-sphere contact
@@ -404,6 +539,12 @@ class Scene:
         if b.n:
             length = np.linalg.norm(x[:, b.j, :] - x[:, b.i, :], axis=2)
             e = e + 0.5 * (b.stiffness[None, :] * (length - b.rest_length[None, :]) ** 2).sum(1)
+        an = self.bending.angles
+        if an.n:
+            u = x[:, an.j, :] - x[:, an.i, :]
+            w = x[:, an.k, :] - x[:, an.j, :]
+            theta = np.arctan2(u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0], (u * w).sum(2))
+            e = e + 0.5 * (an.stiffness[None, :] * (theta - an.rest_angle[None, :]) ** 2).sum(1)
         if self.contact is not None and self.walls:
             for wall in self.walls:
                 overlap = sp.radius[None, :] - (x - wall.point) @ wall.normal
@@ -465,6 +606,15 @@ class Scene:
                                 for f in self.flexible_fibers],
             "walls": [{"point": vec(w.point), "normal": vec(w.normal)} for w in self.walls],
         }
+        for f, row in zip(self.flexible_fibers, out["flexible_fibers"]):
+            if f.bending_model is not None:
+                row["bending_stiffness"] = float(f.bending_stiffness)
+                row["bending_model"] = str(f.bending_model)
+        an = self.bending.angles
+        if an.n:
+            out["angles"] = [{"i": int(an.i[q]), "j": int(an.j[q]), "k": int(an.k[q]),
+                              "stiffness": float(an.stiffness[q]), "rest_angle": float(an.rest_angle[q])}
+                             for q in range(an.n)]
         if self.gravity is not None:
             out["gravity"] = vec(self.gravity)
         if self.contact is not None:
@@ -472,6 +622,8 @@ class Scene:
             out["contact"] = {"stiffness": float(c.stiffness), "damping": float(c.damping),
                               "tangential_stiffness": float(c.tangential_stiffness), "friction": float(c.friction),
                               "tensile": str(c.tensile), "sphere_sphere": bool(c.sphere_sphere)}
+            if c.friction_limit != "absolute":
+                out["contact"]["friction_limit"] = str(c.friction_limit)
         return out
 
     @classmethod
@@ -486,7 +638,8 @@ class Scene:
                 if key not in known:
                     raise SceneError(f"{where}{key}", d[key], "one of " + ", ".join(known))
 
-        keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "gravity", "contact"))
+        keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "gravity", "contact",
+                        "angles"))
         rows = list(data.get("spheres", ()))
         for k, s in enumerate(rows):
             keys(f"spheres[{k}].", s, ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
@@ -516,8 +669,17 @@ class Scene:
                                     float(f.get("angular_velocity", 0.0)), str(f.get("member", "sphere"))))
         flexible = []
         for k, f in enumerate(data.get("flexible_fibers", ())):
-            keys(f"flexible_fibers[{k}].", f, ("particles", "bonds"))
-            flexible.append(FlexibleFiber(np.array(f["particles"], np.int64), np.array(f["bonds"], np.int64)))
+            keys(f"flexible_fibers[{k}].", f, ("particles", "bonds", "bending_stiffness", "bending_model"))
+            flexible.append(FlexibleFiber(np.array(f["particles"], np.int64), np.array(f["bonds"], np.int64),
+                                          float(f.get("bending_stiffness", 0.0)), f.get("bending_model")))
+        angles = Angles.empty()
+        rows = list(data.get("angles", ()))
+        for k, a in enumerate(rows):
+            keys(f"angles[{k}].", a, ("i", "j", "k", "stiffness", "rest_angle"))
+        if rows:
+            angles = Angles(*(np.array([a[key] for a in rows], np.int64) for key in "ijk"),
+                            stiffness=np.array([a["stiffness"] for a in rows], float),
+                            rest_angle=np.array([a.get("rest_angle", 0.0) for a in rows], float))
         walls = []
         for k, w in enumerate(data.get("walls", ())):
             keys(f"walls[{k}].", w, ("point", "normal"))
@@ -526,10 +688,11 @@ class Scene:
         contact = data.get("contact")
         if contact is not None:
             keys("contact.", contact, ("stiffness", "damping", "tangential_stiffness", "friction", "tensile",
-                                       "sphere_sphere"))
+                                       "sphere_sphere", "friction_limit"))
             contact = ContactLaw(**contact)
         return cls(spheres=spheres, bonds=bonds, rigid_fibers=rigid, flexible_fibers=flexible, walls=walls,
-                   gravity=None if gravity is None else np.array(gravity, float), contact=contact)
+                   gravity=None if gravity is None else np.array(gravity, float), contact=contact,
+                   bending=Bending(angles))
 
     # -- validation ---------------------------------------------------------------------------
     def validate(self) -> Scene:
@@ -560,6 +723,7 @@ class Scene:
             dist = np.linalg.norm(sp.position[b.j] - sp.position[b.i], axis=1)
             if np.any(dist == 0):
                 raise SceneError("bonds", "coincident sphere centres", "bonded spheres at distinct positions")
+        self._validate_bending()
         body = self.body_of()
         for k, fib in enumerate(self.rigid_fibers):
             if fib.member not in MEMBER_INERTIA:
@@ -589,4 +753,30 @@ class Scene:
                     raise SceneError(f"contact.{name}", v, "a finite value >= 0")
             if c.tensile not in ("tail", "cutoff"):
                 raise SceneError("contact.tensile", c.tensile, "'tail' or 'cutoff'")
+            if c.friction_limit not in FRICTION_LIMITS:
+                raise SceneError("contact.friction_limit", c.friction_limit, "'absolute' or 'compressive'")
+            if c.friction > 0 and c.tangential_stiffness == 0:
+                raise SceneError("contact.friction", c.friction,
+                                 "0 while contact.tangential_stiffness = 0 (Eq. 8's friction acts through the "
+                                 "tangential spring)", "set contact.tangential_stiffness > 0 (the paper: k_s = k_n) "
+                                 "or friction = 0")
         return self
+
+    def _validate_bending(self) -> None:
+        n = self.spheres.n
+        an = self.bending.angles
+        if an.n:
+            idx = np.stack([an.i, an.j, an.k])
+            if np.any((idx < 0) | (idx >= n)) or np.any((an.i == an.j) | (an.j == an.k) | (an.i == an.k)):
+                raise SceneError("angles.i/j/k", "out-of-range or repeated index",
+                                 f"three different sphere indices in 0..{n - 1}")
+            if not np.all(np.isfinite(an.stiffness)) or np.any(an.stiffness <= 0):
+                raise SceneError("angles.stiffness", float(an.stiffness.min()), "positive finite values (N m)")
+            if not np.all(np.isfinite(an.rest_angle)) or np.any(np.abs(an.rest_angle) > math.pi):
+                raise SceneError("angles.rest_angle", float(np.abs(an.rest_angle).max()), "finite angles in [-pi, pi]")
+            if self.rigid_fibers and np.any(self.body_of()[idx] >= 0):
+                raise SceneError("angles", "an angle spring on a rigid fiber member", "free spheres only")
+        for k, f in enumerate(self.flexible_fibers):
+            if f.bending_model is not None and f.bending_model not in BENDING_MODELS:
+                raise SceneError(f"flexible_fibers[{k}].bending_model", f.bending_model,
+                                 " or ".join(repr(m) for m in BENDING_MODELS))

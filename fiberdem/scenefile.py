@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ParameterError, SceneError
-from .scene import MEMBER_INERTIA, Scene
+from .scene import BENDING_MODELS, MEMBER_INERTIA, Scene
 
 #: Suffixes of scene files and the formats they are read as.
 FORMATS = {".toml": "TOML", ".json": "JSON"}
@@ -167,6 +167,8 @@ CONTACT = (
        "(no tensile force; YADE's only law)", ("tail", "cutoff")),
     Key("sphere_sphere", "bool", "", True, "whether spheres of different bodies touch each other (walls "
         "always do; members of one rigid fiber and bonded neighbours never do)"),
+    _s("friction_limit", "absolute", "Coulomb limit of Eq. 8: 'absolute' (mu abs(F_n), as written; LIGGGHTS, "
+       "LAMMPS) or 'compressive' (mu max(F_n, 0); YADE); the same under 'cutoff'", ("absolute", "compressive")),
 )
 
 SPHERE = (
@@ -206,6 +208,19 @@ FLEXIBLE_EXPLICIT = (
     Key("particles", "indices", "", REQUIRED, "the chain's spheres in order"),
     Key("bonds", "indices", "", REQUIRED, "the chain's bonds (numbers of `bonds` entries) in order",
         allowed_words="a list of bond indices"),
+    _f("bending_stiffness", "N m^2", 0.0, "EI the fiber's bending springs stand for (recorded; the springs "
+       "are the `angles` entries)", low=0.0),
+    _s("bending_model", None, "the formulation of its bending springs (unset: none)", BENDING_MODELS),
+)
+
+ANGLE = (
+    _i("i", REQUIRED, "first sphere", low=0),
+    _i("j", REQUIRED, "middle sphere", low=0),
+    _i("k", REQUIRED, "last sphere", low=0),
+    _f("stiffness", "N m", REQUIRED, "k_b: energy 1/2 k_b (theta - theta0)^2 of the turning angle theta from "
+       "bond i-j to bond j-k (k_b = EI / a)", **_POSITIVE),
+    _f("rest_angle", "rad", 0.0, "theta0 (0: straight at rest)", low=-math.pi, high=math.pi,
+       allowed="-pi <= rest_angle <= pi"),
 )
 
 ROW = (
@@ -244,6 +259,10 @@ FLEXIBLE = (
     _f("stiffness", "N/m", None, "spring constant of every bond; instead of axial_rigidity", **_POSITIVE),
     _f("rest_length", "m", "spacing", "rest length of every bond (with stiffness)", **_POSITIVE),
     _f("damping", "N s/m", 0.0, "dashpot of every bond", low=0.0),
+    _f("bending_stiffness", "N m^2", 0.0, "EI: bending springs in the formulation bending_model (0: completely "
+       "flexible)", low=0.0),
+    _s("bending_model", "angle", "'angle': a spring k_b = EI / a on each pair of consecutive bonds, at rest "
+       "when straight", ("angle",)),
     Key("fixed", "fixed", "", "none", "fixed spheres: 'none', 'start', 'end', 'both' or a list of sphere "
         "numbers within the fiber (0 .. n_particles - 1)",
         allowed_words="'none', 'start', 'end', 'both' or a list of indices 0 .. n_particles - 1"),
@@ -282,6 +301,7 @@ TOP = (
     Key("rigid_fibers", "tables", "", [], "rigid fibers of listed spheres (as written by `Scene.to_dict`)"),
     Key("flexible_fibers", "tables", "", [], "chains of listed spheres and bonds (as written by "
         "`Scene.to_dict`)"),
+    Key("angles", "tables", "", [], "three-body bending springs (as written by `Scene.to_dict`)"),
 )
 
 #: Every table of the schema: (heading, key path prefix, keys).
@@ -297,6 +317,7 @@ SCHEMA = (
     ("[[walls]]", "walls[k].", WALL),
     ("[[rigid_fibers]]", "rigid_fibers[k].", RIGID_EXPLICIT),
     ("[[flexible_fibers]]", "flexible_fibers[k].", FLEXIBLE_EXPLICIT),
+    ("[[angles]]", "angles[k].", ANGLE),
 )
 
 _LINE_ONLY = ("start", "end", "pluck_position", "pluck_amplitude")
@@ -647,6 +668,25 @@ def _fiber_positions(c: _Checker, f: dict, p: str):
     return pos, float(2 * radius * math.sin(abs(math.radians(a1 - a0)) / (n - 1) / 2))
 
 
+def _fiber_bending(c: _Checker, f: dict, p: str, first: int, n: int):
+    """None for a completely flexible fiber generator, else (its flexible_fibers entries
+    ``bending_stiffness`` and ``bending_model``, its angle rows: k_b = EI / a at every interior sphere,
+    a the nominal spacing, at rest straight)."""
+    from . import physics
+
+    keys = {k.name: k for k in FLEXIBLE}
+    ei = c.get(f, p, keys["bending_stiffness"])
+    model = c.get(f, p, keys["bending_model"])
+    if not ei:
+        return None
+    if n < 3:
+        raise c.error(f"{p}bending_stiffness", ei, f"0 for a fiber of {n} spheres (bending needs at least 3)")
+    kb = physics.angle_stiffness(ei, _fiber_positions(c, f, p)[1])
+    rows = [{"i": first + q, "j": first + q + 1, "k": first + q + 2, "stiffness": float(kb), "rest_angle": 0.0}
+            for q in range(n - 2)]
+    return {"bending_stiffness": float(ei), "bending_model": model}, rows
+
+
 def _flexible(c: _Checker, f: dict, p: str, first: int):
     """(sphere rows, bond rows with indices from ``first``) of a flexible fiber generator."""
     from . import physics
@@ -755,7 +795,8 @@ def _contact(c: _Checker, table: dict, spheres: list) -> dict:
             raise c.error(f"{p}damping_mass", table["damping_mass"], "only with `contact.restitution`")
         cn = got["damping"] or 0.0
     return {"stiffness": float(kn), "damping": float(cn), "tangential_stiffness": got["tangential_stiffness"],
-            "friction": got["friction"], "tensile": got["tensile"], "sphere_sphere": got["sphere_sphere"]}
+            "friction": got["friction"], "tensile": got["tensile"], "sphere_sphere": got["sphere_sphere"],
+            "friction_limit": got["friction_limit"]}
 
 
 def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
@@ -810,7 +851,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         first = len(spheres)
         if kind == "flexible":
             rows, bonds = _flexible(c, f, p, first)
-            flexible_gen.append((list(range(first, first + len(rows))), len(gen_bonds), len(bonds)))
+            flexible_gen.append((list(range(first, first + len(rows))), len(gen_bonds), len(bonds),
+                                 _fiber_bending(c, f, p, first, len(rows))))
             gen_bonds += bonds
         else:
             rows, fib = _rigid(c, f, p)
@@ -880,9 +922,23 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         for i in row["bonds"]:
             index(f"{p}bonds", i, len(bonds), "a bond")
         flexible.append(row)
-    for particles, b0, nb in flexible_gen:
-        flexible.append({"particles": particles,
-                         "bonds": list(range(n_explicit_bonds + b0, n_explicit_bonds + b0 + nb))})
+    angles = []
+    for k, a in enumerate(c.get(data, "", top["angles"])):
+        p = f"angles[{k}]."
+        c.table(p, a, ANGLE, "a bending spring")
+        keys = {key.name: key for key in ANGLE}
+        row = {name: c.get(a, p, keys[name]) for name in keys}
+        for name in "ijk":
+            index(f"{p}{name}", row[name])
+        if len({row["i"], row["j"], row["k"]}) < 3:
+            raise c.error(f"{p}k", row["k"], "three different spheres i, j, k")
+        angles.append(row)
+    for particles, b0, nb, bending in flexible_gen:
+        row = {"particles": particles, "bonds": list(range(n_explicit_bonds + b0, n_explicit_bonds + b0 + nb))}
+        if bending is not None:
+            row.update(bending[0])
+            angles += bending[1]
+        flexible.append(row)
 
     walls = []
     for k, w in enumerate(c.get(data, "", top["walls"])):
@@ -898,6 +954,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         walls.append({"point": point, "normal": [float(normal[0]), float(normal[1])]})
 
     out = {"spheres": spheres, "bonds": bonds, "rigid_fibers": rigid, "flexible_fibers": flexible, "walls": walls}
+    if angles:
+        out["angles"] = angles
     gravity = c.get(data, "", top["gravity"])
     if gravity is not None:
         out["gravity"] = gravity

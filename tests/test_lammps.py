@@ -34,6 +34,11 @@ from fiberdem.study.sweeps import load
 
 pytestmark = pytest.mark.lammps
 
+
+def _representable():
+    """The benchmarks whose default scene LAMMPS can represent (the others have no reference inputs)."""
+    return [n for n in BENCHMARKS if not lammps.ENGINE.unsupported(get_benchmark(n).build(get_benchmark(n).resolve({})))]
+
 #: the acceptance bound on periods (measured: <= 2.4e-15, see the module docstring)
 PERIOD_RTOL = 1e-12
 #: rigid impact, times |V-|: the measured quaternion residue 6.4e-8 with a margin
@@ -352,13 +357,14 @@ def test_reference_inputs_regenerate_identically(tmp_path):
     from fiberdem.paths import REFERENCE_INPUTS
 
     write_reference_inputs("lammps", tmp_path)
-    for name in BENCHMARKS:
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(_representable())
+    for name in _representable():
         for f in sorted(p.name for p in (tmp_path / name).iterdir()):
             assert (tmp_path / name / f).read_text() == (REFERENCE_INPUTS / "lammps" / name / f).read_text(), (
                 f"reference_inputs/lammps/{name}/{f} is stale: regenerate with `make reference-inputs`")
 
 
-@pytest.mark.parametrize("name", BENCHMARKS)
+@pytest.mark.parametrize("name", _representable())
 def test_reference_inputs_run_by_hand(name, tmp_path):
     from fiberdem.paths import REFERENCE_INPUTS
 

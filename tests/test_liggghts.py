@@ -31,6 +31,11 @@ from fiberdem.scene import ContactLaw, Scene
 
 pytestmark = pytest.mark.liggghts
 
+
+def _representable():
+    """The benchmarks whose default scene LIGGGHTS can represent (the others have no reference inputs)."""
+    return [n for n in BENCHMARKS if not liggghts.ENGINE.unsupported(get_benchmark(n).build(get_benchmark(n).resolve({})))]
+
 #: Acceptance bounds of the LIGGGHTS adapter (measured differences are far below, see the module docstring).
 PERIOD_RTOL = 1e-4
 VELOCITY_ATOL = 1e-3  # times |V-|
@@ -284,7 +289,8 @@ def test_deck_holds_only_what_the_scene_needs():
 def test_reference_inputs_regenerate_identically(tmp_path):
     write_reference_inputs("liggghts", tmp_path)
     ref = REFERENCE_INPUTS / "liggghts"
-    for name in BENCHMARKS:
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(_representable())
+    for name in _representable():
         new = sorted(p.name for p in (tmp_path / name).iterdir())
         old = sorted(p.name for p in (ref / name).iterdir())
         assert new == old, name
@@ -294,7 +300,7 @@ def test_reference_inputs_regenerate_identically(tmp_path):
                 "`make reference-inputs`")
 
 
-@pytest.mark.parametrize("name", BENCHMARKS)
+@pytest.mark.parametrize("name", _representable())
 def test_reference_inputs_run_by_hand(name, tmp_path):
     folder = tmp_path / name
     shutil.copytree(REFERENCE_INPUTS / "liggghts" / name, folder)

@@ -26,8 +26,10 @@ nb bonds, nw walls, nr rigid fibers:
 - :class:`Stepping`: dt, the step count, the integrator, the record and check intervals and the
   energy bound;
 - :class:`Records`: the output arrays (n_records, n, ...) of positions, velocities and spins;
-- ``counters`` (3,) int: force evaluations with contacts, contacts evaluated, neighbour-list
-  builds (indices :data:`FORCE_EVALUATIONS`, :data:`CONTACTS_EVALUATED`, :data:`NEIGHBOUR_BUILDS`).
+- ``counters`` (:data:`N_COUNTERS`,) int: force evaluations with contacts, contacts evaluated,
+  neighbour-list builds, a sphere whose tangential history slots overflowed (indices
+  :data:`FORCE_EVALUATIONS`, :data:`CONTACTS_EVALUATED`, :data:`NEIGHBOUR_BUILDS`,
+  :data:`HISTORY_FULL`).
 
 Three stepping kernels, one contract (native.py's ``_State.kernel`` chooses; the run records the
 choice in ``counters["kernel"]``):
@@ -74,11 +76,19 @@ NEIGHBOR_SKIN = 0.5
 STATUS_OK = 0
 STATUS_NONFINITE = 1
 STATUS_ENERGY = 2
+#: a sphere had more simultaneous frictional sphere-sphere contacts than history slots
+#: (counters[HISTORY_FULL] holds 1 + that sphere's index)
+STATUS_HISTORY_FULL = 3
 
 #: Indices of the counters array.
 FORCE_EVALUATIONS = 0
 CONTACTS_EVALUATED = 1
 NEIGHBOUR_BUILDS = 2
+#: 0, or 1 + the index of a sphere whose tangential history slots were all taken when one more
+#: contact began (the run stops: a contact without its history would be silently frictionless)
+HISTORY_FULL = 3
+#: length of the counters array
+N_COUNTERS = 4
 
 # -- structured values (see the module docstring) ---------------------------------------------------
 Spheres = namedtuple("Spheres", "position velocity spin radius mass inertia free body offset")
@@ -88,9 +98,12 @@ Walls = namedtuple("Walls", "point normal")
 #: contacts, gravity, tangential, sphere_sphere, cutoff: bool (contact search on; gravity term on;
 #: tangential springs on; sphere-sphere contacts on; no tensile normal force); stiffness k_n N/m,
 #: damping v_n N s/m, tangential_stiffness k_s N/m, friction mu_s, gravity_x, gravity_y m/s^2;
-#: history_slots int: tangential history slots per sphere (0 without sphere-sphere friction).
+#: history_slots int: tangential history slots per sphere (0 without sphere-sphere friction);
+#: friction_compressive bool: the Coulomb limit mu_s max(F_n, 0) instead of mu_s |F_n|
+#: (:func:`fiberdem.physics.friction_limit`).
 Law = namedtuple("Law", "contacts gravity tangential sphere_sphere cutoff stiffness damping "
-                        "tangential_stiffness friction gravity_x gravity_y history_slots")
+                        "tangential_stiffness friction gravity_x gravity_y history_slots "
+                        "friction_compressive")
 Model = namedtuple("Model", "spheres bodies bonds walls law")
 #: excluded_ptr (n+1,), excluded (n_excluded,) int: CSR lists of the bonded partners of each sphere
 #: (they never touch); skin m of the neighbour list; wall_spring (n, nw) m: tangential spring
@@ -153,15 +166,20 @@ def _record_last(records, spheres, stepping):
 
 
 @njit(cache=True)
-def _record_and_check(model, stepping, records, step, to_record, to_check, n_recorded):
+def _record_and_check(model, stepping, out_position, out_velocity, out_spin, position, velocity, spin, step,
+                      to_record, to_check, n_recorded):
     """The tail of a step at which something is due (``to_record`` or ``to_check`` counted down to
-    0, or the last step), with the sphere arrays of ``model`` up to date: record the state, check it
-    (:func:`_check_state`). Returns (status, to_record, to_check, n_recorded), the countdowns
-    restarted."""
+    0, or the last step), with the sphere arrays (position, velocity, spin) up to date: record them
+    into the out_* arrays of :class:`Records`, check the state (:func:`_check_state`). Returns
+    (status, to_record, to_check, n_recorded), the countdowns restarted. (Arrays, not the tuples
+    that hold them: numba counts a reference for every array taken out of a tuple, and this runs at
+    every step that records.)"""
     status = STATUS_OK
     if to_record == 0:
         to_record = stepping.record_every
-        _store(records, n_recorded, model.spheres)
+        out_position[n_recorded] = position
+        out_velocity[n_recorded] = velocity
+        out_spin[n_recorded] = spin
         n_recorded += 1
     if to_check == 0 or step == stepping.steps:
         to_check = stepping.check_every
@@ -246,7 +264,8 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, spheres, loads, law, his
     if law.tangential:
         sx, sy = -ny, nx
         vt = dvx * sx + dvy * sy
-        ft, new_hist = _tangential_force(hist, vt, dt, fn, law.tangential_stiffness, law.friction)
+        ft, new_hist = _tangential_force(hist, vt, dt, fn, law.tangential_stiffness, law.friction,
+                                         law.friction_compressive)
         fx += ft * sx
         fy += ft * sy
         # torque on i: (r_i n) x (ft s) = r_i ft
@@ -343,6 +362,8 @@ def compute_forces(model, pairs, contacts, dt, loads, counters):
                             break
                 if slot >= 0:
                     hist = pair_spring[lo, slot] if lo == i else -pair_spring[lo, slot]
+                elif counters[HISTORY_FULL] == 0:
+                    counters[HISTORY_FULL] = lo + 1
             fx, fy, torque_i, spring = _contact_pair(i, nx, ny, rs - dist, v[j, 0], v[j, 1], w[j], r[j],
                                                      sp, loads, law, hist, dt)
             if law.tangential and slot >= 0:
@@ -414,20 +435,8 @@ def _moved_beyond(x, x_ref, limit2):
 @njit(cache=True)
 def _sync_members(spheres, bodies):
     """The members' position, velocity and spin from their body's state."""
-    x, v, w, body, offset = spheres.position, spheres.velocity, spheres.spin, spheres.body, spheres.offset
-    X, V, th, W = bodies.position, bodies.velocity, bodies.angle, bodies.spin
-    for i in range(x.shape[0]):
-        b = body[i]
-        if b >= 0:
-            c = np.cos(th[b])
-            s = np.sin(th[b])
-            rx = c * offset[i, 0] - s * offset[i, 1]
-            ry = s * offset[i, 0] + c * offset[i, 1]
-            x[i, 0] = X[b, 0] + rx
-            x[i, 1] = X[b, 1] + ry
-            v[i, 0] = V[b, 0] - W[b] * ry
-            v[i, 1] = V[b, 1] + W[b] * rx
-            w[i] = W[b]
+    _sync_member_arrays(spheres.position, spheres.velocity, spheres.spin, spheres.body, spheres.offset,
+                        bodies.position, bodies.velocity, bodies.angle, bodies.spin)
 
 
 @njit(cache=True)
@@ -513,7 +522,8 @@ def run_general(model, contacts, loads, stepping, records, counters):
     = 0 records only the last state), checks every ``check_every`` steps that the state is finite
     and that the energy has not grown by more than energy_growth * energy_scale above energy_start.
 
-    Returns (status, step): status 0 ok, 1 non-finite state, 2 energy growth; step reached.
+    Returns (status, step): status 0 ok, 1 non-finite state, 2 energy growth, 3 a sphere's
+    tangential history slots overflowed (counters[HISTORY_FULL]); step reached.
 
     Integrators. Symplectic Euler: F(x_n, v_n); v_{n+1} = v_n + dt F/m; x_{n+1} = x_n + dt v_{n+1}.
     Velocity Verlet: v_{n+1/2} = v_n + dt/2 F_n/m; x_{n+1} = x_n + dt v_{n+1/2};
@@ -546,6 +556,8 @@ def run_general(model, contacts, loads, stepping, records, counters):
     n_recorded = _record_first(records, sp, stepping)
     if verlet:
         compute_forces(model, pairs, contacts, dt, loads, counters)
+        if law.tangential and counters[HISTORY_FULL] != 0:
+            return STATUS_HISTORY_FULL, 0
         if n_bodies > 0:
             _body_loads(sp, bodies, loads)
     to_record = stepping.record_every
@@ -561,6 +573,8 @@ def run_general(model, contacts, loads, stepping, records, counters):
             built_at[:] = sp.position
             counters[NEIGHBOUR_BUILDS] += 1
         compute_forces(model, pairs, contacts, dt, loads, counters)
+        if law.tangential and counters[HISTORY_FULL] != 0:
+            return STATUS_HISTORY_FULL, step
         if n_bodies > 0:
             _body_loads(sp, bodies, loads)
         _kick(sp, bodies, loads, kicks)
@@ -572,7 +586,8 @@ def run_general(model, contacts, loads, stepping, records, counters):
         to_check -= 1
         if to_record == 0 or to_check == 0 or step == n_steps:
             status, to_record, to_check, n_recorded = _record_and_check(
-                model, stepping, records, step, to_record, to_check, n_recorded)
+                model, stepping, records.position, records.velocity, records.spin, sp.position, sp.velocity,
+                sp.spin, step, to_record, to_check, n_recorded)
             if status != STATUS_OK:
                 return status, step
     _record_last(records, sp, stepping)
@@ -626,17 +641,16 @@ def _members(spheres, bodies, law):
 
 
 @njit(cache=True)
-def _rigid_loads(model, members, body_force, body_torque, counters):
-    """body_force, body_torque of every body: its weight plus the frictionless wall contacts of its
-    members (the force laws of fiberdem.physics: normal_force with dv_c . n = v_member . normal_wall)."""
-    sp, bodies, _, walls, law = model
-    X, V, th, W = bodies.position, bodies.velocity, bodies.angle, bodies.spin
-    offset, r = sp.offset, sp.radius
-    wp, wn = walls.point, walls.normal
-    reach, member_ptr, member = members.reach, members.member_ptr, members.member
+def _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal, law,
+                 body_force, body_torque, counters):
+    """body_force, body_torque of every body (position X, velocity V, angle th, spin W): its weight
+    plus the frictionless wall contacts of its members (the force laws of fiberdem.physics:
+    normal_force with dv_c . n = v_member . normal_wall); the fields of :class:`Members`,
+    :class:`Walls` and the members' offset and radius as arrays (see :func:`_rigid_step`)."""
+    wp, wn = wall_point, wall_normal
     for b in range(X.shape[0]):
-        body_force[b, 0] = members.weight[b, 0]
-        body_force[b, 1] = members.weight[b, 1]
+        body_force[b, 0] = weight[b, 0]
+        body_force[b, 1] = weight[b, 1]
         body_torque[b] = 0.0
         have_rotation = False
         c = 1.0
@@ -654,7 +668,7 @@ def _rigid_loads(model, members, body_force, body_torque, counters):
                 rx = c * offset[i, 0] - s * offset[i, 1]
                 ry = s * offset[i, 0] + c * offset[i, 1]
                 dist = (X[b, 0] + rx - wp[k, 0]) * wn[k, 0] + (X[b, 1] + ry - wp[k, 1]) * wn[k, 1]
-                overlap = r[i] - dist
+                overlap = radius[i] - dist
                 if overlap > 0.0:
                     counters[CONTACTS_EVALUATED] += 1
                     vn = (V[b, 0] - W[b] * ry) * wn[k, 0] + (V[b, 1] + W[b] * rx) * wn[k, 1]
@@ -667,8 +681,8 @@ def _rigid_loads(model, members, body_force, body_torque, counters):
 
 
 @njit(cache=True)
-def _kick_bodies(bodies, body_force, body_torque, h_over_mass, h_over_inertia):
-    V, W = bodies.velocity, bodies.spin
+def _kick_bodies(V, W, body_force, body_torque, h_over_mass, h_over_inertia):
+    """V += (h / M) F, W += (h / I) T."""
     for b in range(V.shape[0]):
         V[b, 0] += h_over_mass[b] * body_force[b, 0]
         V[b, 1] += h_over_mass[b] * body_force[b, 1]
@@ -676,8 +690,8 @@ def _kick_bodies(bodies, body_force, body_torque, h_over_mass, h_over_inertia):
 
 
 @njit(cache=True)
-def _drift_bodies(bodies, dt):
-    X, V, th, W = bodies.position, bodies.velocity, bodies.angle, bodies.spin
+def _drift_bodies(X, V, th, W, dt):
+    """X += dt V, angle += dt W."""
     for b in range(X.shape[0]):
         X[b, 0] += dt * V[b, 0]
         X[b, 1] += dt * V[b, 1]
@@ -685,14 +699,38 @@ def _drift_bodies(bodies, dt):
 
 
 @njit(cache=True)
+def _sync_member_arrays(x, v, w, body, offset, X, V, th, W):
+    """The members' position, velocity and spin from their body's state (arrays: see
+    :func:`_sync_members`)."""
+    for i in range(x.shape[0]):
+        b = body[i]
+        if b >= 0:
+            c = np.cos(th[b])
+            s = np.sin(th[b])
+            rx = c * offset[i, 0] - s * offset[i, 1]
+            ry = s * offset[i, 0] + c * offset[i, 1]
+            x[i, 0] = X[b, 0] + rx
+            x[i, 1] = X[b, 1] + ry
+            v[i, 0] = V[b, 0] - W[b] * ry
+            v[i, 1] = V[b, 1] + W[b] * rx
+            w[i] = W[b]
+
+
+@njit(cache=True)
 def run_rigid(model, stepping, records, counters):
     """:func:`run_general` for a scene of rigid fibers and frictionless walls (see the section
-    comment); same contract."""
-    sp, bodies, _, _, law = model
+    comment); same contract. The loop works on the arrays of the structured values, taken out
+    once: numba counts a reference for every array taken out of a tuple, which at a few
+    nanoseconds per step would cost more than the step."""
+    sp, bodies, _, walls, law = model
     dt, n_steps = stepping.dt, stepping.steps
     verlet = stepping.integrator == VELOCITY_VERLET
-    n_bodies = bodies.position.shape[0]
-    members = _members(sp, bodies, law)
+    X, V, th, W = bodies.position, bodies.velocity, bodies.angle, bodies.spin
+    x, v, w, body, offset, radius = sp.position, sp.velocity, sp.spin, sp.body, sp.offset, sp.radius
+    wall_point, wall_normal = walls.point, walls.normal
+    out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
+    n_bodies = X.shape[0]
+    member_ptr, member, reach, weight = _members(sp, bodies, law)
     h = 0.5 * dt if verlet else dt
     h_over_mass, h_over_inertia = _body_kicks(bodies, h)
     body_force = np.zeros((n_bodies, 2))
@@ -701,25 +739,28 @@ def run_rigid(model, stepping, records, counters):
     if verlet:
         if law.contacts:
             counters[FORCE_EVALUATIONS] += 1
-        _rigid_loads(model, members, body_force, body_torque, counters)
+        _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal,
+                     law, body_force, body_torque, counters)
     to_record = stepping.record_every
     to_check = stepping.check_every
     for step in range(1, n_steps + 1):
         if verlet:
-            _kick_bodies(bodies, body_force, body_torque, h_over_mass, h_over_inertia)
-            _drift_bodies(bodies, dt)
+            _kick_bodies(V, W, body_force, body_torque, h_over_mass, h_over_inertia)
+            _drift_bodies(X, V, th, W, dt)
         if law.contacts:
             counters[FORCE_EVALUATIONS] += 1
-        _rigid_loads(model, members, body_force, body_torque, counters)
-        _kick_bodies(bodies, body_force, body_torque, h_over_mass, h_over_inertia)
+        _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal,
+                     law, body_force, body_torque, counters)
+        _kick_bodies(V, W, body_force, body_torque, h_over_mass, h_over_inertia)
         if not verlet:
-            _drift_bodies(bodies, dt)
+            _drift_bodies(X, V, th, W, dt)
         to_record -= 1
         to_check -= 1
         if to_record == 0 or to_check == 0 or step == n_steps:
-            _sync_members(sp, bodies)
+            _sync_member_arrays(x, v, w, body, offset, X, V, th, W)
             status, to_record, to_check, n_recorded = _record_and_check(
-                model, stepping, records, step, to_record, to_check, n_recorded)
+                model, stepping, out_position, out_velocity, out_spin, x, v, w, step, to_record, to_check,
+                n_recorded)
             if status != STATUS_OK:
                 return status, step
     _record_last(records, sp, stepping)
@@ -745,6 +786,9 @@ def run_rigid(model, stepping, records, counters):
 #: x, y m; vx, vy m/s; bond_fx, bond_fy N (entry s+1: force of the bond from s to s+1 on s);
 #: load_x, load_y N (weight plus contact forces); fx, fy N (the last force, kept for the next kick
 #: of velocity Verlet); kick s/kg (h / m, 0 for a fixed sphere); drift s (dt, 0 for a fixed sphere).
+#: run_chain takes the arrays out once and its per-step loops take them as arrays: numba counts a
+#: reference for every array taken out of a tuple, which per step would cost more than a short
+#: chain's step.
 Chain = namedtuple("Chain", "x y vx vy bond_fx bond_fy load_x load_y fx fy kick drift")
 
 
@@ -768,29 +812,13 @@ def _chain_state(spheres, law, h, dt):
                  _kick_coefficients(free, m, h), drift)
 
 
-@njit(cache=True)
-def _with_kick(c, kick):
-    """``c`` with other kick coefficients (the same arrays otherwise)."""
-    return Chain(c.x, c.y, c.vx, c.vy, c.bond_fx, c.bond_fy, c.load_x, c.load_y, c.fx, c.fy, kick, c.drift)
-
-
-@njit(cache=True)
-def _chain_block(c, a, b):
-    """Views of spheres a..b-1 of ``c``; bond_fx, bond_fy from a to b (the bond into sphere a and
-    out of sphere b - 1)."""
-    return Chain(c.x[a:b], c.y[a:b], c.vx[a:b], c.vy[a:b], c.bond_fx[a:b + 1], c.bond_fy[a:b + 1],
-                 c.load_x[a:b], c.load_y[a:b], c.fx[a:b], c.fy[a:b], c.kick[a:b], c.drift[a:b])
-
-
 @njit(cache=True, error_model="numpy")
-def _chain_bonds(c, runs, bonds, damped):
+def _chain_bonds(x, y, vx, vy, bond_fx, bond_fy, runs, stiffness, rest, damping, damped):
     """bond_fx[s+1], bond_fy[s+1] = q (dx, dy) of every bond (s, s+1) (see :func:`_bond_q`), run by
-    run (``runs``: [first sphere, first bond, n bonds] of each). Without dashpots (``damped``
-    False) the length rate is not computed: T = k (l - l0) + 0 * 0, the same number as
-    k (l - l0) + 0 * rate. A single chain (one run from sphere 0) indexes the arrays directly (no
-    views: cheaper for a few spheres)."""
-    x, y, vx, vy, bond_fx, bond_fy = c.x, c.y, c.vx, c.vy, c.bond_fx, c.bond_fy
-    stiffness, rest, damping = bonds.stiffness, bonds.rest_length, bonds.damping
+    run (``runs``: [first sphere, first bond, n bonds] of each); the arrays of :class:`Chain` and
+    :class:`Bonds`. Without dashpots (``damped`` False) the length rate is not computed:
+    T = k (l - l0) + 0 * 0, the same number as k (l - l0) + 0 * rate. A single chain (one run from
+    sphere 0) indexes the arrays directly (no views: cheaper for a few spheres)."""
     if runs.shape[0] == 1 and runs[0, 0] == 0 and runs[0, 1] == 0 and not damped:
         for k in range(runs[0, 2]):
             dx = x[k + 1] - x[k]
@@ -837,11 +865,10 @@ LAST_KICK_NEXT_KICK_DRIFT = 2  # velocity Verlet, LAST_KICK fused with the first
 
 
 @njit(cache=True, error_model="numpy")
-def _chain_spheres(c, mode):
-    """The sphere loop: f_s = (load_s - bond_f[s]) + bond_f[s+1], then by ``mode``
-    (:data:`KICK_DRIFT`, :data:`LAST_KICK`, :data:`LAST_KICK_NEXT_KICK_DRIFT`)."""
-    x, y, vx, vy, bond_fx, bond_fy = c.x, c.y, c.vx, c.vy, c.bond_fx, c.bond_fy
-    load_x, load_y, kick, drift, keep_x, keep_y = c.load_x, c.load_y, c.kick, c.drift, c.fx, c.fy
+def _chain_spheres(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y, mode):
+    """The sphere loop on the arrays of :class:`Chain` (keep_x, keep_y: its fx, fy):
+    f_s = (load_s - bond_f[s]) + bond_f[s+1], then by ``mode`` (:data:`KICK_DRIFT`,
+    :data:`LAST_KICK`, :data:`LAST_KICK_NEXT_KICK_DRIFT`)."""
     n = x.shape[0]
     if mode == KICK_DRIFT:
         for s in range(n):
@@ -880,31 +907,33 @@ CHAIN_BLOCK = 1024
 
 
 @njit(cache=True, error_model="numpy")
-def _blocked_chain_step(c, bonds, mode):
+def _blocked_chain_step(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y, stiffness,
+                        rest, mode):
     """:func:`_chain_bonds` then :func:`_chain_spheres` (``mode`` as there) for a single undamped
     chain, block by block so that a block's arrays stay in cache between its bond loop and its
     sphere loop (fewer memory passes at large N). The same operations in the same order per
     sphere: the last bond of a block reads the first sphere of the next block before that block
     moves it, and the first sphere of a block uses the force of the previous block's last bond."""
-    n = c.x.shape[0]
+    n = x.shape[0]
     for a in range(0, n, CHAIN_BLOCK):
         b = min(a + CHAIN_BLOCK, n)
         n_bonds = min(b, n - 1) - a
         # views indexed from 0 (with range(a, b) numba keeps a negative-index check per access,
         # which stops LLVM from vectorising)
-        x = c.x[a:b + 1]
-        y = c.y[a:b + 1]
-        stiffness = bonds.stiffness[a:a + n_bonds]
-        rest = bonds.rest_length[a:a + n_bonds]
-        bond_fx = c.bond_fx[a:b + 1]
-        bond_fy = c.bond_fy[a:b + 1]
+        xa = x[a:b + 1]
+        ya = y[a:b + 1]
+        stiffness_a = stiffness[a:a + n_bonds]
+        rest_a = rest[a:a + n_bonds]
+        fxa = bond_fx[a:b + 1]
+        fya = bond_fy[a:b + 1]
         for k in range(n_bonds):
-            dx = x[k + 1] - x[k]
-            dy = y[k + 1] - y[k]
-            q = _bond_q(dx, dy, 0.0, 0.0, rest[k], stiffness[k], 0.0)
-            bond_fx[k + 1] = q * dx
-            bond_fy[k + 1] = q * dy
-        _chain_spheres(_chain_block(c, a, b), mode)
+            dx = xa[k + 1] - xa[k]
+            dy = ya[k + 1] - ya[k]
+            q = _bond_q(dx, dy, 0.0, 0.0, rest_a[k], stiffness_a[k], 0.0)
+            fxa[k + 1] = q * dx
+            fya[k + 1] = q * dy
+        _chain_spheres(xa[:b - a], ya[:b - a], vx[a:b], vy[a:b], fxa, fya, load_x[a:b], load_y[a:b], kick[a:b],
+                       drift[a:b], keep_x[a:b], keep_y[a:b], mode)
 
 
 #: Below this many spheres a single chain is stepped by the fused scalar loop of
@@ -913,14 +942,11 @@ SMALL_CHAIN = 32
 
 
 @njit(cache=True, error_model="numpy")
-def _small_chain_step(c, bonds, mode):
+def _small_chain_step(x, y, vx, vy, load_x, load_y, kick, drift, keep_x, keep_y, stiffness, rest, damping, mode):
     """One step of a single chain (bond s joins sphere s to s + 1, s < n - 1) in one scalar loop:
     iteration s computes bond s (it reads spheres s and s + 1, neither moved yet in this loop) and
     then finishes sphere s with the force of bond s - 1 carried from the previous iteration.
     The same operations as :func:`_chain_bonds` then :func:`_chain_spheres` (``mode`` as there)."""
-    x, y, vx, vy = c.x, c.y, c.vx, c.vy
-    load_x, load_y, kick, drift, keep_x, keep_y = c.load_x, c.load_y, c.kick, c.drift, c.fx, c.fy
-    stiffness, rest, damping = bonds.stiffness, bonds.rest_length, bonds.damping
     n = x.shape[0]
     prev_fx = 0.0  # force of bond s - 1 on sphere s - 1
     prev_fy = 0.0
@@ -951,29 +977,28 @@ def _small_chain_step(c, bonds, mode):
 
 
 @njit(cache=True, error_model="numpy")
-def _chain_kick_drift(c):
+def _chain_kick_drift(x, y, vx, vy, keep_x, keep_y, kick, drift):
     """v += kick f (the kept force), x += drift v."""
-    x, y, vx, vy, kick, drift, fx, fy = c.x, c.y, c.vx, c.vy, c.kick, c.drift, c.fx, c.fy
     for s in range(x.shape[0]):
-        vx[s] += kick[s] * fx[s]
-        vy[s] += kick[s] * fy[s]
+        vx[s] += kick[s] * keep_x[s]
+        vy[s] += kick[s] * keep_y[s]
         x[s] += drift[s] * vx[s]
         y[s] += drift[s] * vy[s]
 
 
 @njit(cache=True)
-def _to_aos(spheres, c):
-    """The (n, 2) position and velocity of ``spheres`` from the chain arrays."""
-    x, v = spheres.position, spheres.velocity
-    for s in range(c.x.shape[0]):
-        x[s, 0] = c.x[s]
-        x[s, 1] = c.y[s]
-        v[s, 0] = c.vx[s]
-        v[s, 1] = c.vy[s]
+def _to_aos(position, velocity, x, y, vx, vy):
+    """The (n, 2) position and velocity from the chain arrays."""
+    for s in range(x.shape[0]):
+        position[s, 0] = x[s]
+        position[s, 1] = y[s]
+        velocity[s, 0] = vx[s]
+        velocity[s, 1] = vy[s]
 
 
 @njit(cache=True)
-def _chain_contacts(c, spheres, pairs, law, weight_x, weight_y, touched, counters):
+def _chain_contacts(x, y, vx, vy, spin, radius, pairs, law, load_x, load_y, weight_x, weight_y, touched,
+                    counters):
     """Frictionless sphere-sphere contacts of a chain scene, from the neighbour list ``pairs``:
     load = weight plus the contact forces (Eq. 2 by :func:`fiberdem.physics.normal_force`, the
     contact-point velocities as in :func:`_contact_pair`). Contact forces thus enter the sum of a
@@ -981,12 +1006,10 @@ def _chain_contacts(c, spheres, pairs, law, weight_x, weight_y, touched, counter
     reset to the weights first when ``touched`` (some contact at the previous call). Returns whether
     some pair touches."""
     counters[FORCE_EVALUATIONS] += 1
-    load_x, load_y = c.load_x, c.load_y
     if touched:
         load_x[:] = weight_x
         load_y[:] = weight_y
-    x, y, vx, vy = c.x, c.y, c.vx, c.vy
-    w, r = spheres.spin, spheres.radius
+    w, r = spin, radius
     hit = False
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
@@ -1013,10 +1036,8 @@ def _chain_contacts(c, spheres, pairs, law, weight_x, weight_y, touched, counter
 
 
 @njit(cache=True)
-def _moved_beyond_soa(c, built_x, built_y, limit2):
-    """Whether some sphere of the chain arrays has moved more than sqrt(limit2) since (built_x,
-    built_y)."""
-    x, y = c.x, c.y
+def _moved_beyond_soa(x, y, built_x, built_y, limit2):
+    """Whether some sphere has moved more than sqrt(limit2) since (built_x, built_y)."""
     for i in range(x.shape[0]):
         dx = x[i] - built_x[i]
         dy = y[i] - built_y[i]
@@ -1036,17 +1057,21 @@ def run_chain(model, runs, contacts, stepping, records, counters):
     sp, _, bonds, _, law = model
     dt, n_steps = stepping.dt, stepping.steps
     verlet = stepping.integrator == VELOCITY_VERLET
-    n = sp.position.shape[0]
-    c = _chain_state(sp, law, 0.5 * dt if verlet else dt, dt)
+    position, velocity, spin, radius = sp.position, sp.velocity, sp.spin, sp.radius
+    stiffness, rest, damping = bonds.stiffness, bonds.rest_length, bonds.damping
+    out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
+    n = position.shape[0]
+    x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, keep_x, keep_y, kick, drift = _chain_state(
+        sp, law, 0.5 * dt if verlet else dt, dt)
     damped = False
-    for k in range(bonds.damping.shape[0]):
-        if bonds.damping[k] != 0.0:
+    for k in range(damping.shape[0]):
+        if damping[k] != 0.0:
             damped = True
     search = law.contacts
-    weight_x = c.load_x.copy()
-    weight_y = c.load_y.copy()
-    built_x = c.x.copy()
-    built_y = c.y.copy()
+    weight_x = load_x.copy()
+    weight_y = load_y.copy()
+    built_x = x.copy()
+    built_y = y.copy()
     limit2 = (0.5 * contacts.skin) ** 2
     pairs = np.zeros((0, 2), np.int64)
     touched = False
@@ -1057,11 +1082,13 @@ def run_chain(model, runs, contacts, stepping, records, counters):
     if verlet:
         # F_0 (kept in fx, fy), then the first half kick and drift
         if search:
-            touched = _chain_contacts(c, sp, pairs, law, weight_x, weight_y, touched, counters)
-        _chain_bonds(c, runs, bonds, damped)
-        _chain_spheres(_with_kick(c, np.zeros(n)), LAST_KICK)
+            touched = _chain_contacts(x, y, vx, vy, spin, radius, pairs, law, load_x, load_y, weight_x, weight_y,
+                                      touched, counters)
+        _chain_bonds(x, y, vx, vy, bond_fx, bond_fy, runs, stiffness, rest, damping, damped)
+        _chain_spheres(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, np.zeros(n), drift, keep_x, keep_y,
+                       LAST_KICK)
         if n_steps > 0:
-            _chain_kick_drift(c)
+            _chain_kick_drift(x, y, vx, vy, keep_x, keep_y, kick, drift)
     single = runs.shape[0] == 1 and runs[0, 0] == 0 and runs[0, 2] == n - 1
     small = single and n < SMALL_CHAIN
     large = single and n >= LARGE_CHAIN and not damped
@@ -1073,46 +1100,191 @@ def run_chain(model, runs, contacts, stepping, records, counters):
         to_check -= 1
         due = to_record == 0 or to_check == 0 or step == n_steps
         if search:
-            if _moved_beyond_soa(c, built_x, built_y, limit2):
-                _to_aos(sp, c)
+            if _moved_beyond_soa(x, y, built_x, built_y, limit2):
+                _to_aos(position, velocity, x, y, vx, vy)
                 pairs = build_pairs(sp, contacts)
-                built_x[:] = c.x
-                built_y[:] = c.y
+                built_x[:] = x
+                built_y[:] = y
                 counters[NEIGHBOUR_BUILDS] += 1
-            touched = _chain_contacts(c, sp, pairs, law, weight_x, weight_y, touched, counters)
+            touched = _chain_contacts(x, y, vx, vy, spin, radius, pairs, law, load_x, load_y, weight_x, weight_y,
+                                      touched, counters)
         # symplectic Euler: kick and drift; velocity Verlet: the last half kick, fused with the
-        # first half kick and the drift of the next step unless the state is due
-        mode = KICK_DRIFT if not verlet else (LAST_KICK if due else LAST_KICK_NEXT_KICK_DRIFT)
+        # first half kick and the drift of the next step unless the state is due (each call with
+        # its mode as a literal: numba compiles one loop per mode)
         if small:
-            if mode == KICK_DRIFT:
-                _small_chain_step(c, bonds, KICK_DRIFT)
-            elif mode == LAST_KICK:
-                _small_chain_step(c, bonds, LAST_KICK)
+            if not verlet:
+                _small_chain_step(x, y, vx, vy, load_x, load_y, kick, drift, keep_x, keep_y, stiffness, rest,
+                                  damping, KICK_DRIFT)
+            elif due:
+                _small_chain_step(x, y, vx, vy, load_x, load_y, kick, drift, keep_x, keep_y, stiffness, rest,
+                                  damping, LAST_KICK)
             else:
-                _small_chain_step(c, bonds, LAST_KICK_NEXT_KICK_DRIFT)
+                _small_chain_step(x, y, vx, vy, load_x, load_y, kick, drift, keep_x, keep_y, stiffness, rest,
+                                  damping, LAST_KICK_NEXT_KICK_DRIFT)
         elif large:
-            if mode == KICK_DRIFT:
-                _blocked_chain_step(c, bonds, KICK_DRIFT)
-            elif mode == LAST_KICK:
-                _blocked_chain_step(c, bonds, LAST_KICK)
+            if not verlet:
+                _blocked_chain_step(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y,
+                                    stiffness, rest, KICK_DRIFT)
+            elif due:
+                _blocked_chain_step(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y,
+                                    stiffness, rest, LAST_KICK)
             else:
-                _blocked_chain_step(c, bonds, LAST_KICK_NEXT_KICK_DRIFT)
+                _blocked_chain_step(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y,
+                                    stiffness, rest, LAST_KICK_NEXT_KICK_DRIFT)
         else:
-            _chain_bonds(c, runs, bonds, damped)
-            if mode == KICK_DRIFT:
-                _chain_spheres(c, KICK_DRIFT)
-            elif mode == LAST_KICK:
-                _chain_spheres(c, LAST_KICK)
+            _chain_bonds(x, y, vx, vy, bond_fx, bond_fy, runs, stiffness, rest, damping, damped)
+            if not verlet:
+                _chain_spheres(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y,
+                               KICK_DRIFT)
+            elif due:
+                _chain_spheres(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y,
+                               LAST_KICK)
             else:
-                _chain_spheres(c, LAST_KICK_NEXT_KICK_DRIFT)
+                _chain_spheres(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, kick, drift, keep_x, keep_y,
+                               LAST_KICK_NEXT_KICK_DRIFT)
         if due:
-            _to_aos(sp, c)
+            _to_aos(position, velocity, x, y, vx, vy)
             status, to_record, to_check, n_recorded = _record_and_check(
-                model, stepping, records, step, to_record, to_check, n_recorded)
+                model, stepping, out_position, out_velocity, out_spin, position, velocity, spin, step, to_record,
+                to_check, n_recorded)
             if status != STATUS_OK:
                 return status, step
             if verlet and step < n_steps:
-                _chain_kick_drift(c)
+                _chain_kick_drift(x, y, vx, vy, keep_x, keep_y, kick, drift)
+    _record_last(records, sp, stepping)
+    return STATUS_OK, n_steps
+
+
+# -- bending: the angle formulation --------------------------------------------------------------
+# A scene with bending springs (Scene.bending) is stepped by run_bending: the general path's forces
+# (compute_forces: gravity, bonds, contacts) plus the three-body springs of the angle formulation
+# (fiberdem.physics.angle_forces, compiled unchanged), the same kicks and drifts, and an energy
+# check that counts the bending energy. Scenes without bending never enter it, so their paths and
+# bits are those above.
+
+#: i, j, k (na,) int (j the middle sphere); stiffness k_b (na,) N m; rest_angle theta0 (na,) rad.
+AngleSprings = namedtuple("AngleSprings", "i j k stiffness rest_angle")
+#: angles: the AngleSprings of the scene.
+BendingModel = namedtuple("BendingModel", "angles")
+
+_turning_angle = njit(cache=True)(physics.turning_angle)
+_angle_forces = njit(cache=True)(physics.angle_forces)
+
+
+@njit(cache=True)
+def _add_angle_forces(x, angles, f):
+    """Add the forces of every angle spring (:func:`fiberdem.physics.angle_forces`) to f (n,2) N."""
+    for q in range(angles.i.shape[0]):
+        i = angles.i[q]
+        j = angles.j[q]
+        k = angles.k[q]
+        fix, fiy, fkx, fky = _angle_forces(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[k, 0] - x[j, 0],
+                                           x[k, 1] - x[j, 1], angles.stiffness[q], angles.rest_angle[q])
+        f[i, 0] += fix
+        f[i, 1] += fiy
+        f[k, 0] += fkx
+        f[k, 1] += fky
+        f[j, 0] -= fix + fkx
+        f[j, 1] -= fiy + fky
+
+
+@njit(cache=True)
+def bending_energy(x, bending):
+    """Energy (J) of the bending springs at positions x (n,2): sum 1/2 k_b (theta - theta0)^2."""
+    angles = bending.angles
+    e = 0.0
+    for q in range(angles.i.shape[0]):
+        i = angles.i[q]
+        j = angles.j[q]
+        k = angles.k[q]
+        d = _turning_angle(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[k, 0] - x[j, 0],
+                           x[k, 1] - x[j, 1]) - angles.rest_angle[q]
+        e += 0.5 * angles.stiffness[q] * d * d
+    return e
+
+
+@njit(cache=True)
+def _bending_forces(model, bending, pairs, contacts, dt, loads, counters):
+    compute_forces(model, pairs, contacts, dt, loads, counters)
+    _add_angle_forces(model.spheres.position, bending.angles, loads.force)
+
+
+@njit(cache=True)
+def _check_bending_state(model, bending, stepping):
+    """:func:`_check_state` with the bending energy counted."""
+    x = model.spheres.position
+    v = model.spheres.velocity
+    w = model.spheres.spin
+    for i in range(x.shape[0]):
+        if not (np.isfinite(x[i, 0]) and np.isfinite(x[i, 1]) and np.isfinite(v[i, 0])
+                and np.isfinite(v[i, 1]) and np.isfinite(w[i])):
+            return STATUS_NONFINITE
+    e = energy(model) + bending_energy(x, bending)
+    if not np.isfinite(e):
+        return STATUS_NONFINITE
+    if e - stepping.energy_start > stepping.energy_growth * stepping.energy_scale:
+        return STATUS_ENERGY
+    return STATUS_OK
+
+
+@njit(cache=True)
+def run_bending(model, bending, contacts, loads, stepping, records, counters):
+    """:func:`run_general` for a scene with bending springs (``bending``: a :class:`BendingModel`);
+    same contract, integrators and neighbour list; the forces are :func:`compute_forces` plus the
+    bending springs, the energy check counts the bending energy."""
+    sp, bodies, _, _, law = model
+    dt, n_steps = stepping.dt, stepping.steps
+    verlet = stepping.integrator == VELOCITY_VERLET
+    n = sp.position.shape[0]
+    n_bodies = bodies.position.shape[0]
+    h = 0.5 * dt if verlet else dt
+    h_over_body_mass, h_over_body_inertia = _body_kicks(bodies, h)
+    kicks = Kicks(_kick_coefficients(sp.free, sp.mass, h), _kick_coefficients(sp.free, sp.inertia, h),
+                  h_over_body_mass, h_over_body_inertia)
+    search = law.contacts and law.sphere_sphere and n > 1
+    built_at = sp.position.copy()
+    limit2 = (0.5 * contacts.skin) ** 2
+    pairs = np.zeros((0, 2), np.int64)
+    if search:
+        pairs = build_pairs(sp, contacts)
+        counters[NEIGHBOUR_BUILDS] += 1
+    n_recorded = _record_first(records, sp, stepping)
+    if verlet:
+        _bending_forces(model, bending, pairs, contacts, dt, loads, counters)
+        if n_bodies > 0:
+            _body_loads(sp, bodies, loads)
+    to_record = stepping.record_every
+    to_check = stepping.check_every
+    for step in range(1, n_steps + 1):
+        if verlet:
+            _kick(sp, bodies, loads, kicks)
+            _drift(sp, bodies, dt)
+            if n_bodies > 0:
+                _sync_members(sp, bodies)
+        if search and _moved_beyond(sp.position, built_at, limit2):
+            pairs = build_pairs(sp, contacts)
+            built_at[:] = sp.position
+            counters[NEIGHBOUR_BUILDS] += 1
+        _bending_forces(model, bending, pairs, contacts, dt, loads, counters)
+        if n_bodies > 0:
+            _body_loads(sp, bodies, loads)
+        _kick(sp, bodies, loads, kicks)
+        if not verlet:
+            _drift(sp, bodies, dt)
+        if n_bodies > 0:
+            _sync_members(sp, bodies)
+        to_record -= 1
+        to_check -= 1
+        if to_record == 0 or to_check == 0 or step == n_steps:
+            if to_record == 0:
+                to_record = stepping.record_every
+                _store(records, n_recorded, sp)
+                n_recorded += 1
+            if to_check == 0 or step == n_steps:
+                to_check = stepping.check_every
+                status = _check_bending_state(model, bending, stepping)
+                if status != STATUS_OK:
+                    return status, step
     _record_last(records, sp, stepping)
     return STATUS_OK, n_steps
 

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EngineError, EngineNotFoundError, InstabilityError, ParameterError, SceneError
-from ..scene import MEMBER_INERTIA, check_dt
+from ..scene import FRICTION_LIMITS, MEMBER_INERTIA, check_dt
 
 #: Integrator names. ``symplectic-euler`` is the paper's "Euler's method" (semi-implicit: v then x
 #: with the new v; YADE's leapfrog is the same scheme); ``velocity-verlet`` is LIGGGHTS' and LAMMPS'.
@@ -142,13 +142,17 @@ class Capabilities:
     bonds : linear springs between spheres (flexible fibers)
     bond_damping : a dashpot along a bond (``bonds.damping`` > 0)
     friction : tangential contact forces (``contact.friction`` > 0 and ``tangential_stiffness`` > 0)
+    friction_limit : the Coulomb limits of :data:`fiberdem.scene.FRICTION_LIMITS` the engine's
+        tangential law applies under ``tensile = "tail"`` (``absolute``: mu |F_n|, ``compressive``:
+        mu max(F_n, 0)); under ``"cutoff"`` F_n >= 0 and every engine represents both
     free_inertia : what the inertia of a free sphere may be in a frictional scene (the only scene
         where it acts): ``("any",)`` or member kinds of :data:`fiberdem.scene.MEMBER_INERTIA`
     walls : one of :data:`WALL_KINDS`, or ``"none"``
     bonds_with_contacts : bonds and a contact law in one scene
     rigid_fibers : rigid fibers (one rigid body each)
     member_inertia : member inertia kinds of a rigid fiber (``RigidFiber.member``)
-    bending : bending stiffness of flexible fibers (not yet in the scene: declared for later)
+    bending : bending stiffness of flexible fibers (:attr:`fiberdem.scene.Scene.bending`): False,
+        or the formulations of :data:`fiberdem.scene.BENDING_MODELS` the engine has
     """
 
     integrators: tuple = INTEGRATORS
@@ -156,12 +160,13 @@ class Capabilities:
     bonds: bool = True
     bond_damping: bool = True
     friction: bool = True
+    friction_limit: tuple = FRICTION_LIMITS
     free_inertia: tuple = ("any",)
     walls: str = "any"
     bonds_with_contacts: bool = True
     rigid_fibers: bool = True
     member_inertia: tuple = tuple(MEMBER_INERTIA)
-    bending: bool = False
+    bending: bool | tuple = False
     why: dict = field(default_factory=dict, compare=False)
 
     def as_dict(self) -> dict:
@@ -289,6 +294,9 @@ class Engine:
         if contacts and not c.frictionless:
             if not cap.friction:
                 return "friction", "contact.friction", float(c.friction), "0 (frictionless contacts)"
+            if c.tensile == "tail" and c.friction_limit not in cap.friction_limit:
+                return ("friction_limit", "contact.friction_limit", c.friction_limit,
+                        _or(cap.friction_limit) + " under tensile = 'tail' (any under 'cutoff')")
             if "any" not in cap.free_inertia:
                 free = (scene.body_of() < 0) & ~sp.fixed
                 for i in np.nonzero(free)[0]:
@@ -303,6 +311,10 @@ class Engine:
                 return "walls", f"walls[{k}].normal", [float(x) for x in w.normal], "a normal along +-x or +-y"
         if _has_bending(scene) and not cap.bending:
             return "bending", "bending", "bending stiffness", "flexible fibers without bending stiffness"
+        if _has_bending(scene) and isinstance(cap.bending, tuple):
+            for model in getattr(scene.bending, "models", ()):
+                if model not in cap.bending:
+                    return "bending", "bending_model", model, _or(cap.bending)
         return None
 
     def unsupported(self, scene, integrator: str | None = None) -> str | None:

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from .. import __version__
-from ..errors import InstabilityError
+from ..errors import EngineError, InstabilityError
 from ..scene import Scene, check_dt
 from . import _kernels as K
 from . import _numba_cache
@@ -31,6 +31,11 @@ supported_integrators = INTEGRATORS
 
 #: Energy growth, in units of the scene's energy scale, that counts as "without bound".
 ENERGY_GROWTH = 10.0
+
+#: Tangential history slots per sphere for its frictional contacts with higher-numbered spheres;
+#: a run in which one more contact begins stops with an EngineError naming the sphere (equal
+#: spheres in a plane touch at most 6 others).
+HISTORY_SLOTS = 8
 
 #: Skin of the sphere-sphere neighbour list, as a fraction of the smallest radius (0: the list is
 #: rebuilt by sort and sweep at every step that anything moved).
@@ -49,12 +54,13 @@ def version() -> str:
 
 class Native(Engine):
     """The native engine under the engine contract (:mod:`fiberdem.engines.base`): every scene
-    feature but bending, both integrators; it runs in this process (no run folder, no time limit)."""
+    feature, bending in the angle formulation, both integrators; it runs in this process (no run folder, no time limit)."""
 
     name = NAME
     install = "pip install -e . (the fiberdem package itself)"
     capabilities = Capabilities(integrators=INTEGRATORS, bond_damping=True, friction=True, walls="any",
-                                bonds_with_contacts=True, rigid_fibers=True, free_inertia=("any",))
+                                bonds_with_contacts=True, rigid_fibers=True, free_inertia=("any",),
+                                bending=("angle",))
     default_integrator = default_integrator
     default_tensile = default_tensile
     style = {"color": "C0", "marker": "o", "label": "native"}
@@ -114,7 +120,7 @@ class _State:
         g = scene.gravity
         use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
         use_tangential = bool(use_contacts and not c.frictionless)
-        history_slots = 8 if (use_tangential and c.sphere_sphere) else 0
+        history_slots = HISTORY_SLOTS if (use_tangential and c.sphere_sphere) else 0
         law = K.Law(contacts=use_contacts, gravity=use_gravity, tangential=use_tangential,
                     sphere_sphere=bool(use_contacts and c.sphere_sphere),
                     cutoff=bool(c is not None and c.tensile == "cutoff"),
@@ -122,7 +128,8 @@ class _State:
                     tangential_stiffness=float(c.tangential_stiffness) if c else 0.0,
                     friction=float(c.friction) if c else 0.0,
                     gravity_x=float(g[0]) if use_gravity else 0.0, gravity_y=float(g[1]) if use_gravity else 0.0,
-                    history_slots=int(history_slots))
+                    history_slots=int(history_slots),
+                    friction_compressive=bool(c is not None and c.friction_limit == "compressive"))
         self.model = K.Model(spheres, bodies, bonds, walls, law)
         # bonded partners never touch: CSR exclusion lists
         partners = [[] for _ in range(n)]
@@ -138,9 +145,12 @@ class _State:
             pair_spring=np.zeros((n, max(history_slots, 1))))
         self.loads = K.Loads(force=np.zeros((n, 2)), torque=np.zeros(n), body_force=np.zeros((nr, 2)),
                              body_torque=np.zeros(nr))
-        self.counters = np.zeros(3, np.int64)
+        self.counters = np.zeros(K.N_COUNTERS, np.int64)
+        self.bending = _bending_model(scene) if scene.bending.n else None
 
     def energy(self) -> float:
+        if self.bending is not None:
+            return K.energy(self.model) + K.bending_energy(self.model.spheres.position, self.bending)
         return K.energy(self.model)
 
     def energy_scale(self) -> float:
@@ -165,12 +175,16 @@ class _State:
           member of a rigid fiber, frictionless, no sphere-sphere contacts between two fibers
           (rigid impact);
         - ``"general"`` (:func:`~fiberdem.engines._kernels.run_general`): anything else (contacts
-          between spheres through the neighbour list, friction, free spheres with rigid fibers, ...).
+          between spheres through the neighbour list, friction, free spheres with rigid fibers, ...);
+        - ``"bending"`` (:func:`~fiberdem.engines._kernels.run_bending`): a scene with bending
+          springs (only those: every other scene takes one of the paths above).
 
         Plain numpy (nothing here compiles, so a cold cache is announced with the right path).
         """
         sp, bodies, bonds, walls, law = self.model
         nb, nr = len(bonds.i), len(bodies.mass)
+        if self.bending is not None:
+            return "bending", None
         chain_contacts = (not law.contacts) or (
             not law.tangential and len(walls.point) == 0 and law.sphere_sphere)
         if chain_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(bonds.i) > 0)):
@@ -181,6 +195,14 @@ class _State:
                 and (not law.sphere_sphere or nr == 1)):
             return "rigid", None
         return "general", None
+
+
+def _bending_model(scene: Scene):
+    """The bending springs of ``scene`` as the kernels' :class:`~fiberdem.engines._kernels.BendingModel`."""
+    an = scene.bending.angles
+    return K.BendingModel(K.AngleSprings(i=an.i.astype(np.int64), j=an.j.astype(np.int64), k=an.k.astype(np.int64),
+                                         stiffness=an.stiffness.astype(float).copy(),
+                                         rest_angle=an.rest_angle.astype(float).copy()))
 
 
 def _chain_runs(bi: np.ndarray, bj: np.ndarray) -> np.ndarray:
@@ -216,6 +238,8 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     with _numba_cache.announce_compilation(kernel):
         status, step, records, loop_s = _step(s, kernel, runs, float(dt), int(steps), integrator,
                                                  int(record_every))
+    if status == K.STATUS_HISTORY_FULL:
+        raise _history_full(s, scene, int(s.counters[K.HISTORY_FULL]) - 1, int(step))
     if status != K.STATUS_OK:
         reason = "non-finite state" if status == K.STATUS_NONFINITE else (
             f"energy grew by more than {ENERGY_GROWTH:g} times its scale")
@@ -236,6 +260,23 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
                   "contacts_enabled": bool(law.contacts), "gravity_enabled": bool(law.gravity),
                   "rigid_bodies": len(scene.rigid_fibers)},
     )
+
+
+def _history_full(s: _State, scene: Scene, i: int, step: int) -> EngineError:
+    """The error of a run stopped because sphere ``i`` had more frictional sphere-sphere contacts
+    than its tangential history slots (the contacts touching it at that step, counted here)."""
+    x, r = s.model.spheres.position, s.model.spheres.radius
+    d = np.hypot(*(x - x[i]).T)
+    body = scene.body_of()
+    bonded = set(scene.bonds.j[scene.bonds.i == i].tolist()) | set(scene.bonds.i[scene.bonds.j == i].tolist())
+    touching = [j for j in range(i + 1, len(r)) if d[j] < r[i] + r[j] and j not in bonded
+                and (body[i] < 0 or body[j] != body[i])]
+    slots = s.model.law.history_slots
+    return EngineError(NAME, f"sphere {i} touched {len(touching)} higher-numbered spheres at step {step} "
+                       f"(spheres {', '.join(map(str, touching[:12]))}), more frictional contacts than the {slots} "
+                       "tangential history slots a sphere keeps for them (native.HISTORY_SLOTS); a contact "
+                       "without its history would silently lose its tangential spring: raise "
+                       "native.HISTORY_SLOTS or make the packing less dense")
 
 
 def _step(s: _State, kernel: str, runs, dt: float, steps: int, integrator: str, record_every: int):
@@ -260,6 +301,8 @@ def _step(s: _State, kernel: str, runs, dt: float, steps: int, integrator: str, 
         status, step = K.run_chain(s.model, runs, s.contacts, stepping, into, s.counters)
     elif kernel == "rigid":
         status, step = K.run_rigid(s.model, stepping, into, s.counters)
+    elif kernel == "bending":
+        status, step = K.run_bending(s.model, s.bending, s.contacts, s.loads, stepping, into, s.counters)
     else:
         status, step = K.run_general(s.model, s.contacts, s.loads, stepping, into, s.counters)
     return status, step, records, time.perf_counter() - t_loop

@@ -1,0 +1,107 @@
+"""``stiff-string``: the taut string of ``taut-string`` with bending stiffness, pinned ends, against
+the stiff string of Fletcher (1964).
+
+Scene. That of ``taut-string`` (N spheres from x = 0 to L, spacing a = L/(N-1), both ends fixed,
+free masses rho a, bonds of k = (EA + T0)/a and rest length a EA/(EA + T0), no dashpots, no
+gravity), plus bending stiffness EI in the formulation ``bending_model``:
+
+- ``angle``: a three-body spring k_b = EI/a at each of the N-2 interior spheres (on the two bonds
+  that meet there), at rest when straight. The ends carry none: zero moment, a pinned end.
+
+Start: at rest on y = A sin(m pi x / L), the spheres at equal chord lengths along the curve (as in
+``taut-string``). The sine is an exact mode of the linearised discrete model (the missing end
+springs are those an odd continuation of the sine would give zero), so only mode m is excited.
+
+Observable: the period of the modal coordinate q(t) = sum_j y_j(t) sin(m pi j/(N-1)), from its
+zero crossings over ``cycles`` periods.
+
+References: the linear pinned stiff string, f_m = m c/(2L) sqrt(1 + B m^2), c = sqrt(T0/rho),
+B = pi^2 EI/(T0 L^2) (:func:`fiberdem.analytic.stiff_string_period`; exact for the linear pinned
+Euler-Bernoulli string); the exact linear period of the discrete model
+(:func:`fiberdem.analytic.stiff_beaded_string_period`), against which the error is the amplitude's
+and the time step's. Amplitude: the Kirchhoff stiffening of ``taut-string`` (a period error of
+-1.9e-5 at A = 1e-3 L for mode 1, quadratic in A: hence A = 1e-4 L by default). Time step:
+symplectic Euler and velocity Verlet both turn omega into (2/dt) asin(omega dt/2), a period error of
+-(omega dt)^2/24 (measured: N = 13, B = 1, mode 3: -4.0e-4 at dt = T_min/10, -1.6e-5 at T_min/50,
+-9.8e-7 at T_min/200).
+
+The discrete model's dispersion is second order, -(m pi/(N-1))^2 (1 + 2 B m^2)/(24 (1 + B m^2)) in
+the frequency: at N = 49 and B = 1e-2, -0.018 % for mode 1 and -0.45 % for mode 5.
+
+Defaults: those of ``taut-string`` (L = 1 m, rho = 0.01 kg/m, T0 = 10 N, EA = 200 N, N = 25, mode 1)
+with A = 1e-4 L and EI = 0.01 N m^2 (B = 9.9e-3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import analytic, physics
+from ..errors import ParameterError
+from ..scene import Scene
+from . import Benchmark, Param, steps_for
+from ._signal import period_from_zero_crossings
+from .taut_string import equal_chord_sine
+
+
+class StiffString(Benchmark):
+    name = "stiff-string"
+    title = "Pinned string with bending stiffness vs the stiff string (Fletcher 1964)"
+    order = 10
+    bench_sizes = (1000, 10_000)
+    bench_case = {"n_particles": 1000}
+    params = (
+        Param("n_particles", 25, "", "spheres including both fixed ends", int, low=4),
+        Param("length", 1.0, "m", "string length L", low=0.0, low_open=True),
+        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=0.0, low_open=True),
+        Param("tension", 10.0, "N", "prestress T0", low=0.0, low_open=True),
+        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=0.0, low_open=True),
+        Param("bending_stiffness", 0.01, "N m^2", "bending stiffness EI (B = pi^2 EI / (T0 L^2))",
+              low=0.0, low_open=True),
+        Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=("angle",)),
+        Param("amplitude", 1e-4, "L", "initial amplitude A as a fraction of L", low=0.0, high=0.05,
+              low_open=True),
+        Param("mode", 1, "", "mode number m of the sinusoidal start", int, low=1),
+        Param("cycles", 20.0, "", "run length in periods of the mode", low=2.0),
+    )
+
+    def check(self, p):
+        if p["mode"] > p["n_particles"] - 2:
+            raise ParameterError("mode", p["mode"], f"1 <= mode <= n_particles - 2 = {p['n_particles'] - 2}")
+
+    def build(self, p):
+        n, L = p["n_particles"], p["length"]
+        a = L / (n - 1)
+        k, rest = physics.bond_for_tension(p["axial_stiffness"], a, p["tension"])
+        pos = equal_chord_sine(n, L, p["amplitude"] * L, p["mode"])
+        fixed = np.zeros(n, bool)
+        fixed[[0, -1]] = True
+        scene = Scene()
+        scene.add_flexible_fiber(pos, radius=a / 2, mass=p["linear_density"] * a, stiffness=k,
+                                 rest_length=rest, fixed=fixed, bending_stiffness=p["bending_stiffness"],
+                                 bending_model=p["bending_model"], spacing=a)
+        return scene
+
+    def plan(self, scene, p):
+        dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
+        period = self.references(p)[1]["period"]
+        steps = steps_for(p["cycles"] * period, dt)
+        return {"dt": dt, "steps": steps, "record_every": max(1, int(period / (80 * dt)))}
+
+    def measure(self, result, scene, p):
+        n = p["n_particles"]
+        phi = np.sin(p["mode"] * np.pi * np.arange(n) / (n - 1))
+        return {"period": period_from_zero_crossings(result.t, result.x[:, :, 1] @ phi)}
+
+    def references(self, p):
+        args = (p["length"], p["linear_density"], p["tension"], p["bending_stiffness"])
+        ref = analytic.stiff_string_period(*args, p["mode"])
+        disc = analytic.stiff_beaded_string_period(p["n_particles"], *args, p["mode"])
+        return {"period": float(ref)}, {"period": float(disc)}
+
+    @staticmethod
+    def inharmonicity(p) -> float:
+        """B = pi^2 EI / (T0 L^2)."""
+        return math.pi**2 * p["bending_stiffness"] / (p["tension"] * p["length"] ** 2)
