@@ -93,9 +93,9 @@ def _taut(damping=0.0, n=5):
     return s
 
 
-def _ball(normal=(0.0, 1.0), tensile="tail", friction=0.0, inertia=None):
+def _ball(normal=(0.0, 1.0), tensile="tail", friction=0.0, inertia=None, friction_limit="absolute"):
     law = ContactLaw(stiffness=1e5, damping=1.0, tensile=tensile, friction=friction,
-                     tangential_stiffness=5e4 if friction else 0.0)
+                     tangential_stiffness=5e4 if friction else 0.0, friction_limit=friction_limit)
     s = Scene(contact=law)
     s.add_sphere((0.0, 0.02), 0.01, 0.01)
     if inertia is not None:
@@ -127,7 +127,11 @@ CASES = {
                     {"native": None, "liggghts": "walls[0].normal", "yade": "walls[0].normal"}),
     "tensile tail": (lambda: _ball(tensile="tail"), {"native": None, "liggghts": None, "yade": "`tensile` = 'tail'"}),
     "friction": (lambda: _ball(tensile="cutoff", friction=0.5),
-                 {"native": None, "liggghts": None, "yade": "contact.friction"}),
+                 {"native": None, "liggghts": None, "yade": None}),
+    "compressive friction limit, cutoff": (lambda: _ball(tensile="cutoff", friction=0.5, friction_limit="compressive"),
+                                           {"native": None, "liggghts": None, "yade": None}),
+    "compressive friction limit, tail": (lambda: _ball(friction=0.5, friction_limit="compressive"),
+                                         {"native": None, "liggghts": "contact.friction_limit", "yade": "`tensile`"}),
     "friction, disk inertia": (lambda: _ball(friction=0.5, inertia=0.5 * 0.01 * 0.01**2),
                                {"native": None, "liggghts": "spheres.inertia[0]", "yade": "`tensile`"}),
     "bonds with contacts": (_bonds_and_contacts, {"native": None, "liggghts": None, "yade": "bonds or contacts"}),
@@ -167,7 +171,8 @@ def test_unsupported_integrator_and_refusal_before_anything_is_written(tmp_path)
 
 def test_capabilities_are_plain_data():
     caps = get_engine("yade").capabilities.as_dict()
-    assert caps["tensile"] == ["cutoff"] and caps["friction"] is False and caps["bending"] is False
+    assert caps["tensile"] == ["cutoff"] and caps["friction"] is True and caps["bending"] is False
+    assert caps["friction_limit"] == ["compressive"]
     assert Capabilities().as_dict()["walls"] == "any"
 
 

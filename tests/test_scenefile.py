@@ -89,9 +89,12 @@ def test_benchmark_scene_round_trips_to_identical_arrays_and_bits(benchmark, suf
     scene = bench.build(p)
     plan = bench.plan(scene, p)
     steps = min(plan["steps"], 2000)  # enough steps to see every force act; keeps the test fast
-    path = scenefile.write(tmp_path / f"{benchmark}{suffix}", scene,
-                           {"dt": plan["dt"], "steps": steps, "record_every": plan["record_every"],
-                            "integrator": p["integrator"]}, title=benchmark)
+    run = {"dt": plan["dt"], "steps": steps, "record_every": plan["record_every"], "integrator": p["integrator"]}
+    if benchmark == "incline":  # it starts resting on the plane, which a scene file refuses, by name
+        with pytest.raises(scenefile.SceneFileError, match="clear of walls"):
+            scenefile.load(scenefile.write(tmp_path / f"{benchmark}{suffix}", scene, run, title=benchmark))
+        return
+    path = scenefile.write(tmp_path / f"{benchmark}{suffix}", scene, run, title=benchmark)
     sf = scenefile.load(path)
     _arrays_equal(scene, sf.scene)
     got = sf.plan()

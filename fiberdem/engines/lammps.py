@@ -85,9 +85,13 @@ LIBMPI = "libmpi.so.12"
 
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
-    friction=True, free_inertia=("sphere",), walls="axis-aligned", bonds_with_contacts=True,
+    friction=True, friction_limit=("absolute",), free_inertia=("sphere",), walls="axis-aligned",
+    bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
     why={"bond_damping": "bond_style harmonic has no dashpot",
+         "friction_limit": "its granular model limits linear_history by mu |Fntot| "
+                           "(GranSubModNormal::set_fncrit: Fncrit = fabs(Fntot)); a tensile normal force "
+                           "carries friction",
          "free_inertia": "LAMMPS' nve/sphere uses a solid sphere's inertia 2/5 m r^2",
          "walls": "the engine writes walls as fix wall/gran xplane/yplane",
          "integrators": "LAMMPS integrates with velocity Verlet"})

@@ -25,10 +25,17 @@ How the scene maps to YADE (SI throughout, no unit conversion; the plane is z = 
   clump's principal moment about z, the only one that acts in the plane, to the scene's value. The
   clump gets the fiber's CM velocity, its angular velocity and the matching angular momentum
   ``angMom = I w`` (the variable YADE integrates for aspherical bodies).
-- **Contacts** ``ViscElMat`` with ``kn``, ``cn`` given explicitly, ``ks = cs = 0``, ``frictionAngle = 0``
-  (frictionless). ``Ip2_ViscElMat_ViscElMat_ViscElPhys`` combines the two materials' values in series,
+- **Contacts** ``ViscElMat`` with ``kn``, ``cn``, ``ks`` given explicitly, ``cs = 0`` (no tangential
+  dashpot, as Eq. 8) and ``frictionAngle = atan(mu)`` (``ks = 0``, ``frictionAngle = 0``: frictionless).
+  ``Ip2_ViscElMat_ViscElMat_ViscElPhys`` combines the two materials' kn, cn, ks in series,
   ``1/(1/a + 1/b)``, so each material carries **twice** the contact value (a wall is made of the same
-  material). ``Law2_ScGeom_ViscElPhys_Basic``: ``F = kn delta + cn v_n`` while ``delta >= 0`` and
+  material), and takes the smaller friction angle (the same). Friction
+  (``Law2_ScGeom_ViscElPhys_Basic``, ``pkg/dem/ViscoelasticPM.cpp``): the shear force is the history,
+  ``shearForce += ks dt v_s`` with the contact point's tangential velocity (the stored velocity:
+  Eq. 8's update), rotated with the contact; where ``|shearForce|`` exceeds ``tan(frictionAngle)`` times
+  the normal force *clipped at zero* it is scaled back onto that limit: the ``compressive`` limit,
+  the same as ``absolute`` under the cutoff. Unlike Eq. 5 the contact point is the middle of the
+  overlap, so the lever arm at a wall is r - delta/2, not r. ``Law2_ScGeom_ViscElPhys_Basic``: ``F = kn delta + cn v_n`` while ``delta >= 0`` and
   **clipped at zero** when the dashpot would pull: this is the scene's ``tensile = "cutoff"``
   (YADE's ``default_tensile``); a scene asking for ``"tail"`` is refused before the run (YADE has no
   law with the tail). Walls are ``utils.wall`` (axis-aligned lines only; the sense
@@ -61,7 +68,7 @@ multiple) the final state are recorded around ``O.run``. ``loop_s`` is the time 
 ``O.run(steps, True)`` measured inside the script (recording included, start-up and set-up not).
 
 Scenes the adapter refuses (:data:`CAPABILITIES`; :class:`~fiberdem.errors.ParameterError`, before
-any run): frictional contacts, bonds with dashpots, bonds together with a contact law, walls that are not axis-aligned.
+any run): the tail, bonds with dashpots, bonds together with a contact law, walls that are not axis-aligned.
 """
 
 from __future__ import annotations
@@ -93,12 +100,14 @@ INSTALL = "apt-get install -y yade"
 #: What the adapter can represent (:class:`fiberdem.engines.base.Capabilities`).
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
-    friction=False, walls="axis-aligned", bonds_with_contacts=False, rigid_fibers=True,
+    friction=True, friction_limit=("compressive",), walls="axis-aligned", bonds_with_contacts=False,
+    rigid_fibers=True,
     member_inertia=("sphere", "disk"), bending=False,
     why={"tensile": "its viscoelastic law Law2_ScGeom_ViscElPhys_Basic clips the tensile contact force; "
                     "leave tensile unset or --set tensile=cutoff",
          "bond_damping": "YADE's cohesive law Law2_ScGeom6D_CohFrictPhys_CohesionMoment has no dashpot",
-         "friction": "the YADE adapter maps frictionless contacts only",
+         "friction_limit": "Law2_ScGeom_ViscElPhys_Basic limits the shear force by tan(frictionAngle) times the "
+                           "normal force clipped at zero",
          "bonds_with_contacts": "the adapter maps bonds to CohFrictMat and contacts to ViscElMat, which do "
                                 "not interact",
          "walls": "YADE's Wall is a plane normal to a coordinate axis",
@@ -193,8 +202,10 @@ def scene_data(scene: Scene) -> dict:
     c = scene.contact
     contact = None
     if scene.needs_contacts:
+        frictionless = c.frictionless
         contact = {"kn": float(c.stiffness), "cn": float(c.damping), "sphere_sphere": bool(c.sphere_sphere),
-                   "tensile": c.tensile}
+                   "tensile": c.tensile, "ks": 0.0 if frictionless else float(c.tangential_stiffness),
+                   "mu": 0.0 if frictionless else float(c.friction)}
     return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "gravity": gravity,
             "contact": contact}
 
@@ -217,8 +228,8 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
     g = d["gravity"]
     gravity = "None" if g is None else f"({_f(g[0])}, {_f(g[1])})"
     c = d["contact"]
-    contact = "None" if c is None else (f"{{'kn': {_f(c['kn'])}, 'cn': {_f(c['cn'])}, "
-                                        f"'sphere_sphere': {c['sphere_sphere']!r}}}")
+    contact = "None" if c is None else (f"{{'kn': {_f(c['kn'])}, 'cn': {_f(c['cn'])}, 'ks': {_f(c['ks'])}, "
+                                        f"'mu': {_f(c['mu'])}, 'sphere_sphere': {c['sphere_sphere']!r}}}")
     n = scene.n_spheres
     def count(k, what):
         return f"{k} {what}" + ("" if k == 1 else "s")
@@ -406,7 +417,8 @@ BONDS = [{bonds}
 WALLS = [{walls}
 ]
 GRAVITY = {gravity}  # (gx, gy) m/s^2, or None
-# contact law of a contact: normal stiffness kn (N/m), normal dashpot cn (N s/m); frictionless
+# contact law of a contact: normal stiffness kn (N/m), normal dashpot cn (N s/m), tangential stiffness
+# ks (N/m, no tangential dashpot) and Coulomb coefficient mu (0, 0: frictionless)
 CONTACT = {contact}
 CLUMP_RTOL = {clump_rtol!r}
 
@@ -421,8 +433,9 @@ def material(density=1000.0):
     if density not in MATERIALS:
         if CONTACT is not None:
             # ViscElMat combines two materials in series, 1/(1/a + 1/b): each carries twice the contact value
-            mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=0.0, cs=0.0, frictionAngle=0.0,
-                            density=density)
+            # friction: tan(frictionAngle) = mu (the smaller angle of the two materials: the same)
+            mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=2 * CONTACT["ks"], cs=0.0,
+                            frictionAngle=math.atan(CONTACT["mu"]), density=density)
         else:
             # bonds: cohesive, no moments, unbreakable; kn and unp are set per bond below
             mat = CohFrictMat(isCohesive=True, momentRotationLaw=False, normalCohesion=1e100,

@@ -1,0 +1,231 @@
+"""``sliding-impact``: a sphere or a rigid fiber hitting a frictional plate obliquely (Eq. 2-8).
+
+Scene. The plate is the line y = 0; no gravity. ``body = sphere``: one sphere of diameter d and mass
+m_p (I = 2/5 m r^2); ``body = fiber``: a rigid fiber of ``n_particles`` spheres at ``angle_deg``
+beta from the y axis, the lower end on the -x side (as in ``rigid-impact``). It starts without spin,
+the lowest sphere a gap of half the allowed overlap above the plate, with the velocity
+(``tangential_velocity``, ``velocity``): ``velocity`` < 0 towards the plate.
+
+Contact law (Eq. 2, 6-8). k_n from Eq. 7 with the particle mass, |``velocity``| and the allowed
+overlap ``max_overlap`` r; the normal dashpot from Eq. 6 with ``restitution`` and the
+``damping_mass``: ``particle`` (the paper's reading) or ``effective``, the mass that the normal
+motion of the sliding contact point sees, 1/(1/M + r_x^2/I + s mu r_x r_y/I) for the contact point
+(r_x, r_y) from the centre of mass and the slip sign s (:func:`fiberdem.analytic.sliding_effective_mass`;
+with mu = 0 that of ``rigid-impact``; for a sphere it is m_p). k_s = ``tangential_ratio`` k_n, the
+Coulomb coefficient ``friction``, ``tensile`` and ``friction_limit`` (absolute: mu |F_n|, Eq. 8 as
+written; compressive: mu max(F_n, 0)).
+
+Observables, at the end of the first contact (the first record after it began at which no sphere
+overlaps the plate): ``velocity_after`` (the centre of mass's y velocity), ``tangential_velocity_after``
+(its x velocity) and ``angular_velocity_after`` (counter-clockwise positive; the rolling sense of a
+sphere sliding to +x is clockwise, negative).
+
+References. ``reference``: rigid-body impulse-momentum with Coulomb friction and the nominal
+restitution (:func:`fiberdem.analytic.sliding_impact_sphere`, :func:`~fiberdem.analytic.sliding_impact_fiber`).
+In gross sliding (the contact point slips one way throughout) the friction impulse is mu times the
+normal impulse at every instant, so Newton's and Poisson's restitution coincide: the normal velocity
+of the contact point is linear in the normal impulse. For a sphere below the gross-sliding threshold
+|v_t| > 7/2 mu (1 + e) |v_n| the rigid theory has it leave rolling (5/7 v_t): there the tangential
+spring decides (Maw, Barber & Fawcett 1976) and only the engines compare with each other. A fiber is
+refused outside gross sliding. ``reference_discrete``: the same with the impulses of the contact
+law in continuous time: the restitution :func:`fiberdem.analytic.restitution_of_contact` of the
+damping and the mass the contact sees (tail: the nominal e; cutoff: the larger e of the clipped
+dashpot, 0.80816 for 0.8) and the friction impulse of :func:`fiberdem.analytic.friction_impulse_ratio`
+(under tail with the absolute limit the tensile end of the contact adds friction: 1 + 2 e_cut - e
+instead of 1 + e_cut), less the build-up of the tangential spring at the onset
+(:meth:`SlidingImpact.onset_deficit`, first order). Run: dt = ``dt_fraction`` T_min with its own
+default 0.01 (T_min: the smallest period, here the tangential one).
+
+Errors. ``velocity_after`` and ``tangential_velocity_after`` relative to |``velocity``| (the normal
+speed); ``angular_velocity_after`` relative to |``velocity``| / r of the lowest sphere (r = d/2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import analytic, physics
+from ..errors import OutputError, ParameterError
+from ..scene import ContactLaw, Scene
+from . import COMMON, Benchmark, Param, steps_for
+
+
+class SlidingImpact(Benchmark):
+    name = "sliding-impact"
+    title = "Sphere or rigid fiber hitting a frictional plate obliquely vs impulse-momentum with Coulomb friction"
+    order = 11
+    bench_case = None
+    DT_FRACTION = 0.01
+    params = (
+        Param("body", "sphere", "", "sphere or fiber (a rigid fiber at angle_deg)", str, choices=("sphere", "fiber")),
+        Param("n_particles", 5, "", "spheres in the fiber (body = fiber)", int, low=2),
+        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=0.0, low_open=True),
+        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=0.0, low_open=True),
+        Param("angle_deg", 30.0, "deg", "angle beta between the y axis and the fiber (body = fiber)", low=0.0,
+              high=90.0, high_open=True),
+        Param("velocity", -1.5, "m/s", "normal velocity before the impact, negative towards the plate",
+              high=0.0, high_open=True),
+        Param("tangential_velocity", 3.0, "m/s", "tangential velocity before the impact (along +x)"),
+        Param("friction", 0.2, "", "Coulomb coefficient mu", low=0.0, low_open=True),
+        Param("restitution", 0.8, "", "coefficient of restitution e (Eq. 6)", low=0.0, high=1.0, low_open=True),
+        Param("max_overlap", 0.01, "r", "allowed overlap as a fraction of the radius (Eq. 7; paper 1 %)",
+              low=0.0, high=0.5, low_open=True),
+        Param("damping_mass", "particle", "", "mass in Eq. 6: particle (paper) or effective (the sliding "
+              "contact point's normal mass, exact restitution)", str, choices=("particle", "effective")),
+        Param("tangential_ratio", 1.0, "", "k_s / k_n (the paper: 1)", low=0.0, low_open=True),
+        Param("tensile", None, "", "end of contact: tail (Eq. 2 as written) or cutoff; unset: the engine's own",
+              str, choices=("tail", "cutoff"), optional=True),
+        Param("friction_limit", "absolute", "", "Coulomb limit: absolute (mu |F_n|, Eq. 8) or compressive "
+              "(mu max(F_n, 0))", str, choices=("absolute", "compressive")),
+        Param("run_time", None, "s", "simulated time; unset: twice the longest possible contact",
+              low=0.0, low_open=True, optional=True),
+    )
+
+    # -- mechanics of the body ---------------------------------------------------------------------
+    def body(self, p) -> tuple[float, float, tuple[float, float]]:
+        """(M, I, (r_x, r_y)): mass (kg), inertia (kg m^2) and the contact point from the centre of
+        mass (m)."""
+        d, mp = p["diameter"], p["particle_mass"]
+        if p["body"] == "sphere":
+            return mp, 0.4 * mp * (d / 2) ** 2, (0.0, -d / 2)
+        n = p["n_particles"]
+        return n * mp, analytic.rigid_fiber_inertia(n, d, mp), analytic.fiber_contact_arm(n, d, p["angle_deg"])
+
+    def all_params(self):
+        # dt_fraction: its own default, a hundredth of the smallest period (about 190 steps per contact,
+        # so that the end of the contact and the onset of friction are resolved)
+        return tuple(self.params) + tuple(
+            Param("dt_fraction", self.DT_FRACTION, q.unit, q.doc.replace("paper: 1/10", f"here {self.DT_FRACTION:g}"),
+                  q.kind, low=q.low, low_open=q.low_open) if q.name == "dt_fraction" else q for q in COMMON)
+
+    def _slip_sign(self, p):
+        return 1.0 if p["tangential_velocity"] >= 0 else -1.0
+
+    def normal_mass(self, p) -> float:
+        """The mass the normal motion of the sliding contact point sees (kg)."""
+        M, inertia, arm = self.body(p)
+        return analytic.sliding_effective_mass(M, inertia, arm, p["friction"], self._slip_sign(p))
+
+    def check(self, p):
+        if p["body"] != "fiber":
+            return
+        try:
+            self.normal_mass(p)
+        except ValueError as exc:
+            raise ParameterError("friction", p["friction"], f"a coefficient with a sliding solution ({exc})",
+                                 "use a smaller friction or angle_deg") from None
+        *_, slip = self._fiber(p, p["restitution"], None)
+        if slip * self._slip_sign(p) <= 0 or p["tangential_velocity"] == 0:
+            raise ParameterError("tangential_velocity", p["tangential_velocity"],
+                                 "gross sliding for a fiber (its contact point slipping one way throughout the "
+                                 f"contact; here it would end at {slip:.3g} m/s)",
+                                 "use a larger |tangential_velocity| or a smaller friction")
+
+    def contact_law(self, p) -> ContactLaw:
+        r = p["diameter"] / 2
+        kn = physics.stiffness_for_overlap(p["particle_mass"], p["velocity"], p["max_overlap"] * r,
+                                           p["restitution"])
+        m = p["particle_mass"] if p["damping_mass"] == "particle" else self.normal_mass(p)
+        cn = physics.damping_coefficient(kn, p["restitution"], m)
+        return ContactLaw(stiffness=kn, damping=cn, tangential_stiffness=p["tangential_ratio"] * kn,
+                          friction=p["friction"], tensile=p["tensile"] or "tail", sphere_sphere=False,
+                          friction_limit=p["friction_limit"])
+
+    def build(self, p):
+        d = p["diameter"]
+        gap = 0.5 * p["max_overlap"] * d / 2
+        v = (p["tangential_velocity"], p["velocity"])
+        scene = Scene(contact=self.contact_law(p))
+        if p["body"] == "sphere":
+            scene.add_sphere((0.0, d / 2 + gap), d / 2, p["particle_mass"], velocity=v)
+        else:
+            beta = math.radians(p["angle_deg"])
+            cy = d / 2 + gap + 0.5 * (p["n_particles"] - 1) * d * math.cos(beta)
+            scene.add_rigid_fiber((0.0, cy), beta, p["n_particles"], d, p["particle_mass"], velocity=v)
+        scene.add_wall((0.0, 0.0), (0.0, 1.0))
+        return scene
+
+    def plan(self, scene, p):
+        dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
+        if p["run_time"] is None:
+            c = scene.contact
+            m = min(self.normal_mass(p), p["particle_mass"])
+            wn = math.sqrt(c.stiffness / m)
+            zeta = min(c.damping / (2 * math.sqrt(c.stiffness * m)), 0.999)
+            run_time = 2.0 * math.pi / (wn * math.sqrt(1 - zeta**2))
+        else:
+            run_time = p["run_time"]
+        return {"dt": dt, "steps": steps_for(run_time, dt), "record_every": 1}
+
+    def measure(self, result, scene, p):
+        idx = scene.rigid_fibers[0].members if scene.rigid_fibers else np.array([0])
+        m = scene.spheres.mass[idx]
+        r = scene.spheres.radius[idx]
+        wall = scene.walls[0]
+        y = result.x[:, idx, :] @ wall.normal - wall.point @ wall.normal
+        touching = (r[None, :] - y > 0).any(axis=1)
+        start = int(np.argmax(touching))
+        if not touching[start]:
+            raise OutputError("the body never touched the plate within run_time")
+        after = np.nonzero(~touching[start:])[0]
+        if len(after) == 0:
+            raise OutputError("the first contact had not ended at the end of the run; increase run_time")
+        k = start + int(after[0])
+        vcm = (m[:, None] * result.v[k, idx, :]).sum(0) / m.sum()
+        return {"velocity_after": float(vcm[1]), "tangential_velocity_after": float(vcm[0]),
+                "angular_velocity_after": float(result.w[k, idx[0]])}
+
+    # -- references --------------------------------------------------------------------------------
+    def _fiber(self, p, restitution, friction_impulse):
+        M, inertia, arm = self.body(p)
+        return analytic.sliding_impact_fiber(M, inertia, arm, p["velocity"], p["tangential_velocity"],
+                                             p["friction"], restitution, friction_impulse)
+
+    def _reference(self, p, restitution, friction_impulse):
+        if p["body"] == "sphere":
+            vn, vt, w = analytic.sliding_impact_sphere(p["velocity"], p["tangential_velocity"], p["friction"],
+                                                       restitution, p["diameter"] / 2, friction_impulse)
+        else:
+            vn, vt, w, _ = self._fiber(p, restitution, friction_impulse)
+        return {"velocity_after": float(vn), "tangential_velocity_after": float(vt),
+                "angular_velocity_after": float(w)}
+
+    def model_restitution(self, p) -> tuple[float, float]:
+        """(e, friction impulse ratio) of the contact law in continuous time with the mass the contact
+        sees: :func:`fiberdem.analytic.restitution_of_contact`, :func:`~fiberdem.analytic.friction_impulse_ratio`."""
+        law = self.contact_law(p)
+        m = self.normal_mass(p)
+        tensile = p["tensile"] or "tail"
+        e = analytic.restitution_of_contact(law.damping, law.stiffness, m, tensile)
+        ratio = analytic.friction_impulse_ratio(law.damping, law.stiffness, m, tensile, p["friction_limit"])
+        return e, ratio
+
+    def onset_deficit(self, p) -> float:
+        """The friction impulse (N s) that the tangential spring's build-up at the onset of the contact
+        takes away, to first order: the contact sticks while k_s v_t t < mu F_n(t), F_n = c v_0 + k_n v_0 t,
+        until t_s = mu c v_0 / (k_s |v_t| - mu k_n v_0), missing mu c v_0 t_s / 2 of the Coulomb
+        impulse (v_0 = |velocity|; the slip velocity taken as constant over t_s)."""
+        law = self.contact_law(p)
+        v0, vt, mu = abs(p["velocity"]), abs(p["tangential_velocity"]), p["friction"]
+        rate = law.tangential_stiffness * vt - mu * law.stiffness * v0
+        if rate <= 0:
+            return 0.0
+        ts = mu * law.damping * v0 / rate
+        return 0.5 * mu * law.damping * v0 * ts
+
+    def references(self, p):
+        e, ratio = self.model_restitution(p)
+        scale = p["friction"] * self.normal_mass(p) * abs(p["velocity"])
+        ratio -= self.onset_deficit(p) / scale
+        return self._reference(p, p["restitution"], None), self._reference(p, e, ratio)
+
+    def rel_error(self, measured, reference, p):
+        v0 = abs(p["velocity"])
+        w0 = v0 / (p["diameter"] / 2)
+        return {"velocity_after": (measured["velocity_after"] - reference["velocity_after"]) / v0,
+                "tangential_velocity_after": (measured["tangential_velocity_after"]
+                                              - reference["tangential_velocity_after"]) / v0,
+                "angular_velocity_after": (measured["angular_velocity_after"]
+                                           - reference["angular_velocity_after"]) / w0}
