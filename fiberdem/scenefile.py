@@ -1169,6 +1169,10 @@ def run_file(sf: SceneFile, engine, integrator: str | None = None, keep_run=None
     line = eng.unsupported(sf.scene, chosen)
     if line:
         raise SceneFileError(sf.path, None, text=line)
+    from .benchmarks import check_cost
+
+    check_cost(sf.scene, plan, {f"run.{k}": v for k, v in sf.run.items() if k in ("duration", "steps", "dt",
+                                                                                  "dt_fraction", "record_every")})
     eng.require()
     plan["integrator"] = chosen
     what = f"{eng.name}, {plan['steps']} steps of {plan['dt']:.4g} s, {sf.scene.n_spheres} spheres"

@@ -188,15 +188,22 @@ def expand_axis(name: str, spec) -> list:
     return [float(f"{start + (stop - start) * k / (num - 1):.12g}") for k in range(num)]
 
 
-def grid_points(grid: dict, where: str = "grid") -> list[dict]:
-    """The Cartesian product of the axes of ``grid`` (the last fastest), counted before it is built
-    (at most :data:`MAX_GRID` points); ``where`` is the table's key path for the messages."""
+def grid_size(grid: dict, where: str = "grid") -> int:
+    """How many points the Cartesian product of ``grid`` has, counted without building it;
+    :class:`ParameterError` beyond :data:`MAX_GRID` (``where``: the table's key path)."""
     total = 1
     for k, v in grid.items():
         total *= axis_length(f"{where}.{k}", v)
     if total > MAX_GRID:
         raise ParameterError(where, f"{total} points", f"a grid of at most {MAX_GRID} points",
                              "use fewer values per axis")
+    return total
+
+
+def grid_points(grid: dict, where: str = "grid") -> list[dict]:
+    """The Cartesian product of the axes of ``grid`` (the last fastest), counted before it is built
+    (:func:`grid_size`); ``where`` is the table's key path for the messages."""
+    grid_size(grid, where)
     axes = [(k, expand_axis(f"{where}.{k}", v)) for k, v in grid.items()]
     return [dict(zip([k for k, _ in axes], vals)) for vals in product(*[v for _, v in axes])]
 
@@ -359,6 +366,7 @@ def _load(name: str, data: dict, path) -> Sweep:
             raise ParameterError(key, data[key], "a string" if kind is str else "true or false")
     params = _check_params(bench, "params", data.get("params", {}))
     grid = _check_grid(bench, "grid", data.get("grid", {}))
+    grid_size(grid, "grid")
     both = sorted(set(params) & set(grid))
     if both:
         raise ParameterError(f"params.{both[0]}", params[both[0]], "a parameter set in [params] or in [grid], "
@@ -400,6 +408,7 @@ def _load(name: str, data: dict, path) -> Sweep:
         raise ParameterError("variants", None, "at least one [variants.<engine>] table")
     analytic = _check_grid(bench, "analytic.grid",
                            _table("analytic", data.get("analytic", {}), ("grid",)).get("grid", {}))
+    grid_size(analytic, "analytic.grid")
     _table("figure", data.get("figure", {}), ("x",))
     return Sweep(name, data["benchmark"], data.get("title", name), params, grid, quick_grid, variants, analytic,
                  _figure(data, grid, path), bool(data.get("cpu_time", False)))

@@ -1,0 +1,335 @@
+"""The bad-input corpus: every value a user can get wrong on the command line, in a sweep file or in a
+scene file is refused with one line on stderr that names it, exit status 2, no traceback, and
+nothing is run. Each entry is (input, the name the message must hold); the README's "Bad input and
+faults" table lists the same corpus with its messages (``python tests/test_bad_input.py`` prints it).
+
+Fast: the refusals come before any run, so the command line is called in this process
+(:func:`fiberdem.cli.main`); a few entries also go through the installed ``fiberdem`` script.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fiberdem import paths
+from fiberdem.cli import main
+
+REPO = Path(__file__).resolve().parent.parent
+
+#: ``fiberdem run <benchmark> --set ...`` (and other arguments): (argv, the name in the message)
+CLI = [
+    # rigid-impact: ranges (Table 1 scale; see each Param), types, unknown names
+    ("run rigid-impact --set particle_mass=1e-300", "particle_mass"),
+    ("run rigid-impact --set particle_mass=-1", "particle_mass"),
+    ("run rigid-impact --set particle_mass=1e9", "particle_mass"),
+    ("run rigid-impact --set max_overlap=1e-300", "max_overlap"),
+    ("run rigid-impact --set max_overlap=0.9", "max_overlap"),
+    ("run rigid-impact --set diameter=1e300", "diameter"),
+    ("run rigid-impact --set diameter=0", "diameter"),
+    ("run rigid-impact --set velocity=-1e300", "velocity"),
+    ("run rigid-impact --set velocity=2", "velocity"),
+    ("run rigid-impact --set velocity=0", "velocity"),
+    ("run rigid-impact --set restitution=0", "restitution"),
+    ("run rigid-impact --set restitution=1.5", "restitution"),
+    ("run rigid-impact --set angle_deg=90", "angle_deg"),
+    ("run rigid-impact --set angle_deg=-5", "angle_deg"),
+    ("run rigid-impact --set run_time=1e9", "run_time"),
+    ("run rigid-impact --set run_time=-1", "run_time"),
+    ("run rigid-impact --set n_particles=1000000", "n_particles"),
+    ("run rigid-impact --set n_particles=1000000000", "n_particles"),
+    ("run rigid-impact --set n_particles=1", "n_particles"),
+    ("run rigid-impact --set n_particles=5.5", "n_particles"),
+    ("run rigid-impact --set damping_mass=fiber", "damping_mass"),
+    ("run rigid-impact --set tensile=sticky", "tensile"),
+    ("run rigid-impact --set member=cube", "member"),
+    ("run rigid-impact --set integrator=rk4", "integrator"),
+    ("run rigid-impact --set angle=30", "angle"),
+    ("run rigid-impact --set velocity=fast", "velocity"),
+    ("run rigid-impact --set velocity=nan", "velocity"),
+    ("run rigid-impact --set velocity=-inf", "velocity"),
+    ("run rigid-impact --set restitution=0x1", "restitution"),
+    ("run rigid-impact --set restitution=9_0", "restitution"),
+    ("run rigid-impact --set diameter=", "diameter"),
+    # taut-string
+    ("run taut-string --set n_particles=13.7", "n_particles"),
+    ("run taut-string --set n_particles=13.0", "n_particles"),
+    ("run taut-string --set n_particles=1e3", "n_particles"),
+    ("run taut-string --set n_particles=true", "n_particles"),
+    ("run taut-string --set n_particles=2", "n_particles"),
+    ("run taut-string --set n_particles=1000000", "n_particles"),
+    ("run taut-string --set n_particles=-25", "n_particles"),
+    ("run taut-string --set n_particles=1_000", "n_particles"),
+    ("run taut-string --set mode=1.9", "mode"),
+    ("run taut-string --set mode=0", "mode"),
+    ("run taut-string --set mode=30", "mode"),
+    ("run taut-string --set length=1e300", "length"),
+    ("run taut-string --set length=1e-300", "length"),
+    ("run taut-string --set length=-1", "length"),
+    ("run taut-string --set tension=-10", "tension"),
+    ("run taut-string --set tension=0", "tension"),
+    ("run taut-string --set tension=1e300", "tension"),
+    ("run taut-string --set linear_density=1e300", "linear_density"),
+    ("run taut-string --set linear_density=0", "linear_density"),
+    ("run taut-string --set axial_stiffness=0", "axial_stiffness"),
+    ("run taut-string --set axial_stiffness=1e300", "axial_stiffness"),
+    ("run taut-string --set amplitude=0.6", "amplitude"),
+    ("run taut-string --set amplitude=0", "amplitude"),
+    ("run taut-string --set mode=3 --set amplitude=0.3", "amplitude"),
+    ("run taut-string --set cycles=1e9", "cycles"),
+    ("run taut-string --set cycles=1", "cycles"),
+    ("run taut-string --set cycles=many", "cycles"),
+    ("run taut-string --set dt=1e-300", "steps"),
+    ("run taut-string --set dt=0", "dt"),
+    ("run taut-string --set dt=-1e-4", "dt"),
+    ("run taut-string --set dt=0.01", "dt"),
+    ("run taut-string --set dt=abc", "dt"),
+    ("run taut-string --set dt_fraction=0.5", "dt_fraction"),
+    ("run taut-string --set dt_fraction=0", "dt_fraction"),
+    ("run taut-string --set dt_fraction=1e-12", "steps"),
+    ("run taut-string --set dt=0.0001 --set dt_fraction=0.05", "dt_fraction"),
+    ("run taut-string --set n_particles=13 --set n_particles=25", "n_particles"),
+    ("run taut-string --set n_particles", "--set"),
+    ("run taut-string --set =5", "parameter"),
+    ("run taut-string --set n_particle=13", "n_particle"),
+    ("run taut-string --set gravity=9.81", "gravity"),
+    ("run taut-string --engine nosuch", "nosuch"),
+    ("run taut-string --set ranks=2", "ranks"),
+    # hanging-chain
+    ("run hanging-chain --set length=1e-300", "length"),
+    ("run hanging-chain --set gravity=1e-300", "gravity"),
+    ("run hanging-chain --set gravity=0", "gravity"),
+    ("run hanging-chain --set gravity=-9.81", "gravity"),
+    ("run hanging-chain --set gravity=1e6", "gravity"),
+    ("run hanging-chain --set mode=9", "mode"),
+    ("run hanging-chain --set mode=2.5", "mode"),
+    ("run hanging-chain --set n_particles=5000", "n_particles"),
+    ("run hanging-chain --set amplitude=0.2", "amplitude"),
+    ("run hanging-chain --set axial_stiffness=1", "axial_stiffness"),
+    ("run hanging-chain --set linear_density=1e300", "linear_density"),
+    ("run hanging-chain --set length_convention=middle", "length_convention"),
+    ("run hanging-chain --set cycles=1e5", "cycles"),
+    ("run hanging-chain --set cycles=inf", "cycles"),
+    # other commands
+    ("run nosuch-benchmark", "nosuch-benchmark"),
+    ("run taut_string", "taut_string"),
+    ("study run nosuch-sweep", "nosuch-sweep"),
+    ("study run taut-string --jobs 0", "--jobs"),
+    ("study run taut-string --jobs x", "--jobs"),
+    ("study run taut-string --executor ray", "--executor"),
+    ("study run taut-string --engine nosuch", "--variant/--engine"),
+]
+
+#: sweep files ``fiberdem/sweeps/bad.toml``, each a change of :data:`SWEEP` (a valid tiny sweep):
+#: (old text, new text, the key path in the message)
+SWEEP = """benchmark = "taut-string"
+title = "bad"
+engines = []
+[params]
+cycles = 3
+[grid]
+n_particles = [5, 7]
+[variants.native]
+[analytic.grid]
+amplitude = { start = 0.01, stop = 0.1, num = 3, scale = "log" }
+"""
+SWEEPS = [
+    ("[params]\ncycles = 3", 'params = "oops"', "params"),
+    ("engines = []", "engines = []\nvariants = { native = 5 }", "variants.native"),
+    ("num = 3, scale", 'step = "x", scale', "analytic.grid.amplitude"),
+    ('num = 3, scale = "log"', "step = 1e-10", "analytic.grid.amplitude"),
+    ('num = 3, scale = "log"', "num = 1000000000", "analytic.grid.amplitude"),
+    ('num = 3, scale = "log"', "num = 2.5", "analytic.grid.amplitude.num"),
+    ('num = 3, scale = "log"', "num = true", "analytic.grid.amplitude.num"),
+    ('num = 3, scale = "log"', 'num = 3, scale = "cubic"', "analytic.grid.amplitude.scale"),
+    ('num = 3, scale = "log"', "num = 3, stepp = 1", "stepp"),
+    ("start = 0.01", 'start = "0.01"', "analytic.grid.amplitude.start"),
+    ("n_particles = [5, 7]", 'n_particles = ["13"]', "grid.n_particles[0]"),
+    ("n_particles = [5, 7]", "n_particles = [5, 5]", "grid.n_particles[1]"),
+    ("n_particles = [5, 7]", "n_particles = []", "grid.n_particles"),
+    ("n_particles = [5, 7]", "n_particles = [5.5]", "n_particles"),
+    ("n_particles = [5, 7]", "n_particles = [true]", "grid.n_particles[0]"),
+    ("n_particles = [5, 7]", "n_particles = 5", "grid.n_particles"),
+    ("n_particles = [5, 7]", "n_particles = { start = 5, stop = 1000000, step = 1 }", "grid.n_particles"),
+    ("n_particles = [5, 7]", "n_particles = [5, 7]\namplitude = { start = 0.0001, stop = 0.4, step = 0.0001 }\n"
+     "mode = [1, 2, 3]\ncycles_ = [1]", "cycles_"),
+    ("n_particles = [5, 7]", "n_particles = [5, 7]\nmode = { start = 1, stop = 400, step = 1 }\n"
+     "amplitude = { start = 0.001, stop = 0.4, num = 400 }", "grid"),
+    ("cycles = 3", "cycles = true", "params.cycles"),
+    ("cycles = 3", 'cycles = "3"', "params.cycles"),
+    ("cycles = 3", "cycles = 3\nn_particles = 9", "params.n_particles"),
+    ("cycles = 3", "cycles = 1", "cycles"),
+    ("cycles = 3", "cycles = 3\ndt = 1e-4\ndt_fraction = 0.05", "dt_fraction"),
+    ("cycles = 3", "cycles = 3\nmode = 1.9", "mode"),
+    ("[variants.native]", '[variants.native]\nparams = { n_particles = 9 }', "variants.native.params.n_particles"),
+    ("[variants.native]", '[variants.native]\nparams = { integrator = 5 }', "variants.native.params.integrator"),
+    ("[variants.native]", '[variants.native]\nparams = "x"', "variants.native.params"),
+    ("[variants.native]", "[variants.native]\ncolour = 1", "colour"),
+    ("[variants.native]", "[variants.nosuch]", "nosuch"),
+    ("engines = []", 'engines = ["nosuch"]', "nosuch"),
+    ("engines = []", 'engines = "native"', "engines"),
+    ('benchmark = "taut-string"', 'benchmark = "taut_string"', "taut_string"),
+    ('benchmark = "taut-string"', "benchmark = 5", "benchmark"),
+    ('title = "bad"', "title = 5", "title"),
+    ('title = "bad"', 'title = "bad"\ncpu_time = "yes"', "cpu_time"),
+    ('title = "bad"', 'title = "bad"\nsweep_name = "x"', "sweep_name"),
+    ("[params]", "[params\n", "sweep file"),
+    ("[analytic.grid]", "[quick]\ngrid = 5\n[analytic.grid]", "quick"),
+    ("[analytic.grid]", "[quick.grid]\nmode = [1]\n[analytic.grid]", "quick.grid.mode"),
+    ("[analytic.grid]", '[figure]\nx = "mode"\n[analytic.grid]', "figure.x"),
+    ("[analytic.grid]", '[figure]\ny = "mode"\n[analytic.grid]', "figure"),
+]
+
+#: scene files for ``fiberdem simulate``: (a change of examples/two-spheres.toml, the name in the message)
+SCENES = [
+    (("[run]", "[run]\ndt = -1"), "dt"),
+    (("[run]", "[run]\nsteps = 2.5"), "steps"),
+    (("[run]", "[run]\nintegrator = \"rk4\""), "integrator"),
+    (("[run]", "[run]\nbogus = 1"), "bogus"),
+    (("duration = 0.25", "duration = \"1\""), "duration"),
+    (("duration = 0.25", "duration = true"), "duration"),
+    (("duration = 0.25", "duration = 1e300"), "duration"),
+    (("dt_fraction = 0.1", "dt_fraction = 0.9"), "dt_fraction"),
+    (("stiffness = 1.0e4", "stiffness = -1.0e4"), "stiffness"),
+    (("restitution = 0.7", "restitution = 2"), "restitution"),
+    (("tensile = \"cutoff\"", "tensile = \"glue\""), "tensile"),
+]
+
+
+def _sweep_text(old: str, new: str) -> str:
+    assert old in SWEEP, old
+    text = SWEEP.replace(old, new, 1)
+    # a top-level `variants = ...` replaces the [variants.native] table
+    return text.replace("[variants.native]\n", "") if "\nvariants = " in text else text
+
+
+def _scene_text(old: str, new: str) -> str:
+    text = (REPO / "examples" / "two-spheres.toml").read_text()
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def _refused(argv, capsys) -> str:
+    """Run ``fiberdem argv`` here: exit status 2, one line on stderr beginning ``fiberdem``, returned."""
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's own refusals
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2, (argv, rc, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fiberdem") and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.fixture
+def results(tmp_path, monkeypatch):
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path / "results"))
+    monkeypatch.delenv("FIBERDEM_ALLOW_LARGE", raising=False)
+    return tmp_path
+
+
+@pytest.mark.parametrize("argv, name", CLI, ids=[a for a, _ in CLI])
+def test_command_line(argv, name, results, capsys):
+    line = _refused(argv.split(" "), capsys)
+    assert name in line
+    assert not (results / "results" / "runs").exists()  # nothing was run
+
+
+@pytest.mark.parametrize("old, new, name", SWEEPS, ids=[n for _, n, _ in SWEEPS])
+def test_sweep_file(old, new, name, results, monkeypatch, capsys):
+    folder = results / "sweeps"
+    folder.mkdir()
+    (folder / "bad.toml").write_text(_sweep_text(old, new))
+    monkeypatch.setattr(paths, "SWEEPS", folder)
+    line = _refused(["study", "run", "bad"], capsys)
+    assert name in line and "bad.toml" in line
+    assert not (results / "results" / "raw").exists()
+
+
+@pytest.mark.parametrize("change, name", SCENES, ids=[c[1] for c, _ in SCENES])
+def test_scene_file(change, name, results, capsys):
+    path = results / "scene.toml"
+    path.write_text(_scene_text(*change))
+    line = _refused(["simulate", str(path)], capsys)
+    assert name in line
+
+
+def test_the_corpus_has_at_least_100_values():
+    assert len(CLI) + len(SWEEPS) + len(SCENES) >= 100
+
+
+def test_the_cost_budget_has_an_opt_in(results, monkeypatch, capsys):
+    from fiberdem.benchmarks import check_cost, get_benchmark
+
+    bench = get_benchmark("taut-string")
+    p = bench.resolve({"cycles": 1000})
+    scene = bench.build(p)
+    plan = bench.plan(scene, p)
+    monkeypatch.setenv("FIBERDEM_MAX_STEPS", "1000")
+    line = _refused(["run", "taut-string", "--set", "cycles=1000"], capsys)
+    assert "`steps`" in line and "cycles = 1000" in line and "--allow-large" in line
+    assert check_cost(scene, plan, {}, allow_large=True)["steps"] == plan["steps"]
+    monkeypatch.setenv("FIBERDEM_MAX_MEMORY", "1e3")
+    monkeypatch.delenv("FIBERDEM_MAX_STEPS")
+    line = _refused(["run", "taut-string"], capsys)
+    assert "`memory`" in line and "half this machine's RAM" in line
+
+
+def test_valid_values_are_not_reinterpreted():
+    from fiberdem.benchmarks import get_benchmark
+
+    bench = get_benchmark("taut-string")
+    p = bench.resolve({"n_particles": "13", "amplitude": "1e-2", "mode": 2, "cycles": 3})
+    assert (p["n_particles"], p["amplitude"], p["mode"], p["cycles"]) == (13, 0.01, 2, 3.0)
+    assert isinstance(p["n_particles"], int) and isinstance(p["cycles"], float)
+    assert bench.resolve({"dt": "auto", "dt_fraction": 0.05})["dt_fraction"] == 0.05  # dt unset: no conflict
+
+
+@pytest.mark.parametrize("argv, name", [CLI[0], CLI[31], CLI[66]])
+def test_through_the_installed_script(argv, name, tmp_path):
+    exe = Path(sys.executable).with_name("fiberdem")
+    env = {**os.environ, "FIBERDEM_RESULTS": str(tmp_path)}
+    out = subprocess.run([str(exe), *argv.split(" ")], capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 2 and out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0] and "Traceback" not in out.stderr
+
+
+if __name__ == "__main__":  # the README's table: input -> message
+    import contextlib
+    import io
+    import tempfile
+
+    def message(argv, sweep=None, scene=None):
+        with tempfile.TemporaryDirectory() as tmp:
+            os.environ["FIBERDEM_RESULTS"] = tmp
+            if sweep is not None:
+                (Path(tmp) / "bad.toml").write_text(sweep)
+                paths.SWEEPS = Path(tmp)
+            if scene is not None:
+                (Path(tmp) / "scene.toml").write_text(scene)
+                argv = argv + [str(Path(tmp) / "scene.toml")]
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                try:
+                    main(argv)
+                except SystemExit:
+                    pass
+            return err.getvalue().strip().replace(tmp, "...")
+
+    def cell(text):
+        return text.replace("|", "\\|").replace("\n", " ")
+
+    print("| input | message |\n|---|---|")
+    for argv, _ in CLI:
+        print(f"| `fiberdem {cell(argv)}` | {cell(message(argv.split(' ')))} |")
+    for old, new, _ in SWEEPS:
+        print(f"| sweep file: `{cell(new)}` | {cell(message(['study', 'run', 'bad'], sweep=_sweep_text(old, new)))} |")
+    for change, _ in SCENES:
+        print(f"| scene file: `{cell(change[1].split(chr(10))[-1])}` | "
+              f"{cell(message(['simulate'], scene=_scene_text(*change)))} |")
