@@ -95,7 +95,8 @@ BONDS = [
 WALLS = [
 ]
 GRAVITY = (0.0, -9.81)  # (gx, gy) m/s^2, or None
-# contact law of a contact: normal stiffness kn (N/m), normal dashpot cn (N s/m); frictionless
+# contact law of a contact: normal stiffness kn (N/m), normal dashpot cn (N s/m), tangential stiffness
+# ks (N/m, no tangential dashpot) and Coulomb coefficient mu (0, 0: frictionless)
 CONTACT = None
 CLUMP_RTOL = 1e-12
 
@@ -110,8 +111,9 @@ def material(density=1000.0):
     if density not in MATERIALS:
         if CONTACT is not None:
             # ViscElMat combines two materials in series, 1/(1/a + 1/b): each carries twice the contact value
-            mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=0.0, cs=0.0, frictionAngle=0.0,
-                            density=density)
+            # friction: tan(frictionAngle) = mu (the smaller angle of the two materials: the same)
+            mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=2 * CONTACT["ks"], cs=0.0,
+                            frictionAngle=math.atan(CONTACT["mu"]), density=density)
         else:
             # bonds: cohesive, no moments, unbreakable; kn and unp are set per bond below
             mat = CohFrictMat(isCohesive=True, momentRotationLaw=False, normalCohesion=1e100,
