@@ -128,4 +128,4 @@ def test_unknown_names():
     with pytest.raises(UnknownNameError, match="n_particles"):
         run_case("taut-string", n_particle=13)
     with pytest.raises(UnknownNameError, match="engine"):
-        run_case("taut-string", engine="lammps")
+        run_case("taut-string", engine="lampps")
