@@ -249,6 +249,21 @@ class Angles:
 
 
 @dataclass
+class PointLoads:
+    """Constant forces of fixed direction on given spheres (a tip load), arrays over the loads.
+
+    Attributes: ``sphere`` (nl,) int; ``force`` (nl, 2) float, N. Their potential energy is
+    -F . x (counted by :meth:`Scene.energy`)."""
+
+    sphere: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    force: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    @property
+    def n(self) -> int:
+        return len(self.sphere)
+
+
+@dataclass
 class Bending:
     """The bending springs of a scene's flexible fibers: :class:`Angles` (the ``angle``
     formulation). ``n`` counts them all (0: no bending anywhere)."""
@@ -330,6 +345,11 @@ class Scene:
     gravity: np.ndarray | None = None
     contact: ContactLaw | None = None
     bending: Bending = field(default_factory=Bending)
+    #: constant forces on spheres (:class:`PointLoads`)
+    point_loads: PointLoads = field(default_factory=PointLoads)
+    #: viscous drag rate gamma (1/s): a force -gamma m v and a torque -gamma I w on every sphere that
+    #: moves; a settling aid (equilibria are those of the scene without it), 0: none
+    drag: float = 0.0
 
     # -- builders -----------------------------------------------------------------------------
     def add_sphere(self, position, radius, mass, velocity=(0.0, 0.0), fixed=False, member="sphere"):
@@ -395,6 +415,11 @@ class Scene:
             fiber.bending_model = bending_model
         self.flexible_fibers.append(fiber)
         return fiber
+
+    def add_point_load(self, sphere: int, force) -> None:
+        """A constant force ``force`` (N, a 2-vector of fixed direction) on sphere ``sphere``."""
+        self.point_loads.sphere = np.concatenate([self.point_loads.sphere, [int(sphere)]]).astype(np.int64)
+        self.point_loads.force = np.vstack([self.point_loads.force, np.asarray(force, float).reshape(1, 2)])
 
     def add_wall(self, point, normal) -> Wall:
         n = np.asarray(normal, float)
@@ -524,7 +549,7 @@ class Scene:
         """Mechanical energy (J) of recorded states of this scene, whichever engine recorded them.
 
         ``E = sum_free (m |v|^2 + I w^2) / 2 + sum_bonds k (l - l0)^2 / 2 + sum_walls k_n alpha^2 / 2
-        + sum_angles k_b (theta - theta0)^2 / 2
+        + sum_angles k_b (theta - theta0)^2 / 2 - sum_loads F . x
         - sum_free m g . x``: kinetic energy of the free spheres (members of a rigid fiber summed
         this way give the fiber's own kinetic energy, Eq. 10-11), bond springs, normal springs of
         sphere-wall contacts (overlap alpha > 0) and gravity (zero at x = 0). Sphere-sphere contact
@@ -551,6 +576,9 @@ class Scene:
                 e = e + 0.5 * self.contact.stiffness * (np.maximum(overlap, 0.0) ** 2).sum(1)
         if self.gravity is not None:
             e = e - (sp.mass[None, free] * (x[:, free, :] @ np.asarray(self.gravity, float))).sum(1)
+        pl = self.point_loads
+        if pl.n:
+            e = e - (x[:, pl.sphere, :] * pl.force[None]).sum((1, 2))
         return e
 
     def resolve_dt(self, dt: float | None = None, dt_fraction: float | None = None,
@@ -615,6 +643,11 @@ class Scene:
             out["angles"] = [{"i": int(an.i[q]), "j": int(an.j[q]), "k": int(an.k[q]),
                               "stiffness": float(an.stiffness[q]), "rest_angle": float(an.rest_angle[q])}
                              for q in range(an.n)]
+        pl = self.point_loads
+        if pl.n:
+            out["point_loads"] = [{"sphere": int(pl.sphere[q]), "force": vec(pl.force[q])} for q in range(pl.n)]
+        if self.drag:
+            out["drag"] = float(self.drag)
         if self.gravity is not None:
             out["gravity"] = vec(self.gravity)
         if self.contact is not None:
@@ -639,7 +672,7 @@ class Scene:
                     raise SceneError(f"{where}{key}", d[key], "one of " + ", ".join(known))
 
         keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "gravity", "contact",
-                        "angles"))
+                        "angles", "point_loads", "drag"))
         rows = list(data.get("spheres", ()))
         for k, s in enumerate(rows):
             keys(f"spheres[{k}].", s, ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
@@ -690,9 +723,14 @@ class Scene:
             keys("contact.", contact, ("stiffness", "damping", "tangential_stiffness", "friction", "tensile",
                                        "sphere_sphere", "friction_limit"))
             contact = ContactLaw(**contact)
+        loads = list(data.get("point_loads", ()))
+        for k, q in enumerate(loads):
+            keys(f"point_loads[{k}].", q, ("sphere", "force"))
+        point_loads = PointLoads(np.array([q["sphere"] for q in loads], np.int64),
+                                 np.array([q["force"] for q in loads], float).reshape(len(loads), 2))
         return cls(spheres=spheres, bonds=bonds, rigid_fibers=rigid, flexible_fibers=flexible, walls=walls,
                    gravity=None if gravity is None else np.array(gravity, float), contact=contact,
-                   bending=Bending(angles))
+                   bending=Bending(angles), point_loads=point_loads, drag=float(data.get("drag", 0.0)))
 
     # -- validation ---------------------------------------------------------------------------
     def validate(self) -> Scene:
@@ -764,6 +802,16 @@ class Scene:
 
     def _validate_bending(self) -> None:
         n = self.spheres.n
+        pl = self.point_loads
+        if pl.n:
+            if np.any((pl.sphere < 0) | (pl.sphere >= n)):
+                raise SceneError("point_loads.sphere", pl.sphere.tolist(), f"sphere indices in 0..{n - 1}")
+            if pl.force.shape != (pl.n, 2) or not np.all(np.isfinite(pl.force)):
+                raise SceneError("point_loads.force", pl.force.tolist(), "finite 2-vectors (N)")
+            if self.rigid_fibers and np.any(self.body_of()[pl.sphere] >= 0):
+                raise SceneError("point_loads.sphere", pl.sphere.tolist(), "spheres of no rigid fiber")
+        if not (isinstance(self.drag, (int, float, np.floating)) and math.isfinite(self.drag) and self.drag >= 0):
+            raise SceneError("drag", self.drag, "a drag rate >= 0 (1/s)")
         an = self.bending.angles
         if an.n:
             idx = np.stack([an.i, an.j, an.k])

@@ -302,6 +302,14 @@ TOP = (
     Key("flexible_fibers", "tables", "", [], "chains of listed spheres and bonds (as written by "
         "`Scene.to_dict`)"),
     Key("angles", "tables", "", [], "three-body bending springs (as written by `Scene.to_dict`)"),
+    Key("point_loads", "tables", "", [], "constant forces of fixed direction on spheres"),
+    _f("drag", "1/s", 0.0, "viscous drag rate gamma: a force -gamma m v on every moving sphere (a settling aid; "
+       "the equilibria are those without it)", low=0.0),
+)
+
+POINT_LOAD = (
+    _i("sphere", REQUIRED, "the loaded sphere", low=0),
+    _v("force", "N", REQUIRED, "the force [Fx, Fy]"),
 )
 
 #: Every table of the schema: (heading, key path prefix, keys).
@@ -318,6 +326,7 @@ SCHEMA = (
     ("[[rigid_fibers]]", "rigid_fibers[k].", RIGID_EXPLICIT),
     ("[[flexible_fibers]]", "flexible_fibers[k].", FLEXIBLE_EXPLICIT),
     ("[[angles]]", "angles[k].", ANGLE),
+    ("[[point_loads]]", "point_loads[k].", POINT_LOAD),
 )
 
 _LINE_ONLY = ("start", "end", "pluck_position", "pluck_amplitude")
@@ -956,6 +965,18 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
     out = {"spheres": spheres, "bonds": bonds, "rigid_fibers": rigid, "flexible_fibers": flexible, "walls": walls}
     if angles:
         out["angles"] = angles
+    loads = []
+    for k, q in enumerate(c.get(data, "", top["point_loads"])):
+        p = f"point_loads[{k}]."
+        c.table(p, q, POINT_LOAD, "a point load")
+        row = {key.name: c.get(q, p, key) for key in POINT_LOAD}
+        index(f"{p}sphere", row["sphere"])
+        loads.append(row)
+    if loads:
+        out["point_loads"] = loads
+    drag = c.get(data, "", top["drag"])
+    if drag:
+        out["drag"] = drag
     gravity = c.get(data, "", top["gravity"])
     if gravity is not None:
         out["gravity"] = gravity

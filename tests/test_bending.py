@@ -238,3 +238,52 @@ def test_liggghts_refuses_bending_in_one_line_naming_it():
     assert line and "bending" in line and "\n" not in line
     with pytest.raises(UnsupportedSceneError, match="bending"):
         get_engine("liggghts").refuse_unsupported(scene)
+
+
+# -- the elastica and cantilever-static ---------------------------------------------------------------
+def test_elastica_is_bisshopp_and_drucker():
+    """Bisshopp & Drucker (1945), Table 1, P L^2/EI = 1: vertical tip deflection 0.30172 L, horizontal
+    shortening 0.05643 L; small loads: P L^3/(3 EI) and P L^2/(2 EI) (the linear cantilever)."""
+    d, sh, _ = analytic.elastica_tip(1.0)
+    assert d == pytest.approx(0.30172, abs=5e-6) and sh == pytest.approx(0.05643, abs=5e-6)
+    d, sh, ang = analytic.elastica_tip(1e-3)
+    assert d == pytest.approx(1e-3 / 3, rel=1e-6) and ang == pytest.approx(1e-3 / 2, rel=1e-6)
+    # the load deflects the tip monotonically towards the direction of the load (1 L at most)
+    ds = [analytic.elastica_tip(a)[0] for a in (2.0, 5.0, 10.0)]
+    assert 0.30172 < ds[0] < ds[1] < ds[2] < 1.0
+
+
+def test_discrete_elastica_tends_to_the_elastica_at_second_order():
+    """Measured (EA = 1e9 EI/L^2: inextensible), deflection at P L^2/EI = 1: -4.9e-4 (N = 25),
+    -1.2e-4 (49), -3.0e-5 (97); at 10: -8.8e-4, -2.2e-4, -5.3e-5."""
+    for alpha in (1.0, 10.0):
+        ref = analytic.elastica_tip(alpha)[0]
+        errs = [analytic.discrete_elastica_angle(n, 1 / (n - 1.5), 1.0, 1e9, alpha)[0] / ref - 1 for n in (25, 49, 97)]
+        assert all(e < 0 for e in errs) and abs(errs[1]) < 3e-4
+        np.testing.assert_allclose(errs[0] / errs[1], 4.0, rtol=0.05)
+        np.testing.assert_allclose(errs[1] / errs[2], 4.0, rtol=0.05)
+
+
+@pytest.mark.parametrize("n, load, continuum, discrete", [
+    # measured: -5.6e-5 / 1.8e-11 (P L^2/EI = 1), +7.7e-4 / 6.1e-12 (10: the bonds' P/EA = 1e-3)
+    (49, 1e-3, 1e-4, 1e-9),
+    (49, 1e-2, 1e-3, 1e-9),
+    # measured: -1.89e-3 (the discretisation, -(N-1) a^3/(4 L^3) = -1.97e-3) / 3.4e-10 (the settling)
+    (13, 1e-5, 2e-3, 1e-9),
+])
+def test_native_cantilever_static_settles_on_the_elastica(n, load, continuum, discrete):
+    case = run_case("cantilever-static", n_particles=n, tip_load=load)
+    for key in ("tip_deflection", "tip_angle"):
+        assert abs(case["rel_error"][key]) < continuum, key
+        assert abs(case["rel_error_discrete"][key]) < discrete, key
+
+
+def test_point_loads_and_drag_are_refused_where_missing():
+    b = get_benchmark("cantilever-static")
+    scene = b.build(b.resolve({}))
+    scene.bending = type(scene.bending)()  # without bending: the loads and the drag still need saying
+    line = get_engine("liggghts").unsupported(scene)
+    assert "point_loads" in line and "\n" not in line
+    scene.point_loads = type(scene.point_loads)()
+    assert "drag" in get_engine("liggghts").unsupported(scene)
+    assert get_engine("native").unsupported(b.build(b.resolve({}))) is None

@@ -242,11 +242,11 @@ def energy(model):
 
 # -- forces of the general path ----------------------------------------------------------------------
 @njit(cache=True)
-def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, spheres, loads, law, hist, dt):
-    """Add the force of a contact to sphere i and return (fx, fy, torque on i, new tangential
+def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, v, w, r, f, tq, law, hist, dt):
+    """Add the force of a contact to sphere i (velocity v, spin w, radius r, force f, torque tq:
+    arrays of :class:`Spheres` and :class:`Loads`) and return (fx, fy, torque on i, new tangential
     history), so that the caller can apply the reaction on j. n = (nx, ny) points from i to j;
     j moves at (vjx, vjy), spins at wj and has radius rj (all 0 for a wall)."""
-    v, w, r = spheres.velocity, spheres.spin, spheres.radius
     # contact point velocities, Eq. 5 corrected: v_i + w_i x (r_i n), v_j + w_j x (-r_j n)
     vci_x = v[i, 0] - w[i] * r[i] * ny
     vci_y = v[i, 1] + w[i] * r[i] * nx
@@ -270,9 +270,9 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, spheres, loads, law, his
         fy += ft * sy
         # torque on i: (r_i n) x (ft s) = r_i ft
         torque_i = r[i] * ft
-    loads.force[i, 0] += fx
-    loads.force[i, 1] += fy
-    loads.torque[i] += torque_i
+    f[i, 0] += fx
+    f[i, 1] += fy
+    tq[i] += torque_i
     return fx, fy, torque_i, new_hist
 
 
@@ -280,10 +280,20 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, spheres, loads, law, his
 def compute_forces(model, pairs, contacts, dt, loads, counters):
     """Fill loads.force (n,2) N and loads.torque (n,) N m with the forces on every sphere at the
     state of ``model``. Sphere-sphere contacts are looked for among the rows (i, j) of ``pairs``,
-    the Verlet neighbour list of :func:`build_pairs` (it holds every pair that can touch)."""
+    the Verlet neighbour list of :func:`build_pairs` (it holds every pair that can touch). The
+    arrays are taken out here and :func:`_forces` computes."""
     sp, _, bonds, walls, law = model
-    x, v, w, r, m = sp.position, sp.velocity, sp.spin, sp.radius, sp.mass
-    f, tq = loads.force, loads.torque
+    _forces(sp.position, sp.velocity, sp.spin, sp.radius, sp.mass, bonds.i, bonds.j, bonds.stiffness,
+            bonds.rest_length, bonds.damping, walls.point, walls.normal, law, pairs, contacts.wall_spring,
+            contacts.pair_partner, contacts.pair_spring, dt, loads.force, loads.torque, counters)
+
+
+@njit(cache=True)
+def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal, law,
+            pairs, wall_spring, partner, pair_spring, dt, f, tq, counters):
+    """:func:`compute_forces` on the arrays of :class:`Spheres`, :class:`Bonds`, :class:`Walls`,
+    :class:`Contacts` and :class:`Loads` (a stepping loop calls this: numba counts a reference for
+    every array taken out of a tuple, which per step would cost as much as a small scene's forces)."""
     n = x.shape[0]
     for i in range(n):
         f[i, 0] = 0.0
@@ -295,13 +305,13 @@ def compute_forces(model, pairs, contacts, dt, loads, counters):
             f[i, 0] += m[i] * law.gravity_x
             f[i, 1] += m[i] * law.gravity_y
     # bonds (CFF springs)
-    for k in range(bonds.i.shape[0]):
-        i = bonds.i[k]
-        j = bonds.j[k]
+    for k in range(bond_i.shape[0]):
+        i = bond_i[k]
+        j = bond_j[k]
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
-        q = _bond_q(dx, dy, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], bonds.rest_length[k],
-                    bonds.stiffness[k], bonds.damping[k])
+        q = _bond_q(dx, dy, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], bond_rest[k], bond_stiffness[k],
+                    bond_damping[k])
         f[i, 0] += q * dx
         f[i, 1] += q * dy
         f[j, 0] -= q * dx
@@ -310,8 +320,7 @@ def compute_forces(model, pairs, contacts, dt, loads, counters):
         return
     counters[FORCE_EVALUATIONS] += 1
     # sphere-wall contacts
-    wp, wn = walls.point, walls.normal
-    wall_spring = contacts.wall_spring
+    wp, wn = wall_point, wall_normal
     for i in range(n):
         for k in range(wp.shape[0]):
             dist = (x[i, 0] - wp[k, 0]) * wn[k, 0] + (x[i, 1] - wp[k, 1]) * wn[k, 1]
@@ -319,13 +328,12 @@ def compute_forces(model, pairs, contacts, dt, loads, counters):
             if overlap > 0.0:
                 counters[CONTACTS_EVALUATED] += 1
                 _, _, _, spring = _contact_pair(i, -wn[k, 0], -wn[k, 1], overlap, 0.0, 0.0, 0.0, 0.0,
-                                                sp, loads, law, wall_spring[i, k], dt)
+                                                v, w, r, f, tq, law, wall_spring[i, k], dt)
                 wall_spring[i, k] = spring
             else:
                 wall_spring[i, k] = 0.0
     # sphere-sphere contacts: the candidates of the neighbour list
     if law.sphere_sphere:
-        partner, pair_spring = contacts.pair_partner, contacts.pair_spring
         n_slots = law.history_slots
         for p in range(pairs.shape[0]):
             i = pairs[p, 0]
@@ -365,7 +373,7 @@ def compute_forces(model, pairs, contacts, dt, loads, counters):
                 elif counters[HISTORY_FULL] == 0:
                     counters[HISTORY_FULL] = lo + 1
             fx, fy, torque_i, spring = _contact_pair(i, nx, ny, rs - dist, v[j, 0], v[j, 1], w[j], r[j],
-                                                     sp, loads, law, hist, dt)
+                                                     v, w, r, f, tq, law, hist, dt)
             if law.tangential and slot >= 0:
                 pair_spring[lo, slot] = spring if lo == i else -spring
             # reaction on j: equal and opposite force; the tangential force acts at j's contact
@@ -442,9 +450,13 @@ def _sync_members(spheres, bodies):
 @njit(cache=True)
 def _body_loads(spheres, bodies, loads):
     """Force and torque about the centre of mass of every body, summed over its members."""
-    x, body = spheres.position, spheres.body
-    X = bodies.position
-    f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
+    _body_load_arrays(spheres.position, spheres.body, loads.force, loads.torque, bodies.position, loads.body_force,
+                      loads.body_torque)
+
+
+@njit(cache=True)
+def _body_load_arrays(x, body, f, tq, X, FB, TB):
+    """:func:`_body_loads` on arrays (those of :class:`Spheres`, :class:`Loads`, :class:`Bodies`)."""
     for b in range(X.shape[0]):
         FB[b, 0] = 0.0
         FB[b, 1] = 0.0
@@ -461,11 +473,14 @@ def _body_loads(spheres, bodies, loads):
 def _kick(spheres, bodies, loads, kicks):
     """v += (h / m) f, w += (h / inertia) tq for the free spheres, V += (h / M) F, W += (h / I) T
     for the rigid fibers (the coefficients precomputed, see :func:`_kick_coefficients`)."""
-    v, w, free = spheres.velocity, spheres.spin, spheres.free
-    f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
-    hk, hi = kicks.h_over_mass, kicks.h_over_inertia
-    HKB, HIB = kicks.h_over_body_mass, kicks.h_over_body_inertia
-    V, W = bodies.velocity, bodies.spin
+    _kick_arrays(spheres.velocity, spheres.spin, spheres.free, loads.force, loads.torque, bodies.velocity,
+                 bodies.spin, loads.body_force, loads.body_torque, kicks.h_over_mass, kicks.h_over_inertia,
+                 kicks.h_over_body_mass, kicks.h_over_body_inertia)
+
+
+@njit(cache=True)
+def _kick_arrays(v, w, free, f, tq, V, W, FB, TB, hk, hi, HKB, HIB):
+    """:func:`_kick` on arrays (hk, hi, HKB, HIB: the fields of :class:`Kicks`)."""
     for i in range(v.shape[0]):
         if free[i]:
             v[i, 0] += hk[i] * f[i, 0]
@@ -480,8 +495,13 @@ def _kick(spheres, bodies, loads, kicks):
 @njit(cache=True)
 def _drift(spheres, bodies, h):
     """x += h v for the free spheres, X += h V, angle += h W for the rigid fibers."""
-    x, v, free = spheres.position, spheres.velocity, spheres.free
-    X, V, th, W = bodies.position, bodies.velocity, bodies.angle, bodies.spin
+    _drift_arrays(spheres.position, spheres.velocity, spheres.free, bodies.position, bodies.velocity, bodies.angle,
+                  bodies.spin, h)
+
+
+@njit(cache=True)
+def _drift_arrays(x, v, free, X, V, th, W, h):
+    """:func:`_drift` on arrays."""
     for i in range(x.shape[0]):
         if free[i]:
             x[i, 0] += h * v[i, 0]
@@ -536,18 +556,28 @@ def run_general(model, contacts, loads, stepping, records, counters):
     ``contacts.skin`` metres, rebuilt before a force evaluation when some sphere has moved more
     than skin/2 since the last build (counters[NEIGHBOUR_BUILDS] counts the builds); skin 0
     rebuilds whenever anything moved.
+
+    The loop works on the arrays of the structured values, taken out once (numba counts a
+    reference for every array taken out of a tuple).
     """
-    sp, bodies, _, _, law = model
+    sp, bodies, bonds, walls, law = model
     dt, n_steps = stepping.dt, stepping.steps
     verlet = stepping.integrator == VELOCITY_VERLET
-    n = sp.position.shape[0]
-    n_bodies = bodies.position.shape[0]
+    x, v, w, r, m, free, body = sp.position, sp.velocity, sp.spin, sp.radius, sp.mass, sp.free, sp.body
+    offset = sp.offset
+    X, V, th, W = bodies.position, bodies.velocity, bodies.angle, bodies.spin
+    bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
+    wall_point, wall_normal = walls.point, walls.normal
+    wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
+    f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
+    out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
+    n = x.shape[0]
+    n_bodies = X.shape[0]
     h = 0.5 * dt if verlet else dt
-    h_over_body_mass, h_over_body_inertia = _body_kicks(bodies, h)
-    kicks = Kicks(_kick_coefficients(sp.free, sp.mass, h), _kick_coefficients(sp.free, sp.inertia, h),
-                  h_over_body_mass, h_over_body_inertia)
+    hk, hi = _kick_coefficients(free, m, h), _kick_coefficients(free, sp.inertia, h)
+    HKB, HIB = _body_kicks(bodies, h)
     search = law.contacts and law.sphere_sphere and n > 1
-    built_at = sp.position.copy()
+    built_at = x.copy()
     limit2 = (0.5 * contacts.skin) ** 2
     pairs = np.zeros((0, 2), np.int64)
     if search:
@@ -555,39 +585,41 @@ def run_general(model, contacts, loads, stepping, records, counters):
         counters[NEIGHBOUR_BUILDS] += 1
     n_recorded = _record_first(records, sp, stepping)
     if verlet:
-        compute_forces(model, pairs, contacts, dt, loads, counters)
+        _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
+                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, 0
         if n_bodies > 0:
-            _body_loads(sp, bodies, loads)
+            _body_load_arrays(x, body, f, tq, X, FB, TB)
     to_record = stepping.record_every
     to_check = stepping.check_every
     for step in range(1, n_steps + 1):
         if verlet:
-            _kick(sp, bodies, loads, kicks)
-            _drift(sp, bodies, dt)
+            _kick_arrays(v, w, free, f, tq, V, W, FB, TB, hk, hi, HKB, HIB)
+            _drift_arrays(x, v, free, X, V, th, W, dt)
             if n_bodies > 0:
-                _sync_members(sp, bodies)
-        if search and _moved_beyond(sp.position, built_at, limit2):
+                _sync_member_arrays(x, v, w, body, offset, X, V, th, W)
+        if search and _moved_beyond(x, built_at, limit2):
             pairs = build_pairs(sp, contacts)
-            built_at[:] = sp.position
+            built_at[:] = x
             counters[NEIGHBOUR_BUILDS] += 1
-        compute_forces(model, pairs, contacts, dt, loads, counters)
+        _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
+                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, step
         if n_bodies > 0:
-            _body_loads(sp, bodies, loads)
-        _kick(sp, bodies, loads, kicks)
+            _body_load_arrays(x, body, f, tq, X, FB, TB)
+        _kick_arrays(v, w, free, f, tq, V, W, FB, TB, hk, hi, HKB, HIB)
         if not verlet:
-            _drift(sp, bodies, dt)
+            _drift_arrays(x, v, free, X, V, th, W, dt)
         if n_bodies > 0:
-            _sync_members(sp, bodies)
+            _sync_member_arrays(x, v, w, body, offset, X, V, th, W)
         to_record -= 1
         to_check -= 1
         if to_record == 0 or to_check == 0 or step == n_steps:
             status, to_record, to_check, n_recorded = _record_and_check(
-                model, stepping, records.position, records.velocity, records.spin, sp.position, sp.velocity,
-                sp.spin, step, to_record, to_check, n_recorded)
+                model, stepping, out_position, out_velocity, out_spin, x, v, w, step, to_record, to_check,
+                n_recorded)
             if status != STATUS_OK:
                 return status, step
     _record_last(records, sp, stepping)
@@ -681,24 +713,6 @@ def _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight,
 
 
 @njit(cache=True)
-def _kick_bodies(V, W, body_force, body_torque, h_over_mass, h_over_inertia):
-    """V += (h / M) F, W += (h / I) T."""
-    for b in range(V.shape[0]):
-        V[b, 0] += h_over_mass[b] * body_force[b, 0]
-        V[b, 1] += h_over_mass[b] * body_force[b, 1]
-        W[b] += h_over_inertia[b] * body_torque[b]
-
-
-@njit(cache=True)
-def _drift_bodies(X, V, th, W, dt):
-    """X += dt V, angle += dt W."""
-    for b in range(X.shape[0]):
-        X[b, 0] += dt * V[b, 0]
-        X[b, 1] += dt * V[b, 1]
-        th[b] += dt * W[b]
-
-
-@njit(cache=True)
 def _sync_member_arrays(x, v, w, body, offset, X, V, th, W):
     """The members' position, velocity and spin from their body's state (arrays: see
     :func:`_sync_members`)."""
@@ -744,16 +758,28 @@ def run_rigid(model, stepping, records, counters):
     to_record = stepping.record_every
     to_check = stepping.check_every
     for step in range(1, n_steps + 1):
+        # kick V += (h / M) F, W += (h / I) T and drift X += dt V, angle += dt W, written out here
+        # (a call per step would cost about as much as the step of a body in free flight)
         if verlet:
-            _kick_bodies(V, W, body_force, body_torque, h_over_mass, h_over_inertia)
-            _drift_bodies(X, V, th, W, dt)
+            for b in range(n_bodies):
+                V[b, 0] += h_over_mass[b] * body_force[b, 0]
+                V[b, 1] += h_over_mass[b] * body_force[b, 1]
+                W[b] += h_over_inertia[b] * body_torque[b]
+                X[b, 0] += dt * V[b, 0]
+                X[b, 1] += dt * V[b, 1]
+                th[b] += dt * W[b]
         if law.contacts:
             counters[FORCE_EVALUATIONS] += 1
         _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal,
                      law, body_force, body_torque, counters)
-        _kick_bodies(V, W, body_force, body_torque, h_over_mass, h_over_inertia)
-        if not verlet:
-            _drift_bodies(X, V, th, W, dt)
+        for b in range(n_bodies):
+            V[b, 0] += h_over_mass[b] * body_force[b, 0]
+            V[b, 1] += h_over_mass[b] * body_force[b, 1]
+            W[b] += h_over_inertia[b] * body_torque[b]
+            if not verlet:
+                X[b, 0] += dt * V[b, 0]
+                X[b, 1] += dt * V[b, 1]
+                th[b] += dt * W[b]
         to_record -= 1
         to_check -= 1
         if to_record == 0 or to_check == 0 or step == n_steps:
@@ -1156,16 +1182,18 @@ def run_chain(model, runs, contacts, stepping, records, counters):
 
 
 # -- bending: the angle formulation --------------------------------------------------------------
-# A scene with bending springs (Scene.bending) is stepped by run_bending: the general path's forces
-# (compute_forces: gravity, bonds, contacts) plus the three-body springs of the angle formulation
-# (fiberdem.physics.angle_forces, compiled unchanged), the same kicks and drifts, and an energy
-# check that counts the bending energy. Scenes without bending never enter it, so their paths and
+# A scene with bending springs (Scene.bending), point loads or drag is stepped by run_bending: the
+# general path's forces (compute_forces: gravity, bonds, contacts) plus the three-body springs of
+# the angle formulation (fiberdem.physics.angle_forces, compiled unchanged), the point loads and
+# the drag, the same kicks and drifts, and an energy check that counts the bending energy and the
+# loads' potential. Scenes without bending never enter it, so their paths and
 # bits are those above.
 
 #: i, j, k (na,) int (j the middle sphere); stiffness k_b (na,) N m; rest_angle theta0 (na,) rad.
 AngleSprings = namedtuple("AngleSprings", "i j k stiffness rest_angle")
-#: angles: the AngleSprings of the scene.
-BendingModel = namedtuple("BendingModel", "angles")
+#: angles: the AngleSprings of the scene; load_sphere (nl,) int, load_force (nl, 2) N: constant
+#: forces on spheres; drag gamma 1/s: a force -gamma m v and a torque -gamma I w on every sphere.
+BendingModel = namedtuple("BendingModel", "angles load_sphere load_force drag")
 
 _turning_angle = njit(cache=True)(physics.turning_angle)
 _angle_forces = njit(cache=True)(physics.angle_forces)
@@ -1190,9 +1218,13 @@ def _add_angle_forces(x, angles, f):
 
 @njit(cache=True)
 def bending_energy(x, bending):
-    """Energy (J) of the bending springs at positions x (n,2): sum 1/2 k_b (theta - theta0)^2."""
+    """Energy (J) of the bending springs at positions x (n,2), sum 1/2 k_b (theta - theta0)^2, and
+    of the point loads, -sum F . x."""
     angles = bending.angles
     e = 0.0
+    for q in range(bending.load_sphere.shape[0]):
+        i = bending.load_sphere[q]
+        e -= bending.load_force[q, 0] * x[i, 0] + bending.load_force[q, 1] * x[i, 1]
     for q in range(angles.i.shape[0]):
         i = angles.i[q]
         j = angles.j[q]
@@ -1206,7 +1238,19 @@ def bending_energy(x, bending):
 @njit(cache=True)
 def _bending_forces(model, bending, pairs, contacts, dt, loads, counters):
     compute_forces(model, pairs, contacts, dt, loads, counters)
-    _add_angle_forces(model.spheres.position, bending.angles, loads.force)
+    f = loads.force
+    _add_angle_forces(model.spheres.position, bending.angles, f)
+    for q in range(bending.load_sphere.shape[0]):
+        i = bending.load_sphere[q]
+        f[i, 0] += bending.load_force[q, 0]
+        f[i, 1] += bending.load_force[q, 1]
+    if bending.drag > 0.0:
+        sp = model.spheres
+        g = bending.drag
+        for i in range(f.shape[0]):
+            f[i, 0] -= g * sp.mass[i] * sp.velocity[i, 0]
+            f[i, 1] -= g * sp.mass[i] * sp.velocity[i, 1]
+            loads.torque[i] -= g * sp.inertia[i] * sp.spin[i]
 
 
 @njit(cache=True)

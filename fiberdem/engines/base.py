@@ -153,6 +153,8 @@ class Capabilities:
     member_inertia : member inertia kinds of a rigid fiber (``RigidFiber.member``)
     bending : bending stiffness of flexible fibers (:attr:`fiberdem.scene.Scene.bending`): False,
         or the formulations of :data:`fiberdem.scene.BENDING_MODELS` the engine has
+    point_loads : constant forces on spheres (``Scene.point_loads``, e.g. a tip load)
+    drag : the viscous settling drag ``Scene.drag`` (a force -gamma m v on every moving sphere)
     """
 
     integrators: tuple = INTEGRATORS
@@ -167,6 +169,8 @@ class Capabilities:
     rigid_fibers: bool = True
     member_inertia: tuple = tuple(MEMBER_INERTIA)
     bending: bool | tuple = False
+    point_loads: bool = False
+    drag: bool = False
     why: dict = field(default_factory=dict, compare=False)
 
     def as_dict(self) -> dict:
@@ -311,6 +315,11 @@ class Engine:
                 return "walls", f"walls[{k}].normal", [float(x) for x in w.normal], "a normal along +-x or +-y"
         if _has_bending(scene) and not cap.bending:
             return "bending", "bending", "bending stiffness", "flexible fibers without bending stiffness"
+        point_loads = getattr(scene, "point_loads", None)
+        if point_loads is not None and point_loads.n and not cap.point_loads:
+            return "point_loads", "point_loads", int(point_loads.n), "no point loads"
+        if getattr(scene, "drag", 0.0) and not cap.drag:
+            return "drag", "drag", float(scene.drag), "0 (no drag)"
         if _has_bending(scene) and isinstance(cap.bending, tuple):
             for model in getattr(scene.bending, "models", ()):
                 if model not in cap.bending:

@@ -60,7 +60,7 @@ class Native(Engine):
     install = "pip install -e . (the fiberdem package itself)"
     capabilities = Capabilities(integrators=INTEGRATORS, bond_damping=True, friction=True, walls="any",
                                 bonds_with_contacts=True, rigid_fibers=True, free_inertia=("any",),
-                                bending=("angle",))
+                                bending=("angle",), point_loads=True, drag=True)
     default_integrator = default_integrator
     default_tensile = default_tensile
     style = {"color": "C0", "marker": "o", "label": "native"}
@@ -146,7 +146,7 @@ class _State:
         self.loads = K.Loads(force=np.zeros((n, 2)), torque=np.zeros(n), body_force=np.zeros((nr, 2)),
                              body_torque=np.zeros(nr))
         self.counters = np.zeros(K.N_COUNTERS, np.int64)
-        self.bending = _bending_model(scene) if scene.bending.n else None
+        self.bending = _bending_model(scene) if (scene.bending.n or scene.point_loads.n or scene.drag) else None
 
     def energy(self) -> float:
         if self.bending is not None:
@@ -177,7 +177,7 @@ class _State:
         - ``"general"`` (:func:`~fiberdem.engines._kernels.run_general`): anything else (contacts
           between spheres through the neighbour list, friction, free spheres with rigid fibers, ...);
         - ``"bending"`` (:func:`~fiberdem.engines._kernels.run_bending`): a scene with bending
-          springs (only those: every other scene takes one of the paths above).
+          springs, point loads or drag (only those: every other scene takes one of the paths above).
 
         Plain numpy (nothing here compiles, so a cold cache is announced with the right path).
         """
@@ -199,10 +199,12 @@ class _State:
 
 def _bending_model(scene: Scene):
     """The bending springs of ``scene`` as the kernels' :class:`~fiberdem.engines._kernels.BendingModel`."""
-    an = scene.bending.angles
+    an, pl = scene.bending.angles, scene.point_loads
     return K.BendingModel(K.AngleSprings(i=an.i.astype(np.int64), j=an.j.astype(np.int64), k=an.k.astype(np.int64),
                                          stiffness=an.stiffness.astype(float).copy(),
-                                         rest_angle=an.rest_angle.astype(float).copy()))
+                                         rest_angle=an.rest_angle.astype(float).copy()),
+                          load_sphere=pl.sphere.astype(np.int64), load_force=pl.force.astype(float).reshape(-1, 2),
+                          drag=float(scene.drag))
 
 
 def _chain_runs(bi: np.ndarray, bj: np.ndarray) -> np.ndarray:
