@@ -144,6 +144,9 @@ def main(argv=None) -> int:
         print(f"fiberdem: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # exiting: a further Ctrl-C changes nothing
         print("fiberdem: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `fiberdem list | head`

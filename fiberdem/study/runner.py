@@ -354,7 +354,18 @@ class LocalExecutor:
                                         initializer=_worker_init)
 
     def submit(self, fn, spec):
-        return self.pool.submit(_call, fn, spec)
+        # a worker started here inherits SIGINT ignored from its first instruction (a Ctrl-C while it
+        # boots would otherwise kill it with a traceback): the runner stops it (stop)
+        import signal
+        import threading
+
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            return self.pool.submit(_call, fn, spec)
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, old)
 
     def wait(self, futures, timeout):
         from concurrent.futures import FIRST_COMPLETED, wait
