@@ -108,8 +108,8 @@ def analytic_table(sweep: str) -> pd.DataFrame:
         p = bench.resolve(point)
         # on a fine grid the discrete model's closed-form limit (the discretisation part of the error
         # budget), not its exact solution at the amplitude (a solve per point)
-        ref, disc = ((bench.reference_paper(p), bench.reference_linear(p)) if hasattr(bench, "reference_linear")
-                     else bench.references(p))
+        closed = hasattr(bench, "reference_paper") and hasattr(bench, "reference_linear")
+        ref, disc = (bench.reference_paper(p), bench.reference_linear(p)) if closed else bench.references(p)
         errs = bench.rel_error(disc, ref, p)
         for q in ref:
             rows.append({"benchmark": sw.benchmark, **{param_column(k): p[k] for k in names}, "quantity": q,
