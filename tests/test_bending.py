@@ -287,3 +287,52 @@ def test_point_loads_and_drag_are_refused_where_missing():
     scene.point_loads = type(scene.point_loads)()
     assert "drag" in get_engine("liggghts").unsupported(scene)
     assert get_engine("native").unsupported(b.build(b.resolve({}))) is None
+
+
+# -- LAMMPS: the angle formulation as angle_style cosine ------------------------------------------------
+@pytest.mark.lammps
+@pytest.mark.parametrize("name, overrides", [
+    ("cantilever-modes", {"n_particles": 13}),
+    ("cantilever-modes", {"n_particles": 13, "mode": 2, "amplitude": 3e-5}),
+    ("stiff-string", {"n_particles": 13}),
+])
+def test_lammps_angle_periods_are_native_ones(name, overrides):
+    """Velocity Verlet in both; measured relative period differences 3.5e-11 (cantilever mode 1) and
+    3.0e-12 (stiff string) at A = 1e-4 L: cosine's K (1 - cos theta) differs from the scene's
+    1/2 k_b theta^2 by k_b theta^4/24, a period difference quadratic in A (1.4e-6 at 1e-3 L, mode 3)."""
+    native = run_case(name, engine="native", integrator="velocity-verlet", **overrides)
+    lmp = run_case(name, engine="lammps", **overrides)
+    assert lmp["integrator"] == "velocity-verlet"
+    assert lmp["measured"]["period"] == pytest.approx(native["measured"]["period"], rel=1e-9)
+
+
+@pytest.mark.lammps
+def test_lammps_angle_difference_is_cosines_quartic_term():
+    """Cantilever mode 2 (N = 13): the LAMMPS - native period difference grows as A^2 (measured
+    1.4e-9 at A = 1e-4 L, 5.6e-9 at 2e-4 L): the theta^4/24 of angle_style cosine, nothing else."""
+    diff = []
+    for amp in (1e-4, 2e-4):
+        native = run_case("cantilever-modes", engine="native", integrator="velocity-verlet", n_particles=13,
+                          mode=2, amplitude=amp)
+        lmp = run_case("cantilever-modes", engine="lammps", n_particles=13, mode=2, amplitude=amp)
+        diff.append(lmp["measured"]["period"] / native["measured"]["period"] - 1)
+    assert 5e-10 < diff[0] < 3e-9
+    assert diff[1] / diff[0] == pytest.approx(4.0, rel=0.1)
+
+
+@pytest.mark.lammps
+def test_lammps_deck_maps_angles_and_refuses_the_rest():
+    from fiberdem.engines import lammps
+
+    b = get_benchmark("cantilever-modes")
+    scene = b.build(b.resolve({"n_particles": 6}))
+    deck = dict((c, a) for c, a in lammps.build_deck(scene, 1e-4, 10, 1) if c != "#")
+    assert deck["angle_style"] == "cosine" and deck["atom_style"] == "hybrid sphere angle"
+    text = lammps.data_text(scene)
+    kb = scene.bending.angles.stiffness[0]
+    assert f"Angle Coeffs\n\n1 {float(kb)!r}\n" in text and "\n4 angles\n" in text and "\n1 1 1 2 3\n" in text
+    scene.bending.angles.rest_angle[0] = 0.1
+    with pytest.raises(Exception, match="rest_angle"):
+        lammps.data_text(scene)
+    static = get_benchmark("cantilever-static")
+    assert "point_loads" in get_engine("lammps").unsupported(static.build(static.resolve({})))

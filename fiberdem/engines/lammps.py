@@ -25,6 +25,13 @@ How the scene maps to LAMMPS (units ``si``: nothing is converted):
 - **Bonds.** ``bond_style harmonic``, energy K (r - r0)^2, so **K = k/2** for the scene's spring of
   stiffness k (force k (r - r0)), one bond type per distinct (k, rest length); no dashpot (a scene
   with bond damping is refused). ``comm_modify cutoff`` covers the longest bond (for MPI ranks).
+- **Bending** (the ``angle`` formulation). ``atom_style hybrid sphere angle``, ``angle_style
+  cosine`` with **K = k_b** (:func:`angle_coeffs`: E = K (1 - cos theta), 1/2 k_b theta^2 near
+  straight). Not ``harmonic``, whose force divides by max(sin theta_L, 0.001): measured on the
+  cantilever (N = 13), its period is 3.7 times the native one at A = 1e-4 L and 1.3 % off at
+  1e-2 L; with cosine the periods agree to 3.5e-11 (cantilever) and 3.0e-12 (stiff string) at
+  A = 1e-4 L, and to 1.4e-6 at A = 1e-3 L in mode 3 (cosine's theta^4/24, quadratic in A). The
+  beam formulation, point loads and drag are not mapped (refused).
 - **Rigid fibers.** ``fix rigid molecule`` (molecule ID = fiber index + 1) with ``infile
   rigid.fiberdem``: each body's mass, centre of mass, inertia tensor (the members' own inertia,
   2/5 m r^2 for ``sphere`` or 1/2 m r^2 for ``disk`` members, plus m d^2: izz =
@@ -83,12 +90,17 @@ MPI_ENV = {"MPIR_CVAR_CH4_NETMOD": "ofi", "FI_PROVIDER": "tcp", "FI_TCP_IFACE": 
 #: The MPI library the wheel's executable needs.
 LIBMPI = "libmpi.so.12"
 
+#: Bending formulations the deck maps (:func:`angle_coeffs`).
+ANGLE_MODELS = ("angle",)
+#: LAMMPS' angle style for the angle formulation (see :func:`angle_coeffs`).
+ANGLE_STYLE = "cosine"
+
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",), free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
-    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
-    why={"bond_damping": "bond_style harmonic has no dashpot",
+    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=ANGLE_MODELS,
+    why={"bending": "angle_style cosine maps the angle formulation (straight at rest)","bond_damping": "bond_style harmonic has no dashpot",
          "friction_limit": "its granular model limits linear_history by mu |Fntot| "
                            "(GranSubModNormal::set_fncrit: Fncrit = fabs(Fntot)); a tensile normal force "
                            "carries friction",
@@ -233,6 +245,26 @@ def _molecular(scene: Scene) -> bool:
     return bool(scene.bonds.n or scene.rigid_fibers)
 
 
+def angle_coeffs(scene: Scene):
+    """(type per angle (na,) int from 1, [K of each type]) of the scene's angle springs, for
+    ``angle_style cosine``: E = K (1 + cos theta_L) with theta_L the interior angle (pi for a straight
+    fiber), i.e. K (1 - cos theta) in the turning angle theta, which is 1/2 K theta^2 near straight:
+    **K = k_b**, the same linear stiffness as the scene's 1/2 k_b theta^2 (the two differ by
+    k_b theta^4/24: a relative moment of theta^2/6). Not ``harmonic``: its K (theta_L - theta0)^2
+    is the scene's energy exactly, but its force divides by max(sin theta_L, 0.001)
+    (angle_harmonic.cpp, SMALL), which is wrong by the factor 1000 |theta| for a turning angle
+    below 1e-3 rad, as in every small vibration of a straight fiber. A spring with a rest angle
+    other than straight is refused (cosine's minimum is theta_L = pi)."""
+    an = scene.bending.angles
+    if an.n and np.any(an.rest_angle != 0):
+        from ..errors import SceneError
+
+        raise SceneError("angles.rest_angle", float(np.abs(an.rest_angle).max()),
+                         f"0 for LAMMPS (angle_style {ANGLE_STYLE}: straight at rest)")
+    values, types = np.unique(an.stiffness, return_inverse=True)
+    return types.astype(np.int64) + 1, [float(v) for v in values]
+
+
 def _molecules(scene: Scene) -> np.ndarray:
     """(n,) molecule IDs: fiber index + 1 for rigid-fiber members, a unique ID for every other sphere."""
     body = scene.body_of()
@@ -292,13 +324,16 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         ("units", "si"),
         ("dimension", "2"),
         ("boundary", "m m p"),
-        ("atom_style", "hybrid sphere bond" if _molecular(scene) else "sphere"),
+        ("atom_style", ("hybrid sphere angle" if scene.bending.angles.n else "hybrid sphere bond")
+         if _molecular(scene) else "sphere"),
         ("atom_modify", "map array sort 0 0"),
         ("newton", "off"),
         ("processors", "1 1 1" if ranks == 1 else "* * 1"),
     ]
     if scene.bonds.n:
         deck.append(("bond_style", "harmonic"))
+        if scene.bending.angles.n:
+            deck.append(("angle_style", ANGLE_STYLE))
         if pair:
             deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
     deck.append(("pair_style", "granular" if pair else "none"))
@@ -386,6 +421,10 @@ def data_text(scene: Scene) -> str:
         out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
     elif molecular:
         out += ["0 bonds", "1 bond types"]
+    an = scene.bending.angles
+    if an.n:
+        angle_types, angle_k = angle_coeffs(scene)
+        out += [f"{an.n} angles", f"{len(angle_k)} angle types"]
     out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi", f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
             f"{_num(-zr)} {_num(zr)} zlo zhi", "", "Atoms # " + ("hybrid" if molecular else "sphere"), ""]
     for i in range(n):
@@ -405,6 +444,12 @@ def data_text(scene: Scene) -> str:
         b = scene.bonds
         for q in range(b.n):
             out.append(f"{q + 1} {int(types[q])} {int(b.i[q]) + 1} {int(b.j[q]) + 1}")
+    if an.n:
+        out += ["", "Angle Coeffs", ""]
+        out += [f"{t} {_num(k)}" for t, k in enumerate(angle_k, start=1)]  # cosine: K = k_b
+        out += ["", "Angles", ""]
+        out += [f"{q + 1} {int(angle_types[q])} {int(an.i[q]) + 1} {int(an.j[q]) + 1} {int(an.k[q]) + 1}"
+                for q in range(an.n)]
     return "\n".join(out) + "\n"
 
 
