@@ -141,7 +141,7 @@ study-docs: $(RESULTS)/figures/.drawn  ## copy the README's figure from the full
 study-clean:  ## remove the study's tables, figures, reports and stamps (keeps the case files)
 	rm -rf $(STUDY)/tables $(STUDY)/figures $(STUDY)/reports $(STUDY)/engines $(RAW_STAMPS)
 
-clean-results:  ## remove everything generated under results/ (or $$FIBERDEM_RESULTS: case files, run folders, caches, tables, figures, reports)
+clean-results:  ## remove everything generated under results/ (or FIBERDEM_RESULTS: case files, run folders, caches, tables, figures, reports)
 	@case "$(abspath $(RESULTS))" in /|"$(abspath .)"|"$(HOME)") echo "clean-results: refusing to remove $(RESULTS)" >&2; exit 2;; esac
 	rm -rf -- "$(RESULTS)"
 
