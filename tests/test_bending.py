@@ -336,3 +336,20 @@ def test_lammps_deck_maps_angles_and_refuses_the_rest():
         lammps.data_text(scene)
     static = get_benchmark("cantilever-static")
     assert "point_loads" in get_engine("lammps").unsupported(static.build(static.resolve({})))
+
+
+@pytest.mark.parametrize("ei, ea", [(0.05, 1.0), (1e-3, 200.0)])
+def test_native_stability_limit_with_bending_is_omega_max_dt_2(ei, ea):
+    """The exact omega_max of the scene (bending included) is the native engine's limit: bounded at
+    0.99 of 2/omega_max, unbounded at 1.05 (a bracket of 5 %, for a bending-limited and an
+    axially-limited stiff string)."""
+    from fiberdem.errors import InstabilityError
+
+    scene, _ = _straight_string(13, ei, ea)
+    scene.spheres.position[1:-1, 1] += 1e-6 * np.sin(np.arange(1, 12))
+    limit = scene.stable_dt()
+    native = get_engine("native")
+    ok = native.run(scene, dt=0.99 * limit, steps=20000, record_every=0)
+    assert np.abs(ok.x[-1, :, 1]).max() < 1e-3
+    with pytest.raises(InstabilityError):
+        native.run(scene, dt=1.05 * limit, steps=20000, record_every=0, check_stability=False)
