@@ -85,9 +85,12 @@ supported_integrators = ("velocity-verlet",)
 #: What the adapter can represent (:class:`fiberdem.engines.base.Capabilities`).
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
-    friction=True, free_inertia=("sphere",), walls="axis-aligned", bonds_with_contacts=True,
+    friction=True, friction_limit=("absolute",), free_inertia=("sphere",), walls="axis-aligned",
+    bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
     why={"bond_damping": "bond_style harmonic has no dashpot",
+         "friction_limit": "its tangential_model_history.h limits the force by xmu * fabs(Fn); a tensile "
+                           "normal force carries friction",
          "free_inertia": "LIGGGHTS' nve/sphere uses a solid sphere's inertia 2/5 m r^2",
          "walls": "the adapter writes walls as LIGGGHTS' primitive xplane/yplane walls",
          "integrators": "LIGGGHTS integrates with velocity Verlet only"})
@@ -408,6 +411,16 @@ def _error_line(folder: Path, *texts) -> str | None:
     return None
 
 
+def _printable(text: str, limit: int = 300) -> str:
+    """``text`` safe to print on one terminal line: binary output said to be binary, other control
+    characters as ``?``, at most ``limit`` characters."""
+    bad = sum(1 for ch in text if ch == "\ufffd" or not ch.isprintable())
+    if text and bad > 0.1 * len(text):
+        return f"<{len(text)} characters of binary output>"
+    clean = "".join(ch if ch.isprintable() and ch != "\ufffd" else "?" for ch in text)
+    return clean if len(clean) <= limit else clean[:limit] + "..."
+
+
 def read_dump(path, n: int, columns=DUMP_COLUMNS):
     """Read a ``dump custom`` file of ``n`` atoms sorted by id: ``(steps (n_rec,) int, values
     (n_rec, n, len(columns)) float)``; :class:`OutputError` on a missing, truncated or
@@ -430,14 +443,22 @@ def read_dump(path, n: int, columns=DUMP_COLUMNS):
             raise OutputError(f"{path}: record {k} is truncated or unreadable") from None
         if count != n:
             raise OutputError(f"{path}: record {k} (step {step}) holds {count} atoms, expected {n}")
-        if len(lines) < 8 + n or lines[7].strip() != header:
-            raise OutputError(f"{path}: record {k} (step {step}) is truncated or has columns "
-                              f"{lines[7].strip() if len(lines) > 7 else '?'!r}, expected {header!r}")
-        rows = lines[8:8 + n]
+        if len(lines) < 8:
+            raise OutputError(f"{path}: record {k} (step {step}) is truncated before its column header "
+                              f"(expected {header!r}): the run did not finish writing it")
+        if lines[7].strip() != header:
+            raise OutputError(f"{path}: record {k} (step {step}) has columns {_printable(lines[7].strip())!r}, "
+                              f"expected {header!r}")
+        rows = [r for r in lines[8:8 + n] if r.strip()]
+        if len(rows) < n:
+            raise OutputError(f"{path}: record {k} (step {step}) is truncated: {len(rows)} of {n} atom lines "
+                              "(the run did not finish writing it)")
         try:
             a = np.array(" ".join(rows).split(), dtype=float).reshape(n, len(columns))
         except ValueError:
-            raise OutputError(f"{path}: record {k} (step {step}) is truncated") from None
+            raise OutputError(f"{path}: record {k} (step {step}) is unreadable: expected {n} lines of "
+                              f"{len(columns)} numbers ({' '.join(columns)}), found "
+                              f"{_printable(rows[0].strip())!r}...") from None
         if not np.array_equal(a[:, 0], np.arange(1, n + 1)):
             raise OutputError(f"{path}: record {k} (step {step}) is not sorted by atom id")
         steps.append(step)
@@ -536,7 +557,11 @@ class Liggghts(ExternalEngine):
         return [executable(), "-in", DECK, "-log", LOG, "-screen", SCREEN]
 
     def error_line(self, folder, stdout, stderr):
-        return _error_line(Path(folder), stdout, stderr)
+        line = _error_line(Path(folder), stdout, stderr)
+        return None if line is None else _printable(line)
+
+    def failure_quote(self, returncode, stdout, stderr):
+        return _printable(super().failure_quote(returncode, stdout, stderr))
 
     def read(self, folder, scene, *, dt, steps, record_every, integrator, version, **options) -> RunResult:
         return read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator,
