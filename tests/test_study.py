@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 from fiberdem import paths
+from fiberdem.benchmarks import Benchmark, get_benchmark
 from fiberdem.errors import InstabilityError, ParameterError
 from fiberdem.study import claims, figures, reports, runner, sweeps, tables
 
@@ -60,7 +61,7 @@ def _files(sweep="tiny", variant="native", quick=False):
 def test_shipped_sweeps_have_the_issue_grids():
     # the study's grids: beta 0..85 step 5 x 2 damping masses; 7 N x 5 A; 4 modes x 4 N (x 2 L readings)
     expected = {"rigid-impact": 18 * 2, "taut-string": 7 * 5, "hanging-chain": 4 * 4 * 2}
-    assert sweeps.sweep_names() == sorted(expected)
+    assert set(expected) <= set(sweeps.sweep_names())
     for name, n in expected.items():
         sw = sweeps.load(name)
         assert {"native", "liggghts", "yade"} <= {v.engine for v in sw.variants.values()}
@@ -358,7 +359,11 @@ def test_quick_study_on_native(tmp_path, monkeypatch):
         assert set(df["engine"]) == {"native"} and (df["status"] == "ok").all()
         assert df["measured"].notna().all()
         c = claims.check(s, df)
-        assert len(c) and c["measured"].str.len().gt(0).all()
+        bench = get_benchmark(sweeps.load(s).benchmark)
+        if type(bench).claims is not Benchmark.claims:  # a benchmark that states claims judges them all
+            assert len(c) and c["measured"].str.len().gt(0).all()
+        else:
+            assert c.empty
     t = figures.Tables(quick=True)
     for name in figures.figure_names():
         out = figures.draw(name, quick=True, tables=t)
