@@ -22,7 +22,8 @@
   bisections, map points and extremes.
 - **CPU time**: a case of a sweep with ``cpu_time = true`` also records ``cpu_s``, the CPU seconds
   of this process and its children (an external engine's process counts) during the case, after a
-  short untimed run of the native kernels the case uses (loading compiled kernels is not its cost).
+  short untimed run of the native kernels the case uses (loading compiled kernels is not its cost),
+  less the CPU seconds of the exact reference's solve (``reference_cpu_s``).
 - **Executors** map :func:`run_one` over case specs (plain dicts): :class:`SerialExecutor`
   (``jobs = 1``), :class:`LocalExecutor` (a process pool of ``jobs`` workers, the default) and
   :class:`DaskExecutor` (a ``dask.distributed`` scheduler address; optional dependency). Workers
@@ -170,7 +171,8 @@ def run_one(spec: dict) -> dict:
         _warm_up(spec)
     c0 = _cpu_seconds()
     rec = _run_case(spec)
-    rec["cpu_s"] = _cpu_seconds() - c0
+    # the exact reference's solve (cached after the first case of its model) is not the run's cost
+    rec["cpu_s"] = _cpu_seconds() - c0 - (rec.get("reference_cpu_s") or 0.0)
     return rec
 
 
