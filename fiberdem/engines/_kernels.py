@@ -673,12 +673,13 @@ def _members(spheres, bodies, law):
 
 
 @njit(cache=True)
-def _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal, law,
-                 body_force, body_torque, counters):
+def _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal, stiffness,
+                 damping, cutoff, body_force, body_torque, counters):
     """body_force, body_torque of every body (position X, velocity V, angle th, spin W): its weight
     plus the frictionless wall contacts of its members (the force laws of fiberdem.physics:
-    normal_force with dv_c . n = v_member . normal_wall); the fields of :class:`Members`,
-    :class:`Walls` and the members' offset and radius as arrays (see :func:`_rigid_step`)."""
+    normal_force with dv_c . n = v_member . normal_wall; stiffness, damping and cutoff of
+    :class:`Law`); the fields of :class:`Members`, :class:`Walls` and the members' offset and
+    radius as arrays (a call per step: only what it uses, see :func:`run_rigid`)."""
     wp, wn = wall_point, wall_normal
     for b in range(X.shape[0]):
         body_force[b, 0] = weight[b, 0]
@@ -704,7 +705,7 @@ def _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight,
                 if overlap > 0.0:
                     counters[CONTACTS_EVALUATED] += 1
                     vn = (V[b, 0] - W[b] * ry) * wn[k, 0] + (V[b, 1] + W[b] * rx) * wn[k, 1]
-                    fn = _normal_force(overlap, vn, law.stiffness, law.damping, law.cutoff)
+                    fn = _normal_force(overlap, vn, stiffness, damping, cutoff)
                     fx = fn * wn[k, 0]
                     fy = fn * wn[k, 1]
                     body_force[b, 0] += fx
@@ -745,16 +746,17 @@ def run_rigid(model, stepping, records, counters):
     out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
     n_bodies = X.shape[0]
     member_ptr, member, reach, weight = _members(sp, bodies, law)
+    use_contacts, kn, cn, cutoff = law.contacts, law.stiffness, law.damping, law.cutoff
     h = 0.5 * dt if verlet else dt
     h_over_mass, h_over_inertia = _body_kicks(bodies, h)
     body_force = np.zeros((n_bodies, 2))
     body_torque = np.zeros(n_bodies)
     n_recorded = _record_first(records, sp, stepping)
     if verlet:
-        if law.contacts:
+        if use_contacts:
             counters[FORCE_EVALUATIONS] += 1
         _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal,
-                     law, body_force, body_torque, counters)
+                     kn, cn, cutoff, body_force, body_torque, counters)
     to_record = stepping.record_every
     to_check = stepping.check_every
     for step in range(1, n_steps + 1):
@@ -768,10 +770,10 @@ def run_rigid(model, stepping, records, counters):
                 X[b, 0] += dt * V[b, 0]
                 X[b, 1] += dt * V[b, 1]
                 th[b] += dt * W[b]
-        if law.contacts:
+        if use_contacts:
             counters[FORCE_EVALUATIONS] += 1
         _rigid_loads(X, V, th, W, offset, radius, member_ptr, member, reach, weight, wall_point, wall_normal,
-                     law, body_force, body_torque, counters)
+                     kn, cn, cutoff, body_force, body_torque, counters)
         for b in range(n_bodies):
             V[b, 0] += h_over_mass[b] * body_force[b, 0]
             V[b, 1] += h_over_mass[b] * body_force[b, 1]
@@ -1023,14 +1025,15 @@ def _to_aos(position, velocity, x, y, vx, vy):
 
 
 @njit(cache=True)
-def _chain_contacts(x, y, vx, vy, spin, radius, pairs, law, load_x, load_y, weight_x, weight_y, touched,
-                    counters):
+def _chain_contacts(x, y, vx, vy, spin, radius, pairs, stiffness, damping, cutoff, load_x, load_y, weight_x,
+                    weight_y, touched, counters):
     """Frictionless sphere-sphere contacts of a chain scene, from the neighbour list ``pairs``:
     load = weight plus the contact forces (Eq. 2 by :func:`fiberdem.physics.normal_force`, the
     contact-point velocities as in :func:`_contact_pair`). Contact forces thus enter the sum of a
     sphere before its bonds (the general path adds them after: the same to rounding). The loads are
     reset to the weights first when ``touched`` (some contact at the previous call). Returns whether
-    some pair touches."""
+    some pair touches (stiffness, damping, cutoff: those of :class:`Law`; a call per step takes only
+    what it uses)."""
     counters[FORCE_EVALUATIONS] += 1
     if touched:
         load_x[:] = weight_x
@@ -1053,7 +1056,7 @@ def _chain_contacts(x, y, vx, vy, spin, radius, pairs, law, load_x, load_y, weig
         ny = dy / dist
         dvx = (vx[j] + w[j] * r[j] * ny) - (vx[i] - w[i] * r[i] * ny)
         dvy = (vy[j] - w[j] * r[j] * nx) - (vy[i] + w[i] * r[i] * nx)
-        fn = _normal_force(rs - dist, dvx * nx + dvy * ny, law.stiffness, law.damping, law.cutoff)
+        fn = _normal_force(rs - dist, dvx * nx + dvy * ny, stiffness, damping, cutoff)
         load_x[i] -= fn * nx
         load_y[i] -= fn * ny
         load_x[j] += fn * nx
@@ -1094,6 +1097,7 @@ def run_chain(model, runs, contacts, stepping, records, counters):
         if damping[k] != 0.0:
             damped = True
     search = law.contacts
+    kn, cn, cutoff = law.stiffness, law.damping, law.cutoff
     weight_x = load_x.copy()
     weight_y = load_y.copy()
     built_x = x.copy()
@@ -1108,8 +1112,8 @@ def run_chain(model, runs, contacts, stepping, records, counters):
     if verlet:
         # F_0 (kept in fx, fy), then the first half kick and drift
         if search:
-            touched = _chain_contacts(x, y, vx, vy, spin, radius, pairs, law, load_x, load_y, weight_x, weight_y,
-                                      touched, counters)
+            touched = _chain_contacts(x, y, vx, vy, spin, radius, pairs, kn, cn, cutoff, load_x, load_y, weight_x,
+                                      weight_y, touched, counters)
         _chain_bonds(x, y, vx, vy, bond_fx, bond_fy, runs, stiffness, rest, damping, damped)
         _chain_spheres(x, y, vx, vy, bond_fx, bond_fy, load_x, load_y, np.zeros(n), drift, keep_x, keep_y,
                        LAST_KICK)
@@ -1132,8 +1136,8 @@ def run_chain(model, runs, contacts, stepping, records, counters):
                 built_x[:] = x
                 built_y[:] = y
                 counters[NEIGHBOUR_BUILDS] += 1
-            touched = _chain_contacts(x, y, vx, vy, spin, radius, pairs, law, load_x, load_y, weight_x, weight_y,
-                                      touched, counters)
+            touched = _chain_contacts(x, y, vx, vy, spin, radius, pairs, kn, cn, cutoff, load_x, load_y, weight_x,
+                                      weight_y, touched, counters)
         # symplectic Euler: kick and drift; velocity Verlet: the last half kick, fused with the
         # first half kick and the drift of the next step unless the state is due (each call with
         # its mode as a literal: numba compiles one loop per mode)
