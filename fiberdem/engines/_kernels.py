@@ -31,6 +31,11 @@ nb bonds, nw walls, nr rigid fibers:
   :data:`FORCE_EVALUATIONS`, :data:`CONTACTS_EVALUATED`, :data:`NEIGHBOUR_BUILDS`,
   :data:`HISTORY_FULL`).
 
+The stepping kernels take the arrays out of these tuples once, before their loop, and the helpers
+they call at every step take arrays and numbers: numba counts a reference for every array taken
+out of a tuple, which at every step would cost more than the step of a small scene (the rigid
+impact's step is about 0.05 us). Setup, records, checks and the energy take the tuples.
+
 Three stepping kernels, one contract (native.py's ``_State.kernel`` chooses; the run records the
 choice in ``counters["kernel"]``):
 
