@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help setup engines test test-fast study bench clean-results reference-inputs
+.PHONY: help setup engines test test-fast mutation study bench clean-results reference-inputs
 
 help:  ## list the targets
 	@grep -hE '^[a-zA-Z0-9_.-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | sort
@@ -29,6 +29,9 @@ test: setup  ## run the whole test suite (engine tests included)
 
 test-fast: $(STAMP)  ## the native-engine tests only
 	$(PY) -m pytest -q -m "not liggghts and not yade and not lammps and not slow"
+
+mutation: setup  ## the mutation check: each deliberate bug of tests/mutation.py in a clean copy, killed or survived (not part of test)
+	$(PY) tests/mutation.py
 
 # ==== The study: a DAG of file targets ============================================================
 # raw case files -> tables -> figures -> reports; every file is made by one rule, raw results are
