@@ -62,7 +62,8 @@ def test_rigid_impact_table_row(row):
     cases = [run_case("rigid-impact", angle_deg=b, **kw) for b in ANGLES]
     dv = max(abs(c["rel_error"]["velocity_after"]) for c in cases)
     dw = max(abs(c["rel_error"]["angular_velocity_after"]) for c in cases)
-    assert (dv, dw) == (near(dv_fig), near(dw_fig))
+    assert dv == near(dv_fig)
+    assert dw == near(dw_fig)
     # against the exact discrete solution (references.py): what remains is the time step's error
     assert max(abs(c["rel_error_discrete"]["velocity_after"]) for c in cases) <= DISCRETE_MARGIN * dv_disc
     assert max(abs(c["rel_error_discrete"]["angular_velocity_after"]) for c in cases) <= DISCRETE_MARGIN * dw_disc
