@@ -1,5 +1,6 @@
 """``fiberdem warmup`` (run by ``make setup``): compile every kernel path of the native engine into
-its on-disk cache once, so that the first real run is as fast as the second.
+its on-disk cache once, and the exact chain solver of :mod:`fiberdem.references` into its own, so
+that the first real run is as fast as the second.
 
 The native engine has three stepping paths (chain, rigid, general; :mod:`fiberdem.engines.native`),
 each one compiled function for both integrators. :func:`warm` runs a tiny scene through each path
@@ -59,9 +60,33 @@ def warm(log=print) -> dict:
                                        "path; fix fiberdem.warmup.scenes")
         took = time.perf_counter() - t
         out[path] = (took, "compiled" if listener.compiled else "cached")
-        log(f"  {path:<8} {out[path][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)")
+        log(f"  {path:<9} {out[path][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)")
+    t, cpu = time.perf_counter(), time.process_time()
+    with _numba_cache.announce_compilation("reference", stream=io.StringIO()) as listener:
+        if _warm_references():
+            took = time.perf_counter() - t
+            out["reference"] = (took, "compiled" if listener.compiled else "cached")
+            log(f"  {'reference':<9} {out['reference'][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)"
+                "  the exact chain solver of fiberdem.references")
     log(f"fiberdem warmup: done in {time.perf_counter() - t0:.1f} s")
     return out
+
+
+def _warm_references() -> bool:
+    """Compile the exact chain solver of :mod:`fiberdem.references` (numba, cached by that module):
+    the taut string's and the hanging chain's first case would compile it (about 5 s). False when
+    the module is not there."""
+    try:
+        from . import references
+    except ImportError:
+        return False
+    import numpy as np
+
+    x = np.array([[0.0, 0.0], [0.5, 0.01], [1.0, 0.0]])
+    references.chain_signal(x, np.full(3, 0.01), np.array([True, False, True]), np.array([0, 1]), np.array([1, 2]),
+                            np.full(2, 100.0), np.full(2, 0.45), projection=np.array([0.0, 1.0, 0.0]), axis=1,
+                            t_end=0.01, sample_dt=0.001)
+    return True
 
 
 def main(args=None) -> int:
