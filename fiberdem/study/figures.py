@@ -280,6 +280,56 @@ def cross_engine_agreement(t: Tables):
     return fig
 
 
+# --- friction: measured against the exact curve ------------------------------------------------
+
+
+def _against_curve(t: Tables, sweep: str, x: str, quantity: str, panel: str, ylabel: str, title: str,
+                   scale=None):
+    """``quantity`` against ``x``, one panel per value of ``panel``: every engine variant's points
+    and the benchmark's exact reference on the sweep's fine analytic grid (black line). ``scale``:
+    a function of a table that divides both (a ratio such as v_t+/v_t-), or None."""
+    df, ok, ana = t[sweep], t.ok(sweep), t[f"analytic-{sweep}"]
+    values = sorted(ok[panel].unique()) if not ok.empty else [None]
+    fig, axes = _panels(len(values))
+    for ax, val in zip(axes, values):
+        if val is None:
+            _empty_note(ax, "results")
+            continue
+        if not ana.empty:
+            # the fine grid varies the panel's parameter or leaves it at the default (one curve for all)
+            same = (ana[panel] == val) if ana[panel].notna().any() else True
+            a = ana[(ana["quantity"] == quantity) & same].sort_values(x)
+            y = a["reference"] / (scale(a) if scale else 1.0)
+            ax.plot(a[x], y, "k-", lw=1, label="exact")
+        sel = ok[(ok["quantity"] == quantity) & (ok[panel] == val)]
+        for variant, engine, integ in _variants(sel):
+            v = sel[sel["variant"] == variant].sort_values(x)
+            ax.plot(v[x], v["measured"] / (scale(v) if scale else 1.0), ls="none", ms=5,
+                    label=_label(variant, engine, integ), **style(variant, engine))
+        ax.set_title(f"{panel} = {val}", fontsize=9)
+        ax.set_xlabel(x)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(ylabel)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    _failed_note(fig, df)
+    fig.tight_layout()
+    return fig
+
+
+def incline_acceleration(t: Tables):
+    return _against_curve(t, "incline", "angle_deg", "acceleration", "body", "acceleration along the slope (m/s$^2$)",
+                          "Incline: acceleration vs angle\n(line: Coulomb's law exactly; the fiber sticks below "
+                          "atan mu, the sphere rolls at 5/7 g sin a below atan 7 mu / 2)")
+
+
+def sliding_impact_tangential(t: Tables):
+    return _against_curve(t, "sliding-impact", "tangential_velocity", "tangential_velocity_after", "tensile",
+                          r"$v_t^+ / v_t^-$", "Sliding impact: tangential velocity ratio vs the incident one\n"
+                          "(line: impulse-momentum with Coulomb friction, nominal e)",
+                          scale=lambda d: d["tangential_velocity"].where(d["tangential_velocity"] != 0))
+
+
 def _study_benchmarks() -> list[str]:
     """The benchmarks that have a study sweep, in listing order."""
     from ..benchmarks import benchmark_names
@@ -355,6 +405,8 @@ PAPER_FIGURES = {
     "fig10-string-frequency": ("taut-string", fig10_string_frequency),
     "fig12-hanging-period": ("hanging-chain", fig12_hanging_period),
     "string-error-vs-amplitude": ("taut-string", string_error_vs_amplitude),
+    "incline-acceleration": ("incline", incline_acceleration),
+    "sliding-impact-tangential": ("sliding-impact", sliding_impact_tangential),
 }
 #: figures over every benchmark
 SUMMARY_FIGURES = {"cross-engine-agreement": cross_engine_agreement}
