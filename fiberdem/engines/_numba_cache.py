@@ -39,9 +39,9 @@ from numba.core import event
 
 from .. import __version__
 
-#: Seconds each path takes to compile on the development machine (2 cores, shared), for the
-#: announcement; measured with an empty cache folder.
-COMPILE_S = {"chain": 20, "rigid": 8, "general": 25}
+#: Seconds each path takes to compile alone, for the announcement: CPU seconds measured with an
+#: empty cache folder on the development machine (chain 24, rigid 12, general 17).
+COMPILE_S = {"chain": 25, "rigid": 12, "general": 17}
 
 #: The modules whose functions the kernels compile (the key of the cache folder).
 SOURCES = ("engines/_kernels.py", "physics.py")
