@@ -7,7 +7,6 @@ import os
 import subprocess
 from pathlib import Path
 
-
 #: the provenance of a result made by an installed package (no git checkout around its sources)
 NOT_A_CHECKOUT = "not a git checkout"
 

@@ -462,15 +462,15 @@ def rigid_wall_impact(mass, inertia, offsets, radius, height, angle, velocity, s
         evs = []
         for s in range(ns):
             if mode[s] == 0:
-                ev = (lambda t, y, s=s: r - heights(y)[s])
+                ev = (lambda t, y, s=s: r - heights(y)[s])  # noqa: E731 - solve_ivp events carry attributes
                 ev.direction = 1.0
                 evs.append(((s, "onset"), ev))
             else:
-                ev = (lambda t, y, s=s: r - heights(y)[s])
+                ev = (lambda t, y, s=s: r - heights(y)[s])  # noqa: E731 - solve_ivp events carry attributes
                 ev.direction = -1.0
                 evs.append(((s, "apart"), ev))
                 if tensile == "cutoff":
-                    evf = (lambda t, y, s=s: k * (r - heights(y)[s]) - c * rates(y)[s])
+                    evf = (lambda t, y, s=s: k * (r - heights(y)[s]) - c * rates(y)[s])  # noqa: E731
                     evf.direction = -1.0 if mode[s] == 1 else 1.0
                     evs.append(((s, "release" if mode[s] == 1 else "push"), evf))
         for _, ev in evs:

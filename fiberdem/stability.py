@@ -709,9 +709,8 @@ def figure(quick: bool = False):
 def available_variants(requested=None, stream=None) -> list[str]:
     """The variants whose engine (among the ``requested`` engine names) is available; prints one
     line per missing engine, saying how to install it."""
-    from .study.runner import engine_status, missing_line
-
     from .engines import ENGINES
+    from .study.runner import engine_status, missing_line
 
     stream = stream or sys.stderr
     table = variants(requested)

@@ -19,7 +19,6 @@
 
 # %%
 # The HTML a reader opens shows the outputs only; this code stays in the notebook.
-import pandas as pd
 from IPython.display import Image, display
 
 from fiberdem import paths

@@ -26,7 +26,6 @@ import pandas as pd  # noqa: E402
 
 from .. import paths  # noqa: E402
 from . import tables as _tables  # noqa: E402
-
 from .style import order as _engine_order  # noqa: E402
 from .style import style  # noqa: E402
 

@@ -680,7 +680,7 @@ def run_specs(specs: list, fn=run_one, *, label: str, title: str | None = None, 
         if interrupts:
             raise KeyboardInterrupt
     except BaseException:
-        for fut, (_spec, path, fd) in list(running.items()):
+        for _fut, (_spec, path, fd) in list(running.items()):
             release(path, fd)
         running.clear()
         ex.stop(now=True)

@@ -18,7 +18,7 @@ SUFFIX_MARKER = {"": "o", "vv": "s", "cutoff": "^"}
 SUFFIX_LINESTYLE = {"": "-", "vv": "--", "cutoff": ":"}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def engine_style(engine: str) -> dict:
     """``{"color", "marker", "label"}`` of ``engine``: its declared style, else a palette colour."""
     from ..engines import ENGINES, get_engine
