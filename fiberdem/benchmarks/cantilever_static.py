@@ -38,8 +38,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .. import analytic
 from . import Benchmark, Param, steps_for
 from .cantilever_modes import BENDING_MODELS, spacing, straight_fiber
