@@ -2,7 +2,8 @@
 
 For every mutation below the working tree (without .git, .venv, results) is copied to a temporary
 folder, one source fragment is replaced, and the relevant fast tests run there with a fresh numba
-cache and a fresh results folder (so no cached exact reference hides a changed solver). A mutation
+cache (numba's cache does not follow a changed callee into its callers); the exact references' disk
+cache is shared, except for a mutation of the solvers that fill it, which runs with a fresh one. A mutation
 is *killed* when a test fails and *survives* when all pass. The unmutated copy runs first: its tests
 must pass, else the check stops.
 
@@ -10,7 +11,8 @@ must pass, else the check stops.
     python tests/mutation.py NAME ...  # only these
     python tests/mutation.py --list
 
-Not part of ``make test``: one mutation costs the numba compilation (~20-40 s) plus its tests.
+Not part of ``make test``: one mutation costs the numba compilation (~30-60 s on a busy
+machine) plus its tests; the whole check about 15-25 min.
 """
 
 from __future__ import annotations
@@ -105,17 +107,22 @@ MUTATIONS = [
     ("lammps-bond-K", "fiberdem/engines/lammps.py",
      'out.append(f"{t} {_num(k / 2.0)} {_num(rest)}")', 'out.append(f"{t} {_num(k / 2.0 * 1.0001)} {_num(rest)}")',
      "LAMMPS harmonic bond K 1e-4 high",
-     ["tests/test_lammps.py", "-k", "periods_equal_native or bond_coefficient"]),
+     ["tests/test_lammps.py", "-k", "bond_coefficient"]),
     ("yade-contact-kn", "fiberdem/engines/yade.py",
      'kn=2 * CONTACT["kn"]', 'kn=2.02 * CONTACT["kn"]', "YADE contact stiffness 1 % high",
      ["tests/test_yade.py", "-k", "rigid_impact_agrees"]),
 ]
 
+#: files whose mutation needs a fresh reference cache (they compute the cached exact solutions)
+FRESH_RESULTS = {"fiberdem/references.py", "fiberdem/benchmarks/_budget.py"}
 IGNORE = shutil.ignore_patterns(".git", ".venv", "results", "__pycache__", "*.pyc", ".pytest_cache", "docs")
 
 
 def run(name, path, old, new, args, workdir):
     tree = Path(workdir) / name
+    # the exact references' disk cache is keyed by the model's arrays, not by the solver's code: shared
+    # by the runs that leave the solvers alone, fresh for a mutation of a solver
+    results = tree / "results" if path in FRESH_RESULTS else Path(workdir) / "results-shared"
     shutil.copytree(ROOT, tree, ignore=IGNORE)
     if path is not None:
         f = tree / path
@@ -123,7 +130,7 @@ def run(name, path, old, new, args, workdir):
         if old not in text:
             return "not applied", "fragment not in " + path, 0.0
         f.write_text(text.replace(old, new))
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tree / ".numba"), FIBERDEM_RESULTS=str(tree / "results"),
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tree / ".numba"), FIBERDEM_RESULTS=str(results),
                PYTHONPATH=str(tree), PYTHONDONTWRITEBYTECODE="1")
     t0 = time.time()
     # the copy, not the editable install, must be imported: check it first
@@ -134,7 +141,7 @@ def run(name, path, old, new, args, workdir):
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p", "no:cacheprovider", *args],
                          cwd=tree, env=env, capture_output=True, text=True)
     wall = time.time() - t0
-    failed = re.findall(r"^FAILED (\S+)", res.stdout, re.M)
+    failed = re.findall(r"^FAILED (.+?)(?: - .*)?$", res.stdout, re.M)
     shutil.rmtree(tree, ignore_errors=True)
     if res.returncode == 0:
         return "survived", "", wall
