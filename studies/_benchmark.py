@@ -23,7 +23,7 @@ from fiberdem import paths
 from fiberdem.benchmarks import get_benchmark
 from fiberdem.study import claims
 from fiberdem.study import present as P
-from fiberdem.study.figures import sweep_axis
+from fiberdem.study.figures import PAPER_FIGURES, sweep_axis
 from fiberdem.study.reports import benchmark_from_env, quick_from_env
 from fiberdem.study.sweeps import load
 
@@ -45,6 +45,11 @@ display(P.source_note([*sweeps, *[f"analytic-{s}" for s in sweeps if paths.table
 
 # %%
 display(P.heading("Figures"))
+for name, (owner, draw) in PAPER_FIGURES.items():  # the figures registered with this benchmark first
+    if owner == bench.name and paths.figure(name, QUICK).exists():
+        display(Image(filename=str(paths.figure(name, QUICK))))
+        display(P.caption(f"<b>{name}</b>: " + (draw.__doc__ or "the measured quantity of every engine variant "
+                                                "against the benchmark's exact curve (black line).")))
 for sweep in sweeps:
     display(Image(filename=str(paths.figure(f"error-{sweep}", QUICK))))
     axis = sweep_axis(load(sweep))

@@ -317,12 +317,21 @@ def _against_curve(t: Tables, sweep: str, x: str, quantity: str, panel: str, yla
 
 
 def incline_acceleration(t: Tables):
+    """The acceleration along the slope of every engine variant against Coulomb's law (black line):
+    zero while the fiber sticks (tan a <= mu), g (sin a - mu cos a) once it slides; the sphere rolls at
+    5/7 g sin a up to tan a = 7 mu / 2. What to look at: the points on the line on both sides of
+    each threshold, in every engine."""
     return _against_curve(t, "incline", "angle_deg", "acceleration", "body", "acceleration along the slope (m/s$^2$)",
                           "Incline: acceleration vs angle\n(line: Coulomb's law exactly; the fiber sticks below "
                           "atan mu, the sphere rolls at 5/7 g sin a below atan 7 mu / 2)")
 
 
 def sliding_impact_tangential(t: Tables):
+    """The tangential velocity after the impact over the one before, every engine variant, against
+    the impulse-momentum solution with Coulomb friction and the nominal restitution (black line).
+    What to look at: above the gross-sliding threshold the points lie on the line; below it the rigid
+    theory has the sphere leave rolling (the flat part of the line) while the DEM's tangential spring
+    decides (Maw, Barber & Fawcett 1976), and the engines' springs are compared with each other."""
     return _against_curve(t, "sliding-impact", "tangential_velocity", "tangential_velocity_after", "tensile",
                           r"$v_t^+ / v_t^-$", "Sliding impact: tangential velocity ratio vs the incident one\n"
                           "(line: impulse-momentum with Coulomb friction, nominal e)",
