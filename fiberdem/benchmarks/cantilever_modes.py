@@ -78,15 +78,15 @@ class CantileverModes(Benchmark):
     params = (
         Param("n_particles", 25, "", "spheres including the clamped ones", int, low=5),
         Param("length", 1.0, "m", "cantilever length L (see the module: which L a chain stands for)",
-              low=0.0, low_open=True),
-        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=0.0, low_open=True),
-        Param("bending_stiffness", 1e-3, "N m^2", "bending stiffness EI", low=0.0, low_open=True),
-        Param("axial_stiffness", 10.0, "N", "axial rigidity EA", low=0.0, low_open=True),
+              low=1e-4, high=1e4),
+        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=1e-9, high=1e6),
+        Param("bending_stiffness", 1e-3, "N m^2", "bending stiffness EI", low=1e-12, high=1e9),
+        Param("axial_stiffness", 10.0, "N", "axial rigidity EA", low=1e-9, high=1e12),
         Param("mode", 1, "", "mode number n (1..3 against beta_n L)", int, low=1, high=3),
         Param("amplitude", 1e-4, "L", "free-end displacement amplitude of the start, as a fraction of L",
               low=0.0, high=0.05, low_open=True),
         Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=BENDING_MODELS),
-        Param("cycles", 10.0, "", "run length in periods of the mode", low=2.0),
+        Param("cycles", 10.0, "", "run length in periods of the mode", low=2.0, high=1e4),
     )
 
     def check(self, p):

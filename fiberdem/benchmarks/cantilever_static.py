@@ -50,12 +50,12 @@ class CantileverStatic(Benchmark):
     bench_case = None
     params = (
         Param("n_particles", 25, "", "spheres including the clamped ones", int, low=5, high=2000),
-        Param("length", 1.0, "m", "cantilever length L from the clamp to the loaded sphere", low=0.0, low_open=True),
-        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=0.0, low_open=True),
-        Param("bending_stiffness", 1e-3, "N m^2", "bending stiffness EI", low=0.0, low_open=True),
-        Param("axial_stiffness", 10.0, "N", "axial rigidity EA", low=0.0, low_open=True),
+        Param("length", 1.0, "m", "cantilever length L from the clamp to the loaded sphere", low=1e-4, high=1e4),
+        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=1e-9, high=1e6),
+        Param("bending_stiffness", 1e-3, "N m^2", "bending stiffness EI", low=1e-12, high=1e9),
+        Param("axial_stiffness", 10.0, "N", "axial rigidity EA", low=1e-9, high=1e12),
         Param("tip_load", 1e-3, "N", "tip load P (along -y; P L^2 / EI is the elastica's parameter)",
-              low=0.0, low_open=True),
+              low=1e-12, high=1e9),
         Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=BENDING_MODELS),
         Param("cycles", 4.0, "", "settling time in periods of the linear cantilever's mode 1", low=1.0, high=100.0),
     )

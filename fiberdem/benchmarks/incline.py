@@ -62,22 +62,22 @@ class Incline(Benchmark):
         Param("body", "fiber", "", "fiber (a rigid fiber along the slope: slides or sticks) or sphere "
               "(rolls or slides)", str, choices=("fiber", "sphere")),
         Param("angle_deg", 30.0, "deg", "inclination a of the plane", low=0.0, high=90.0, high_open=True),
-        Param("friction", 0.5, "", "Coulomb coefficient mu (textiles: 0.3-1.5)", low=0.0, low_open=True),
+        Param("friction", 0.5, "", "Coulomb coefficient mu (textiles: 0.3-1.5)", low=0.0, high=10.0, low_open=True),
         Param("n_particles", 5, "", "spheres in the fiber (body = fiber)", int, low=1),
-        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=0.0, low_open=True),
-        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=0.0, low_open=True),
-        Param("gravity", 9.81, "m/s^2", "magnitude g of the gravity", low=0.0, low_open=True),
+        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=1e-6, high=1.0),
+        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=1e-12, high=1e3),
+        Param("gravity", 9.81, "m/s^2", "magnitude g of the gravity", low=1e-2, high=1e3),
         Param("max_overlap", 0.01, "r", "static overlap under a sphere's weight, as a fraction of the radius "
               "(k_n = m_p g / (max_overlap r))", low=0.0, high=0.5, low_open=True),
         Param("restitution", 0.5, "", "restitution of the normal dashpot (Eq. 6, particle mass)", low=0.0,
               high=1.0, low_open=True, high_open=True),
-        Param("tangential_ratio", 1.0, "", "k_s / k_n (the paper: 1)", low=0.0, low_open=True),
+        Param("tangential_ratio", 1.0, "", "k_s / k_n (the paper: 1)", low=0.0, high=10.0, low_open=True),
         Param("tensile", None, "", "end of contact: tail or cutoff; unset: the engine's own", str,
               choices=("tail", "cutoff"), optional=True),
         Param("friction_limit", "absolute", "", "Coulomb limit: absolute (mu |F_n|, Eq. 8) or compressive "
               "(mu max(F_n, 0))", str, choices=("absolute", "compressive")),
         Param("run_time", None, "s", "simulated time; unset: 60 time constants of the normal contact",
-              low=0.0, low_open=True, optional=True),
+              low=0.0, high=1e3, low_open=True, optional=True),
     )
 
     # -- the scene --------------------------------------------------------------------------------

@@ -61,26 +61,27 @@ class SlidingImpact(Benchmark):
     params = (
         Param("body", "sphere", "", "sphere or fiber (a rigid fiber at angle_deg)", str, choices=("sphere", "fiber")),
         Param("n_particles", 5, "", "spheres in the fiber (body = fiber)", int, low=2),
-        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=0.0, low_open=True),
-        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=0.0, low_open=True),
+        Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=1e-6, high=1.0),
+        Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=1e-12, high=1e3),
         Param("angle_deg", 30.0, "deg", "angle beta between the y axis and the fiber (body = fiber)", low=0.0,
               high=90.0, high_open=True),
         Param("velocity", -1.5, "m/s", "normal velocity before the impact, negative towards the plate",
-              high=0.0, high_open=True),
-        Param("tangential_velocity", 3.0, "m/s", "tangential velocity before the impact (along +x)"),
-        Param("friction", 0.2, "", "Coulomb coefficient mu", low=0.0, low_open=True),
+              low=-1e3, high=0.0, high_open=True),
+        Param("tangential_velocity", 3.0, "m/s", "tangential velocity before the impact (along +x)",
+              low=-1e3, high=1e3),
+        Param("friction", 0.2, "", "Coulomb coefficient mu", low=0.0, high=10.0, low_open=True),
         Param("restitution", 0.8, "", "coefficient of restitution e (Eq. 6)", low=0.0, high=1.0, low_open=True),
         Param("max_overlap", 0.01, "r", "allowed overlap as a fraction of the radius (Eq. 7; paper 1 %)",
               low=0.0, high=0.5, low_open=True),
         Param("damping_mass", "particle", "", "mass in Eq. 6: particle (paper) or effective (the sliding "
               "contact point's normal mass, exact restitution)", str, choices=("particle", "effective")),
-        Param("tangential_ratio", 1.0, "", "k_s / k_n (the paper: 1)", low=0.0, low_open=True),
+        Param("tangential_ratio", 1.0, "", "k_s / k_n (the paper: 1)", low=0.0, high=10.0, low_open=True),
         Param("tensile", None, "", "end of contact: tail (Eq. 2 as written) or cutoff; unset: the engine's own",
               str, choices=("tail", "cutoff"), optional=True),
         Param("friction_limit", "absolute", "", "Coulomb limit: absolute (mu |F_n|, Eq. 8) or compressive "
               "(mu max(F_n, 0))", str, choices=("absolute", "compressive")),
         Param("run_time", None, "s", "simulated time; unset: twice the longest possible contact",
-              low=0.0, low_open=True, optional=True),
+              low=0.0, high=1e3, low_open=True, optional=True),
     )
 
     # -- mechanics of the body ---------------------------------------------------------------------

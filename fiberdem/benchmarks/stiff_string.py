@@ -54,17 +54,17 @@ class StiffString(Benchmark):
     bench_case = {"n_particles": 1000}
     params = (
         Param("n_particles", 25, "", "spheres including both fixed ends", int, low=4),
-        Param("length", 1.0, "m", "string length L", low=0.0, low_open=True),
-        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=0.0, low_open=True),
-        Param("tension", 10.0, "N", "prestress T0", low=0.0, low_open=True),
-        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=0.0, low_open=True),
+        Param("length", 1.0, "m", "string length L", low=1e-4, high=1e4),
+        Param("linear_density", 0.01, "kg/m", "mass per length rho", low=1e-9, high=1e6),
+        Param("tension", 10.0, "N", "prestress T0", low=1e-9, high=1e9),
+        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=1e-9, high=1e12),
         Param("bending_stiffness", 0.01, "N m^2", "bending stiffness EI (B = pi^2 EI / (T0 L^2))",
-              low=0.0, low_open=True),
+              low=0.0, high=1e9, low_open=True),
         Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=("angle",)),
         Param("amplitude", 1e-4, "L", "initial amplitude A as a fraction of L", low=0.0, high=0.05,
               low_open=True),
-        Param("mode", 1, "", "mode number m of the sinusoidal start", int, low=1),
-        Param("cycles", 20.0, "", "run length in periods of the mode", low=2.0),
+        Param("mode", 1, "", "mode number m of the sinusoidal start", int, low=1, high=100_000),
+        Param("cycles", 20.0, "", "run length in periods of the mode", low=2.0, high=1e4),
     )
 
     def check(self, p):
