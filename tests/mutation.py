@@ -165,7 +165,7 @@ def main(argv):
             if status != "survived":
                 return 2
         rows = []
-        print(f"| mutation | what it breaks | result | test | s |\n|---|---|---|---|---|", flush=True)
+        print("| mutation | what it breaks | result | test | s |\n|---|---|---|---|---|", flush=True)
         for name, path, old, new, what, args in chosen:
             status, detail, wall = run(name, path, old, new, args, workdir)
             rows.append((name, status))

@@ -17,7 +17,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from fiberdem.benchmarks import get_benchmark, run_case
