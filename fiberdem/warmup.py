@@ -1,5 +1,6 @@
 """``fiberdem warmup`` (run by ``make setup``): compile every kernel path of the native engine into
-its on-disk cache once, and the exact chain solver of :mod:`fiberdem.references` into its own, so
+its on-disk cache once, and the exact chain solver of :mod:`fiberdem.references` into its own, and
+solve the exact references of the benchmarks' default cases (cached under the results folder), so
 that the first real run is as fast as the second.
 
 The native engine has three stepping paths (chain, rigid, general; :mod:`fiberdem.engines.native`),
@@ -68,8 +69,38 @@ def warm(log=print) -> dict:
             out["reference"] = (took, "compiled" if listener.compiled else "cached")
             log(f"  {'reference':<9} {out['reference'][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)"
                 "  the exact chain solver of fiberdem.references")
+    t, cpu = time.perf_counter(), time.process_time()
+    names = _warm_default_references()
+    out["defaults"] = (time.perf_counter() - t, "solved")
+    log(f"  {'defaults':<9} {'solved':<9} {out['defaults'][0]:6.1f} s (CPU {time.process_time() - cpu:.1f} s)"
+        f"  the exact references of the default cases ({', '.join(names)}), cached under "
+        f"{_reference_cache()}")
     log(f"fiberdem warmup: done in {time.perf_counter() - t0:.1f} s")
     return out
+
+
+def _reference_cache():
+    from . import paths
+
+    return paths.reference_cache() if hasattr(paths, "reference_cache") else paths.results()
+
+
+def _warm_default_references() -> list[str]:
+    """Solve the exact reference of every benchmark's default case (as the native engine runs it):
+    the exact discrete chain takes about a second and is cached per case under the results folder,
+    so the first ``fiberdem run <benchmark>`` in this folder finds it. Returns the benchmarks."""
+    from .benchmarks import benchmark_names, get_benchmark
+    from .errors import FiberdemError
+
+    done = []
+    for name in benchmark_names():
+        bench = get_benchmark(name)
+        try:
+            bench.references(bench.resolve({}, engine="native"))
+        except FiberdemError:  # a default case the native engine does not run: nothing to cache
+            continue
+        done.append(name)
+    return done
 
 
 def _warm_references() -> bool:
