@@ -497,7 +497,8 @@ def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = 
 
 
 def add_cli(subparsers) -> None:
-    p = subparsers.add_parser("bench", help="native vs LIGGGHTS vs YADE: time per step and per case")
+    p = subparsers.add_parser("bench", help="the native engine against every external engine: time per step "
+                              "and per case")
     p.add_argument("--repeats", type=int, default=3, help="repetitions of each timing (median)")
     p.add_argument("--scale", type=float, default=1.0, help="multiply every step count")
     p.add_argument("--engine", action="append", help="only these engines (repeatable; default all)")

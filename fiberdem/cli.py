@@ -1,4 +1,7 @@
-"""The command line: ``fiberdem list | run | reference-inputs | study | tradeoff | stability | bench``.
+"""fiberdem: fiber models in DEM, checked against exact references, in every engine.
+
+Commands: ``fiberdem list | run | simulate | compare | study | tradeoff | stability | bench |
+reference-inputs | warmup``.
 
 User mistakes (a bad parameter, an unknown name, an unstable dt, a missing or failing engine) print
 one line on stderr and exit non-zero; a traceback means a bug.
