@@ -71,6 +71,8 @@ import numpy as np
 
 from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
 from ..scene import Scene
+from . import _deck
+from ._deck import deck_text  # the deck's text: part of this adapter's write step
 from .base import Capabilities, ExternalEngine, RunResult, probe, recorded_steps
 
 NAME = "lammps"
@@ -124,10 +126,6 @@ def _num(x) -> str:
     """A float as the shortest text that reads back to the same double."""
     x = float(x)
     return "0" if x == 0.0 else repr(x)
-
-
-def _ids(idx) -> str:
-    return " ".join(str(int(i) + 1) for i in idx)
 
 
 # -- where the wheel put things ------------------------------------------------------------------
@@ -219,27 +217,6 @@ def _wall_plane(wall, k: int) -> tuple[str, str, str]:
     raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the deck")
 
 
-def _uses_sphere_contacts(scene: Scene) -> bool:
-    c = scene.contact
-    if not scene.needs_contacts or not c.sphere_sphere or scene.n_spheres < 2:
-        return False
-    body = scene.body_of()
-    labels = np.where(body >= 0, body, -1 - np.arange(scene.n_spheres))
-    return len(np.unique(labels)) > 1
-
-
-def _bond_types(scene: Scene):
-    """(types (nb,) int from 1, list of (k, rest_length)) with one type per distinct pair."""
-    b = scene.bonds
-    table, types = {}, np.zeros(b.n, np.int64)
-    for q in range(b.n):
-        key = (float(b.stiffness[q]), float(b.rest_length[q]))
-        if key not in table:
-            table[key] = len(table) + 1
-        types[q] = table[key]
-    return types, list(table)
-
-
 def _molecular(scene: Scene) -> bool:
     """Whether the atoms need bonds and molecule IDs (``atom_style hybrid sphere bond``)."""
     return bool(scene.bonds.n or scene.rigid_fibers)
@@ -265,19 +242,12 @@ def angle_coeffs(scene: Scene):
     return types.astype(np.int64) + 1, [float(v) for v in values]
 
 
-def _molecules(scene: Scene) -> np.ndarray:
-    """(n,) molecule IDs: fiber index + 1 for rigid-fiber members, a unique ID for every other sphere."""
-    body = scene.body_of()
-    nr = len(scene.rigid_fibers)
-    return np.where(body >= 0, body + 1, nr + 1 + np.arange(scene.n_spheres))
-
-
 def _skin(scene: Scene) -> float:
     """The neighbor skin (m): the largest radius with sphere-sphere contacts; otherwise it only sets
     the bin grid, and 2 % of the scene's extent keeps that grid small."""
     sp = scene.spheres
     skin = float(sp.radius.max())
-    if not _uses_sphere_contacts(scene):
+    if not _deck.uses_sphere_contacts(scene):
         skin = max(skin, 0.02 * float(np.ptp(sp.position, axis=0).max()))
     return skin
 
@@ -314,7 +284,7 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
     free = (body < 0) & ~sp.fixed
     members = body >= 0
     contacts = scene.needs_contacts
-    pair = _uses_sphere_contacts(scene)
+    pair = _deck.uses_sphere_contacts(scene)
     g = scene.gravity
     use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
     deck: list[tuple[str, str]] = [
@@ -352,12 +322,12 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         deck.append(("set", f"group all mass {_num(next(iter(masses)))}"))
     else:
         for k, (m, idx) in enumerate(masses.items()):
-            deck += [("group", f"mass{k} id {_ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
+            deck += [("group", f"mass{k} id {_deck.ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
     deck += [("neighbor", f"{_num(_skin(scene))} bin"), ("neigh_modify", "delay 0 every 1 check yes")]
     if free.any():
-        deck.append(("group", f"free id {_ids(np.nonzero(free)[0])}"))
+        deck.append(("group", f"free id {_deck.ids(np.nonzero(free)[0])}"))
     if members.any():
-        deck.append(("group", f"rigid id {_ids(np.nonzero(members)[0])}"))
+        deck.append(("group", f"rigid id {_deck.ids(np.nonzero(members)[0])}"))
     if contacts:
         model = _model(scene)
         deck.append(("#", "contact law: k_n and the absolute dashpot eta_n of the scene (hooke, damping velocity)"))
@@ -395,13 +365,6 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
     return deck
 
 
-def deck_text(deck) -> str:
-    lines = []
-    for command, args in deck:
-        lines.append(f"# {args}" if command == "#" else f"{command} {args}".rstrip())
-    return "\n".join(lines) + "\n"
-
-
 def data_text(scene: Scene) -> str:
     """The LAMMPS data file of ``scene``. Atoms: ``id type diameter density x y z`` (sphere) or
     ``id type x y z diameter density molecule`` (hybrid sphere bond); Velocities ``id vx vy vz wx wy
@@ -414,8 +377,8 @@ def data_text(scene: Scene) -> str:
     lo, hi = lo - margin, hi + margin
     zr = max(2.0 * float(sp.radius.max()), _skin(scene))
     molecular = _molecular(scene)
-    types, table = _bond_types(scene)
-    mol = _molecules(scene)
+    types, table = _deck.bond_types(scene)
+    mol = _deck.molecules(scene)
     out = ["LAMMPS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
     if scene.bonds.n:
         out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
@@ -592,7 +555,7 @@ def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, inte
         engine=NAME, engine_version=version, integrator=integrator, dt=float(dt), steps=int(steps),
         t=expected.astype(float) * float(dt), x=x, v=v, w=w, loop_s=loop_s,
         counters={"ranks": int(ranks), "contacts_enabled": bool(scene.needs_contacts),
-                  "sphere_contacts_enabled": _uses_sphere_contacts(scene),
+                  "sphere_contacts_enabled": _deck.uses_sphere_contacts(scene),
                   "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
                   "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n)},
     )

@@ -69,6 +69,8 @@ import numpy as np
 
 from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
 from ..scene import Scene
+from . import _deck
+from ._deck import deck_text  # the deck's text: part of this adapter's write step
 from .base import Capabilities, ExternalEngine, RunResult, probe, recorded_steps
 
 NAME = "liggghts"
@@ -165,36 +167,6 @@ def _wall_primitive(wall, k: int) -> tuple[str, float]:
     raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the deck")
 
 
-def _uses_sphere_contacts(scene: Scene) -> bool:
-    c = scene.contact
-    if not scene.needs_contacts or not c.sphere_sphere or scene.n_spheres < 2:
-        return False
-    body = scene.body_of()
-    # spheres of one rigid fiber never touch each other: is there any pair of different bodies?
-    labels = np.where(body >= 0, body, -1 - np.arange(scene.n_spheres))
-    return len(np.unique(labels)) > 1
-
-
-def _bond_types(scene: Scene):
-    """(types (nb,) int from 1, list of (k, rest_length)) with one type per distinct pair."""
-    b = scene.bonds
-    table, types = {}, np.zeros(b.n, np.int64)
-    for q in range(b.n):
-        key = (float(b.stiffness[q]), float(b.rest_length[q]))
-        if key not in table:
-            table[key] = len(table) + 1
-        types[q] = table[key]
-    return types, list(table)
-
-
-def _molecules(scene: Scene) -> np.ndarray:
-    """(n,) molecule IDs: fiber index + 1 for rigid-fiber members, a unique ID for every other
-    sphere (so that ``neigh_modify exclude molecule`` only excludes pairs inside one rigid body)."""
-    body = scene.body_of()
-    nr = len(scene.rigid_fibers)
-    return np.where(body >= 0, body + 1, nr + 1 + np.arange(scene.n_spheres))
-
-
 def _rigid_bodies(scene: Scene):
     """Rows (id, mass, xcm, ycm, zcm, ixx, iyy, izz, ixy, ixz, iyz) of the rigid fibers: the
     inertia tensor about the centre of mass in the box axes, each member a point mass plus its own
@@ -215,10 +187,6 @@ def _rigid_bodies(scene: Scene):
     return rows
 
 
-def _ids(idx) -> str:
-    return " ".join(str(int(i) + 1) for i in idx)
-
-
 # -- the deck as data -------------------------------------------------------------------------
 def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[tuple[str, str]]:
     """The LIGGGHTS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
@@ -233,7 +201,7 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
     free = (body < 0) & ~sp.fixed
     members = body >= 0
     contacts = scene.needs_contacts
-    pair = _uses_sphere_contacts(scene)
+    pair = _deck.uses_sphere_contacts(scene)
     c = scene.contact
     g = scene.gravity
     use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
@@ -265,12 +233,12 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
         deck.append(("set", f"group all mass {_num(next(iter(masses)))}"))
     else:
         for k, (m, idx) in enumerate(masses.items()):
-            deck += [("group", f"mass{k} id {_ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
+            deck += [("group", f"mass{k} id {_deck.ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
     deck += [("neighbor", f"{_num(_skin(scene))} bin"), ("neigh_modify", "delay 0 every 1 check yes")]
     if free.any():
-        deck.append(("group", f"free id {_ids(np.nonzero(free)[0])}"))
+        deck.append(("group", f"free id {_deck.ids(np.nonzero(free)[0])}"))
     if members.any():
-        deck.append(("group", f"rigid id {_ids(np.nonzero(members)[0])}"))
+        deck.append(("group", f"rigid id {_deck.ids(np.nonzero(members)[0])}"))
     if contacts:
         frictionless = c.frictionless
         kt = 0.0 if frictionless else c.tangential_stiffness
@@ -319,20 +287,13 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
     return deck
 
 
-def deck_text(deck) -> str:
-    lines = []
-    for command, args in deck:
-        lines.append(f"# {args}" if command == "#" else f"{command} {args}".rstrip())
-    return "\n".join(lines) + "\n"
-
-
 def _skin(scene: Scene) -> float:
     """The neighbor skin (m): the largest radius when spheres touch each other; without pair
     interactions it only sets the bin grid, and 2 % of the scene's extent keeps that grid small
     (with skin = r a 1000-sphere string failed: "Cannot use neighbor bins - box size << cutoff")."""
     sp = scene.spheres
     skin = float(sp.radius.max())
-    if not _uses_sphere_contacts(scene):
+    if not _deck.uses_sphere_contacts(scene):
         skin = max(skin, 0.02 * float(np.ptp(sp.position, axis=0).max()))
     return skin
 
@@ -347,8 +308,8 @@ def data_text(scene: Scene) -> str:
     margin = 0.5 * float((hi - lo).max())
     lo, hi = lo - margin, hi + margin
     zr = max(2.0 * float(sp.radius.max()), _skin(scene))  # the z extent must not be << the cutoff
-    types, table = _bond_types(scene)
-    mol = _molecules(scene)
+    types, table = _deck.bond_types(scene)
+    mol = _deck.molecules(scene)
     out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
     if scene.bonds.n:
         out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
@@ -515,7 +476,7 @@ def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, inte
         engine=NAME, engine_version=version, integrator=integrator, dt=float(dt), steps=int(steps),
         t=expected.astype(float) * float(dt), x=x, v=v, w=w, loop_s=loop_s,
         counters={"contacts_enabled": bool(scene.needs_contacts),
-                  "sphere_contacts_enabled": _uses_sphere_contacts(scene),
+                  "sphere_contacts_enabled": _deck.uses_sphere_contacts(scene),
                   "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
                   "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n)},
     )
