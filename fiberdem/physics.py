@@ -167,3 +167,47 @@ def angle_forces(ux: float, uy: float, wx: float, wy: float, stiffness: float, r
     cu = m / (ux * ux + uy * uy)
     cw = m / (wx * wx + wy * wy)
     return cu * uy, -cu * ux, cw * wy, -cw * wx
+
+
+def beam_stiffness(bending_stiffness: float, spacing: float):
+    """``(k_r, k_s)`` of the ``beam`` formulation for a fiber of bending stiffness EI (N m^2) and
+    spacing a (m): the bending spring k_r = EI / a (N m per rad) on the relative rotation of the two
+    spheres and the shear spring k_s = 12 EI / a^3 (N/m) on the displacement of the contact point
+    across the chord. With these two the linearised bond is the two-node Euler-Bernoulli (cubic
+    Hermite) beam element: its stiffness matrix (EI/a^3) [[12, 6a, -12, 6a], [6a, 4a^2, -6a, 2a^2],
+    ...] on (w_i, phi_i, w_j, phi_j) is k_r g_r g_r^T + k_s g_s g_s^T with g_r = (0, -1, 0, 1)
+    and g_s = (-1, -a/2, 1, -a/2): its energy (EI/a) [(phi_j - phi_i)^2/2 + 3/2 (phi_i + phi_j
+    - 2 (w_j - w_i)/a)^2] split into its two terms."""
+    return bending_stiffness / spacing, 12.0 * bending_stiffness / spacing**3
+
+
+def beam_forces(dx: float, dy: float, phi_i: float, phi_j: float, bending: float, shear: float, length: float,
+                rest_direction: float):
+    """Forces and torques of a beam bond (:class:`fiberdem.scene.Beams`) between spheres i and j,
+    with d = x_j - x_i = (dx, dy) (m) at direction psi, orientations phi_i and phi_j (rad), k_r
+    ``bending`` (N m), k_s ``shear`` (N/m), l0 ``length`` (m) and psi0 ``rest_direction`` (rad).
+
+    Energy E = 1/2 k_r (phi_j - phi_i)^2 + 1/2 k_s l0^2 sbar^2, sbar = (alpha_i + alpha_j)/2,
+    alpha = phi - (psi - psi0) wrapped to (-pi, pi]. With S = dE/d alpha = k_s l0^2 sbar / 2:
+    torque on i: k_r (phi_j - phi_i) - S; on j: -k_r (phi_j - phi_i) - S; dE/d psi = -2 S and
+    d psi / d x_j = (-d_y, d_x) / |d|^2, so the force on j is 2 S (-d_y, d_x) / |d|^2 and that on i
+    its opposite: the net force is zero and the torques balance the force couple (d x F_j = 2 S).
+    Returns ``(fjx, fjy, torque_i, torque_j)``."""
+    rel = rest_direction - math.atan2(dy, dx)  # -(psi - psi0)
+    alpha_i = math.atan2(math.sin(phi_i + rel), math.cos(phi_i + rel))  # wrapped to (-pi, pi]
+    alpha_j = math.atan2(math.sin(phi_j + rel), math.cos(phi_j + rel))
+    s = 0.25 * shear * length * length * (alpha_i + alpha_j)
+    m = bending * (phi_j - phi_i)
+    c = 2.0 * s / (dx * dx + dy * dy)
+    return -c * dy, c * dx, m - s, -m - s
+
+
+def beam_energy(dx: float, dy: float, phi_i: float, phi_j: float, bending: float, shear: float, length: float,
+                rest_direction: float) -> float:
+    """The energy (J) of a beam bond, 1/2 k_r (phi_j - phi_i)^2 + 1/2 k_s l0^2 ((alpha_i + alpha_j)/2)^2
+    (:func:`beam_forces`' arguments)."""
+    rel = rest_direction - math.atan2(dy, dx)
+    sbar = 0.5 * (math.atan2(math.sin(phi_i + rel), math.cos(phi_i + rel))
+                  + math.atan2(math.sin(phi_j + rel), math.cos(phi_j + rel)))
+    dphi = phi_j - phi_i
+    return 0.5 * bending * dphi * dphi + 0.5 * shear * length * length * sbar * sbar

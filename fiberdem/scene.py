@@ -72,6 +72,10 @@ class Spheres:
     mass : (n,) float, kg
     inertia : (n,) float, kg m^2 (about the sphere's own centre)
     fixed : (n,) bool: a fixed sphere never moves (it still exerts bond and contact forces)
+    angle : (n,) float, rad about +z: each sphere's orientation (0 at creation); only the ``beam``
+        bending formulation (:class:`Beams`) reads it
+    pinned : (n,) bool: a fixed sphere that still turns (fixed position, free rotation: the pinned
+        end of a ``beam`` fiber); a fixed sphere that is not pinned neither moves nor turns
     """
 
     position: np.ndarray
@@ -81,6 +85,15 @@ class Spheres:
     mass: np.ndarray
     inertia: np.ndarray
     fixed: np.ndarray
+    angle: np.ndarray | None = None
+    pinned: np.ndarray | None = None
+
+    def __post_init__(self):
+        n = len(self.radius)
+        if self.angle is None:
+            self.angle = np.zeros(n)
+        if self.pinned is None:
+            self.pinned = np.zeros(n, bool)
 
     @property
     def n(self) -> int:
@@ -105,6 +118,8 @@ class Spheres:
         self.mass = np.concatenate([self.mass, np.broadcast_to(mass, (k,))])
         self.inertia = np.concatenate([self.inertia, np.broadcast_to(inertia, (k,))])
         self.fixed = np.concatenate([self.fixed, np.broadcast_to(np.asarray(fixed, bool), (k,))])
+        self.angle = np.concatenate([self.angle, np.zeros(k)])
+        self.pinned = np.concatenate([self.pinned, np.zeros(k, bool)])
         return np.arange(start, start + k)
 
 
@@ -249,6 +264,60 @@ class Angles:
 
 
 @dataclass
+class Beams:
+    """Bonds that carry a moment (the ``beam`` formulation), arrays over the nm beam bonds.
+
+    Beam bond (i, j), d = x_j - x_i at direction psi, the spheres' orientations phi_i, phi_j
+    (:attr:`Spheres.angle`): each end's rotation against the chord, alpha_i = phi_i - (psi - psi0)
+    and alpha_j = phi_j - (psi - psi0) (wrapped to (-pi, pi]), and the energy
+
+        1/2 k_r (phi_j - phi_i)^2 + 1/2 k_s l0^2 ((alpha_i + alpha_j) / 2)^2
+
+    (:func:`fiberdem.physics.beam_forces`): a bending spring k_r on the relative rotation and a
+    shear spring k_s on the displacement of the contact point (the bond's midpoint) across the
+    chord, l0 (alpha_i + alpha_j) / 2. Linearised about a straight bond this is exactly the
+    two-node Euler-Bernoulli (cubic Hermite) beam element for k_r = EI/a and k_s = 12 EI/a^3
+    (:func:`fiberdem.physics.beam_stiffness`): bending moment EI (phi_j - phi_i)/a, shear force
+    12 EI/a^3 (w_j - w_i - a (phi_i + phi_j)/2). The state at creation (``rest_direction`` psi0,
+    orientations 0) is stress-free, as in LAMMPS' ``bpm/rotational`` and YADE's cohesive bonds.
+    The axial force is the fiber's :class:`Bonds` spring between the same spheres.
+
+    Attributes
+    ----------
+    i, j : (nm,) int, sphere indices
+    bending : (nm,) float, k_r in N m (per rad)
+    shear : (nm,) float, k_s in N/m
+    length : (nm,) float, l0 in m, the bond's length at creation
+    rest_direction : (nm,) float, psi0 in rad, the direction of x_j - x_i at creation
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    bending: np.ndarray
+    shear: np.ndarray
+    length: np.ndarray
+    rest_direction: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.i)
+
+    @classmethod
+    def empty(cls) -> Beams:
+        z = np.zeros(0, np.int64)
+        return cls(z, z.copy(), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
+
+    def append(self, i, j, bending, shear, length, rest_direction) -> None:
+        i = np.atleast_1d(np.asarray(i, np.int64))
+        n = len(i)
+        self.i = np.concatenate([self.i, i])
+        self.j = np.concatenate([self.j, np.atleast_1d(np.asarray(j, np.int64))])
+        for name, v in (("bending", bending), ("shear", shear), ("length", length),
+                        ("rest_direction", rest_direction)):
+            setattr(self, name, np.concatenate([getattr(self, name), np.broadcast_to(np.asarray(v, float), (n,))]))
+
+
+@dataclass
 class PointLoads:
     """Constant forces of fixed direction on given spheres (a tip load), arrays over the loads.
 
@@ -266,18 +335,20 @@ class PointLoads:
 @dataclass
 class Bending:
     """The bending springs of a scene's flexible fibers: :class:`Angles` (the ``angle``
-    formulation). ``n`` counts them all (0: no bending anywhere)."""
+    formulation) and :class:`Beams` (the ``beam`` formulation). ``n`` counts them all (0: no
+    bending anywhere)."""
 
     angles: Angles = field(default_factory=Angles.empty)
+    beams: Beams = field(default_factory=Beams.empty)
 
     @property
     def n(self) -> int:
-        return self.angles.n
+        return self.angles.n + self.beams.n
 
     @property
     def models(self) -> tuple:
         """The formulations present, in :data:`BENDING_MODELS` order."""
-        return tuple(m for m, k in (("angle", self.angles.n),) if k)
+        return tuple(m for m, k in (("angle", self.angles.n), ("beam", self.beams.n)) if k)
 
 
 @dataclass
@@ -380,37 +451,56 @@ class Scene:
 
     def add_flexible_fiber(self, positions, radius, mass, stiffness, rest_length, damping=0.0,
                            fixed=False, velocities=(0.0, 0.0), bending_stiffness=0.0,
-                           bending_model="angle", spacing=None) -> FlexibleFiber:
+                           bending_model="angle", spacing=None, pinned=False) -> FlexibleFiber:
         """Add a chain of spheres at ``positions`` ((N, 2), m) joined in order by N-1 linear springs
         of ``stiffness`` (N/m), ``rest_length`` (m) and ``damping`` (N s/m), each scalar or per bond;
         ``fixed`` scalar or (N,) bool; ``mass`` (kg) and ``radius`` (m) scalar or (N,).
 
         ``bending_stiffness`` EI (N m^2; 0: completely flexible) adds bending in the formulation
-        ``bending_model`` (:data:`BENDING_MODELS`): ``"angle"``, a spring of k_b = EI / a on each of
-        the N-2 pairs of consecutive bonds, at rest when straight (theta0 = 0, whatever the start's
-        shape). ``spacing`` a (m): the nominal spacing of k_b (default: the mean distance of
-        consecutive ``positions``)."""
+        ``bending_model`` (:data:`BENDING_MODELS`), with ``spacing`` a (m) the nominal spacing
+        (default: the mean distance of consecutive ``positions``):
+
+        - ``"angle"``: a spring of k_b = EI / a on each of the N-2 pairs of consecutive bonds, at
+          rest when straight (theta0 = 0, whatever the start's shape);
+        - ``"beam"``: each bond also carries a moment (:class:`Beams`, k_r = EI / a and
+          k_s = 12 EI / a^3), at rest in the start's shape; the spheres turn. ``pinned`` (scalar or
+          (N,) bool, only where ``fixed``): fixed spheres that still turn (a pinned end; a fixed
+          sphere that is not pinned is a clamp)."""
         positions = np.atleast_2d(np.asarray(positions, float))
         r = np.broadcast_to(np.asarray(radius, float), (len(positions),))
         m = np.broadcast_to(np.asarray(mass, float), (len(positions),))
-        idx = self.spheres.append(positions, velocities, r, m, MEMBER_INERTIA["sphere"] * m * r**2, fixed)
-        b0 = self.bonds.n
-        self.bonds.append(idx[:-1], idx[1:], stiffness, rest_length, damping)
-        fiber = FlexibleFiber(idx, np.arange(b0, self.bonds.n))
+        pinned = np.broadcast_to(np.asarray(pinned, bool), (len(positions),))
+        fixed_all = np.broadcast_to(np.asarray(fixed, bool), (len(positions),))
         if bending_stiffness:
             if bending_model not in BENDING_MODELS:
                 raise SceneError("bending_model", bending_model, " or ".join(repr(m) for m in BENDING_MODELS))
             if not (math.isfinite(bending_stiffness) and bending_stiffness > 0):
                 raise SceneError("bending_stiffness", bending_stiffness, "a positive EI in N m^2")
-            if bending_model != "angle":
-                raise SceneError("bending_model", bending_model, "'angle'")
-            if len(idx) < 3:
+            if len(positions) < 3 and bending_model == "angle":
                 raise SceneError("bending_stiffness", bending_stiffness, "a fiber of at least 3 spheres")
+            if len(positions) < 2:
+                raise SceneError("bending_stiffness", bending_stiffness, "a fiber of at least 2 spheres")
+        if pinned.any() and not (bending_stiffness and bending_model == "beam"):
+            raise SceneError("pinned", pinned.tolist(), "false for a fiber without beam bending "
+                             "(only beam fibers' spheres turn)")
+        if np.any(pinned & ~fixed_all):
+            raise SceneError("pinned", pinned.tolist(), "true only where fixed is true")
+        idx = self.spheres.append(positions, velocities, r, m, MEMBER_INERTIA["sphere"] * m * r**2, fixed)
+        self.spheres.pinned[idx] = pinned
+        b0 = self.bonds.n
+        self.bonds.append(idx[:-1], idx[1:], stiffness, rest_length, damping)
+        fiber = FlexibleFiber(idx, np.arange(b0, self.bonds.n))
+        if bending_stiffness:
             a = float(spacing) if spacing is not None else float(
                 np.linalg.norm(np.diff(positions, axis=0), axis=1).mean())
-            from .physics import angle_stiffness
+            from .physics import angle_stiffness, beam_stiffness
 
-            self.bending.angles.append(idx[:-2], idx[1:-1], idx[2:], angle_stiffness(bending_stiffness, a), 0.0)
+            if bending_model == "angle":
+                self.bending.angles.append(idx[:-2], idx[1:-1], idx[2:], angle_stiffness(bending_stiffness, a), 0.0)
+            else:
+                k_r, k_s = beam_stiffness(bending_stiffness, a)
+                d = np.diff(positions, axis=0)
+                self.bending.beams.append(idx[:-1], idx[1:], k_r, k_s, a, np.arctan2(d[:, 1], d[:, 0]))
             fiber.bending_stiffness = float(bending_stiffness)
             fiber.bending_model = bending_model
         self.flexible_fibers.append(fiber)
@@ -500,9 +590,14 @@ class Scene:
                     vals.append(s * blk[:, p, q])
         if self.bending.n:
             self._bending_entries(rows, cols, vals)
-        K = sps.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n))
+        beams = self.bending.beams.n > 0
+        nd = 3 * n if beams else 2 * n  # with beams, the spheres' rotations are dofs 2n..3n-1
+        K = sps.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nd, nd))
         dof = np.repeat(free, 2)
         minv = 1.0 / np.sqrt(np.repeat(sp.mass, 2))
+        if beams:
+            dof = np.concatenate([dof, free | sp.pinned])
+            minv = np.concatenate([minv, 1.0 / np.sqrt(sp.inertia)])
         A = sps.diags(minv) @ K @ sps.diags(minv)
         A = A[dof][:, dof]
         if A.shape[0] == 0:
@@ -515,10 +610,28 @@ class Scene:
 
     def _bending_entries(self, rows, cols, vals):
         """Append the stiffness entries of the bending springs (:meth:`_bond_omega2`'s sparse lists):
-        for an angle spring k_b g g^T with g = d theta / d(x_i, x_j, x_k) (the Gauss-Newton part of
+        for an angle spring k_b g g^T with g = d theta / d(x_i, x_j, x_k), for a beam bond
+        k_r g_r g_r^T + k_s l0^2 g_s g_s^T with g_r = d(phi_j - phi_i) and g_s = d sbar over
+        (x_i, x_j, phi_i, phi_j), the rotation of sphere i being dof 2n + i (the Gauss-Newton part of
         the Hessian; the part (theta - theta0) d^2 theta vanishes at rest and is of the order of the
         bending strain elsewhere)."""
         x = self.spheres.position
+        n = self.spheres.n
+        bm = self.bending.beams
+        if bm.n:
+            d = x[bm.j] - x[bm.i]
+            gpsi = np.stack([-d[:, 1], d[:, 0]], 1) / (d**2).sum(1)[:, None]  # d psi / d x_j
+            one = np.ones(bm.n)
+            # (dof index, gradient) pairs: g_r over (phi_i, phi_j); g_s over (x_i, x_j, phi_i, phi_j)
+            g_r = [(2 * n + bm.i, -one), (2 * n + bm.j, one)]
+            g_s = [(2 * bm.i, gpsi[:, 0]), (2 * bm.i + 1, gpsi[:, 1]), (2 * bm.j, -gpsi[:, 0]),
+                   (2 * bm.j + 1, -gpsi[:, 1]), (2 * n + bm.i, 0.5 * one), (2 * n + bm.j, 0.5 * one)]
+            for g, k in ((g_r, bm.bending), (g_s, bm.shear * bm.length**2)):
+                for ra, ga in g:
+                    for ca, gc in g:
+                        rows.append(ra)
+                        cols.append(ca)
+                        vals.append(k * ga * gc)
         an = self.bending.angles
         if an.n:
             u = x[an.j] - x[an.i]
@@ -545,7 +658,7 @@ class Scene:
         w = self.max_frequency()
         return math.inf if w == 0 else 2.0 / w
 
-    def energy(self, x, v, w=None) -> np.ndarray:
+    def energy(self, x, v, w=None, angle=None) -> np.ndarray:
         """Mechanical energy (J) of recorded states of this scene, whichever engine recorded them.
 
         ``E = sum_free (m |v|^2 + I w^2) / 2 + sum_bonds k (l - l0)^2 / 2 + sum_walls k_n alpha^2 / 2
@@ -554,13 +667,27 @@ class Scene:
         this way give the fiber's own kinetic energy, Eq. 10-11), bond springs, normal springs of
         sphere-wall contacts (overlap alpha > 0) and gravity (zero at x = 0). Sphere-sphere contact
         springs are not included; dashpot and friction losses are not energy. ``x`` (n_rec, n, 2) m,
-        ``v`` (n_rec, n, 2) m/s, ``w`` (n_rec, n) rad/s or None (no rotation); returns (n_rec,)."""
+        ``v`` (n_rec, n, 2) m/s, ``w`` (n_rec, n) rad/s or None (no rotation); returns (n_rec,).
+        A scene with beam bonds adds their energy (:func:`fiberdem.physics.beam_energy`), which needs
+        the spheres' orientations ``angle`` (n_rec, n) rad, and the spin of pinned spheres."""
         sp, b = self.spheres, self.bonds
         free = ~sp.fixed
         x, v = np.asarray(x, float), np.asarray(v, float)
         e = 0.5 * (sp.mass[None, free, None] * v[:, free, :] ** 2).sum((1, 2))
         if w is not None:
-            e = e + 0.5 * (sp.inertia[None, free] * np.asarray(w, float)[:, free] ** 2).sum(1)
+            turns = free | sp.pinned
+            e = e + 0.5 * (sp.inertia[None, turns] * np.asarray(w, float)[:, turns] ** 2).sum(1)
+        bm = self.bending.beams
+        if bm.n:
+            if angle is None:
+                raise ValueError("the energy of a scene with beam bonds needs the spheres' orientations (angle)")
+            phi = np.asarray(angle, float)
+            d = x[:, bm.j, :] - x[:, bm.i, :]
+            rel = bm.rest_direction[None, :] - np.arctan2(d[..., 1], d[..., 0])
+            wrap = lambda a: np.arctan2(np.sin(a), np.cos(a))  # noqa: E731
+            sbar = 0.5 * (wrap(phi[:, bm.i] + rel) + wrap(phi[:, bm.j] + rel))
+            dphi = phi[:, bm.j] - phi[:, bm.i]
+            e = e + 0.5 * (bm.bending[None, :] * dphi**2 + (bm.shear * bm.length**2)[None, :] * sbar**2).sum(1)
         if b.n:
             length = np.linalg.norm(x[:, b.j, :] - x[:, b.i, :], axis=2)
             e = e + 0.5 * (b.stiffness[None, :] * (length - b.rest_length[None, :]) ** 2).sum(1)
@@ -634,6 +761,11 @@ class Scene:
                                 for f in self.flexible_fibers],
             "walls": [{"point": vec(w.point), "normal": vec(w.normal)} for w in self.walls],
         }
+        for k, row in enumerate(out["spheres"]):
+            if sp.angle[k] != 0.0:
+                row["angle"] = float(sp.angle[k])
+            if sp.pinned[k]:
+                row["pinned"] = True
         for f, row in zip(self.flexible_fibers, out["flexible_fibers"]):
             if f.bending_model is not None:
                 row["bending_stiffness"] = float(f.bending_stiffness)
@@ -643,6 +775,11 @@ class Scene:
             out["angles"] = [{"i": int(an.i[q]), "j": int(an.j[q]), "k": int(an.k[q]),
                               "stiffness": float(an.stiffness[q]), "rest_angle": float(an.rest_angle[q])}
                              for q in range(an.n)]
+        bm = self.bending.beams
+        if bm.n:
+            out["beams"] = [{"i": int(bm.i[q]), "j": int(bm.j[q]), "bending": float(bm.bending[q]),
+                             "shear": float(bm.shear[q]), "length": float(bm.length[q]),
+                             "rest_direction": float(bm.rest_direction[q])} for q in range(bm.n)]
         pl = self.point_loads
         if pl.n:
             out["point_loads"] = [{"sphere": int(pl.sphere[q]), "force": vec(pl.force[q])} for q in range(pl.n)]
@@ -672,11 +809,11 @@ class Scene:
                     raise SceneError(f"{where}{key}", d[key], "one of " + ", ".join(known))
 
         keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "gravity", "contact",
-                        "angles", "point_loads", "drag"))
+                        "angles", "beams", "point_loads", "drag"))
         rows = list(data.get("spheres", ()))
         for k, s in enumerate(rows):
             keys(f"spheres[{k}].", s, ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
-                                       "fixed"))
+                                       "fixed", "angle", "pinned"))
         n = len(rows)
         mass = np.array([s["mass"] for s in rows], float)
         radius = np.array([s["radius"] for s in rows], float)
@@ -687,7 +824,9 @@ class Scene:
             radius=radius, mass=mass,
             inertia=np.array([s["inertia"] if "inertia" in s else MEMBER_INERTIA["sphere"] * m * r**2
                               for s, m, r in zip(rows, mass, radius)], float).reshape(n),
-            fixed=np.array([bool(s.get("fixed", False)) for s in rows], bool).reshape(n))
+            fixed=np.array([bool(s.get("fixed", False)) for s in rows], bool).reshape(n),
+            angle=np.array([s.get("angle", 0.0) for s in rows], float).reshape(n),
+            pinned=np.array([bool(s.get("pinned", False)) for s in rows], bool).reshape(n))
         rows = list(data.get("bonds", ()))
         for k, s in enumerate(rows):
             keys(f"bonds[{k}].", s, ("i", "j", "stiffness", "rest_length", "damping"))
@@ -713,6 +852,14 @@ class Scene:
             angles = Angles(*(np.array([a[key] for a in rows], np.int64) for key in "ijk"),
                             stiffness=np.array([a["stiffness"] for a in rows], float),
                             rest_angle=np.array([a.get("rest_angle", 0.0) for a in rows], float))
+        beams = Beams.empty()
+        rows = list(data.get("beams", ()))
+        fields = ("i", "j", "bending", "shear", "length", "rest_direction")
+        for k, a in enumerate(rows):
+            keys(f"beams[{k}].", a, fields)
+        if rows:
+            beams = Beams(*(np.array([a[key] for a in rows], np.int64) for key in "ij"),
+                          *(np.array([a[key] for a in rows], float) for key in fields[2:]))
         walls = []
         for k, w in enumerate(data.get("walls", ())):
             keys(f"walls[{k}].", w, ("point", "normal"))
@@ -730,7 +877,7 @@ class Scene:
                                  np.array([q["force"] for q in loads], float).reshape(len(loads), 2))
         return cls(spheres=spheres, bonds=bonds, rigid_fibers=rigid, flexible_fibers=flexible, walls=walls,
                    gravity=None if gravity is None else np.array(gravity, float), contact=contact,
-                   bending=Bending(angles), point_loads=point_loads, drag=float(data.get("drag", 0.0)))
+                   bending=Bending(angles, beams), point_loads=point_loads, drag=float(data.get("drag", 0.0)))
 
     # -- validation ---------------------------------------------------------------------------
     def validate(self) -> Scene:
@@ -824,6 +971,35 @@ class Scene:
                 raise SceneError("angles.rest_angle", float(np.abs(an.rest_angle).max()), "finite angles in [-pi, pi]")
             if self.rigid_fibers and np.any(self.body_of()[idx] >= 0):
                 raise SceneError("angles", "an angle spring on a rigid fiber member", "free spheres only")
+        bm = self.bending.beams
+        sp = self.spheres
+        if sp.angle.shape != (n,) or not np.all(np.isfinite(sp.angle)):
+            raise SceneError("spheres.angle", sp.angle.shape, f"({n},) finite orientations in rad")
+        if sp.pinned.shape != (n,):
+            raise SceneError("spheres.pinned", sp.pinned.shape, f"({n},) bool")
+        if np.any(sp.pinned & ~sp.fixed):
+            raise SceneError("spheres.pinned", np.flatnonzero(sp.pinned & ~sp.fixed).tolist(),
+                             "pinned only where fixed (fixed position, free rotation)")
+        if bm.n:
+            idx = np.stack([bm.i, bm.j])
+            if np.any((idx < 0) | (idx >= n)) or np.any(bm.i == bm.j):
+                raise SceneError("beams.i/j", "out-of-range or repeated index",
+                                 f"two different sphere indices in 0..{n - 1}")
+            for name in ("bending", "shear", "length"):
+                a = getattr(bm, name)
+                if not np.all(np.isfinite(a)) or np.any(a <= 0):
+                    raise SceneError(f"beams.{name}", float(a[~(np.isfinite(a) & (a > 0))][0]), "positive finite values")
+            if not np.all(np.isfinite(bm.rest_direction)):
+                raise SceneError("beams.rest_direction", "non-finite", "finite angles in rad")
+            if self.rigid_fibers and np.any(self.body_of()[idx] >= 0):
+                raise SceneError("beams", "a beam bond on a rigid fiber member", "free spheres only")
+        if sp.pinned.any():
+            on_beam = np.zeros(n, bool)
+            on_beam[bm.i] = True
+            on_beam[bm.j] = True
+            if np.any(sp.pinned & ~on_beam):
+                raise SceneError("spheres.pinned", np.flatnonzero(sp.pinned & ~on_beam).tolist(),
+                                 "pinned only on spheres of beam bonds (only those turn under a moment)")
         for k, f in enumerate(self.flexible_fibers):
             if f.bending_model is not None and f.bending_model not in BENDING_MODELS:
                 raise SceneError(f"flexible_fibers[{k}].bending_model", f.bending_model,

@@ -1200,23 +1200,31 @@ def run_chain(model, runs, contacts, stepping, records, counters):
 
 #: i, j, k (na,) int (j the middle sphere); stiffness k_b (na,) N m; rest_angle theta0 (na,) rad.
 AngleSprings = namedtuple("AngleSprings", "i j k stiffness rest_angle")
-#: angles: the AngleSprings of the scene; load_sphere (nl,) int, load_force (nl, 2) N: constant
-#: forces on spheres; drag gamma 1/s: a force -gamma m v and a torque -gamma I w on every sphere.
-BendingModel = namedtuple("BendingModel", "angles load_sphere load_force drag")
+#: i, j (nm,) int; bending k_r (nm,) N m; shear k_s (nm,) N/m; length l0 (nm,) m; rest_direction
+#: psi0 (nm,) rad (fiberdem.scene.Beams).
+BeamBonds = namedtuple("BeamBonds", "i j bending shear length rest_direction")
+#: angles: the AngleSprings of the scene; beams: its BeamBonds; angle (n,) rad: the spheres'
+#: orientations (state, advanced with the spin where ``turns``); turns (n,) bool: the spheres whose
+#: rotation is integrated (free or pinned); pinned (np,) int: the fixed spheres that turn;
+#: load_sphere (nl,) int, load_force (nl, 2) N: constant forces on spheres; drag gamma 1/s: a force
+#: -gamma m v and a torque -gamma I w on every sphere.
+BendingModel = namedtuple("BendingModel", "angles beams angle turns pinned load_sphere load_force drag")
 
 _turning_angle = njit(cache=True)(physics.turning_angle)
 _angle_forces = njit(cache=True)(physics.angle_forces)
+_beam_forces = njit(cache=True)(physics.beam_forces)
+_beam_energy = njit(cache=True)(physics.beam_energy)
 
 
 @njit(cache=True)
-def _add_angle_forces(x, angles, f):
+def _add_angle_forces(x, ai, aj, ak, stiffness, rest_angle, f):
     """Add the forces of every angle spring (:func:`fiberdem.physics.angle_forces`) to f (n,2) N."""
-    for q in range(angles.i.shape[0]):
-        i = angles.i[q]
-        j = angles.j[q]
-        k = angles.k[q]
+    for q in range(ai.shape[0]):
+        i = ai[q]
+        j = aj[q]
+        k = ak[q]
         fix, fiy, fkx, fky = _angle_forces(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[k, 0] - x[j, 0],
-                                           x[k, 1] - x[j, 1], angles.stiffness[q], angles.rest_angle[q])
+                                           x[k, 1] - x[j, 1], stiffness[q], rest_angle[q])
         f[i, 0] += fix
         f[i, 1] += fiy
         f[k, 0] += fkx
@@ -1226,10 +1234,30 @@ def _add_angle_forces(x, angles, f):
 
 
 @njit(cache=True)
+def _add_beam_forces(x, phi, bi, bj, bending, shear, length, rest_direction, f, tq):
+    """Add the forces and torques of every beam bond (:func:`fiberdem.physics.beam_forces`) to f
+    (n,2) N and tq (n,) N m."""
+    for q in range(bi.shape[0]):
+        i = bi[q]
+        j = bj[q]
+        fx, fy, ti, tj = _beam_forces(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], phi[i], phi[j], bending[q], shear[q],
+                                      length[q], rest_direction[q])
+        f[j, 0] += fx
+        f[j, 1] += fy
+        f[i, 0] -= fx
+        f[i, 1] -= fy
+        tq[i] += ti
+        tq[j] += tj
+
+
+@njit(cache=True)
 def bending_energy(x, bending):
-    """Energy (J) of the bending springs at positions x (n,2), sum 1/2 k_b (theta - theta0)^2, and
-    of the point loads, -sum F . x."""
+    """Energy (J) of the bending springs at positions x (n,2) and the orientations bending.angle:
+    sum 1/2 k_b (theta - theta0)^2 over the angle springs, the beam bonds' energy
+    (:func:`fiberdem.physics.beam_energy`), and the point loads' potential, -sum F . x."""
     angles = bending.angles
+    beams = bending.beams
+    phi = bending.angle
     e = 0.0
     for q in range(bending.load_sphere.shape[0]):
         i = bending.load_sphere[q]
@@ -1241,36 +1269,57 @@ def bending_energy(x, bending):
         d = _turning_angle(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[k, 0] - x[j, 0],
                            x[k, 1] - x[j, 1]) - angles.rest_angle[q]
         e += 0.5 * angles.stiffness[q] * d * d
+    for q in range(beams.i.shape[0]):
+        i = beams.i[q]
+        j = beams.j[q]
+        e += _beam_energy(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], phi[i], phi[j], beams.bending[q], beams.shear[q],
+                          beams.length[q], beams.rest_direction[q])
     return e
 
 
 @njit(cache=True)
-def _bending_forces(model, bending, pairs, contacts, dt, loads, counters):
-    compute_forces(model, pairs, contacts, dt, loads, counters)
-    f = loads.force
-    _add_angle_forces(model.spheres.position, bending.angles, f)
-    for q in range(bending.load_sphere.shape[0]):
-        i = bending.load_sphere[q]
-        f[i, 0] += bending.load_force[q, 0]
-        f[i, 1] += bending.load_force[q, 1]
-    if bending.drag > 0.0:
-        sp = model.spheres
-        g = bending.drag
+def _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,
+                          b_length, b_rest, load_sphere, load_force, drag, f, tq):
+    """Add the bending springs, the point loads and the drag to f (n,2) N and tq (n,) N m (after
+    :func:`_forces`)."""
+    _add_angle_forces(x, ai, aj, ak, a_stiffness, a_rest, f)
+    _add_beam_forces(x, phi, bi, bj, b_bending, b_shear, b_length, b_rest, f, tq)
+    for q in range(load_sphere.shape[0]):
+        i = load_sphere[q]
+        f[i, 0] += load_force[q, 0]
+        f[i, 1] += load_force[q, 1]
+    if drag > 0.0:
         for i in range(f.shape[0]):
-            f[i, 0] -= g * sp.mass[i] * sp.velocity[i, 0]
-            f[i, 1] -= g * sp.mass[i] * sp.velocity[i, 1]
-            loads.torque[i] -= g * sp.inertia[i] * sp.spin[i]
+            f[i, 0] -= drag * m[i] * v[i, 0]
+            f[i, 1] -= drag * m[i] * v[i, 1]
+            tq[i] -= drag * inertia[i] * w[i]
+
+
+@njit(cache=True)
+def _turn(w, tq, phi, turns, pinned, hi_pinned, h_kick, h_drift, kick, drift):
+    """The rotation the general kicks and drifts leave out: the spin kick of the pinned spheres
+    (w += (h / I) tq; ``hi_pinned`` their h / I) when ``kick``, and the orientation drift
+    phi += h w of every sphere that turns when ``drift``."""
+    if kick:
+        for q in range(pinned.shape[0]):
+            i = pinned[q]
+            w[i] += hi_pinned[q] * tq[i]
+    if drift:
+        for i in range(phi.shape[0]):
+            if turns[i]:
+                phi[i] += h_drift * w[i]
 
 
 @njit(cache=True)
 def _check_bending_state(model, bending, stepping):
-    """:func:`_check_state` with the bending energy counted."""
+    """:func:`_check_state` with the bending energy counted (and the orientations finite)."""
     x = model.spheres.position
     v = model.spheres.velocity
     w = model.spheres.spin
+    phi = bending.angle
     for i in range(x.shape[0]):
         if not (np.isfinite(x[i, 0]) and np.isfinite(x[i, 1]) and np.isfinite(v[i, 0])
-                and np.isfinite(v[i, 1]) and np.isfinite(w[i])):
+                and np.isfinite(v[i, 1]) and np.isfinite(w[i]) and np.isfinite(phi[i])):
             return STATUS_NONFINITE
     e = energy(model) + bending_energy(x, bending)
     if not np.isfinite(e):
@@ -1282,20 +1331,38 @@ def _check_bending_state(model, bending, stepping):
 
 @njit(cache=True)
 def run_bending(model, bending, contacts, loads, stepping, records, counters):
-    """:func:`run_general` for a scene with bending springs (``bending``: a :class:`BendingModel`);
-    same contract, integrators and neighbour list; the forces are :func:`compute_forces` plus the
-    bending springs, the energy check counts the bending energy."""
-    sp, bodies, _, _, law = model
+    """:func:`run_general` for a scene with bending springs, point loads or drag (``bending``: a
+    :class:`BendingModel`); same contract, integrators and neighbour list; the forces are
+    :func:`_forces` plus :func:`_bending_extra_forces`, the rotation of pinned spheres is kicked
+    and every turning sphere's orientation drifts with its spin (beam bonds read it), and the
+    energy check counts the bending energy. The arrays are taken out of the structured values
+    once, as in :func:`run_general`."""
+    sp, bodies, bonds, walls, law = model
     dt, n_steps = stepping.dt, stepping.steps
     verlet = stepping.integrator == VELOCITY_VERLET
-    n = sp.position.shape[0]
-    n_bodies = bodies.position.shape[0]
+    x, v, w, r, m, free, body = sp.position, sp.velocity, sp.spin, sp.radius, sp.mass, sp.free, sp.body
+    inertia, offset = sp.inertia, sp.offset
+    X, V, th, W = bodies.position, bodies.velocity, bodies.angle, bodies.spin
+    bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
+    wall_point, wall_normal = walls.point, walls.normal
+    wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
+    f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
+    out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
+    ai, aj, ak, a_stiffness, a_rest = bending.angles
+    bi, bj, b_bending, b_shear, b_length, b_rest = bending.beams
+    phi, turns, pinned = bending.angle, bending.turns, bending.pinned
+    load_sphere, load_force, drag = bending.load_sphere, bending.load_force, bending.drag
+    rotating = bi.shape[0] > 0
+    n = x.shape[0]
+    n_bodies = X.shape[0]
     h = 0.5 * dt if verlet else dt
-    h_over_body_mass, h_over_body_inertia = _body_kicks(bodies, h)
-    kicks = Kicks(_kick_coefficients(sp.free, sp.mass, h), _kick_coefficients(sp.free, sp.inertia, h),
-                  h_over_body_mass, h_over_body_inertia)
+    hk, hi = _kick_coefficients(free, m, h), _kick_coefficients(free, inertia, h)
+    hi_pinned = np.zeros(pinned.shape[0])
+    for q in range(pinned.shape[0]):
+        hi_pinned[q] = h / inertia[pinned[q]]
+    HKB, HIB = _body_kicks(bodies, h)
     search = law.contacts and law.sphere_sphere and n > 1
-    built_at = sp.position.copy()
+    built_at = x.copy()
     limit2 = (0.5 * contacts.skin) ** 2
     pairs = np.zeros((0, 2), np.int64)
     if search:
@@ -1303,29 +1370,43 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
         counters[NEIGHBOUR_BUILDS] += 1
     n_recorded = _record_first(records, sp, stepping)
     if verlet:
-        _bending_forces(model, bending, pairs, contacts, dt, loads, counters)
+        _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
+                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
+        if law.tangential and counters[HISTORY_FULL] != 0:
+            return STATUS_HISTORY_FULL, 0
+        _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,
+                              b_length, b_rest, load_sphere, load_force, drag, f, tq)
         if n_bodies > 0:
-            _body_loads(sp, bodies, loads)
+            _body_load_arrays(x, body, f, tq, X, FB, TB)
     to_record = stepping.record_every
     to_check = stepping.check_every
     for step in range(1, n_steps + 1):
         if verlet:
-            _kick(sp, bodies, loads, kicks)
-            _drift(sp, bodies, dt)
+            _kick_arrays(v, w, free, f, tq, V, W, FB, TB, hk, hi, HKB, HIB)
+            _drift_arrays(x, v, free, X, V, th, W, dt)
+            if rotating:
+                _turn(w, tq, phi, turns, pinned, hi_pinned, h, dt, True, True)
             if n_bodies > 0:
-                _sync_members(sp, bodies)
-        if search and _moved_beyond(sp.position, built_at, limit2):
+                _sync_member_arrays(x, v, w, body, offset, X, V, th, W)
+        if search and _moved_beyond(x, built_at, limit2):
             pairs = build_pairs(sp, contacts)
-            built_at[:] = sp.position
+            built_at[:] = x
             counters[NEIGHBOUR_BUILDS] += 1
-        _bending_forces(model, bending, pairs, contacts, dt, loads, counters)
+        _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
+                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
+        if law.tangential and counters[HISTORY_FULL] != 0:
+            return STATUS_HISTORY_FULL, step
+        _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,
+                              b_length, b_rest, load_sphere, load_force, drag, f, tq)
         if n_bodies > 0:
-            _body_loads(sp, bodies, loads)
-        _kick(sp, bodies, loads, kicks)
+            _body_load_arrays(x, body, f, tq, X, FB, TB)
+        _kick_arrays(v, w, free, f, tq, V, W, FB, TB, hk, hi, HKB, HIB)
         if not verlet:
-            _drift(sp, bodies, dt)
+            _drift_arrays(x, v, free, X, V, th, W, dt)
+        if rotating:
+            _turn(w, tq, phi, turns, pinned, hi_pinned, h, dt, True, not verlet)
         if n_bodies > 0:
-            _sync_members(sp, bodies)
+            _sync_member_arrays(x, v, w, body, offset, X, V, th, W)
         to_record -= 1
         to_check -= 1
         if to_record == 0 or to_check == 0 or step == n_steps:

@@ -54,13 +54,14 @@ def version() -> str:
 
 class Native(Engine):
     """The native engine under the engine contract (:mod:`fiberdem.engines.base`): every scene
-    feature, bending in the angle formulation, both integrators; it runs in this process (no run folder, no time limit)."""
+    feature, bending in both formulations (angle and beam), both integrators; it runs in this
+    process (no run folder, no time limit)."""
 
     name = NAME
     install = "pip install -e . (the fiberdem package itself)"
     capabilities = Capabilities(integrators=INTEGRATORS, bond_damping=True, friction=True, walls="any",
                                 bonds_with_contacts=True, rigid_fibers=True, free_inertia=("any",),
-                                bending=("angle",), point_loads=True, drag=True)
+                                bending=("angle", "beam"), point_loads=True, drag=True)
     default_integrator = default_integrator
     default_tensile = default_tensile
     style = {"color": "C0", "marker": "o", "label": "native"}
@@ -198,11 +199,19 @@ class _State:
 
 
 def _bending_model(scene: Scene):
-    """The bending springs of ``scene`` as the kernels' :class:`~fiberdem.engines._kernels.BendingModel`."""
-    an, pl = scene.bending.angles, scene.point_loads
+    """The bending springs of ``scene`` as the kernels' :class:`~fiberdem.engines._kernels.BendingModel`
+    (with a copy of the spheres' orientations: the beam bonds' state)."""
+    an, bm, pl, sp = scene.bending.angles, scene.bending.beams, scene.point_loads, scene.spheres
+    turns = (~sp.fixed | sp.pinned) & (scene.body_of() < 0)
     return K.BendingModel(K.AngleSprings(i=an.i.astype(np.int64), j=an.j.astype(np.int64), k=an.k.astype(np.int64),
                                          stiffness=an.stiffness.astype(float).copy(),
                                          rest_angle=an.rest_angle.astype(float).copy()),
+                          beams=K.BeamBonds(i=bm.i.astype(np.int64), j=bm.j.astype(np.int64),
+                                            bending=bm.bending.astype(float).copy(), shear=bm.shear.astype(float).copy(),
+                                            length=bm.length.astype(float).copy(),
+                                            rest_direction=bm.rest_direction.astype(float).copy()),
+                          angle=sp.angle.astype(float).copy(), turns=turns,
+                          pinned=np.flatnonzero(sp.pinned).astype(np.int64),
                           load_sphere=pl.sphere.astype(np.int64), load_force=pl.force.astype(float).reshape(-1, 2),
                           drag=float(scene.drag))
 
