@@ -134,6 +134,42 @@ def test_sphere_sphere_contact_and_wall_agree_with_native(tensile):
         np.testing.assert_allclose(rl.v, rn.v, rtol=0, atol=1e-9)
 
 
+def test_point_load_and_drag_agree_with_native():
+    """fix addforce (point loads) and fix viscous, viscous/sphere with gamma m and gamma I (the
+    drag) on a chain with a tip load and a spinning free sphere: the native velocity-Verlet
+    trajectory to the rounding of the force sums (measured 0 / < 1e-15 m)."""
+    scene = Scene(drag=3.0)
+    pos = np.column_stack([np.linspace(0.0, 0.04, 5), np.zeros(5)])
+    scene.add_flexible_fiber(pos, 0.005, 0.002, 500.0, 0.0099, fixed=np.arange(5) == 0)
+    scene.add_point_load(4, (0.01, -0.02))
+    spin = scene.add_sphere((0.0, 0.1), 0.01, 0.003, velocity=(0.2, -0.1))
+    scene.spheres.angular_velocity[spin] = 40.0
+    deck = lammps.deck_text(lammps.build_deck(scene, 1e-5, 10, 1))
+    assert "addforce 0.01 -0.02 0" in deck and "viscous/sphere" in deck
+    nat = get_engine("native").run(scene, dt=1e-5, steps=2000, record_every=500, integrator="velocity-verlet")
+    lmp = lammps.run(scene, dt=1e-5, steps=2000, record_every=500)
+    np.testing.assert_allclose(lmp.x, nat.x, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(lmp.v, nat.v, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(lmp.w, nat.w, rtol=1e-12, atol=0)
+    assert lmp.w[-1, spin] < 40.0 * math.exp(-3.0 * 0.02) * (1 + 1e-6)  # the spin decays as exp(-gamma t)
+
+
+def test_cantilever_static_agrees_with_native_to_the_cosine_term():
+    """cantilever-static (angle formulation): LAMMPS' angle_style cosine, E = k_b (1 - cos theta),
+    is the scene's 1/2 k_b theta^2 less k_b theta^4/24, so the tip deflections differ by a term
+    quadratic in the load. Measured: 1.33e-4 relative at the default P L^2/EI = 1 and 1.80e-6 at
+    0.1 (the ratio 74: quadratic, with the elastica's own curvature); the native engine is within
+    2e-11 of the discrete reference."""
+    diffs = []
+    for tip in (1e-3, 1e-4):
+        nat = run_case("cantilever-static", engine="native", integrator="velocity-verlet", tip_load=tip)
+        lmp = run_case("cantilever-static", engine="lammps", tip_load=tip)
+        a, b = lmp["measured"]["tip_deflection"], nat["measured"]["tip_deflection"]
+        diffs.append(abs(a / b - 1))
+    assert diffs[0] < 2e-4 and diffs[1] < 3e-6, diffs
+    assert diffs[0] / diffs[1] > 50, diffs
+
+
 # -- MPI ------------------------------------------------------------------------------------------
 def test_two_ranks_equal_one_rank():
     """A 1000-sphere string (bonds across the two ranks' boundary) and the rigid impact (contacts):
@@ -378,5 +414,6 @@ def test_reference_inputs_run_by_hand(name, tmp_path):
     scene = b.build(p)
     plan = b.plan(scene, p)
     steps, _ = lammps.read_dump(folder / lammps.DUMP, scene.n_spheres)
-    assert steps[-1] == plan["steps"] - plan["steps"] % plan["record_every"]
+    every = plan["record_every"] or plan["steps"]  # 0: the first and the last state
+    assert steps[-1] == plan["steps"] - plan["steps"] % every
     assert math.isfinite(float(_.max()))

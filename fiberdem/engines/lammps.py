@@ -30,8 +30,12 @@ How the scene maps to LAMMPS (units ``si``: nothing is converted):
   straight). Not ``harmonic``, whose force divides by max(sin theta_L, 0.001): measured on the
   cantilever (N = 13), its period is 3.7 times the native one at A = 1e-4 L and 1.3 % off at
   1e-2 L; with cosine the periods agree to 3.5e-11 (cantilever) and 3.0e-12 (stiff string) at
-  A = 1e-4 L, and to 1.4e-6 at A = 1e-3 L in mode 3 (cosine's theta^4/24, quadratic in A). The
-  beam formulation, point loads and drag are not mapped (refused).
+  A = 1e-4 L, and to 1.4e-6 at A = 1e-3 L in mode 3 (cosine's theta^4/24, quadratic in A); the
+  settled cantilever-static tip deflection to 1.33e-4 at P L^2/EI = 1 and 1.8e-6 at 0.1 (the same
+  term, quadratic in the load).
+- **Point loads and drag** (:func:`_load_fixes`). ``fix addforce`` per loaded sphere; the drag
+  gamma as ``fix viscous`` with gamma m and ``fix viscous/sphere`` with gamma I, one group per
+  distinct (m, I) of the free spheres: the native force -gamma m v and torque -gamma I w.
 - **Rigid fibers.** ``fix rigid molecule`` (molecule ID = fiber index + 1) with ``infile
   rigid.fiberdem``: each body's mass, centre of mass, inertia tensor (the members' own inertia,
   2/5 m r^2 for ``sphere`` or 1/2 m r^2 for ``disk`` members, plus m d^2: izz =
@@ -101,7 +105,7 @@ CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",), free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
-    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=ANGLE_MODELS,
+    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=ANGLE_MODELS, point_loads=True, drag=True,
     why={"bending": "angle_style cosine maps the angle formulation (straight at rest)","bond_damping": "bond_style harmonic has no dashpot",
          "friction_limit": "its granular model limits linear_history by mu |Fntot| "
                            "(GranSubModNormal::set_fncrit: Fncrit = fabs(Fntot)); a tensile normal force "
@@ -271,6 +275,32 @@ def _model(scene: Scene) -> str:
     return f"hooke {_num(c.stiffness)} {_num(c.damping)} damping velocity {tangential}{limit}"
 
 
+def _load_fixes(scene: Scene, free) -> list[tuple[str, str]]:
+    """The point loads and the drag as ``group`` and ``fix`` stages.
+
+    A point load F on sphere i is ``fix addforce Fx Fy 0`` on a group of that sphere (a constant
+    force, as the scene's). The drag gamma (1/s), a force -gamma m v and a torque -gamma I w on every
+    moving sphere, is ``fix viscous`` (force -gamma' v) and ``fix viscous/sphere`` (torque
+    -gamma' w) with gamma' = gamma m and gamma I on one group per distinct (m, I) of the free spheres:
+    the coefficients are the scene's products, so the force is the native engine's to the rounding
+    of the sum. Both act on the velocity at force time (the half-step velocity of velocity Verlet),
+    as the native engine's velocity-verlet."""
+    sp, pl, out = scene.spheres, scene.point_loads, []
+    for q in range(pl.n):
+        fx, fy = (_num(c) for c in pl.force[q])
+        out += [("group", f"load{q} id {int(pl.sphere[q]) + 1}"), ("fix", f"load{q} load{q} addforce {fx} {fy} 0")]
+    if scene.drag and free.any():
+        keys: dict = {}
+        for i in np.nonzero(free)[0]:
+            keys.setdefault((float(sp.mass[i]), float(sp.inertia[i])), []).append(i)
+        g = float(scene.drag)
+        out.append(("#", f"drag {_num(g)} 1/s: force -gamma m v, torque -gamma I w (per mass and inertia)"))
+        for k, ((m, inertia), idx) in enumerate(keys.items()):
+            out += [("group", f"drag{k} id {_deck.ids(idx)}"), ("fix", f"drag{k} drag{k} viscous {_num(g * m)}"),
+                    ("fix", f"spindrag{k} drag{k} viscous/sphere {_num(g * inertia)}")]
+    return out
+
+
 # -- the deck as data ----------------------------------------------------------------------------
 def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: int = 1) -> list[tuple[str, str]]:
     """The LAMMPS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
@@ -342,6 +372,7 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         gv = np.asarray(g, float)
         mag = float(np.hypot(gv[0], gv[1]))
         deck.append(("fix", f"gravity all gravity {_num(mag)} vector {_num(gv[0] / mag)} {_num(gv[1] / mag)} 0"))
+    deck += _load_fixes(scene, free)
     if free.any():
         deck.append(("fix", "integrate free nve/sphere"))
     if members.any():
