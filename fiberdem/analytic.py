@@ -536,6 +536,71 @@ def stiff_beaded_string_period(n_particles, length, linear_density, tension, ben
     return float(2.0 * np.pi / omega)
 
 
+def _hermite_element(spacing, bending_stiffness):
+    """The two-node Euler-Bernoulli (cubic Hermite) beam element's stiffness matrix on
+    (w_i, phi_i, w_j, phi_j) (the linearised ``beam`` bond, :func:`fiberdem.physics.beam_stiffness`)."""
+    a = float(spacing)
+    return (bending_stiffness / a**3) * np.array([[12, 6 * a, -12, 6 * a], [6 * a, 4 * a * a, -6 * a, 2 * a * a],
+                                                   [-12, -6 * a, 12, -6 * a], [6 * a, 2 * a * a, -6 * a, 4 * a * a]])
+
+
+def stiff_beam_string_modes(n_particles, length, linear_density, tension, bending_stiffness, mode=1,
+                            inertia_factor=0.4):
+    """Exact linear mode ``mode`` of the discrete pinned stiff string of the ``beam`` formulation:
+    N spheres of radius a/2 (a = L/(N-1)), masses rho a and rotary inertias ``inertia_factor``
+    m (a/2)^2, both ends pinned (fixed position, free rotation), tension T0 (transverse stiffness
+    T0/a on each bond's y_j - y_i) and each bond a cubic Hermite beam element (:func:`_hermite_element`).
+    The generalised eigenproblem K v = omega^2 M v on (y_1..y_{N-2}, phi_0..phi_{N-1}) is solved
+    dense (``scipy.linalg.eigh``) up to 800 unknowns, else sparse (``scipy.sparse.linalg.eigsh``,
+    10 eigenpairs about the ``angle`` chain's omega^2 of that mode: N = 1e4 takes a fraction of a
+    second). Mode ``mode`` is the eigenvector whose displacements carry the largest share of
+    sin(mode pi j/(N-1)) (the sine is not an exact mode here: the end spheres' rotary inertia is
+    not that of an odd continuation); a share of at most 0.5 raises ValueError (no eigenmode is
+    that mode: when EI/(T0 a^2) is small the rotations' own branch is low and mixes with the
+    string's modes; measured: N = 49, EI/(T0 a^2) = 2.3e-3, mode 5: the sine splits 0.76 / 0.20
+    between two modes, which passes; N = 13, EI/(T0 a^2) = 14.4, mode 5: 0.83). Returns ``(period s, shape (N, 2))``: the
+    displacements and rotations (rad per unit displacement), scaled to a largest |displacement| of 1
+    with a positive projection on the sine."""
+    import scipy.sparse as sps
+    from scipy.sparse.linalg import eigsh
+
+    n, L = int(n_particles), float(length)
+    if mode < 1 or mode > n - 2:
+        raise ValueError(f"mode must be in 1..N-2 = 1..{n - 2}, got {mode}")
+    a = L / (n - 1)
+    m = linear_density * a
+    ke = _hermite_element(a, bending_stiffness)
+    ke[[0, 0, 2, 2], [0, 2, 0, 2]] += (tension / a) * np.array([1.0, -1.0, -1.0, 1.0])
+    e = np.arange(n - 1)
+    dofs = np.stack([2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3], 1)  # (y_i, phi_i, y_j, phi_j) of element e
+    rows = np.repeat(dofs, 4, axis=1).ravel()
+    cols = np.tile(dofs, (1, 4)).ravel()
+    k = sps.csr_matrix((np.tile(ke.ravel(), n - 1), (rows, cols)), shape=(2 * n, 2 * n))
+    keep = np.setdiff1d(np.arange(2 * n), [0, 2 * (n - 1)])  # pinned: y_0 = y_{N-1} = 0
+    k = k[keep][:, keep].tocsc()
+    mass = np.tile([m, inertia_factor * m * (a / 2) ** 2], n)[keep]
+    if len(keep) <= 800:
+        lam, vec = linalg.eigh(k.toarray(), np.diag(mass))
+    else:
+        guess = 2.0 * np.pi / stiff_beaded_string_period(n, L, linear_density, tension, bending_stiffness, mode)
+        lam, vec = eigsh(k, k=10, M=sps.diags(mass).tocsc(), sigma=0.9 * guess**2, which="LM")
+    n_eig = len(lam)
+    shape = np.zeros((n_eig, n, 2))
+    flat = shape.reshape(n_eig, 2 * n)
+    flat[:, keep] = vec.T
+    sine = np.sin(mode * np.pi * np.arange(n) / (n - 1))
+    overlap = m * shape[:, :, 0] @ sine  # of M-orthonormal vectors: the modes that move the sine
+    best = int(np.argmax(np.abs(overlap)))
+    share = overlap[best] ** 2 / (m * sine @ sine)
+    if share <= 0.5:
+        raise ValueError(f"no eigenmode of this beam string is mode {mode}: the sine's largest share in one "
+                         f"eigenmode is {share:.2f} (<= 0.5; the rotations' branch mixes with the string's "
+                         f"modes, EI / (T0 a^2) = {bending_stiffness / (tension * a * a):.3g})")
+    out = shape[best] * np.sign(overlap[best])
+    out /= np.abs(out[:, 0]).max()
+    return float(2.0 * np.pi / np.sqrt(lam[best])), out
+
+
 def cantilever_roots(n_modes=3):
     """The first ``n_modes`` roots beta_n L of cos x cosh x = -1 (the clamped-free Euler-Bernoulli
     beam): 1.8751041, 4.6940911, 7.8547574, 10.9955407, ... (brentq on cos x + 1/cosh x, bracketed
@@ -578,8 +643,7 @@ def _cantilever_beam_matrices(n_particles, spacing, linear_density, bending_stif
     k_s = 12 EI/a^3 on w_j - w_i - a (phi_i + phi_j)/2; masses rho a and rotary inertias
     ``inertia_factor`` m r^2 (spheres of radius a/2). Coordinates (y_1, phi_1, ..., y_{N-1}, phi_{N-1})."""
     n, a = int(n_particles), float(spacing)
-    ke = (bending_stiffness / a**3) * np.array([[12, 6 * a, -12, 6 * a], [6 * a, 4 * a * a, -6 * a, 2 * a * a],
-                                                 [-12, -6 * a, 12, -6 * a], [6 * a, 2 * a * a, -6 * a, 4 * a * a]])
+    ke = _hermite_element(a, bending_stiffness)
     k = np.zeros((2 * n, 2 * n))
     for e in range(n - 1):
         idx = slice(2 * e, 2 * e + 4)
@@ -724,6 +788,74 @@ def discrete_elastica_angle(n_particles, spacing, bending_stiffness, axial_stiff
     _, seg = geometry(phi, load)
     tip = np.array([a, 0.0]) + seg.sum(0)
     return float(tip[1]), float((n - 1) * a - tip[0]), float(phi[-1])
+
+
+def discrete_elastica_beam(n_particles, spacing, bending_stiffness, axial_stiffness, load):
+    """The exact equilibrium of the discrete ``beam`` cantilever under a tip load: sphere 0 clamped
+    at the origin (position and orientation fixed, the bond direction at rest +x), bonds of
+    stiffness EA/a and rest length a, each bond a beam bond of k_r = EI/a and k_s = 12 EI/a^3
+    (energy 1/2 k_r (phi_j - phi_i)^2 + 1/2 k_s a^2 ((alpha_i + alpha_j)/2)^2, alpha = phi - psi
+    with psi the bond's direction, as written in :class:`fiberdem.scene.Beams`), and a force P
+    (``load``, N) along -y on sphere N-1.
+
+    The gradient of that energy is written out here (not taken from the engine): with
+    S = k_s a^2 (alpha_i + alpha_j)/4, dE/dphi_i = -k_r (phi_j - phi_i) + S,
+    dE/dphi_j = k_r (phi_j - phi_i) + S, dE/dx_j = k_a (l - a) e - 2 S (-d_y, d_x)/l^2 and
+    dE/dx_i its opposite, plus P on the tip's y; its zero is found by Newton's method (the
+    Jacobian by central differences of that gradient; continuation in P from the straight fiber:
+    scipy's hybr stalls on the stiffness contrast EA/EI). Returns ``(deflection, shortening,
+    tip_angle)`` of sphere N-1 as :func:`discrete_elastica_angle` does (tip_angle: the direction of
+    the last bond; the tip sphere's own orientation is the fourth value)."""
+
+    n, a = int(n_particles), float(spacing)
+    kr, ks, ka = bending_stiffness / a, 12.0 * bending_stiffness / a**3, axial_stiffness / a
+
+    def unpack(q):
+        x = np.vstack([[0.0, 0.0], q[:2 * (n - 1)].reshape(n - 1, 2)])
+        return x, np.concatenate([[0.0], q[2 * (n - 1):]])
+
+    def gradient(q, p):
+        x, phi = unpack(q)
+        d = np.diff(x, axis=0)
+        l2 = (d**2).sum(1)
+        length = np.sqrt(l2)
+        psi = np.arctan2(d[:, 1], d[:, 0])
+        wrap = lambda t: np.arctan2(np.sin(t), np.cos(t))  # noqa: E731
+        s = 0.25 * ks * a * a * (wrap(phi[:-1] - psi) + wrap(phi[1:] - psi))
+        dphi = phi[1:] - phi[:-1]
+        gx = np.zeros((n, 2))
+        gp = np.zeros(n)
+        fj = (ka * (length - a) / length)[:, None] * d - (2 * s / l2)[:, None] * np.stack([-d[:, 1], d[:, 0]], 1)
+        gx[1:] += fj
+        gx[:-1] -= fj
+        gp[:-1] += -kr * dphi + s
+        gp[1:] += kr * dphi + s
+        gx[-1, 1] += p
+        return np.concatenate([gx[1:].ravel(), gp[1:]])
+
+    q = np.concatenate([np.stack([a * np.arange(1, n), np.zeros(n - 1)], 1).ravel(), np.zeros(n - 1)])
+    # converged: the gradient within 1e-10 of the load, or at the round-off of the springs' forces
+    tolerance = 1e-10 * abs(load) + 1e2 * np.finfo(float).eps * (ka * a + ks * a * a + kr)
+    step = np.concatenate([np.full(2 * (n - 1), 1e-7 * a), np.full(n - 1, 1e-7)])
+    steps = max(1, int(np.ceil(load * (a * (n - 1)) ** 2 / bending_stiffness / 0.5)))
+    for k in range(1, steps + 1):
+        p = load * k / steps
+        for _ in range(60):  # Newton on the gradient, its Jacobian by central differences
+            g = gradient(q, p)
+            if np.abs(g).max() <= tolerance:
+                break
+            jac = np.empty((q.size, q.size))
+            for c in range(q.size):
+                dq = np.zeros(q.size)
+                dq[c] = step[c]
+                jac[:, c] = (gradient(q + dq, p) - gradient(q - dq, p)) / (2 * step[c])
+            q = q - np.linalg.solve(jac, g)
+        else:
+            raise RuntimeError(f"the discrete beam elastica did not converge at P = {p} "
+                               f"(gradient {np.abs(g).max():.3g} N against {tolerance:.3g})")
+    x, phi = unpack(q)
+    last = x[-1] - x[-2]
+    return float(-x[-1, 1]), float((n - 1) * a - x[-1, 0]), float(-np.arctan2(last[1], last[0])), float(-phi[-1])
 
 
 # ----------------------------------------------------------------------------

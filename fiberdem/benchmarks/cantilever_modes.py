@@ -10,12 +10,21 @@ gravity, no prestress, no dashpots.
   of the last sphere: L = (N - 1) a (:func:`fiberdem.analytic.cantilever_length`), which makes the
   discrete-vs-continuous error second order (with L = (N - 3/2) a it is first order, -2.1 % at
   N = 49).
+- ``beam``: the clamp is sphere 0 fixed, its rotation too (a fixed sphere that is not pinned);
+  every bond a beam bond (k_r = EI/a, k_s = 12 EI/a^3: the cubic Hermite element when linearised),
+  the spheres turn (rotary inertia 2/5 m r^2). The chain stands for a cantilever from the centre
+  of sphere 0 to the outer edge of the last sphere: L = (N - 1/2) a (the last sphere's mass
+  stands for the half spacing beyond it), second order: mode 1 -1.3e-6, mode 3 -1.1e-3 at N = 49
+  in the frequency, most of it the spheres' rotary inertia (a Rayleigh beam of radius of gyration
+  sqrt(0.1) a: -(beta_n a)^2 / 20 for large n).
 
 The parameter ``length`` is L; the spacing follows from it.
 
 Start: straight, with the velocity of the exact discrete mode ``mode``
 (:func:`fiberdem.analytic.cantilever_chain_modes`) whose free-end displacement amplitude is
-A = ``amplitude`` L: v_j = A omega_n phi_j. Only that mode is excited (up to the amplitude's
+A = ``amplitude`` L: v_j = A omega_n phi_j (and, for ``beam``, the spin A omega_n of the mode's
+rotations: the engines take a beam bond's state at creation as its rest state, so every beam start
+is straight). Only that mode is excited (up to the amplitude's
 geometric coupling: at A = 1e-3 L it lengthens the period of mode 3 by 2.6e-4, at 1e-4 L by
 2.6e-6; hence A = 1e-4 L by default). Observable: the period of the projection q(t) = sum_j y_j phi_j on the mode
 shape (equal masses), from its zero crossings over ``cycles`` periods.
@@ -42,7 +51,7 @@ from ..scene import Scene
 from . import Benchmark, Param, steps_for
 from ._signal import period_from_zero_crossings
 
-BENDING_MODELS = ("angle",)
+BENDING_MODELS = ("angle", "beam")
 
 
 def spacing(p, load="modes") -> float:
@@ -100,8 +109,12 @@ class CantileverModes(Benchmark):
     def build(self, p):
         scene = straight_fiber(p)
         periods, shapes = self._modes(p)
-        omega = 2 * np.pi / periods[-1]
-        scene.spheres.velocity[:, 1] = p["amplitude"] * p["length"] * omega * shapes[-1]
+        speed = p["amplitude"] * p["length"] * 2 * np.pi / periods[-1]
+        if p["bending_model"] == "beam":
+            scene.spheres.velocity[:, 1] = speed * shapes[-1][:, 0]
+            scene.spheres.angular_velocity[:] = speed * shapes[-1][:, 1]
+        else:
+            scene.spheres.velocity[:, 1] = speed * shapes[-1]
         return scene
 
     def plan(self, scene, p):
@@ -112,7 +125,8 @@ class CantileverModes(Benchmark):
 
     def measure(self, result, scene, p):
         _, shapes = self._modes(p)
-        return {"period": period_from_zero_crossings(result.t, result.x[:, :, 1] @ shapes[-1])}
+        shape = shapes[-1][:, 0] if p["bending_model"] == "beam" else shapes[-1]
+        return {"period": period_from_zero_crossings(result.t, result.x[:, :, 1] @ shape)}
 
     def references(self, p):
         ref = analytic.cantilever_period(p["length"], p["linear_density"], p["bending_stiffness"], p["mode"])

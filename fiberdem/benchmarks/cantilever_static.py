@@ -7,7 +7,9 @@ formulation), no gravity, and a constant force P along -y on the last sphere (a 
 fixed direction, perpendicular to the undeformed fiber). Which L the chain stands for
 (:func:`fiberdem.analytic.cantilever_length`, load ``static``): the load acts at the last sphere's
 centre, so for ``angle`` (clamp midway between the two fixed spheres) L = (N - 3/2) a; the
-unloaded half spacing beyond the load carries no moment. With this L the tip deflection's error is
+unloaded half spacing beyond the load carries no moment; for ``beam`` (clamp at the centre of
+sphere 0) L = (N - 1) a, and the Hermite element is exact in the linear limit (the discrete
+deflection is P L^3/(3 EI) to 1.3e-9 at P L^2/EI = 0.01, N = 49). With this L the tip deflection's error is
 second order: exactly P L^3/(3 EI) (1 - (N - 1) a^3 / (4 L^3) + ...) in the linear limit,
 -1.2e-4 at N = 49 and P L^2/EI = 1.
 
@@ -28,7 +30,8 @@ P L^2/EI = 10, P/EA = 1e-3).
 References: the elastica (:func:`fiberdem.analytic.elastica_tip`: scipy's BVP solver, checked
 against Bisshopp & Drucker 1945: tip deflection 0.30172 L and shortening 0.05643 L at
 P L^2/EI = 1), which tends to P L^3/(3 EI) and P L^2/(2 EI) for small loads; the exact equilibrium
-of the discrete chain (:func:`fiberdem.analytic.discrete_elastica_angle`, finite EA included).
+of the discrete chain (:func:`fiberdem.analytic.discrete_elastica_angle`,
+:func:`fiberdem.analytic.discrete_elastica_beam`, finite EA included).
 
 Defaults: those of ``cantilever-modes`` (L = 1 m, rho = 0.01 kg/m, EI = 1e-3 N m^2, EA = 10 N,
 N = 25) and P = 1e-3 N (P L^2/EI = 1).
@@ -100,7 +103,8 @@ class CantileverStatic(Benchmark):
     def references(self, p):
         L = p["length"]
         deflection, _, angle = analytic.elastica_tip(self.load_parameter(p))
-        d, _, a = analytic.discrete_elastica_angle(p["n_particles"], spacing(p, "static"), p["bending_stiffness"],
-                                                   p["axial_stiffness"], p["tip_load"])
+        solve = analytic.discrete_elastica_beam if p["bending_model"] == "beam" else analytic.discrete_elastica_angle
+        d, _, a = solve(p["n_particles"], spacing(p, "static"), p["bending_stiffness"], p["axial_stiffness"],
+                        p["tip_load"])[:3]
         return ({"tip_deflection": deflection * L, "tip_angle": angle},
                 {"tip_deflection": float(abs(d)), "tip_angle": float(abs(a))})

@@ -7,10 +7,20 @@ gravity), plus bending stiffness EI in the formulation ``bending_model``:
 
 - ``angle``: a three-body spring k_b = EI/a at each of the N-2 interior spheres (on the two bonds
   that meet there), at rest when straight. The ends carry none: zero moment, a pinned end.
+- ``beam``: every bond a beam bond (k_r = EI/a, k_s = 12 EI/a^3), the spheres turn (rotary
+  inertia 2/5 m r^2); the two end spheres pinned (fixed position, free rotation).
 
-Start: at rest on y = A sin(m pi x / L), the spheres at equal chord lengths along the curve (as in
+Start (``angle``): at rest on y = A sin(m pi x / L), the spheres at equal chord lengths along the curve (as in
 ``taut-string``). The sine is an exact mode of the linearised discrete model (the missing end
 springs are those an odd continuation of the sine would give zero), so only mode m is excited.
+
+Start (``beam``): straight, with the velocity and spin of the discrete model's exact mode m
+(:func:`fiberdem.analytic.stiff_beam_string_modes`) of displacement amplitude A: the engines take a
+beam bond's state at creation as its rest state, so a beam start cannot be bent. The mode is
+nearly but not exactly the sine (the pinned end spheres' rotary inertia), and the observable
+projects on its own displacements. Mode m is the eigenmode whose displacements carry the largest
+share of the sine (where the spheres' rotations mix with the string's modes, at small EI/(T0 a^2),
+two eigenmodes share it; a case where no eigenmode carries more than half is refused).
 
 Observable: the period of the modal coordinate q(t) = sum_j y_j(t) sin(m pi j/(N-1)), from its
 zero crossings over ``cycles`` periods.
@@ -24,6 +34,10 @@ and the time step's. Amplitude: the Kirchhoff stiffening of ``taut-string`` (a p
 symplectic Euler and velocity Verlet both turn omega into (2/dt) asin(omega dt/2), a period error of
 -(omega dt)^2/24 (measured: N = 13, B = 1, mode 3: -4.0e-4 at dt = T_min/10, -1.6e-5 at T_min/50,
 -9.8e-7 at T_min/200).
+
+The beam model adds the spheres' rotary inertia, a second-order effect of the same size as the
+dispersion (N = 49, B = 9.9e-3, mode 1: -4.0e-4 against the continuum, the angle model -1.8e-4;
+at B = 1 the beam is closer, mode 3 -2.2e-3 against -3.0e-3).
 
 The discrete model's dispersion is second order, -(m pi/(N-1))^2 (1 + 2 B m^2)/(24 (1 + B m^2)) in
 the frequency: at N = 49 and B = 1e-2, -0.018 % for mode 1 and -0.45 % for mode 5.
@@ -60,7 +74,7 @@ class StiffString(Benchmark):
         Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=1e-9, high=1e12),
         Param("bending_stiffness", 0.01, "N m^2", "bending stiffness EI (B = pi^2 EI / (T0 L^2))",
               low=0.0, high=1e9, low_open=True),
-        Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=("angle",)),
+        Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=("angle", "beam")),
         Param("amplitude", 1e-4, "L", "initial amplitude A as a fraction of L", low=0.0, high=0.05,
               low_open=True),
         Param("mode", 1, "", "mode number m of the sinusoidal start", int, low=1, high=100_000),
@@ -70,18 +84,37 @@ class StiffString(Benchmark):
     def check(self, p):
         if p["mode"] > p["n_particles"] - 2:
             raise ParameterError("mode", p["mode"], f"1 <= mode <= n_particles - 2 = {p['n_particles'] - 2}")
+        if p["bending_model"] == "beam":
+            try:
+                self._beam_mode(p)
+            except ValueError as e:
+                raise ParameterError("mode", p["mode"], "a mode of the beam string that one eigenmode carries",
+                                     str(e)) from None
+
+    @staticmethod
+    def _beam_mode(p):
+        """(period s, shape (N, 2)) of the beam string's exact linear mode ``p["mode"]``."""
+        return analytic.stiff_beam_string_modes(p["n_particles"], p["length"], p["linear_density"], p["tension"],
+                                                p["bending_stiffness"], p["mode"])
 
     def build(self, p):
         n, L = p["n_particles"], p["length"]
         a = L / (n - 1)
         k, rest = physics.bond_for_tension(p["axial_stiffness"], a, p["tension"])
-        pos = equal_chord_sine(n, L, p["amplitude"] * L, p["mode"])
+        beam = p["bending_model"] == "beam"
+        pos = (np.stack([a * np.arange(n), np.zeros(n)], 1) if beam
+               else equal_chord_sine(n, L, p["amplitude"] * L, p["mode"]))
         fixed = np.zeros(n, bool)
         fixed[[0, -1]] = True
         scene = Scene()
         scene.add_flexible_fiber(pos, radius=a / 2, mass=p["linear_density"] * a, stiffness=k,
                                  rest_length=rest, fixed=fixed, bending_stiffness=p["bending_stiffness"],
-                                 bending_model=p["bending_model"], spacing=a)
+                                 bending_model=p["bending_model"], spacing=a, pinned=fixed if beam else False)
+        if beam:
+            period, shape = self._beam_mode(p)
+            speed = p["amplitude"] * L * 2 * np.pi / period
+            scene.spheres.velocity[:, 1] = speed * shape[:, 0]
+            scene.spheres.angular_velocity[:] = speed * shape[:, 1]
         return scene
 
     def plan(self, scene, p):
@@ -92,13 +125,19 @@ class StiffString(Benchmark):
 
     def measure(self, result, scene, p):
         n = p["n_particles"]
-        phi = np.sin(p["mode"] * np.pi * np.arange(n) / (n - 1))
+        if p["bending_model"] == "beam":
+            phi = self._beam_mode(p)[1][:, 0]
+        else:
+            phi = np.sin(p["mode"] * np.pi * np.arange(n) / (n - 1))
         return {"period": period_from_zero_crossings(result.t, result.x[:, :, 1] @ phi)}
 
     def references(self, p):
         args = (p["length"], p["linear_density"], p["tension"], p["bending_stiffness"])
         ref = analytic.stiff_string_period(*args, p["mode"])
-        disc = analytic.stiff_beaded_string_period(p["n_particles"], *args, p["mode"])
+        if p["bending_model"] == "beam":
+            disc = self._beam_mode(p)[0]
+        else:
+            disc = analytic.stiff_beaded_string_period(p["n_particles"], *args, p["mode"])
         return {"period": float(ref)}, {"period": float(disc)}
 
     @staticmethod

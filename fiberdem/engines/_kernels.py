@@ -1347,7 +1347,6 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
     wall_point, wall_normal = walls.point, walls.normal
     wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
     f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
-    out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
     ai, aj, ak, a_stiffness, a_rest = bending.angles
     bi, bj, b_bending, b_shear, b_length, b_rest = bending.beams
     phi, turns, pinned = bending.angle, bending.turns, bending.pinned
