@@ -132,3 +132,10 @@ class CantileverModes(Benchmark):
         ref = analytic.cantilever_period(p["length"], p["linear_density"], p["bending_stiffness"], p["mode"])
         disc = self._modes(p)[0][-1]
         return {"period": float(ref)}, {"period": float(disc)}
+
+    def claims(self, df):
+        """The acceptance figures checked on this benchmark's sweep table ``df``, one row per claim,
+        variant and formulation (:func:`fiberdem.benchmarks._bending_claims.cantilever_modes`)."""
+        from . import _bending_claims
+
+        return _bending_claims.cantilever_modes(self, df)

@@ -108,3 +108,10 @@ class CantileverStatic(Benchmark):
                         p["tip_load"])[:3]
         return ({"tip_deflection": deflection * L, "tip_angle": angle},
                 {"tip_deflection": float(abs(d)), "tip_angle": float(abs(a))})
+
+    def claims(self, df):
+        """The acceptance figures checked on this benchmark's sweep table ``df``, one row per claim,
+        variant and formulation (:func:`fiberdem.benchmarks._bending_claims.cantilever_static`)."""
+        from . import _bending_claims
+
+        return _bending_claims.cantilever_static(self, df)

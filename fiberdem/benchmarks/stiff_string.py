@@ -144,3 +144,10 @@ class StiffString(Benchmark):
     def inharmonicity(p) -> float:
         """B = pi^2 EI / (T0 L^2)."""
         return math.pi**2 * p["bending_stiffness"] / (p["tension"] * p["length"] ** 2)
+
+    def claims(self, df):
+        """The acceptance figures checked on this benchmark's sweep table ``df``, one row per claim,
+        variant and formulation (:func:`fiberdem.benchmarks._bending_claims.stiff_string`)."""
+        from . import _bending_claims
+
+        return _bending_claims.stiff_string(self, df)
