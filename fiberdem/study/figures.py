@@ -338,6 +338,148 @@ def sliding_impact_tangential(t: Tables):
                           scale=lambda d: d["tangential_velocity"].where(d["tangential_velocity"] != 0))
 
 
+# --- bending: error vs N per mode (or load) and per formulation -----------------------------------
+
+#: the acceptance bounds drawn on the bending figures: against the continuum (0.1 %) and against the
+#: exact discrete model (1e-5)
+BENDING_BOUNDS = (1e-3, 1e-5)
+
+
+def _bending_models(ok: pd.DataFrame, ana: pd.DataFrame) -> list:
+    have = set(ok["bending_model"]) if "bending_model" in ok else set()
+    have |= set(ana["bending_model"]) if "bending_model" in ana else set()
+    return sorted(have) or ["angle"]
+
+
+def _second_order_guide(ax, ns, err):
+    """A dash-dotted line proportional to (N - 1)^-2 through half the largest error at the smallest N."""
+    ns = np.asarray(sorted(ns), float)
+    if len(ns) < 2 or not np.isfinite(err) or err <= 0:
+        return
+    ax.plot(ns, 0.5 * err * ((ns - 1) / (ns[0] - 1)) ** -2, "-.", color="0.45", lw=0.8)
+
+
+def _bending_convergence(t: Tables, sweep: str, series: str, series_label, columns, title: str):
+    """|relative error| vs N, log-log: one row of panels per bending formulation, one panel per
+    entry of ``columns`` (``(label, select)``: ``select`` picks the rows of a table for the panel),
+    one colour per value of ``series`` (``series_label(value, rows)`` names it), the marker by engine
+    variant. Solid: against the benchmark's (continuum) reference; dotted: against the exact
+    discrete model; thin dashed: the exact discrete model against the reference, on the sweep's fine
+    analytic grid (where it varies N); dash-dotted: a (N - 1)^-2 guide; grey dotted: 0.1 % and 1e-5."""
+    df, ok, ana = t[sweep], t.ok(sweep), t[f"analytic-{sweep}"]
+    models = _bending_models(ok, ana)
+    fig, axes = plt.subplots(len(models), len(columns), figsize=(3.9 * len(columns) + 1, 3.6 * len(models) + 0.6),
+                             sharex=True, sharey=True, squeeze=False)
+    values = sorted(ok[series].unique()) if not ok.empty else []
+    colour = {v: f"C{i}" for i, v in enumerate(values)}
+    vs = _variants(ok)
+    for i, model in enumerate(models):
+        for j, (col_label, select) in enumerate(columns):
+            ax = axes[i, j]
+            s = select(ok[ok["bending_model"] == model]) if not ok.empty else ok
+            if s.empty:
+                _empty_note(ax, f"{model} results")
+            for v in values:
+                a = s[s[series] == v]
+                for variant, engine, _integ in vs:
+                    r = a[a["variant"] == variant].sort_values("n_particles")
+                    if r.empty:
+                        continue
+                    st = {"marker": style(variant, engine)["marker"], "color": colour[v], "ms": 4,
+                          "markerfacecolor": "none" if "-" in variant or engine != "native" else colour[v]}
+                    ax.plot(r["n_particles"], r["rel_error"].abs(), "-", lw=0.9, **st)
+                    d = r["rel_error_discrete"].abs()
+                    ax.plot(r["n_particles"][d > 0], d[d > 0], ":", lw=0.9, **st)
+                if not ana.empty and ana["n_particles"].nunique() > 1:
+                    c = select(ana[(ana["bending_model"] == model) & (ana[series] == v)]).sort_values("n_particles")
+                    ax.plot(c["n_particles"], c["discrete_vs_reference"].abs(), "--", color=colour[v], lw=0.6,
+                            alpha=0.7)
+            if not s.empty:
+                n0 = s["n_particles"].min()
+                _second_order_guide(ax, sorted(s["n_particles"].unique()), s[s["n_particles"] == n0]["rel_error"].abs().max())
+            for bound in BENDING_BOUNDS:
+                ax.axhline(bound, color="0.5", ls=":", lw=0.8)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_title(f"{model}: {col_label}" if col_label else model, fontsize=9)
+            ax.grid(alpha=0.3, which="both")
+            if i == len(models) - 1:
+                ax.set_xlabel("particles N")
+        axes[i, 0].set_ylabel("|relative error|")
+    handles = [plt.Line2D([], [], color=colour[v], lw=1.2, label=series_label(v, ok[ok[series] == v]))
+               for v in values]
+    handles += [plt.Line2D([], [], ls="none", color="k", marker=style(variant, engine)["marker"],
+                           markerfacecolor="none" if "-" in variant or engine != "native" else "k",
+                           label=_label(variant, engine, integ)) for variant, engine, integ in vs]
+    handles += [plt.Line2D([], [], color="k", ls="-", label="vs the continuum"),
+                plt.Line2D([], [], color="k", ls=":", label="vs the exact discrete model"),
+                plt.Line2D([], [], color="k", ls="--", lw=0.6, label="discrete model vs continuum (exact)"),
+                plt.Line2D([], [], color="0.45", ls="-.", label="(N - 1)$^{-2}$")]
+    axes[0, -1].legend(handles=handles, fontsize=6.5, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.suptitle(title + "\n(grey dotted: 0.1 % and 1e-5)", fontsize=9)
+    _failed_note(fig, df)
+    fig.tight_layout()
+    return fig
+
+
+def bending_stiff_string(t: Tables):
+    """|period error| of the stiff string against N, one colour per mode, one panel per
+    B = pi^2 EI/(T0 L^2) and per bending formulation; solid against Fletcher's f_n = n c/(2L)
+    sqrt(1 + B n^2), dotted against the exact discrete model, thin dashed the exact discrete model
+    against Fletcher. What to look at: the solid lines on the dashed ones (the error is the discrete
+    model's dispersion, -(n pi/(N-1))^2 (1 + 2 B n^2)/(24 (1 + B n^2)) in the frequency) and parallel
+    to the (N - 1)^-2 guide (second order); the dotted lines (time step and amplitude) below 1e-5
+    from N = 49 on; every engine's markers on top of each other."""
+    ok = t.ok("stiff-string")
+    ana = t["analytic-stiff-string"]
+    eis = sorted(set(ok["bending_stiffness"]) if not ok.empty else set(ana.get("bending_stiffness", [])))
+
+    def label_b(ei):
+        p = ok[ok["bending_stiffness"] == ei] if not ok.empty else ana[ana["bending_stiffness"] == ei]
+        b = np.pi**2 * ei / (p["tension"].iloc[0] * p["length"].iloc[0] ** 2) if len(p) else np.nan
+        return f"B = {b:.2g}"
+
+    columns = [(label_b(ei), lambda d, ei=ei: d[d["bending_stiffness"] == ei]) for ei in eis] or [("", lambda d: d)]
+    return _bending_convergence(t, "stiff-string", "mode", lambda v, _r: f"mode {v}", columns,
+                                "Stiff string: period error vs N, per mode, B and bending formulation")
+
+
+def bending_cantilever_modes(t: Tables):
+    """|period error| of the cantilever's modes 1-3 against N, one colour per mode, one row per
+    bending formulation; solid against Euler-Bernoulli, dotted against the exact discrete
+    eigenperiod, thin dashed the discrete eigenperiod against Euler-Bernoulli. What to look at: the
+    solid lines parallel to the (N - 1)^-2 guide (second order, with L = (N - 1) a) and below 0.1 %
+    from N = 49 on; the dotted ones (time step and amplitude) below 1e-5."""
+    return _bending_convergence(t, "cantilever-modes", "mode", lambda v, _r: f"mode {v}", [("", lambda d: d)],
+                                "Cantilever: period error vs N, per mode and bending formulation")
+
+
+def bending_cantilever_static(t: Tables):
+    """|relative error| of the tip deflection and tip angle of the loaded cantilever against N, one
+    colour per load P L^2/EI, one row per bending formulation; solid against the elastica, dotted
+    against the exact discrete equilibrium. What to look at: second order at the small loads; at
+    P L^2/EI = 10 the error levels off near P/EA = 1e-3 (the bonds' extension, which the inextensible
+    elastica leaves out); the dotted lines are the settling residual, about 1e-11."""
+    def label_p(v, rows):
+        return f"P L$^2$/EI = {v * rows['length'].iloc[0] ** 2 / rows['bending_stiffness'].iloc[0]:.3g}" if len(rows) \
+            else f"P = {v:g} N"
+
+    columns = [(q.replace("_", " "), lambda d, q=q: d[d["quantity"] == q]) for q in ("tip_deflection", "tip_angle")]
+    return _bending_convergence(t, "cantilever-static", "tip_load", label_p, columns,
+                                "Cantilever under a tip load: error vs N, per load and bending formulation")
+
+
+def cantilever_elastica(t: Tables):
+    """The tip deflection of the loaded cantilever against the tip load P (the sweep's EI = 1e-3
+    N m^2 and L = 1 m: P L^2/EI = 1000 P), every engine variant and N, against the elastica (black
+    line; Bisshopp & Drucker 1945: 0.30172 L at P L^2/EI = 1), one panel per bending formulation.
+    What to look at: every point on the line, which bends away from the linear P L^3/(3 EI) at the
+    large loads."""
+    return _against_curve(t, "cantilever-static", "tip_load", "tip_deflection", "bending_model",
+                          "tip deflection (m)", "Cantilever under a tip load: tip deflection vs the load\n"
+                          "(line: the elastica, scipy solve_bvp)")
+
+
 def _study_benchmarks() -> list[str]:
     """The benchmarks that have a study sweep, in listing order."""
     from ..benchmarks import benchmark_names
@@ -415,6 +557,10 @@ PAPER_FIGURES = {
     "string-error-vs-amplitude": ("taut-string", string_error_vs_amplitude),
     "incline-acceleration": ("incline", incline_acceleration),
     "sliding-impact-tangential": ("sliding-impact", sliding_impact_tangential),
+    "bending-stiff-string": ("stiff-string", bending_stiff_string),
+    "bending-cantilever-modes": ("cantilever-modes", bending_cantilever_modes),
+    "bending-cantilever-static": ("cantilever-static", bending_cantilever_static),
+    "cantilever-elastica": ("cantilever-static", cantilever_elastica),
 }
 #: figures over every benchmark
 SUMMARY_FIGURES = {"cross-engine-agreement": cross_engine_agreement}
