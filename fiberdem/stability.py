@@ -70,7 +70,16 @@ References of the extremes, all exact for the discrete model:
   dt error of the period is second order there, so dt/10 is 100 times closer).
 - ``energy``: the undamped string over 1e7 steps; the secular energy drift (the linear trend of the
   recorded energy over the run, relative to the initial energy) must stay below 1e-6.
+- ``coulomb``: the exact relations of Coulomb's law a frictional benchmark states
+  (``Benchmark.coulomb(case)``: the incline's acceleration against g (sin a - mu cos a), 0 or
+  5/7 g sin a; the sliding impact's dv_t = mu dv_n and omega = 5 dv_t / (2 r) in gross sliding).
 - ``error``: a clear error is the expected outcome.
+
+A benchmark may also test a trial of the bisection or the map for a runaway that stays bounded
+(``Benchmark.runaway(result, scene, p)``, a reason or ""; with it every step is recorded): the
+incline's tangential spring beyond its limit chatters at Coulomb's limit, the energy bounded by the
+slip, so there a trial is also unstable when the contact point slips more than ten times the
+spring-block's creep.
 
 Every item (a bisection, a map point, an extreme in one variant) runs through the study runner
 (:func:`fiberdem.study.runner.run_specs`): one JSON file per item under
@@ -190,17 +199,31 @@ def build(benchmark: str, params: dict):
     return p, bench.build(p)
 
 
-def trial(engine: str, integrator: str, scene, dt: float, steps: int) -> tuple[bool, str]:
-    """One run of ``steps`` steps of ``dt`` started without the dt check: (stable, reason)."""
+def trial(engine: str, integrator: str, scene, dt: float, steps: int, runaway=None) -> tuple[bool, str]:
+    """One run of ``steps`` steps of ``dt`` started without the dt check: (stable, reason).
+    ``runaway``: the benchmark's own test of a run that stays bounded but has left its contact law's
+    regime (``Benchmark.runaway(result, scene, p)``, a reason or ""); with it every step is recorded."""
     eng = _engine(engine)
+    every = 1 if runaway is not None else max(1, steps // 200)
     try:
-        r = eng.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=max(1, steps // 200),
-                    check_stability=False)
+        r = eng.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=every, check_stability=False)
     except InstabilityError as exc:
         return False, f"InstabilityError at step {exc.step}: {exc.reason}"
     except (EngineError, OutputError) as exc:
         return False, f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}"
-    return bounded(scene, r)
+    ok, why = bounded(scene, r)
+    if ok and runaway is not None:
+        why = runaway(r)
+        ok = not why
+    return ok, why
+
+
+def _runaway(benchmark: str, p: dict, scene):
+    """The benchmark's ``runaway`` test bound to this case, or None when it has none."""
+    from .benchmarks import get_benchmark
+
+    test = getattr(get_benchmark(benchmark), "runaway", None)
+    return None if test is None else (lambda result: test(result, scene, p))
 
 
 def _variant(variant: str) -> tuple[str, str]:
@@ -220,13 +243,14 @@ def stable_fraction(benchmark: str, params: dict, variant: str, lo: float = BISE
     p, scene = build(benchmark, params)
     dt_pred = scene.stable_dt()
     t0 = time.perf_counter()
-    ok_lo, why_lo = trial(engine, integrator, scene, lo * dt_pred, steps)
-    ok_hi, why_hi = trial(engine, integrator, scene, hi * dt_pred, steps)
+    test = _runaway(benchmark, p, scene)
+    ok_lo, why_lo = trial(engine, integrator, scene, lo * dt_pred, steps, test)
+    ok_hi, why_hi = trial(engine, integrator, scene, hi * dt_pred, steps, test)
     a, b = lo, hi
     if ok_lo and not ok_hi:
         for _ in range(iterations):
             mid = 0.5 * (a + b)
-            ok, _why = trial(engine, integrator, scene, mid * dt_pred, steps)
+            ok, _why = trial(engine, integrator, scene, mid * dt_pred, steps, test)
             a, b = (mid, b) if ok else (a, mid)
     return {"benchmark": benchmark, "variant": variant, "engine": engine, "integrator": integrator,
             "params": params, "dt_pred": dt_pred, "omega_max": scene.max_frequency(),
@@ -250,7 +274,7 @@ def map_point(benchmark: str, params: dict, variant: str, fraction: float, steps
     """One run at ``dt = fraction * scene.stable_dt()``: stable or not (and why)."""
     engine, integrator = _variant(variant)
     p, scene = build(benchmark, params)
-    ok, why = trial(engine, integrator, scene, fraction * scene.stable_dt(), steps)
+    ok, why = trial(engine, integrator, scene, fraction * scene.stable_dt(), steps, _runaway(benchmark, p, scene))
     return {"benchmark": benchmark, "variant": variant, "engine": engine, "integrator": integrator,
             "params": params, "ratio": stiffness_ratio(benchmark, params), "fraction": fraction,
             "stable": ok, "why": why, "steps": steps}
@@ -272,10 +296,15 @@ TOL_IMPACT = 1e-3
 TOL_CONVERGED = 1e-5
 #: the acceptance bound of the conservation tests on the secular energy drift of the undamped string
 TOL_DRIFT = 1e-6
+#: Coulomb's law's exact relations (a benchmark's ``coulomb(case)``): the incline's rolling sphere
+#: within 1e-4 of 5/7 g sin a (its undamped tangential spring rings: 1.75e-5 measured at T_min/10;
+#: sliding and sticking are round-off), the sliding impact's dv_t within 1e-4 of mu dv_n (measured
+#: 1e-15 at T_min/100) and omega = 5 dv_t / (2 r) (2e-15)
+TOL_COULOMB = 1e-4
 
 #: the tolerance of each kind of reference ("error": a clear error is expected, no tolerance)
 TOLERANCE = {"discrete-dt": TOL_DISCRETE, "eq14-15": TOL_IMPACT, "converged": TOL_CONVERGED,
-             "energy": TOL_DRIFT, "error": None}
+             "energy": TOL_DRIFT, "coulomb": TOL_COULOMB, "error": None}
 
 _FILE_KEYS = {"benchmark", "extremes", "stable", "map"}
 _EXTREME_KEYS = {"id", "what", "params", "ref", "quick", "skip", "steps", "steps_by_engine"}
@@ -500,6 +529,15 @@ def run_extreme(spec: dict, variant: str) -> dict:
             row["note"] += ("; contact law tensile = cutoff (the engine's): Eq. 6's restitution is exact only "
                             "with the tensile tail of Eq. 2, so this is the law's difference, not a step error")
         row.update(measured=case["measured"][q], reference=case["reference"][q])
+    elif spec["ref"] == "coulomb":
+        from .benchmarks import get_benchmark
+
+        rel = get_benchmark(spec["benchmark"]).coulomb(case)
+        q = max(rel, key=lambda k: abs(rel[k][2]))
+        measured, ref, err = rel[q]
+        tol = TOLERANCE["coulomb"]
+        row["note"] = f"Coulomb's law (Eq. 8), the worst of its exact relations here ({', '.join(rel)}): {q}"
+        row.update(measured=measured, reference=ref)
     else:  # "error" expected but the case ran
         row.update(outcome="wrong", message=f"ran without the expected error: {case['measured']}")
         return row
@@ -615,7 +653,7 @@ def records(variant_labels, quick: bool = False) -> list[dict]:
 EXTREME_COLUMNS = ["id", "what", "benchmark", "variant", "engine", "integrator", "outcome", "ref", "measured",
                    "reference", "error", "tolerance", "rel_error_paper", "dt", "steps", "loop_s", "message",
                    "note", "params"]
-STABLE_COLUMNS = ["benchmark", "axial_stiffness_ratio", "variant", "engine", "integrator", "fraction",
+STABLE_COLUMNS = ["benchmark", "axial_stiffness_ratio", "point", "variant", "engine", "integrator", "fraction",
                   "resolution", "agrees_within_5pct", "dt_pred", "omega_max", "steps_per_trial", "iterations",
                   "lo_stable", "hi_unstable", "note"]
 MAP_COLUMNS = ["variant", "engine", "integrator", "ratio", "fraction", "stable", "why", "steps", "benchmark"]
@@ -638,6 +676,7 @@ def tables(variant_labels, quick: bool = False) -> dict:
         note = "" if f is not None else (f"bracket failed: lo stable {r['lo_stable']} ({r['why_lo']}), "
                                           f"hi unstable {r['hi_unstable']} ({r['why_hi']})")
         stab.append({**r, "axial_stiffness_ratio": stiffness_ratio(r["benchmark"], r["item"]["point"]),
+                     "point": r["item"]["point"],
                      "agrees_within_5pct": "" if f is None else bool(abs(f - 1) <= 0.05), "note": note})
     mp = sorted((r for r in ok if r["item"]["kind"] == "map"),
                 key=lambda r: (order[r["variant"]], r["benchmark"], r["ratio"], r["fraction"]))

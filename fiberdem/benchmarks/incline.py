@@ -81,6 +81,25 @@ class Incline(Benchmark):
     )
 
     # -- the scene --------------------------------------------------------------------------------
+    def check(self, p):
+        """A fiber must not tip over its downhill sphere, where Coulomb's law of a body held flat no
+        longer applies. The friction acts r below the axis, so the normal forces' centre lies
+        r F_t / N downhill of the centre, within the end contacts, (n - 1) d / 2, only while
+        F_t / N <= n - 1 (d = 2 r). The start is sudden: the friction overshoots to 2 F (the
+        spring-block's, F = M g sin a) or to the Coulomb limit mu N, whichever is smaller, so the fiber
+        is refused where min(2 tan a, mu) > n - 1 (every angle for n = 1: one sphere rolls; measured,
+        n = 5, mu = 10: sticks to 1e-6 at 70 deg, tips at 75 and 80 deg)."""
+        if p["body"] != "fiber":
+            return
+        n = p["n_particles"]
+        peak = min(2.0 * math.tan(math.radians(p["angle_deg"])), p["friction"])
+        if peak > n - 1:
+            raise ParameterError("angle_deg", p["angle_deg"],
+                                 f"min(2 tan a, friction) <= n_particles - 1 = {n - 1} for a fiber of {n} spheres "
+                                 f"(here {peak:.3g} with friction = {p['friction']:g}: the fiber tips over its "
+                                 "downhill sphere)", "use a smaller angle_deg or friction, more n_particles, "
+                                 "or body = sphere")
+
     def contact_law(self, p) -> ContactLaw:
         r = p["diameter"] / 2
         kn = p["particle_mass"] * p["gravity"] / (p["max_overlap"] * r)
@@ -167,3 +186,97 @@ class Incline(Benchmark):
         s_ref = reference["slip"]
         return {"acceleration": (measured["acceleration"] - a_ref) / scale,
                 "slip": (measured["slip"] - s_ref) / s_ref if s_ref else measured["slip"]}
+
+    # -- stability and claims -----------------------------------------------------------------------
+    #: a run whose contact point slips more than this many times the spring-block's creep has left the
+    #: stick (or roll) regime (the energy growth of fiberdem.stability uses the same factor)
+    RUNAWAY = 10.0
+
+    def runaway(self, result, scene, p) -> str:
+        """The stability test of the tangential spring (:func:`fiberdem.stability.trial`): while the
+        exact motion sticks (fiber) or rolls (sphere), the contact point may creep by the spring-block's
+        :func:`~fiberdem.analytic.stick_slip_creep` only. Beyond the tangential mode's limit
+        omega_t dt = 2 the spring's oscillation grows until Coulomb's limit caps it and the contact
+        chatters in slip: the energy stays bounded, the slip does not. Returns the reason when the
+        measured slip (``result`` recorded every step) exceeds :data:`RUNAWAY` times that creep, else
+        "" (also while the exact motion slides, where the slip is the motion)."""
+        F, L, K, _ = self.slip_model(p)
+        if F >= L:
+            return ""
+        creep = analytic.stick_slip_creep(F, L, K)
+        slip = self.measure(result, scene, p)["slip"]
+        if not slip <= self.RUNAWAY * creep:
+            return (f"the contact point slipped {slip:.3g} m, {slip / creep:.3g} times the spring-block's creep "
+                    f"{creep:.3g} m (the tangential spring chatters at Coulomb's limit)")
+        return ""
+
+    def coulomb(self, case) -> dict:
+        """The exact relations of Coulomb's law a case must meet (the stability study's ``coulomb``
+        reference): ``{name: (measured, reference, relative error)}``, the acceleration against
+        :func:`~fiberdem.analytic.incline_acceleration` (relative to |a_ref|, or g sin a where a_ref = 0)."""
+        return {"acceleration": (case["measured"]["acceleration"], case["reference"]["acceleration"],
+                                 case["rel_error"]["acceleration"])}
+
+    #: acceptance of the native engine, relative: the sliding (and sticking, relative to g sin a)
+    #: acceleration against g (sin a - mu cos a) after the transient; the rolling sphere against
+    #: 5/7 g sin a (its undamped tangential spring rings: 1.75e-5 measured at T_min/10)
+    CLAIM_SLIDING = 1e-6
+    CLAIM_ROLLING = 1e-4
+
+    def claims(self, df):
+        """Coulomb's law (Eq. 8) on the incline, checked on this benchmark's sweep table ``df`` (one row
+        per claim and variant; :mod:`fiberdem.benchmarks._claims`), per body:
+
+        - fiber, tan a > mu: slides at g (sin a - mu cos a) within :data:`CLAIM_SLIDING` relative;
+        - fiber, tan a <= mu: sticks, |a| within :data:`CLAIM_SLIDING` of g sin a (the stick-slip
+          threshold atan mu lies between the last sticking and the first sliding angle of the sweep;
+          the 0.1 deg figure needs a longer run there and is held by ``tests/test_friction.py``);
+        - sphere, tan a <= 7 mu / 2: rolls at 5/7 g sin a within :data:`CLAIM_ROLLING` relative;
+        - sphere, tan a > 7 mu / 2: slides at g (sin a - mu cos a) within :data:`CLAIM_SLIDING`.
+        """
+        import pandas as pd
+
+        from . import _claims as C
+
+        rows = []
+        for variant, cond, g in C.groups(df, ("body",)):
+            body = cond["body"]
+            ok = g[(g["status"] == "ok") & (g["quantity"] == "acceleration")].copy()
+            condition = f"body = {body}"
+            if ok.empty:
+                rows.append(C.row(self.name, df, variant, condition, "Coulomb's law on the incline", "no results",
+                                  None))
+                continue
+            tan = ok["angle_deg"].map(lambda a: math.tan(math.radians(a)))
+            mu = ok["friction"].astype(float)
+            ok["err"] = ok["rel_error"].astype(float).abs()
+            if body == "fiber":
+                parts = [(tan > mu, "slides at g (sin a - mu cos a) where tan a > mu", self.CLAIM_SLIDING),
+                         (tan <= mu, "sticks where tan a <= mu (|a| relative to g sin a)", self.CLAIM_SLIDING)]
+            else:
+                parts = [(tan <= 3.5 * mu, "rolls at 5/7 g sin a where tan a <= 7 mu / 2", self.CLAIM_ROLLING),
+                         (tan > 3.5 * mu, "slides at g (sin a - mu cos a) where tan a > 7 mu / 2",
+                          self.CLAIM_SLIDING)]
+            for sel, claim, bound in parts:
+                s = ok[sel]
+                text = f"{claim}, within {bound:g}"
+                if s.empty:
+                    rows.append(C.row(self.name, df, variant, condition, text, "no angle of the sweep in this regime",
+                                      None))
+                    continue
+                k = s["err"].idxmax()
+                rows.append(C.row(self.name, df, variant, condition, text,
+                                  f"max |error| {s.loc[k, 'err']:.2g} at {s.loc[k, 'angle_deg']:g} deg "
+                                  f"({len(s)} angles, {s['angle_deg'].min():g}-{s['angle_deg'].max():g} deg)",
+                                  bool(s["err"].max() <= bound)))
+            if body == "fiber":
+                stick, slide = ok[tan <= mu], ok[tan > mu]
+                if len(stick) and len(slide):
+                    threshold = math.degrees(math.atan(float(mu.iloc[0])))
+                    rows.append(C.row(self.name, df, variant, condition,
+                                      "the stick-slip threshold is atan mu",
+                                      f"sticks up to {stick['angle_deg'].max():g} deg, slides from "
+                                      f"{slide['angle_deg'].min():g} deg; atan mu = {threshold:.3f} deg",
+                                      bool(stick["err"].max() <= self.CLAIM_SLIDING
+                                           and slide["err"].max() <= self.CLAIM_SLIDING)))
+        return pd.DataFrame(rows, columns=C.COLUMNS)

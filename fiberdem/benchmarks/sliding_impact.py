@@ -230,3 +230,116 @@ class SlidingImpact(Benchmark):
                                               - reference["tangential_velocity_after"]) / v0,
                 "angular_velocity_after": (measured["angular_velocity_after"]
                                            - reference["angular_velocity_after"]) / w0}
+
+    # -- exact relations and claims -------------------------------------------------------------------
+    @staticmethod
+    def coulomb_relations(measured: dict, p: dict) -> dict:
+        """The exact relations of gross sliding under a compressive Coulomb limit (``tensile = cutoff``, or
+        ``friction_limit = compressive``), whatever the normal impulse: the friction impulse is mu times
+        the normal one, so the centre of mass's dv_t = -s mu dv_n (s the slip sign; momentum), and a
+        sphere's spin takes the same impulse at the lever r, omega = 5 dv_t / (2 r) (I = 2/5 m r^2).
+        ``{name: (measured, reference, relative error)}``: dv_t relative to mu |dv_n|, omega relative
+        to |5 dv_t / (2 r)|."""
+        s = 1.0 if p["tangential_velocity"] >= 0 else -1.0
+        dvn = measured["velocity_after"] - p["velocity"]
+        dvt = measured["tangential_velocity_after"] - p["tangential_velocity"]
+        ref = -s * p["friction"] * dvn
+        out = {"dv_t": (dvt, ref, (dvt - ref) / abs(ref))}
+        if p["body"] == "sphere":
+            w_ref = 2.5 * dvt / (p["diameter"] / 2)
+            w = measured["angular_velocity_after"]
+            out["omega"] = (w, w_ref, (w - w_ref) / abs(w_ref))
+        return out
+
+    def coulomb(self, case) -> dict:
+        """:meth:`coulomb_relations` of a run case (the stability study's ``coulomb`` reference)."""
+        return self.coulomb_relations(case["measured"], case["params"])
+
+    #: acceptance of the native engine in gross sliding: dv_t within 1e-4 of mu dv_n with the cutoff
+    #: (measured 1e-15 at T_min/100: no onset step sticks; T_min/1000: 4 stick steps, 4.7e-4 of the
+    #: friction impulse); omega within 1e-6 of 5 dv_t / (2 r) under every convention (measured 2e-15);
+    #: a fiber within 0.5 % at 1 % overlap of the impulse theory with the law's restitution (0.44 %)
+    CLAIM_DVT = 1e-4
+    CLAIM_OMEGA = 1e-6
+    CLAIM_FIBER = 5e-3
+
+    def claims(self, df):
+        """Coulomb's law (Eq. 8) in an oblique impact, checked on this benchmark's sweep table ``df`` (one
+        row per claim and variant; :mod:`fiberdem.benchmarks._claims`), the gross-sliding cases only
+        (:meth:`_gross`; below it the tangential spring decides and only the engines compare):
+
+        - sphere, ``tensile = cutoff``: dv_t within :data:`CLAIM_DVT` of mu times the measured dv_n;
+        - sphere, every convention: omega within :data:`CLAIM_OMEGA` of 5 dv_t / (2 r);
+        - sphere, ``tensile = cutoff``, against the nominal-e impulse theory: the V+ error is the contact
+          law's own restitution (the cutoff releases at e_cut > e): the part the law's e does not
+          explain is under a tenth of the error;
+        - fiber (rows with ``body = fiber``): within :data:`CLAIM_FIBER` (of |v_n|, of |v_n| / r) of the
+          impulse theory with the law's restitution at 1 % overlap.
+        """
+        import pandas as pd
+
+        from . import _claims as C
+
+        rows = []
+        for variant, cond, g in C.groups(df, ("body",)):
+            body = cond["body"]
+            condition = f"body = {body}, gross sliding"
+            ok = g[g["status"] == "ok"]
+            cases = []
+            for _, c in ok.groupby("case_id", sort=False):
+                q = c.set_index("quantity")
+                p = {k: c[k].iloc[0] for k in ("body", "velocity", "tangential_velocity", "friction", "diameter",
+                                                "restitution", "tensile", "friction_limit", "max_overlap")}
+                meas = {k: float(q.loc[k, "measured"]) for k in q.index}
+                cases.append((p, meas, q))
+            p_ok = [(p, m, q) for p, m, q in cases if self._gross(p, q)]
+            if body == "fiber":
+                at = [(p, m, q) for p, m, q in p_ok if abs(p["max_overlap"] - 0.01) < 1e-12]
+                claim = f"fiber within {100 * self.CLAIM_FIBER:g} % of the impulse theory (the law's e) at 1 % overlap"
+                if not at:
+                    rows.append(C.row(self.name, df, variant, condition, claim, "no fiber case at 1 % overlap", None))
+                else:
+                    worst = max(float(q["rel_error_discrete"].abs().max()) for _, _, q in at)
+                    rows.append(C.row(self.name, df, variant, condition, claim,
+                                      f"max |error| {100 * worst:.2g} % ({len(at)} cases)", bool(worst <= self.CLAIM_FIBER)))
+                continue
+            compressive = [(p, m) for p, m, _ in p_ok if p["tensile"] == "cutoff" or p["friction_limit"] == "compressive"]
+            cut = [(p, m) for p, m, _ in p_ok if p["tensile"] == "cutoff"]
+            claim = f"cutoff: dv_t within {self.CLAIM_DVT:g} of mu times the measured dv_n"
+            if cut:
+                err = max(abs(self.coulomb_relations(m, p)["dv_t"][2]) for p, m in cut)
+                rows.append(C.row(self.name, df, variant, condition, claim, f"max |error| {err:.2g} ({len(cut)} cases)",
+                                  bool(err <= self.CLAIM_DVT)))
+            else:
+                rows.append(C.row(self.name, df, variant, condition, claim, "no cutoff case in gross sliding", None))
+            claim = f"every convention: omega within {self.CLAIM_OMEGA:g} of 5 dv_t / (2 r)"
+            allc = [(p, m) for p, m, _ in p_ok]
+            if allc:
+                err = max(abs(self.coulomb_relations(m, p)["omega"][2]) for p, m in allc)
+                rows.append(C.row(self.name, df, variant, condition, claim,
+                                  f"max |error| {err:.2g} ({len(allc)} cases, {len(compressive)} with a compressive limit)",
+                                  bool(err <= self.CLAIM_OMEGA)))
+            else:
+                rows.append(C.row(self.name, df, variant, condition, claim, "no case in gross sliding", None))
+            claim = "cutoff, nominal e: the V+ error is the contact law's restitution (rest < 1/10 of it)"
+            cutq = [q for p, m, q in p_ok if p["tensile"] == "cutoff"]
+            if cutq:
+                err = max(abs(float(q.loc["velocity_after", "rel_error"])) for q in cutq)
+                rest = max(abs(float(q.loc["velocity_after", "rel_error_discrete"])) for q in cutq)
+                rows.append(C.row(self.name, df, variant, condition, claim,
+                                  f"V+ {100 * err:.2g} % of |v_n| over the nominal e, {100 * rest:.2g} % over the law's e",
+                                  bool(rest < 0.1 * err)))
+            else:
+                rows.append(C.row(self.name, df, variant, condition, claim, "no cutoff case in gross sliding", None))
+        return pd.DataFrame(rows, columns=C.COLUMNS)
+
+    def _gross(self, p, q) -> bool:
+        """Whether the rigid theory has a table case's contact slip one way throughout: a fiber case
+        is refused otherwise (:meth:`check`); a sphere needs |v_t| > 7/2 mu (1 + e) |v_n| with the larger
+        of the nominal e and the contact law's (read off its references: reference_discrete of V+ is
+        e_law |v_n| for a sphere)."""
+        if p["body"] != "sphere":
+            return True
+        e_law = float(q.loc["velocity_after", "reference_discrete"]) / abs(p["velocity"])
+        e = max(float(p["restitution"]), e_law)
+        return abs(p["tangential_velocity"]) > 3.5 * float(p["friction"]) * (1.0 + e) * abs(p["velocity"])
