@@ -188,14 +188,16 @@ def beam_forces(dx: float, dy: float, phi_i: float, phi_j: float, bending: float
     ``bending`` (N m), k_s ``shear`` (N/m), l0 ``length`` (m) and psi0 ``rest_direction`` (rad).
 
     Energy E = 1/2 k_r (phi_j - phi_i)^2 + 1/2 k_s l0^2 sbar^2, sbar = (alpha_i + alpha_j)/2,
-    alpha = phi - (psi - psi0) wrapped to (-pi, pi]. With S = dE/d alpha = k_s l0^2 sbar / 2:
+    alpha = phi - (psi - psi0) wrapped to [-pi, pi) (by whole turns, no trigonometry). With S = dE/d alpha = k_s l0^2 sbar / 2:
     torque on i: k_r (phi_j - phi_i) - S; on j: -k_r (phi_j - phi_i) - S; dE/d psi = -2 S and
     d psi / d x_j = (-d_y, d_x) / |d|^2, so the force on j is 2 S (-d_y, d_x) / |d|^2 and that on i
     its opposite: the net force is zero and the torques balance the force couple (d x F_j = 2 S).
     Returns ``(fjx, fjy, torque_i, torque_j)``."""
     rel = rest_direction - math.atan2(dy, dx)  # -(psi - psi0)
-    alpha_i = math.atan2(math.sin(phi_i + rel), math.cos(phi_i + rel))  # wrapped to (-pi, pi]
-    alpha_j = math.atan2(math.sin(phi_j + rel), math.cos(phi_j + rel))
+    alpha_i = phi_i + rel
+    alpha_j = phi_j + rel
+    alpha_i -= 2.0 * math.pi * math.floor(alpha_i / (2.0 * math.pi) + 0.5)  # wrapped to [-pi, pi)
+    alpha_j -= 2.0 * math.pi * math.floor(alpha_j / (2.0 * math.pi) + 0.5)
     s = 0.25 * shear * length * length * (alpha_i + alpha_j)
     m = bending * (phi_j - phi_i)
     c = 2.0 * s / (dx * dx + dy * dy)
@@ -207,7 +209,10 @@ def beam_energy(dx: float, dy: float, phi_i: float, phi_j: float, bending: float
     """The energy (J) of a beam bond, 1/2 k_r (phi_j - phi_i)^2 + 1/2 k_s l0^2 ((alpha_i + alpha_j)/2)^2
     (:func:`beam_forces`' arguments)."""
     rel = rest_direction - math.atan2(dy, dx)
-    sbar = 0.5 * (math.atan2(math.sin(phi_i + rel), math.cos(phi_i + rel))
-                  + math.atan2(math.sin(phi_j + rel), math.cos(phi_j + rel)))
+    alpha_i = phi_i + rel
+    alpha_j = phi_j + rel
+    alpha_i -= 2.0 * math.pi * math.floor(alpha_i / (2.0 * math.pi) + 0.5)
+    alpha_j -= 2.0 * math.pi * math.floor(alpha_j / (2.0 * math.pi) + 0.5)
+    sbar = 0.5 * (alpha_i + alpha_j)
     dphi = phi_j - phi_i
     return 0.5 * bending * dphi * dphi + 0.5 * shear * length * length * sbar * sbar

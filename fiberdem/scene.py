@@ -269,7 +269,7 @@ class Beams:
 
     Beam bond (i, j), d = x_j - x_i at direction psi, the spheres' orientations phi_i, phi_j
     (:attr:`Spheres.angle`): each end's rotation against the chord, alpha_i = phi_i - (psi - psi0)
-    and alpha_j = phi_j - (psi - psi0) (wrapped to (-pi, pi]), and the energy
+    and alpha_j = phi_j - (psi - psi0) (wrapped to [-pi, pi)), and the energy
 
         1/2 k_r (phi_j - phi_i)^2 + 1/2 k_s l0^2 ((alpha_i + alpha_j) / 2)^2
 
