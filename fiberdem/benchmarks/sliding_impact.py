@@ -274,7 +274,8 @@ class SlidingImpact(Benchmark):
           law's own restitution (the cutoff releases at e_cut > e): the part the law's e does not
           explain is under a tenth of the error;
         - fiber (rows with ``body = fiber``): within :data:`CLAIM_FIBER` (of |v_n|, of |v_n| / r) of the
-          impulse theory with the law's restitution at 1 % overlap.
+          impulse theory with the law's restitution at 1 % overlap, and the error falling as the overlap
+          shrinks (at each v_t).
         """
         import pandas as pd
 
@@ -302,6 +303,14 @@ class SlidingImpact(Benchmark):
                     worst = max(float(q["rel_error_discrete"].abs().max()) for _, _, q in at)
                     rows.append(C.row(self.name, df, variant, condition, claim,
                                       f"max |error| {100 * worst:.2g} % ({len(at)} cases)", bool(worst <= self.CLAIM_FIBER)))
+                by = pd.DataFrame([{"overlap": p["max_overlap"], "v_t": p["tangential_velocity"],
+                                    "err": float(q["rel_error_discrete"].abs().max())} for p, _, q in p_ok])
+                verdicts = [C.monotone_decreasing(-g["overlap"], g["err"]) for _, g in by.groupby("v_t")] if len(by) else []
+                known = [v for v in verdicts if v is not None]
+                worst = by.groupby("overlap")["err"].max().sort_index(ascending=False) if len(by) else by
+                rows.append(C.row(self.name, df, variant, condition, "fiber: the error falls with the overlap",
+                                  ", ".join(f"{100 * e:.2g} % at {100 * o:g} %" for o, e in worst.items())
+                                  or "no fiber case", None if not known else all(known)))
                 continue
             compressive = [(p, m) for p, m, _ in p_ok if p["tensile"] == "cutoff" or p["friction_limit"] == "compressive"]
             cut = [(p, m) for p, m, _ in p_ok if p["tensile"] == "cutoff"]
