@@ -179,6 +179,9 @@ SPHERE = (
     _f("angular_velocity", "rad/s", 0.0, "initial angular velocity about +z (counter-clockwise)"),
     _f("inertia", "kg m^2", "2/5 m r^2", "moment of inertia about its centre", **_POSITIVE),
     Key("fixed", "bool", "", False, "a fixed sphere never moves (it still exerts bond and contact forces)"),
+    _f("angle", "rad", 0.0, "orientation about +z (0 at creation); only beam bonds read it"),
+    Key("pinned", "bool", "", False, "a fixed sphere that still turns (fixed position, free rotation: the pinned "
+        "end of a beam fiber); only with fixed = true, on a sphere of a beam bond"),
 )
 
 BOND = (
@@ -209,7 +212,7 @@ FLEXIBLE_EXPLICIT = (
     Key("bonds", "indices", "", REQUIRED, "the chain's bonds (numbers of `bonds` entries) in order",
         allowed_words="a list of bond indices"),
     _f("bending_stiffness", "N m^2", 0.0, "EI the fiber's bending springs stand for (recorded; the springs "
-       "are the `angles` entries)", low=0.0),
+       "are the `angles` or `beams` entries)", low=0.0),
     _s("bending_model", None, "the formulation of its bending springs (unset: none)", BENDING_MODELS),
 )
 
@@ -221,6 +224,19 @@ ANGLE = (
        "bond i-j to bond j-k (k_b = EI / a)", **_POSITIVE),
     _f("rest_angle", "rad", 0.0, "theta0 (0: straight at rest)", low=-math.pi, high=math.pi,
        allowed="-pi <= rest_angle <= pi"),
+)
+
+BEAM = (
+    _i("i", REQUIRED, "first sphere", low=0),
+    _i("j", REQUIRED, "second sphere", low=0),
+    _f("bending", "N m", REQUIRED, "k_r: energy 1/2 k_r (phi_j - phi_i)^2 of the spheres' relative rotation "
+       "(k_r = EI / a)", **_POSITIVE),
+    _f("shear", "N/m", REQUIRED, "k_s: energy 1/2 k_s (l0 (alpha_i + alpha_j) / 2)^2 of the bond midpoint's "
+       "displacement across the chord, alpha the spheres' rotations against it (k_s = 12 EI / a^3)",
+       **_POSITIVE),
+    _f("length", "m", REQUIRED, "l0, the bond's length at creation", **_POSITIVE),
+    _f("rest_direction", "rad", REQUIRED, "psi0, the direction of x_j - x_i at creation (stress-free there "
+       "with the orientations 0)"),
 )
 
 ROW = (
@@ -262,10 +278,15 @@ FLEXIBLE = (
     _f("bending_stiffness", "N m^2", 0.0, "EI: bending springs in the formulation bending_model (0: completely "
        "flexible)", low=0.0),
     _s("bending_model", "angle", "'angle': a spring k_b = EI / a on each pair of consecutive bonds, at rest "
-       "when straight", ("angle",)),
+       "when straight; 'beam': each bond also carries a moment from the relative rotation of its two spheres "
+       "(k_r = EI / a, k_s = 12 EI / a^3; the spheres turn), at rest in the generated shape", BENDING_MODELS),
     Key("fixed", "fixed", "", "none", "fixed spheres: 'none', 'start', 'end', 'both' or a list of sphere "
-        "numbers within the fiber (0 .. n_particles - 1)",
+        "numbers within the fiber (0 .. n_particles - 1); in the beam formulation a fixed sphere that is not "
+        "pinned is a clamp (it does not turn)",
         allowed_words="'none', 'start', 'end', 'both' or a list of indices 0 .. n_particles - 1"),
+    Key("pinned", "fixed", "", "none", "fixed spheres that still turn (a pinned end), as fixed: a subset of the "
+        "fixed spheres; only with bending_model = 'beam'",
+        allowed_words="'none', 'start', 'end', 'both' or a list of indices 0 .. n_particles - 1, within fixed"),
     _f("pluck_position", "", None, "shape line: where a triangular pluck peaks, as a fraction of the "
        "length (the bonds are those of the straight fiber)", low=0.0, high=1.0, low_open=True, high_open=True),
     _f("pluck_amplitude", "m", None, "shape line: the pluck's displacement at its peak, to the left of "
@@ -302,6 +323,8 @@ TOP = (
     Key("flexible_fibers", "tables", "", [], "chains of listed spheres and bonds (as written by "
         "`Scene.to_dict`)"),
     Key("angles", "tables", "", [], "three-body bending springs (as written by `Scene.to_dict`)"),
+    Key("beams", "tables", "", [], "bonds that carry a moment, the beam formulation (as written by "
+        "`Scene.to_dict`)"),
     Key("point_loads", "tables", "", [], "constant forces of fixed direction on spheres"),
     _f("drag", "1/s", 0.0, "viscous drag rate gamma: a force -gamma m v on every moving sphere (a settling aid; "
        "the equilibria are those without it)", low=0.0),
@@ -326,6 +349,7 @@ SCHEMA = (
     ("[[rigid_fibers]]", "rigid_fibers[k].", RIGID_EXPLICIT),
     ("[[flexible_fibers]]", "flexible_fibers[k].", FLEXIBLE_EXPLICIT),
     ("[[angles]]", "angles[k].", ANGLE),
+    ("[[beams]]", "beams[k].", BEAM),
     ("[[point_loads]]", "point_loads[k].", POINT_LOAD),
 )
 
@@ -679,8 +703,10 @@ def _fiber_positions(c: _Checker, f: dict, p: str):
 
 def _fiber_bending(c: _Checker, f: dict, p: str, first: int, n: int):
     """None for a completely flexible fiber generator, else (its flexible_fibers entries
-    ``bending_stiffness`` and ``bending_model``, its angle rows: k_b = EI / a at every interior sphere,
-    a the nominal spacing, at rest straight)."""
+    ``bending_stiffness`` and ``bending_model``, its angle rows, its beam rows), as
+    :meth:`Scene.add_flexible_fiber` builds them with a the nominal spacing: ``angle``, k_b = EI / a at
+    every interior sphere, at rest straight; ``beam``, k_r = EI / a and k_s = 12 EI / a^3 on every bond,
+    l0 = a and psi0 the direction of the bond in the generated shape (stress-free at the start)."""
     from . import physics
 
     keys = {k.name: k for k in FLEXIBLE}
@@ -688,12 +714,41 @@ def _fiber_bending(c: _Checker, f: dict, p: str, first: int, n: int):
     model = c.get(f, p, keys["bending_model"])
     if not ei:
         return None
+    entry = {"bending_stiffness": float(ei), "bending_model": model}
+    pos, a = _fiber_positions(c, f, p)
+    a = float(a)
+    if model == "beam":
+        k_r, k_s = physics.beam_stiffness(ei, a)
+        d = np.diff(pos, axis=0)
+        psi = np.arctan2(d[:, 1], d[:, 0])
+        beams = [{"i": first + q, "j": first + q + 1, "bending": float(k_r), "shear": float(k_s), "length": a,
+                  "rest_direction": float(psi[q])} for q in range(n - 1)]
+        return entry, [], beams
     if n < 3:
-        raise c.error(f"{p}bending_stiffness", ei, f"0 for a fiber of {n} spheres (bending needs at least 3)")
-    kb = physics.angle_stiffness(ei, _fiber_positions(c, f, p)[1])
+        raise c.error(f"{p}bending_stiffness", ei, f"0 for a fiber of {n} spheres (angle bending needs at least 3; "
+                      "bending_model = 'beam' needs 2)")
+    kb = physics.angle_stiffness(ei, a)
     rows = [{"i": first + q, "j": first + q + 1, "k": first + q + 2, "stiffness": float(kb), "rest_angle": 0.0}
             for q in range(n - 2)]
-    return {"bending_stiffness": float(ei), "bending_model": model}, rows
+    return entry, rows, []
+
+
+def _spheres_of(c: _Checker, f: dict, p: str, key: Key, n: int) -> np.ndarray:
+    """(n,) bool: the spheres a ``fixed``-like key of a fiber generator names ('none', 'start', 'end',
+    'both' or a list of indices within the fiber)."""
+    which = c.get(f, p, key)
+    mask = np.zeros(n, bool)
+    if which in ("start", "both"):
+        mask[0] = True
+    if which in ("end", "both"):
+        mask[-1] = True
+    if isinstance(which, list):
+        bad = [i for i in which if not 0 <= i < n]
+        if bad:
+            raise c.error(f"{p}{key.name}", which, f"'none', 'start', 'end', 'both' or indices 0 .. {n - 1} "
+                          f"(n_particles = {n})")
+        mask[which] = True
+    return mask
 
 
 def _flexible(c: _Checker, f: dict, p: str, first: int):
@@ -726,23 +781,27 @@ def _flexible(c: _Checker, f: dict, p: str, first: int):
         rest = c.get(f, p, keys["rest_length"])
         l0 = [float(a) for a in straight_len] if rest is None else [rest] * (n - 1)
     damping = c.get(f, p, keys["damping"])
-    fixed = c.get(f, p, keys["fixed"])
-    is_fixed = np.zeros(n, bool)
-    if fixed in ("start", "both"):
-        is_fixed[0] = True
-    if fixed in ("end", "both"):
-        is_fixed[-1] = True
-    if isinstance(fixed, list):
-        bad = [i for i in fixed if not 0 <= i < n]
-        if bad:
-            raise c.error(f"{p}fixed", fixed, f"'none', 'start', 'end', 'both' or indices 0 .. {n - 1} "
-                          f"(n_particles = {n})")
-        is_fixed[fixed] = True
+    is_fixed = _spheres_of(c, f, p, keys["fixed"], n)
+    is_pinned = _spheres_of(c, f, p, keys["pinned"], n)
+    if is_pinned.any():
+        ei = c.get(f, p, keys["bending_stiffness"])
+        model = c.get(f, p, keys["bending_model"])
+        if not (ei and model == "beam"):
+            now = f"bending_model = {model!r}" if ei else "bending_stiffness = 0"
+            raise c.error(f"{p}pinned", f["pinned"], f"'none' for a fiber without beam bending (here {now}; only "
+                          "the spheres of a beam fiber turn)", "set bending_model = 'beam' and bending_stiffness > 0, "
+                          "or leave pinned out (fixed alone fixes the spheres)")
+        loose = np.flatnonzero(is_pinned & ~is_fixed)
+        if len(loose):
+            raise c.error(f"{p}pinned", f["pinned"], f"fixed spheres only (a pinned sphere is a fixed one that turns; "
+                          f"`{p}fixed` = {f.get('fixed', 'none')!r} does not fix sphere {int(loose[0])})",
+                          f"add sphere {int(loose[0])} to `{p}fixed`")
     vel = c.get(f, p, keys["velocity"])
     inertia = MEMBER_INERTIA["sphere"] * mass * radius**2
     spheres = [{"position": [float(x), float(y)], "velocity": [0.0, 0.0] if is_fixed[k] else list(vel),
                 "angular_velocity": 0.0, "radius": float(radius), "mass": float(mass), "inertia": float(inertia),
-                "fixed": bool(is_fixed[k])} for k, (x, y) in enumerate(pos)]
+                "fixed": bool(is_fixed[k]), "angle": 0.0, "pinned": bool(is_pinned[k])}
+               for k, (x, y) in enumerate(pos)]
     bonds = [{"i": first + k, "j": first + k + 1, "stiffness": float(k_), "rest_length": float(l_),
               "damping": float(damping)} for k, (k_, l_) in enumerate(zip(k, l0))]
     return spheres, bonds
@@ -833,6 +892,7 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
             row["inertia"] = MEMBER_INERTIA["sphere"] * row["mass"] * row["radius"] ** 2
         spheres.append(row)
         origins.append(f"spheres[{k}]")
+    n_single = len(spheres)
     for k, row in enumerate(c.get(data, "", top["rows"])):
         p = f"rows[{k}]."
         c.table(p, row, ROW, "a row of spheres")
@@ -942,12 +1002,31 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         if len({row["i"], row["j"], row["k"]}) < 3:
             raise c.error(f"{p}k", row["k"], "three different spheres i, j, k")
         angles.append(row)
+    beams = []
+    for k, a in enumerate(c.get(data, "", top["beams"])):
+        p = f"beams[{k}]."
+        c.table(p, a, BEAM, "a beam bond")
+        row = {key.name: c.get(a, p, key) for key in BEAM}
+        index(f"{p}i", row["i"])
+        index(f"{p}j", row["j"])
+        if row["i"] == row["j"]:
+            raise c.error(f"{p}j", row["j"], f"a sphere other than i = {row['i']}")
+        beams.append(row)
     for particles, b0, nb, bending in flexible_gen:
         row = {"particles": particles, "bonds": list(range(n_explicit_bonds + b0, n_explicit_bonds + b0 + nb))}
         if bending is not None:
             row.update(bending[0])
             angles += bending[1]
+            beams += bending[2]
         flexible.append(row)
+    on_beam = {i for b in beams for i in (b["i"], b["j"])}
+    for k, s in enumerate(spheres[:n_single]):
+        if s["pinned"] and not s["fixed"]:
+            raise c.error(f"spheres[{k}].pinned", True, "false for a sphere that is not fixed (a pinned sphere is a "
+                          "fixed one that still turns)", f"set spheres[{k}].fixed = true, or pinned = false")
+        if s["pinned"] and k not in on_beam:
+            raise c.error(f"spheres[{k}].pinned", True, "false for a sphere of no beam bond (only the spheres of "
+                          "beam bonds turn under a moment)")
 
     walls = []
     for k, w in enumerate(c.get(data, "", top["walls"])):
@@ -965,6 +1044,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
     out = {"spheres": spheres, "bonds": bonds, "rigid_fibers": rigid, "flexible_fibers": flexible, "walls": walls}
     if angles:
         out["angles"] = angles
+    if beams:
+        out["beams"] = beams
     loads = []
     for k, q in enumerate(c.get(data, "", top["point_loads"])):
         p = f"point_loads[{k}]."
@@ -1241,19 +1322,36 @@ def write_trajectory(result, out: Path) -> Path:
     return out
 
 
+def recorded_energy(scene: Scene, result):
+    """(n_rec,) J: :meth:`Scene.energy` of every record of ``result``; None for a scene with beam bonds
+    whose result holds no orientations (``result.angle``, (n_rec, n) rad): their energy needs them."""
+    angle = getattr(result, "angle", None)
+    if scene.bending.beams.n and angle is None:
+        return None
+    return scene.energy(result.x, result.v, result.w, angle)
+
+
 def summary(sf: SceneFile, result, plan: dict, note: str, sets=(), trajectory=None) -> dict:
     """The summary of a run: engine and version, integrator, dt, steps, energy at the start and the
     end, wall and loop time, the fiberdem commit."""
     from . import __version__
     from .provenance import git_commit
 
-    energy = sf.scene.energy(result.x[[0, -1]], result.v[[0, -1]], result.w[[0, -1]])
+    sc = sf.scene
+    angle = getattr(result, "angle", None)
+    if sc.bending.beams.n and angle is None:  # the start's orientations are the scene's; the end's unrecorded
+        start = sc.energy(result.x[:1], result.v[:1], result.w[:1], sc.spheres.angle[None])
+        energy = [start[0], None]
+    else:
+        energy = sc.energy(result.x[[0, -1]], result.v[[0, -1]], result.w[[0, -1]],
+                           None if angle is None else angle[[0, -1]])
     return {
         "scene": str(sf.path), "title": sf.title, "overrides": list(sets or ()),
         "engine": result.engine, "engine_version": result.engine_version, "integrator": result.integrator,
         "integrator_note": note, "dt": result.dt, "steps": result.steps, "record_every": plan["record_every"],
         "records": int(len(result.t)), "duration": float(result.steps * result.dt),
-        "n_spheres": sf.scene.n_spheres, "energy_start": float(energy[0]), "energy_end": float(energy[-1]),
+        "n_spheres": sf.scene.n_spheres, "energy_start": float(energy[0]),
+        "energy_end": None if energy[-1] is None else float(energy[-1]),
         "wall_s": result.wall_s, "loop_s": result.loop_s, "us_per_step": result.us_per_step,
         "fiberdem_version": __version__, "git_commit": git_commit(),
         "trajectory": None if trajectory is None else str(trajectory), "run_dir": result.run_dir,
@@ -1281,7 +1379,9 @@ def cmd_simulate(args) -> int:
     else:
         print(f"{sf.title} in {result.engine} ({result.engine_version}), {note}, dt = {result.dt:.4g} s, "
               f"{result.steps} steps, {sf.scene.n_spheres} spheres, {result.wall_s:.2f} s (loop {result.loop_s:.2f} s)")
-        print(f"  energy {info['energy_start']:.6g} J -> {info['energy_end']:.6g} J")
+        end = "not recorded (the beam spheres' orientations are not in the records)" \
+            if info["energy_end"] is None else f"{info['energy_end']:.6g} J"
+        print(f"  energy {info['energy_start']:.6g} J -> {end}")
         print(f"  trajectory {out} ({len(result.t)} records), summary {info_path}")
     return 0
 
