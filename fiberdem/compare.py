@@ -159,7 +159,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
             continue
         d = differences(ref, res)
         speed = float(np.linalg.norm(ref.v, axis=2).max()) if ref.v.size else 0.0
-        energy = scene.energy(res.x, res.v, res.w)
+        energy = scenefile.recorded_energy(scene, res)  # None: beam orientations not recorded
         ke = float(kinetic_energy(scene, res).max())
         t_div, _sep = horizons[integrator]
         window = ref.t < t_div if t_div is not None else np.ones(len(ref.t), bool)
@@ -173,8 +173,9 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
             velocity_scale=speed, chaotic=t_div is not None, divergence_time=t_div,
             max_position_difference_before_divergence=dx_win,
             max_position_difference_before_divergence_rel=dx_win / length,
-            energy_start=float(energy[0]), energy_end=float(energy[-1]),
-            energy_drift=float(energy[-1] - energy[0]) / ke if ke > 0 else None,
+            energy_start=None if energy is None else float(energy[0]),
+            energy_end=None if energy is None else float(energy[-1]),
+            energy_drift=float(energy[-1] - energy[0]) / ke if energy is not None and ke > 0 else None,
             wall_s=res.wall_s, loop_s=res.loop_s)
         too_far = dx_win > tolerance * length
         if name == "native":
