@@ -77,7 +77,7 @@ from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputE
 from ..scene import Scene
 from . import _deck
 from ._deck import deck_text  # the deck's text: part of this adapter's write step
-from .base import Capabilities, ExternalEngine, RunResult, probe, recorded_steps
+from .base import Capabilities, ExternalEngine, RunResult, _inertia_kind, probe, recorded_steps
 
 NAME = "lammps"
 #: The exact install command (``make setup`` installs the project's ``engines`` extra).
@@ -96,8 +96,8 @@ MPI_ENV = {"MPIR_CVAR_CH4_NETMOD": "ofi", "FI_PROVIDER": "tcp", "FI_TCP_IFACE": 
 #: The MPI library the wheel's executable needs.
 LIBMPI = "libmpi.so.12"
 
-#: Bending formulations the deck maps (:func:`angle_coeffs`).
-ANGLE_MODELS = ("angle",)
+#: Bending formulations the deck maps (:func:`angle_coeffs`, :func:`beam_bonds`).
+BENDING_MODELS = ("angle", "beam")
 #: LAMMPS' angle style for the angle formulation (see :func:`angle_coeffs`).
 ANGLE_STYLE = "cosine"
 
@@ -105,14 +105,25 @@ CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",), free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
-    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=ANGLE_MODELS, point_loads=True, drag=True,
-    why={"bending": "angle_style cosine maps the angle formulation (straight at rest)","bond_damping": "bond_style harmonic has no dashpot",
+    rigid_fibers=True, member_inertia=("sphere", "disk"), bending=BENDING_MODELS, point_loads=True, drag=True,
+    why={"bending": "angle_style cosine maps the angle formulation (straight at rest), bond_style bpm/rotational "
+                    "the beam formulation (stress-free at the run's start, spheres of inertia 2/5 or 1/2 m r^2, "
+                    "no three-body terms beside it)",
+         "bond_damping": "bond_style harmonic has no dashpot",
          "friction_limit": "its granular model limits linear_history by mu |Fntot| "
                            "(GranSubModNormal::set_fncrit: Fncrit = fabs(Fntot)); a tensile normal force "
                            "carries friction",
          "free_inertia": "LAMMPS' nve/sphere uses a solid sphere's inertia 2/5 m r^2",
          "walls": "the engine writes walls as fix wall/gran xplane/yplane",
          "integrators": "LAMMPS integrates with velocity Verlet"})
+
+#: The BPM bond of the beam formulation (``bond_style hybrid harmonic bpm/rotational ...``):
+#: unbreakable, forces not smoothed towards breaking.
+BEAM_STYLE = "bpm/rotational break no smooth no"
+#: Fcr Fcs Tct Tcb of a beam bond: breaking limits far beyond any force (``break no`` never breaks).
+BEAM_LIMITS = "1e300 1e300 1e300 1e300"
+#: Tolerance (rad) on a beam bond's direction at the run's start against its rest direction.
+BEAM_START_RTOL = 1e-12
 
 DECK = "in.fiberdem"
 DATA = "data.fiberdem"
@@ -246,6 +257,106 @@ def angle_coeffs(scene: Scene):
     return types.astype(np.int64) + 1, [float(v) for v in values]
 
 
+def beam_bonds(scene: Scene):
+    """The bonds of a beam scene as ``bond_style bpm/rotational`` bonds: ``(rows, table)`` with rows
+    (i, j, type from 1) and table [(Kr, Ks, Kb) of each type]. Every bond of the scene is one BPM bond
+    (LAMMPS cannot mix BPM and other bond styles: "different topology settings"): the fiber's axial
+    spring k and the beam bond between the same spheres (k_r, k_s) are one BPM bond (k, k_s, k_r); a
+    spring without a beam has Ks = Kb = 0, a beam without a spring Kr = 0.
+
+    Mapping (bond_bpm_rotational.cpp, Wang 2009 and Mora & Wang 2009, in the plane):
+
+    - **Kr = k**: the axial force Kr (r - r0), r0 the length at the reference state (see
+      :func:`rest_positions`: the scene's rest length);
+    - **Kb = k_r**: the bending torque Kb theta with theta = phi_j - phi_i, the relative rotation;
+    - **Ks = k_s**: the shear force Ks r gamma', r gamma' the displacement of the bond's midpoint
+      across the chord (the chord's turn against the first sphere, less half the relative rotation:
+      r (psi - psi0 - (phi_i + phi_j)/2)), with its torque r/2 Ks r gamma' on both spheres; the
+      scene's shear spring acts on l0 (alpha_i + alpha_j)/2: the same to first order (LAMMPS' lever
+      is the current length r, the scene's l0);
+    - Kt = 0 (no twist in the plane), unbreakable (:data:`BEAM_STYLE`, :data:`BEAM_LIMITS`), no
+      dashpots."""
+    b, bm = scene.bonds, scene.bending.beams
+    pairs: dict = {}
+    for q in range(b.n):
+        pairs[(int(b.i[q]), int(b.j[q]))] = [float(b.stiffness[q]), 0.0, 0.0]
+    for q in range(bm.n):
+        i, j = int(bm.i[q]), int(bm.j[q])
+        key = (i, j) if (i, j) in pairs or (j, i) not in pairs else (j, i)
+        row = pairs.setdefault(key, [0.0, 0.0, 0.0])
+        row[1], row[2] = float(bm.shear[q]), float(bm.bending[q])
+    table: dict = {}
+    rows = [(i, j, table.setdefault(tuple(v), len(table) + 1)) for (i, j), v in pairs.items()]
+    return rows, list(table)
+
+
+def rest_positions(scene: Scene):
+    """(n, 2) m: positions at which every bond has its rest length and its current direction (the
+    reference state of the BPM bonds, which take the distance at their first evaluation as the rest
+    length), or None when the bonds' current lengths are their rest lengths (to 1e-12 relative: the
+    run's start is the reference state). The chain is laid out sphere by sphere along its bonds from
+    the first sphere of each connected part; :class:`ValueError` for a loop of bonds whose rest
+    lengths cannot close it."""
+    sp, b = scene.spheres, scene.bonds
+    d = sp.position[b.j] - sp.position[b.i]
+    length = np.hypot(d[:, 0], d[:, 1])
+    if np.all(np.abs(length - b.rest_length) <= 1e-12 * b.rest_length):
+        return None
+    out = sp.position.copy()
+    done = np.zeros(sp.n, bool)
+    nbrs: dict = {}
+    for q in range(b.n):
+        nbrs.setdefault(int(b.i[q]), []).append((int(b.j[q]), q, 1.0))
+        nbrs.setdefault(int(b.j[q]), []).append((int(b.i[q]), q, -1.0))
+    for root in range(sp.n):
+        if done[root]:
+            continue
+        done[root] = True
+        todo = [root]
+        while todo:
+            i = todo.pop()
+            for j, q, sign in nbrs.get(i, ()):
+                target = out[i] + sign * b.rest_length[q] * d[q] / length[q]
+                if not done[j]:
+                    out[j], done[j] = target, True
+                    todo.append(j)
+                elif np.hypot(*(out[j] - target)) > 1e-12 * b.rest_length[q]:
+                    raise ValueError(f"bond {q}: a loop of prestressed bonds has no stress-free layout")
+    return out
+
+
+def _atom_style(scene: Scene) -> str:
+    if scene.bending.beams.n:
+        return "bpm/sphere"  # orientations (quaternions) and molecule ids
+    if not _molecular(scene):
+        return "sphere"
+    return "hybrid sphere angle" if scene.bending.angles.n else "hybrid sphere bond"
+
+
+def _turning(scene: Scene) -> np.ndarray:
+    """(n,) bool: the spheres whose rotation is integrated in a beam scene (free or pinned, not members)."""
+    sp = scene.spheres
+    return (~sp.fixed | sp.pinned) & (scene.body_of() < 0)
+
+
+def _beam_integration(scene: Scene) -> list[tuple[str, str]]:
+    """``fix nve/bpm/sphere`` (velocity Verlet with the orientation quaternion, inertia 2/5 m r^2,
+    ``disc``: 1/2 m r^2) on the turning spheres, one fix per inertia kind; a pinned sphere is in it
+    with ``fix setforce 0 0 0`` (it turns, it stays in place)."""
+    sp = scene.spheres
+    out = []
+    turning = _turning(scene)
+    for kind, extra in (("sphere", ""), ("disk", " disc")):
+        idx = [i for i in np.nonzero(turning)[0] if _inertia_kind(sp.mass[i], sp.radius[i], sp.inertia[i]) == kind]
+        if idx:
+            out += [("group", f"turn_{kind} id {_deck.ids(idx)}"),
+                    ("fix", f"integrate_{kind} turn_{kind} nve/bpm/sphere{extra}")]
+    pinned = np.nonzero(sp.pinned)[0]
+    if len(pinned):
+        out += [("group", f"pinned id {_deck.ids(pinned)}"), ("fix", "pin pinned setforce 0 0 0")]
+    return out
+
+
 def _skin(scene: Scene) -> float:
     """The neighbor skin (m): the largest radius with sphere-sphere contacts; otherwise it only sets
     the bin grid, and 2 % of the scene's extent keeps that grid small."""
@@ -324,27 +435,33 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         ("units", "si"),
         ("dimension", "2"),
         ("boundary", "m m p"),
-        ("atom_style", ("hybrid sphere angle" if scene.bending.angles.n else "hybrid sphere bond")
-         if _molecular(scene) else "sphere"),
+        ("atom_style", _atom_style(scene)),
         ("atom_modify", "map array sort 0 0"),
         ("newton", "off"),
         ("processors", "1 1 1" if ranks == 1 else "* * 1"),
     ]
+    beams = scene.bending.beams.n > 0
     if scene.bonds.n:
-        deck.append(("bond_style", "harmonic"))
+        if not beams:  # a BPM bond style needs the box: after read_data, with its coefficients
+            deck.append(("bond_style", "harmonic"))
         if scene.bending.angles.n:
             deck.append(("angle_style", ANGLE_STYLE))
-        if pair:
+        if pair or beams:  # BPM bonds require these weights (1-2 pairs excluded, 1-3 and 1-4 kept)
             deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
     deck.append(("pair_style", "granular" if pair else "none"))
     comm = []
-    if pair:
-        comm.append("vel yes")  # granular pairs need the ghosts' velocities
+    if pair or beams:
+        comm.append("vel yes")  # granular pairs and BPM bonds need the ghosts' velocities
     if scene.bonds.n:
         comm.append(f"cutoff {_num(_comm_cutoff(scene))}")
     if comm:
         deck.append(("comm_modify", " ".join(comm)))
     deck.append(("read_data", DATA))
+    if beams:
+        _, table = beam_bonds(scene)
+        deck.append(("bond_style", BEAM_STYLE))
+        deck += [("bond_coeff", f"{t} {_num(kr)} {_num(ks)} 0 {_num(kb)} {BEAM_LIMITS} 0 0 0 0")
+                 for t, (kr, ks, kb) in enumerate(table, start=1)]
     masses = {}
     for i, m in enumerate(sp.mass):
         masses.setdefault(float(m), []).append(i)
@@ -372,13 +489,22 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         gv = np.asarray(g, float)
         mag = float(np.hypot(gv[0], gv[1]))
         deck.append(("fix", f"gravity all gravity {_num(mag)} vector {_num(gv[0] / mag)} {_num(gv[1] / mag)} 0"))
-    deck += _load_fixes(scene, free)
-    if free.any():
+    deck += _load_fixes(scene, free | (sp.pinned & ~members))
+    if beams:
+        deck += _beam_integration(scene)
+    elif free.any():
         deck.append(("fix", "integrate free nve/sphere"))
     if members.any():
         deck.append(("fix", f"bodies rigid rigid molecule infile {RIGID}"))
     deck.append(("#", "planar motion: after fix rigid, as LAMMPS requires"))
     deck.append(("fix", "planar all enforce2d"))
+    if beams and rest_positions(scene) is not None:
+        moved = rest_positions(scene)
+        deck.append(("#", "BPM bonds: the reference state (rest lengths) is stored at the first force "
+                          "evaluation; then the spheres go to the scene's positions"))
+        deck.append(("run", "0"))
+        deck += [("set", f"atom {i + 1} x {_num(sp.position[i, 0])} y {_num(sp.position[i, 1])}")
+                 for i in range(n) if not np.array_equal(moved[i], sp.position[i])]
     deck.append(("timestep", _num(dt)))
     every = record_every if record_every > 0 else max(steps, 1)
     deck += [
@@ -411,7 +537,11 @@ def data_text(scene: Scene) -> str:
     types, table = _deck.bond_types(scene)
     mol = _deck.molecules(scene)
     out = ["LAMMPS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
-    if scene.bonds.n:
+    bm = scene.bending.beams
+    if bm.n:
+        beam_rows, beam_table = beam_bonds(scene)
+        out += [f"{len(beam_rows)} bonds", f"{len(beam_table)} bond types"]
+    elif scene.bonds.n:
         out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
     elif molecular:
         out += ["0 bonds", "1 bond types"]
@@ -420,17 +550,29 @@ def data_text(scene: Scene) -> str:
         angle_types, angle_k = angle_coeffs(scene)
         out += [f"{an.n} angles", f"{len(angle_k)} angle types"]
     out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi", f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
-            f"{_num(-zr)} {_num(zr)} zlo zhi", "", "Atoms # " + ("hybrid" if molecular else "sphere"), ""]
+            f"{_num(-zr)} {_num(zr)} zlo zhi", "",
+            "Atoms # " + ("bpm/sphere" if bm.n else "hybrid" if molecular else "sphere"), ""]
+    start = rest_positions(scene) if bm.n else None
+    pos = sp.position if start is None else start  # beams: the bonds' reference state, moved after `run 0`
     for i in range(n):
         r = float(sp.radius[i])
-        x, y = _num(sp.position[i, 0]), _num(sp.position[i, 1])
+        x, y = _num(pos[i, 0]), _num(pos[i, 1])
         d, rho = _num(2 * r), _num(density_for(float(sp.mass[i]), r))
-        out.append(f"{i + 1} 1 {x} {y} 0 {d} {rho} {int(mol[i])}" if molecular else f"{i + 1} 1 {d} {rho} {x} {y} 0")
+        if bm.n:  # bpm/sphere: id molecule type diameter density x y z
+            out.append(f"{i + 1} {int(mol[i])} 1 {d} {rho} {x} {y} 0")
+        else:
+            out.append(f"{i + 1} 1 {x} {y} 0 {d} {rho} {int(mol[i])}" if molecular else f"{i + 1} 1 {d} {rho} {x} {y} 0")
     out += ["", "Velocities", ""]
+    v, w = sp.velocity, sp.angular_velocity
+    if bm.n:  # a fixed sphere stays in place, a clamp does not turn (the native engine ignores both)
+        v = np.where(sp.fixed[:, None], 0.0, v)
+        w = np.where(sp.fixed & ~sp.pinned, 0.0, w)
     for i in range(n):
-        out.append(f"{i + 1} {_num(sp.velocity[i, 0])} {_num(sp.velocity[i, 1])} 0 0 0 "
-                   f"{_num(sp.angular_velocity[i])}")
-    if scene.bonds.n:
+        out.append(f"{i + 1} {_num(v[i, 0])} {_num(v[i, 1])} 0 0 0 {_num(w[i])}")
+    if bm.n:  # the coefficients are in the deck (bond_coeff after read_data: a BPM style needs the box)
+        out += ["", "Bonds", ""]
+        out += [f"{q + 1} {t} {i + 1} {j + 1}" for q, (i, j, t) in enumerate(beam_rows)]
+    elif scene.bonds.n:
         out += ["", "Bond Coeffs", ""]
         for t, (k, rest) in enumerate(table, start=1):
             out.append(f"{t} {_num(k / 2.0)} {_num(rest)}")  # harmonic: E = K (r - r0)^2, K = k/2
@@ -531,10 +673,10 @@ def read_dump(path, n: int, columns=DUMP_COLUMNS):
 
 
 def loop_time(log_text: str) -> float:
-    m = re.search(r"Loop time of ([0-9.eE+-]+) on", log_text)
-    if m is None:
+    m = re.findall(r"Loop time of ([0-9.eE+-]+) on", log_text)  # the last: the run after any `run 0`
+    if not m:
         raise OutputError("the LAMMPS log has no 'Loop time' line: the run did not finish")
-    return float(m.group(1))
+    return float(m[-1])
 
 
 def _error_line(folder: Path, *texts) -> str | None:
@@ -613,6 +755,32 @@ class Lammps(ExternalEngine):
     options = {"ranks": (_ranks, "an integer >= 1 (MPI ranks on this machine)")}
     #: measured 17 us/step at N = 1000 and 171 at N = 10 000 (string, one rank); start-up above
     cost = (2e-5, 5e-6)
+
+    def _missing(self, scene, integrator=None):
+        """The contract's checks, then those of the beam formulation (:func:`beam_bonds`)."""
+        miss = super()._missing(scene, integrator)
+        bm, sp = scene.bending.beams, scene.spheres
+        if miss is not None or not bm.n:
+            return miss
+        if scene.bending.angles.n:
+            return ("bending", "bending_model", "angle and beam in one scene",
+                    "one formulation per scene (BPM bond styles cannot be used with three-body terms)")
+        turning = _turning(scene)
+        for i in np.nonzero(turning)[0]:
+            if _inertia_kind(sp.mass[i], sp.radius[i], sp.inertia[i]) not in ("sphere", "disk"):
+                return ("bending", f"spheres.inertia[{i}]", float(sp.inertia[i]),
+                        "2/5 m r^2 or 1/2 m r^2 for a turning sphere of a beam scene (fix nve/bpm/sphere)")
+        if np.any(sp.angle != 0):
+            i = int(np.flatnonzero(sp.angle != 0)[0])
+            return ("bending", f"spheres.angle[{i}]", float(sp.angle[i]),
+                    "0: LAMMPS' BPM bonds take the run's start as stress-free")
+        d = sp.position[bm.j] - sp.position[bm.i]
+        off = np.abs(np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - bm.rest_direction))))
+        if np.any(off > BEAM_START_RTOL):
+            q = int(np.argmax(off))
+            return ("bending", f"beams[{q}] direction - rest_direction", float(off[q]),
+                    f"<= {BEAM_START_RTOL:g} rad: LAMMPS' BPM bonds take the run's start as stress-free")
+        return None
 
     def available(self) -> bool:
         try:
