@@ -72,21 +72,32 @@ dt_fraction = 0.1
 
 
 def _arrays_equal(a: Scene, b: Scene):
-    for part in ("spheres", "bonds"):
-        for key, value in vars(getattr(a, part)).items():
-            other = getattr(getattr(b, part), key)
+    for part in ("spheres", "bonds", "bending.angles", "bending.beams", "point_loads"):
+        pa, pb = a, b
+        for name in part.split("."):
+            pa, pb = getattr(pa, name), getattr(pb, name)
+        for key, value in vars(pa).items():
+            other = getattr(pb, key)
             assert value.dtype == other.dtype, (part, key)
             np.testing.assert_array_equal(value, other, err_msg=f"{part}.{key}")
     assert a.to_dict() == b.to_dict()
 
 
+#: Every benchmark's default scene, and the bending benchmarks' in the beam formulation.
+BEAM_BENCHMARKS = ("stiff-string", "cantilever-modes", "cantilever-static")
+SCENES = [(name, {}) for name in benchmark_names()] + [(name, {"bending_model": "beam"}) for name in BEAM_BENCHMARKS]
+
+
 # -- exact round trips --------------------------------------------------------------------------------
-@pytest.mark.parametrize("benchmark", benchmark_names())
+@pytest.mark.parametrize("benchmark, overrides", SCENES,
+                         ids=[n + "".join(f"-{v}" for v in o.values()) for n, o in SCENES])
 @pytest.mark.parametrize("suffix", [".toml", ".json"])
-def test_benchmark_scene_round_trips_to_identical_arrays_and_bits(benchmark, suffix, tmp_path):
+def test_benchmark_scene_round_trips_to_identical_arrays_and_bits(benchmark, overrides, suffix, tmp_path):
     bench = get_benchmark(benchmark)
-    p = bench.resolve({}, engine="native")
+    p = bench.resolve(overrides, engine="native")
     scene = bench.build(p)
+    if overrides.get("bending_model") == "beam":
+        assert scene.bending.beams.n > 0 and scene.bending.angles.n == 0
     plan = bench.plan(scene, p)
     steps = min(plan["steps"], 2000)  # enough steps to see every force act; keeps the test fast
     run = {"dt": plan["dt"], "steps": steps, "record_every": plan["record_every"], "integrator": p["integrator"]}
@@ -165,6 +176,108 @@ def test_allowed_overlap_gives_eq7_and_the_pluck_a_triangle(tmp_path):
     np.testing.assert_allclose(sc.spheres.mass[fib.particles], 0.1 * 0.1, rtol=1e-15)  # rho x spacing
     k, l0 = physics.bond_for_tension(100.0, 0.1, 0.0)  # bonds of the straight string
     np.testing.assert_allclose(sc.bonds.rest_length[fib.bonds], l0, rtol=1e-15)
+
+
+BEAM_FIBERS = """\
+[[fibers]]
+kind = "flexible"
+start = [0.0, 0.0]
+end = [0.3, 0.1]
+n_particles = 7
+linear_density = 0.02
+axial_rigidity = 500.0
+prestress = 2.0
+bending_stiffness = 2.0e-3
+bending_model = "beam"
+fixed = "both"
+pinned = "end"
+
+[[fibers]]
+kind = "flexible"
+start = [0.0, 0.5]
+end = [0.4, 0.5]
+n_particles = 9
+particle_mass = 0.003
+stiffness = 800.0
+bending_stiffness = 1.0e-3
+bending_model = "beam"
+fixed = [0, 8]
+pinned = [0, 8]
+pluck_position = 0.3
+pluck_amplitude = 0.02
+
+[[fibers]]
+kind = "flexible"
+shape = "arc"
+center = [1.0, 0.0]
+arc_radius = 0.2
+start_angle_deg = 10.0
+end_angle_deg = 100.0
+n_particles = 6
+particle_mass = 0.003
+stiffness = 800.0
+bending_stiffness = 1.0e-3
+bending_model = "beam"
+fixed = "start"
+
+[[fibers]]
+kind = "flexible"
+start = [0.0, -0.5]
+end = [0.4, -0.5]
+n_particles = 2
+particle_mass = 0.003
+stiffness = 800.0
+bending_stiffness = 1.0e-3
+bending_model = "beam"
+
+[run]
+steps = 10
+"""
+
+
+def test_beam_fiber_generators_are_what_scene_add_flexible_fiber_builds(tmp_path):
+    """Each generated beam fiber (a straight one under prestress, pinned at one end and clamped at the
+    other; a plucked one pinned at both; an arc clamped at its start; one of two spheres) is bit for bit
+    the fiber Scene.add_flexible_fiber builds from the same positions, springs, EI and spacing a (the
+    line's length / (N - 1), the arc's chord): k_r = EI / a, k_s = 12 EI / a^3, l0 = a, psi0 the
+    direction of each bond in the generated shape (the pluck's, the arc's)."""
+    sf = _load_text(tmp_path, BEAM_FIBERS)
+    sc = sf.scene
+    spacing = [math.hypot(0.3, 0.1) / 6, 0.4 / 8, 2 * 0.2 * math.sin(math.radians(90.0) / 5 / 2), 0.4]
+    fixed = [[0, 6], [0, 8], [0], []]
+    pinned = [[6], [0, 8], [], []]
+    ref = Scene()
+    for q, fib in enumerate(sc.flexible_fibers):
+        idx, bonds = fib.particles, fib.bonds
+        n = len(idx)
+        ref.add_flexible_fiber(sc.spheres.position[idx], sc.spheres.radius[idx], sc.spheres.mass[idx],
+                               sc.bonds.stiffness[bonds], sc.bonds.rest_length[bonds], 0.0,
+                               fixed=np.isin(np.arange(n), fixed[q]), bending_stiffness=fib.bending_stiffness,
+                               bending_model="beam", spacing=spacing[q], pinned=np.isin(np.arange(n), pinned[q]))
+    _arrays_equal(ref, sc)
+    bm = sc.bending.beams
+    assert bm.n == 6 + 8 + 5 + 1
+    np.testing.assert_array_equal(bm.bending[:6], 2.0e-3 / spacing[0])
+    np.testing.assert_allclose(bm.shear[:6], 12 * 2.0e-3 / spacing[0] ** 3, rtol=1e-15)
+    np.testing.assert_allclose(bm.rest_direction[:6], math.atan2(0.1, 0.3), rtol=1e-14)
+    # the pluck's triangle: the first bonds rise, the last fall; at rest in that shape
+    psi = bm.rest_direction[6:14]
+    assert np.all(psi[:2] > 0) and np.all(psi[3:] < 0)
+    assert sc.spheres.pinned.tolist() == [i in (6, 7, 15) for i in range(sc.n_spheres)]
+    # the prestressed fiber's bonds: Eq. 18 corrected at the spacing
+    k, l0 = physics.bond_for_tension(500.0, spacing[0], 2.0)
+    np.testing.assert_allclose(sc.bonds.rest_length[:6], l0, rtol=1e-15)
+
+
+def test_explicit_beams_angles_and_pinned_spheres_round_trip(tmp_path):
+    """Orientations other than 0 and pinned spheres, written by Scene.to_dict, read back exactly (TOML
+    and JSON)."""
+    sc = _load_text(tmp_path, BEAM_FIBERS).scene
+    sc.spheres.angle[1:5] = [0.1, -1e-17, 3.0, 1 / 3]
+    for suffix in (".toml", ".json"):
+        back = scenefile.load(scenefile.write(tmp_path / f"beam{suffix}", sc, {"steps": 10})).scene
+        _arrays_equal(sc, back)
+        assert back.spheres.angle[4] == 1 / 3 and back.flexible_fibers[2].bending_model == "beam"
 
 
 def test_set_overrides_any_key_by_its_path(tmp_path):
@@ -254,6 +367,38 @@ steps = 10
 dt = 1e-4
 """
 
+BEAM_EXPLICIT = """\
+[[spheres]]
+position = [0.0, 0.0]
+radius = 0.01
+mass = 0.01
+fixed = true
+[[spheres]]
+position = [0.02, 0.0]
+radius = 0.01
+mass = 0.01
+[[bonds]]
+i = 0
+j = 1
+stiffness = 100.0
+[[beams]]
+i = 0
+j = 1
+bending = 0.05
+shear = 1.5e5
+length = 0.02
+rest_direction = 0.0
+[run]
+steps = 10
+dt = 1e-5
+"""
+
+
+def _beam(old, new, text=BEAM_FIBERS):
+    assert text.count(old) >= 1, old
+    return text.replace(old, new, 1)
+
+
 #: (id, file name, content (None: no file), --set items, the key path (or words) the line names,
 #: a word of the allowed range or the problem)
 BAD = [
@@ -313,6 +458,33 @@ BAD = [
     ("set-bad-value", "scene.toml", BASE, ["contact.friction=-0.3"], "contact.friction", ">= 0"),
     ("set-unknown-key", "scene.toml", BASE, ["contact.frictoin=0.3"], "contact.frictoin",
      "perhaps you meant `contact.friction`"),
+    # the beam formulation
+    ("bending-model-typo", "scene.toml", _beam('bending_model = "beam"', 'bending_model = "beem"'), [],
+     "fibers[0].bending_model", "'angle' or 'beam'"),
+    ("pinned-on-an-angle-fiber", "scene.toml", _beam('bending_model = "beam"', 'bending_model = "angle"'), [],
+     "fibers[0].pinned", "without beam bending"),
+    ("pinned-without-bending", "scene.toml", _beam("bending_stiffness = 2.0e-3", "bending_stiffness = 0.0"), [],
+     "fibers[0].pinned", "bending_stiffness = 0"),
+    ("pinned-not-fixed", "scene.toml", _beam('fixed = "both"', 'fixed = "start"'), [], "fibers[0].pinned",
+     "fixed spheres only"),
+    ("pinned-index-out-of-range", "scene.toml", _beam("pinned = [0, 8]", "pinned = [0, 9]"), [],
+     "fibers[1].pinned", "0 .. 8"),
+    ("pinned-a-word", "scene.toml", _beam('pinned = "end"', 'pinned = "tip"'), [], "fibers[0].pinned", "within fixed"),
+    ("beam-negative-bending", "scene.toml", _beam("bending = 0.05", "bending = -0.05", BEAM_EXPLICIT), [],
+     "beams[0].bending", "> 0"),
+    ("beam-zero-length", "scene.toml", _beam("length = 0.02", "length = 0.0", BEAM_EXPLICIT), [], "beams[0].length",
+     "> 0"),
+    ("beam-index-out-of-range", "scene.toml", _beam("i = 0\nj = 1\nbending", "i = 0\nj = 2\nbending", BEAM_EXPLICIT),
+     [], "beams[0].j", "0 .. 1"),
+    ("beam-on-one-sphere", "scene.toml", _beam("i = 0\nj = 1\nbending", "i = 1\nj = 1\nbending", BEAM_EXPLICIT),
+     [], "beams[0].j", "other than i = 1"),
+    ("beam-unknown-key", "scene.toml", _beam("shear = 1.5e5", "sheer = 1.5e5", BEAM_EXPLICIT), [], "beams[0].sheer",
+     "perhaps you meant `beams[0].shear`"),
+    ("sphere-pinned-not-fixed", "scene.toml", _beam("mass = 0.01\n[[bonds]]", "mass = 0.01\npinned = true\n[[bonds]]",
+                                                    BEAM_EXPLICIT), [], "spheres[1].pinned", "not fixed"),
+    ("sphere-pinned-off-the-beams", "scene.toml", _beam("fixed = true", "fixed = true\npinned = true",
+                                                        BEAM_EXPLICIT.split("[[beams]]")[0] + "[run]\nsteps = 10\n"
+                                                        "dt = 1e-5\n"), [], "spheres[0].pinned", "no beam bond"),
 ]
 
 
