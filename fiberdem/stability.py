@@ -178,7 +178,7 @@ def bounded(scene, result, growth: float = GROWTH) -> tuple[bool, str]:
         if not np.all(np.isfinite(a)):
             return False, f"non-finite {name} in the records"
     with np.errstate(over="ignore", invalid="ignore"):  # a run beyond the limit may overflow: inf says it
-        e = scene.energy(result.x, result.v, result.w)
+        e = scene.energy(result.x, result.v, result.w, result.angle)
     if not np.all(np.isfinite(e)):
         return False, "non-finite energy"
     scale = max(abs(e[0]), 1e-300)
@@ -444,7 +444,7 @@ def _long_run(spec, engine, integrator, steps):
     p, scene = build(spec["benchmark"], spec["params"])
     dt = scene.resolve_dt(dt_fraction=p["dt_fraction"])
     r = _engine(engine).run(scene, dt=dt, steps=steps, integrator=integrator, record_every=steps // 1000)
-    e = scene.energy(r.x, r.v, r.w)
+    e = scene.energy(r.x, r.v, r.w, r.angle)
     t = np.asarray(r.t, float)
     trend = float(np.polyfit(t, e, 1)[0] * t[-1] / e[0]) if np.all(np.isfinite(e)) else math.nan
     osc = float(np.ptp(e) / e[0]) if np.all(np.isfinite(e)) else math.nan

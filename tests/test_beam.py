@@ -184,3 +184,22 @@ def test_beam_scene_is_refused_where_there_is_no_beam():
     scene = b.build(b.resolve({"bending_model": "beam", "n_particles": 6}))
     line = get_engine("liggghts").unsupported(scene)
     assert line and "bending" in line and "\n" not in line
+
+
+def test_native_beam_energy_is_conserved_and_recorded_orientations_are_the_spins_integral():
+    """Velocity Verlet on an undamped beam cantilever: Scene.energy (beam bonds counted, from the
+    recorded orientations) stays within its bounded oscillation (measured 2.0e-7 of E0 over 10
+    periods at dt = T_min/10, A = 1e-3 L), and the orientations follow the spins: their
+    record-to-record change is dt w_(n+1/2), the trapezoidal integral of the spin to O(dt^2)
+    (measured 2.0e-7 of the largest step)."""
+    b = get_benchmark("cantilever-modes")
+    p = b.resolve({"n_particles": 13, "bending_model": "beam", "integrator": "velocity-verlet", "amplitude": 1e-3})
+    scene = b.build(p)
+    plan = b.plan(scene, p)
+    res = get_engine("native").run(scene, dt=plan["dt"], steps=plan["steps"], integrator="velocity-verlet",
+                                   record_every=1)
+    assert res.angle.shape == res.w.shape
+    e = scene.energy(res.x, res.v, res.w, res.angle)
+    assert np.ptp(e) / e[0] < 1e-6
+    trapezoid = 0.5 * (res.w[1:] + res.w[:-1]) * plan["dt"]
+    np.testing.assert_allclose(np.diff(res.angle, axis=0), trapezoid, atol=1e-6 * np.abs(trapezoid).max())

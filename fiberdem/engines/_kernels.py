@@ -1207,8 +1207,10 @@ BeamBonds = namedtuple("BeamBonds", "i j bending shear length rest_direction")
 #: orientations (state, advanced with the spin where ``turns``); turns (n,) bool: the spheres whose
 #: rotation is integrated (free or pinned); pinned (np,) int: the fixed spheres that turn;
 #: load_sphere (nl,) int, load_force (nl, 2) N: constant forces on spheres; drag gamma 1/s: a force
-#: -gamma m v and a torque -gamma I w on every sphere.
-BendingModel = namedtuple("BendingModel", "angles beams angle turns pinned load_sphere load_force drag")
+#: -gamma m v and a torque -gamma I w on every sphere; angle_records (n_rec, n) rad: the
+#: orientations at the records (filled as Records are).
+BendingModel = namedtuple("BendingModel", "angles beams angle turns pinned load_sphere load_force drag "
+                          "angle_records")
 
 _turning_angle = njit(cache=True)(physics.turning_angle)
 _angle_forces = njit(cache=True)(physics.angle_forces)
@@ -1368,6 +1370,9 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
         pairs = build_pairs(sp, contacts)
         counters[NEIGHBOUR_BUILDS] += 1
     n_recorded = _record_first(records, sp, stepping)
+    angle_records = bending.angle_records
+    if n_recorded > 0:
+        angle_records[0] = phi
     if verlet:
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
                 law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
@@ -1412,6 +1417,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
             if to_record == 0:
                 to_record = stepping.record_every
                 _store(records, n_recorded, sp)
+                angle_records[n_recorded] = phi
                 n_recorded += 1
             if to_check == 0 or step == n_steps:
                 to_check = stepping.check_every
@@ -1419,6 +1425,8 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
                 if status != STATUS_OK:
                     return status, step
     _record_last(records, sp, stepping)
+    if stepping.record_every == 0:
+        angle_records[0] = phi
     return STATUS_OK, n_steps
 
 

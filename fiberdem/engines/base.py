@@ -87,6 +87,8 @@ class RunResult:
     counters : dict, engine-specific counts (contact searches, ...)
     run_dir : str or None, the kept run folder of an external engine (None: the engine writes no
         files, or the folder was deleted after a successful read; see :meth:`Engine.run`)
+    angle : (n_rec, n) float or None, rad, the spheres' orientations at the records (the state of
+        beam bonds; None where the engine does not report them)
     """
 
     engine: str
@@ -102,6 +104,7 @@ class RunResult:
     loop_s: float = 0.0
     counters: dict = field(default_factory=dict)
     run_dir: str | None = None
+    angle: np.ndarray | None = None
 
     @property
     def us_per_step(self) -> float:

@@ -213,7 +213,7 @@ def _bending_model(scene: Scene):
                           angle=sp.angle.astype(float).copy(), turns=turns,
                           pinned=np.flatnonzero(sp.pinned).astype(np.int64),
                           load_sphere=pl.sphere.astype(np.int64), load_force=pl.force.astype(float).reshape(-1, 2),
-                          drag=float(scene.drag))
+                          drag=float(scene.drag), angle_records=np.zeros((1, sp.n)))
 
 
 def _chain_runs(bi: np.ndarray, bj: np.ndarray) -> np.ndarray:
@@ -270,6 +270,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
                   "neighbor_builds": int(s.counters[K.NEIGHBOUR_BUILDS]), "kernel": kernel,
                   "contacts_enabled": bool(law.contacts), "gravity_enabled": bool(law.gravity),
                   "rigid_bodies": len(scene.rigid_fibers)},
+        angle=None if s.bending is None else s.bending.angle_records,
     )
 
 
@@ -313,7 +314,11 @@ def _step(s: _State, kernel: str, runs, dt: float, steps: int, integrator: str, 
     elif kernel == "rigid":
         status, step = K.run_rigid(s.model, stepping, into, s.counters)
     elif kernel == "bending":
+        angles = np.zeros((n_rec, n))
+        angles[0] = s.bending.angle
+        s.bending = s.bending._replace(angle_records=angles if record_every else angles[-1:])
         status, step = K.run_bending(s.model, s.bending, s.contacts, s.loads, stepping, into, s.counters)
+        s.bending = s.bending._replace(angle_records=angles)
     else:
         status, step = K.run_general(s.model, s.contacts, s.loads, stepping, into, s.counters)
     return status, step, records, time.perf_counter() - t_loop
