@@ -80,7 +80,9 @@ def test_a_deviation_beyond_the_tolerance_exits_1():
 #: (example, engine) -> the largest position difference from native (same integrator) allowed, relative
 #: to the length scale, over the whole run (non-chaotic) or up to the divergence time (chaotic); measured
 #: with `fiberdem compare examples/X.toml --tolerance 1e-9` (figures in the README). None: the engine
-#: cannot represent the example (its unsupported line is checked instead).
+#: could not represent the example when it was measured. Whether an engine runs an example is not read
+#: from here but from its declared capabilities (``Engine.unsupported``): an engine that refuses is
+#: expected to be reported as unsupported, in its one line; one that runs it needs a bound here.
 BOUNDS = {
     # springs and gravity: the same arithmetic in every engine (measured 1.1e-14 L)
     ("chain-pendulum", "liggghts"): 1e-9, ("chain-pendulum", "lammps"): 1e-9, ("chain-pendulum", "yade"): 1e-9,
@@ -99,6 +101,11 @@ BOUNDS = {
     # divergence time: 2.3e-5 L (LAMMPS), 0.099 L (LIGGGHTS, whose friction differs most): for LIGGGHTS the
     # test only holds that it runs and the fiber stays in the scene's box
     ("frictional-drop", "lammps"): 1e-4, ("frictional-drop", "liggghts"): 0.5, ("frictional-drop", "yade"): None,
+    # the beam formulation: LIGGGHTS and YADE refuse bending; LAMMPS' bond_style bpm/rotational measured
+    # 4.7e-7 L from native velocity-verlet (its shear force acts on the current bond length, the scene's
+    # on l0: a difference of the order of the bonds' strain times the shear)
+    ("clamped-and-pinned-beam", "lammps"): 1e-5, ("clamped-and-pinned-beam", "liggghts"): None,
+    ("clamped-and-pinned-beam", "yade"): None,
 }
 
 MARKS = {"liggghts": pytest.mark.liggghts, "yade": pytest.mark.yade, "lammps": pytest.mark.lammps}
@@ -115,12 +122,18 @@ def test_example_in_engine_agrees_with_native(example, engine):
     eng = get_engine(engine)
     assert eng.available(), f"{engine} is missing: install it with `{eng.install}`"
     sf = _load(example)
+    wanted = sf.run.get("integrator") or compare.DEFAULT_INTEGRATOR
+    refusal = eng.unsupported(sf.scene, wanted if wanted in eng.supported_integrators else eng.default_integrator)
     rows = compare.compare(sf, ["native", engine], tolerance=1e-9)
     row = rows[1]
-    bound = BOUNDS[(example, engine)]
-    if bound is None:
-        assert row["status"] == "unsupported" and f"not supported by {engine}" in row["reason"]
+    if refusal:  # the engine declares it cannot represent the scene: compare says so in its one line
+        assert row["status"] == "unsupported" and row["reason"] == refusal, row
+        assert f"not supported by {engine}" in refusal and "\n" not in refusal
         return
+    bound = BOUNDS[(example, engine)]
+    assert bound is not None, (f"{engine} now runs {example} ({row['status']}: "
+                               f"{row['max_position_difference_before_divergence_rel']} L from native): measure "
+                               "its bound and put it in BOUNDS")
     assert row["status"] in ("ok", "deviates"), row["reason"]
     assert row["integrator"] == (sf.run.get("integrator") or "symplectic-euler"
                                  if (sf.run.get("integrator") or "symplectic-euler") in eng.supported_integrators
