@@ -36,8 +36,9 @@ DISCRETE_BOUND = 1e-5
 #: formula in the exact discrete model (B = 0.99, mode 5, N = 49; 5.5 % at N = 13), plus what the
 #: run adds against the exact discrete model (at most DISCRETE_BOUND)
 DISPERSION_REL = 5e-3
-#: observed order of convergence between consecutive N: 2 within this (measured on the study's
-#: sweeps; see the claims' rows)
+#: observed order of convergence between consecutive N >= 25: 2 within this (measured, angle
+#: formulation, native: 1.981..2.056, the extreme where the error at N = 193 is 1.1e-5 and the
+#: time step's 1e-7 shows)
 ORDER_TOL = 0.1
 #: the elastica's loads of the acceptance figure (P L^2/EI)
 ELASTICA_LOADS = (1.0, 2.0, 5.0, 10.0)
@@ -100,11 +101,11 @@ def _order_row(bench, df, variant, condition, ok, by, labels, from_n):
     dev = (orders["order"] - 2).abs()
     k = dev.idxmax()
     worst = orders.loc[k]
-    where = ", ".join(f"{lab} = {worst[c]:g}" if isinstance(worst[c], float) else f"{lab} = {worst[c]}"
+    where = ", ".join(f"{lab} = {worst[c]:.3g}" if isinstance(worst[c], float) else f"{lab} = {worst[c]}"
                       for c, lab in zip(by, labels))
     return C.row(bench, df, variant, condition, claim,
                  f"orders {orders['order'].min():.3f}..{orders['order'].max():.3f} over {len(orders)} pairs "
-                 f"(worst {worst['order']:.3f}: N {worst['n_from']} -> {worst['n_to']}, {where})",
+                 f"(worst {worst['order']:.3f}: N {int(worst['n_from'])} -> {int(worst['n_to'])}, {where})",
                  bool(dev.max() <= ORDER_TOL))
 
 
@@ -127,12 +128,23 @@ def stiff_string(bench, df: pd.DataFrame) -> pd.DataFrame:
         ok["B"] = math.pi**2 * ok["bending_stiffness"] / (ok["tension"] * ok["length"] ** 2)
         ok["freq_error"] = ok["reference"] / ok["measured"] - 1.0
         ok["dispersion"] = dispersion(ok["n_particles"], ok["mode"], ok["B"])
-        ok["off_dispersion"] = (ok["freq_error"] - ok["dispersion"]) / ok["dispersion"].abs()
+        # the run's frequency error off the formula, over what is allowed: the formula's own
+        # higher-order terms (DISPERSION_REL of it) and the run against the exact discrete model
+        ok["off"] = (ok["freq_error"] - ok["dispersion"]).abs()
+        ok["allowed"] = DISPERSION_REL * ok["dispersion"].abs() + DISCRETE_BOUND
         big = ok[ok["n_particles"] >= CONTINUUM_FROM_N]
         cond = f"{form}, N >= {CONTINUUM_FROM_N}"
-        rows.append(_bound_row(bench.name, df, variant, cond,
-                               "frequency error = -(n pi/(N-1))^2 (1 + 2 B n^2)/(24 (1 + B n^2)) within "
-                               f"{100 * DISPERSION_REL:g} % of it", big, "off_dispersion", DISPERSION_REL, keys))
+        claim = ("frequency error = -(n pi/(N-1))^2 (1 + 2 B n^2)/(24 (1 + B n^2)) within "
+                 f"{100 * DISPERSION_REL:g} % of it + {DISCRETE_BOUND:g}")
+        if big.empty:
+            rows.append(C.row(bench.name, df, variant, cond, claim, "no case in the sweep's grid", None))
+        else:
+            k = (big["off"] / big["allowed"]).idxmax()
+            w = big.loc[k]
+            rows.append(C.row(bench.name, df, variant, cond, claim,
+                              f"worst at {_fmt_case(w, keys)}: {w['freq_error']:.4g} against {w['dispersion']:.4g} "
+                              f"(off by {w['off']:.2g}, {w['off'] / w['allowed']:.2f} of the allowance; "
+                              f"{_cases(len(big))})", bool((big["off"] <= big["allowed"]).all())))
         within = big[big["dispersion"].abs() < CONTINUUM_BOUND]
         outside = big[big["dispersion"].abs() >= CONTINUUM_BOUND]
         r = _bound_row(bench.name, df, variant, cond + " where that formula is below 0.1 %",

@@ -352,11 +352,12 @@ def _bending_models(ok: pd.DataFrame, ana: pd.DataFrame) -> list:
 
 
 def _second_order_guide(ax, ns, err):
-    """A dash-dotted line proportional to (N - 1)^-2 through half the largest error at the smallest N."""
+    """A dash-dotted line proportional to (N - 1)^-2 through three times the largest error at the
+    smallest N (above the data, so that it hides none of it)."""
     ns = np.asarray(sorted(ns), float)
     if len(ns) < 2 or not np.isfinite(err) or err <= 0:
         return
-    ax.plot(ns, 0.5 * err * ((ns - 1) / (ns[0] - 1)) ** -2, "-.", color="0.45", lw=0.8)
+    ax.plot(ns, 3 * err * ((ns - 1) / (ns[0] - 1)) ** -2, "-.", color="0.45", lw=0.8)
 
 
 def _bending_convergence(t: Tables, sweep: str, series: str, series_label, columns, title: str):
@@ -401,6 +402,10 @@ def _bending_convergence(t: Tables, sweep: str, series: str, series_label, colum
                 ax.axhline(bound, color="0.5", ls=":", lw=0.8)
             ax.set_xscale("log")
             ax.set_yscale("log")
+            if not ok.empty:  # the sweep's N as the ticks (a log axis over about one decade labels its minor ticks)
+                ns = sorted(ok["n_particles"].unique())
+                ax.set_xticks(ns, [str(n) for n in ns])
+                ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
             ax.set_title(f"{model}: {col_label}" if col_label else model, fontsize=9)
             ax.grid(alpha=0.3, which="both")
             if i == len(models) - 1:
@@ -412,9 +417,10 @@ def _bending_convergence(t: Tables, sweep: str, series: str, series_label, colum
                            markerfacecolor="none" if "-" in variant or engine != "native" else "k",
                            label=_label(variant, engine, integ)) for variant, engine, integ in vs]
     handles += [plt.Line2D([], [], color="k", ls="-", label="vs the continuum"),
-                plt.Line2D([], [], color="k", ls=":", label="vs the exact discrete model"),
-                plt.Line2D([], [], color="k", ls="--", lw=0.6, label="discrete model vs continuum (exact)"),
-                plt.Line2D([], [], color="0.45", ls="-.", label="(N - 1)$^{-2}$")]
+                plt.Line2D([], [], color="k", ls=":", label="vs the exact discrete model")]
+    if not ana.empty and ana["n_particles"].nunique() > 1:
+        handles.append(plt.Line2D([], [], color="k", ls="--", lw=0.6, label="discrete model vs continuum (exact)"))
+    handles.append(plt.Line2D([], [], color="0.45", ls="-.", label="(N - 1)$^{-2}$"))
     axes[0, -1].legend(handles=handles, fontsize=6.5, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     fig.suptitle(title + "\n(grey dotted: 0.1 % and 1e-5)", fontsize=9)
     _failed_note(fig, df)
