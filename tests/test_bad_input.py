@@ -199,6 +199,24 @@ SCENES = [
     (("tensile = \"cutoff\"", "tensile = \"glue\""), "tensile"),
 ]
 
+#: beam-formulation scene files: (a change of examples/clamped-and-pinned-beam.toml, the key path in the message)
+_BEAM_ROW = "[[beams]]\ni = 0\nj = 1\nbending = 0.1\nshear = 1.0e3\nlength = 0.01\nrest_direction = 0.0\n\n[run]"
+BEAM_SCENES = [
+    (('bending_model = "beam"', 'bending_model = "baem"'), "fibers[0].bending_model"),
+    (('bending_model = "beam"\nfixed = "start"\npinned', 'bending_model = "angle"\nfixed = "start"\npinned'),
+     "fibers[1].pinned"),
+    (("bending_stiffness = 1.0e-3    # N m^2 (EI)\n", "bending_stiffness = 0.0\n"), "fibers[1].pinned"),
+    (('fixed = "start"\npinned = "start"', 'fixed = "end"\npinned = "start"'), "fibers[1].pinned"),
+    (('pinned = "start"', "pinned = [0, 21]"), "fibers[1].pinned"),
+    (('pinned = "start"', "pinned = true"), "fibers[1].pinned"),
+    (("bending_stiffness = 1.0e-3", "bending_stiffness = -1.0e-3"), "fibers[0].bending_stiffness"),
+    (("[run]", _BEAM_ROW.replace("bending = 0.1", "bending = -0.1")), "beams[0].bending"),
+    (("[run]", _BEAM_ROW.replace("shear = 1.0e3", "shear = 0")), "beams[0].shear"),
+    (("[run]", _BEAM_ROW.replace("j = 1", "j = 42")), "beams[0].j"),
+    (("[run]", _BEAM_ROW.replace("j = 1", "j = -1")), "beams[0].j"),
+    (("[run]", _BEAM_ROW.replace("rest_direction = 0.0", 'rest_direction = "east"')), "beams[0].rest_direction"),
+]
+
 
 def _sweep_text(old: str, new: str) -> str:
     assert old in SWEEP, old
@@ -207,8 +225,8 @@ def _sweep_text(old: str, new: str) -> str:
     return text.replace("[variants.native]\n", "") if "\nvariants = " in text else text
 
 
-def _scene_text(old: str, new: str) -> str:
-    text = (REPO / "examples" / "two-spheres.toml").read_text()
+def _scene_text(old: str, new: str, example: str = "two-spheres") -> str:
+    text = (REPO / "examples" / f"{example}.toml").read_text()
     assert old in text, old
     return text.replace(old, new, 1)
 
@@ -259,8 +277,23 @@ def test_scene_file(change, name, results, capsys):
     assert name in line
 
 
+def _beam_label(new: str) -> str:
+    """The line of a beam change that is not in the example or in the valid beam row."""
+    valid = set(_scene_text("[run]", _BEAM_ROW, "clamped-and-pinned-beam").splitlines())
+    return next(line for line in new.splitlines() if line not in valid)
+
+
+@pytest.mark.parametrize("change, name", BEAM_SCENES, ids=[_beam_label(c[1]) for c, _ in BEAM_SCENES])
+def test_beam_scene_file(change, name, results, capsys):
+    path = results / "scene.toml"
+    path.write_text(_scene_text(*change, example="clamped-and-pinned-beam"))
+    line = _refused(["simulate", str(path)], capsys)
+    assert f"`{name}`" in line and "scene.toml" in line
+    assert not (results / "results").exists()  # nothing was run or written
+
+
 def test_the_corpus_has_at_least_100_values():
-    assert len(CLI) + len(SWEEPS) + len(SCENES) >= 100
+    assert len(CLI) + len(SWEEPS) + len(SCENES) + len(BEAM_SCENES) >= 100
 
 
 def test_the_cost_budget_has_an_opt_in(results, monkeypatch, capsys):
@@ -333,3 +366,6 @@ if __name__ == "__main__":  # the README's table: input -> message
     for change, _ in SCENES:
         print(f"| scene file: `{cell(change[1].split(chr(10))[-1])}` | "
               f"{cell(message(['simulate'], scene=_scene_text(*change)))} |")
+    for change, _ in BEAM_SCENES:
+        print(f"| beam scene file: `{cell(_beam_label(change[1]))}` | "
+              f"{cell(message(['simulate'], scene=_scene_text(*change, example='clamped-and-pinned-beam')))} |")
