@@ -103,7 +103,7 @@ BOUNDS = {
     ("frictional-drop", "lammps"): 1e-4, ("frictional-drop", "liggghts"): 0.5, ("frictional-drop", "yade"): None,
     # the beam formulation: LIGGGHTS and YADE refuse bending; LAMMPS' bond_style bpm/rotational measured
     # 4.7e-7 L from native velocity-verlet (its shear force acts on the current bond length, the scene's
-    # on l0: a difference of the order of the bonds' strain times the shear)
+    # on l0: a difference of the order of the bonds' strain; 4.8e-8 L with EA ten times larger)
     ("clamped-and-pinned-beam", "lammps"): 1e-5, ("clamped-and-pinned-beam", "liggghts"): None,
     ("clamped-and-pinned-beam", "yade"): None,
 }
