@@ -327,6 +327,31 @@ def test_simulate_writes_a_tidy_trajectory_and_a_summary(suffix, tmp_path, capsy
     assert "energy" in capsys.readouterr().out
 
 
+def test_the_energy_of_a_beam_scene_needs_the_recorded_orientations(tmp_path, capsys):
+    """A beam scene's energy needs the spheres' orientations: the native run records them
+    (``RunResult.angle``), so simulate's summary gives the energy at both ends; a result without them
+    (an engine that reports none) gets the start's energy only (the scene's orientations) and
+    ``recorded_energy`` None, instead of an error."""
+    import dataclasses
+
+    path = ROOT / "examples" / "clamped-and-pinned-beam.toml"
+    out = tmp_path / "beam.csv"
+    assert main(["simulate", str(path), "--out", str(out), "--set", "run.duration=0.01"]) == 0
+    info = json.loads(out.with_suffix(".json").read_text())
+    sf = scenefile.load(path, ["run.duration=0.01"])
+    sc = sf.scene
+    x, v, w = sc.spheres.position[None], sc.spheres.velocity[None], sc.spheres.angular_velocity[None]
+    start = float(sc.energy(x, v, w, sc.spheres.angle[None])[0])
+    assert info["energy_start"] == start and info["energy_end"] is not None
+    plan = sf.plan()
+    res = get_engine("native").run(sc, dt=plan["dt"], steps=plan["steps"], record_every=plan["record_every"])
+    assert res.angle is not None and scenefile.recorded_energy(sc, res)[-1] == info["energy_end"]
+    bare = dataclasses.replace(res, angle=None)
+    assert scenefile.recorded_energy(sc, bare) is None
+    got = scenefile.summary(sf, bare, plan, "")
+    assert got["energy_start"] == start and got["energy_end"] is None
+
+
 def test_progress_line_for_a_long_run():
     import io
 
