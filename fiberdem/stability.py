@@ -172,13 +172,21 @@ def leapfrog_period(period: float, dt: float) -> float:
 
 def bounded(scene, result, growth: float = GROWTH) -> tuple[bool, str]:
     """Whether a run stayed finite with its energy (:meth:`~fiberdem.scene.Scene.energy` of the
-    records) within ``growth`` times its scale."""
+    records) within ``growth`` times its scale. A beam scene whose engine reports no orientations
+    is judged by its kinetic energy (translation and spin), which a stable run started from the
+    mode's velocity keeps below the initial energy."""
     for name in ("x", "v"):
         a = np.asarray(getattr(result, name), float)
         if not np.all(np.isfinite(a)):
             return False, f"non-finite {name} in the records"
     with np.errstate(over="ignore", invalid="ignore"):  # a run beyond the limit may overflow: inf says it
-        e = scene.energy(result.x, result.v, result.w, result.angle)
+        if scene.bending.beams.n and result.angle is None:
+            sp = scene.spheres
+            turns = ~sp.fixed | sp.pinned
+            e = 0.5 * ((sp.mass[None, ~sp.fixed, None] * np.asarray(result.v)[:, ~sp.fixed] ** 2).sum((1, 2))
+                       + (sp.inertia[None, turns] * np.asarray(result.w)[:, turns] ** 2).sum(1))
+        else:
+            e = scene.energy(result.x, result.v, result.w, result.angle)
     if not np.all(np.isfinite(e)):
         return False, "non-finite energy"
     scale = max(abs(e[0]), 1e-300)
