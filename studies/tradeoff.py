@@ -49,6 +49,24 @@
 # - **Integrators**: for the linear modes of the strings, symplectic Euler and velocity Verlet give
 #   the same positions (both are the leapfrog map), so their errors coincide; they differ only in
 #   the contact (dashpot) and at large amplitude.
+# - **Incline (a rigid fiber sliding at 30 deg): the acceleration is exact at every dt and N**
+#   (round-off, Coulomb's law holds step by step once the springs slide), so the error is the slip
+#   against the exact motion 1/2 g (sin a - mu cos a) t^2: the start-up (the springs' build-up and the
+#   fiber's tilt under the friction below its axis), which falls with N (0.22 % at N = 2, 0.03 % at
+#   N = 5, 0.005 % at N = 13 at T_min/1000) and, with symplectic Euler, with dt; velocity Verlet
+#   reaches 0.01 % at T_min/10 with N = 13.
+# - **Sliding impact (an elastic rigid fiber in gross sliding): the overlap sets the floor, as for
+#   the rigid impact**: 0.41 % at 1 %, 0.042 % at 0.1 %, 0.004 % at 0.01 % overlap (the fiber turns
+#   during a contact whose duration is proportional to the overlap); dt hardly moves it up to
+#   0.2 T_min, and at 0.3 T_min (a contact of 7 steps) it is 0.8-1.1 % at every overlap. The sweep is elastic (e = 1) because only then is the impulse-momentum solution exact
+#   for the contact law: with e < 1 the law's own restitution and the tensile friction set a floor of
+#   0.2-0.8 % that no dt removes (the benchmark reports).
+# - **The stable dt with friction** (table below, `point` the case): for the rolling sphere the
+#   estimate of `Scene.stable_dt` (the stick-roll mode, omega_t^2 = k_s (1/m + r^2/I)) is the limit
+#   (0.995-1.000); for the sticking fiber it is conservative (1.41-1.75: the whole body's tangential
+#   mode is slower than one sphere's); but where a soft tangential spring leaves the normal mode the
+#   fastest (k_s = 0.1 k_n), the normal dashpot lowers the limit to omega_n dt = 2 (sqrt(1 + zeta^2) -
+#   zeta), 0.808 of the estimate at e = 0.5 (zeta = 0.215), which the estimate ignores.
 
 # %%
 import pandas as pd
@@ -151,7 +169,7 @@ display(P.table(pd.DataFrame(rows)))
 
 # %%
 s = pd.read_csv(paths.table("stable_dt", QUICK), keep_default_na=False)
-display(P.table(s[["benchmark", "axial_stiffness_ratio", "variant", "integrator", "fraction", "resolution",
+display(P.table(s[["benchmark", "axial_stiffness_ratio", "point", "variant", "integrator", "fraction", "resolution",
                    "agrees_within_5pct", "steps_per_trial", "note"]],
                 formats={"fraction": lambda v: P.sig(v, 6), "resolution": lambda v: P.sig(v, 2)}))
 display(Image(filename=str(paths.figure("stability_map", QUICK))))
@@ -161,6 +179,13 @@ display(Image(filename=str(paths.figure("stability_map", QUICK))))
 # the bisection's resolution, for every stiffness ratio EA/T0 from 1 to 1e6 (the axial springs set
 # omega_max; the linearised eigenproblem of `Scene.max_frequency` includes the geometric stiffness
 # T/l). An engine that shares the scene's masses and springs (LIGGGHTS, YADE) has the same limit.
+#
+# With friction (the incline; a trial is also unstable when the contact point slips ten times the
+# spring-block's creep, as beyond its limit the tangential spring chatters at Coulomb's limit with
+# the energy bounded): the rolling sphere's fraction sits at 1 (the estimate's tangential mode is
+# exact for one sphere), the sticking fiber's above it (conservative), the sliding bodies' far above
+# it (no tangential mode left), and the soft-spring rows (k_s = 0.1 k_n) at 0.808: the normal
+# dashpot's limit omega_n dt = 2 (sqrt(1 + zeta^2) - zeta), below the undamped estimate.
 
 # %% [markdown]
 # ## The extremes

@@ -244,6 +244,113 @@ def test_sliding_impact_fiber_outside_gross_sliding_is_refused():
         run_case("sliding-impact", body="fiber", tangential_velocity=0.2)
 
 
+def test_a_fiber_that_would_tip_over_is_refused_and_below_it_sticks():
+    # the friction acts r below the axis: the normal forces' centre lies r F_t / N downhill, within the
+    # end contacts (n - 1) d / 2 = (n - 1) r... only while F_t / N <= n - 1; the sudden start lets F_t
+    # overshoot to min(2 F, mu N) (the spring-block's). n = 5, mu = 10: 80 deg (tan a = 5.7) tips;
+    # 60 deg (2 tan a = 3.5 < 4) sticks, measured 7e-11 of g sin a
+    from fiberdem.errors import ParameterError
+
+    with pytest.raises(ParameterError) as info:
+        run_case("incline", body="fiber", angle_deg=80.0, friction=10.0)
+    assert info.value.name == "angle_deg" and "tips over" in str(info.value)
+    c = run_case("incline", body="fiber", angle_deg=60.0, friction=10.0)
+    assert c["reference"]["acceleration"] == 0.0
+    assert abs(c["measured"]["acceleration"]) < 1e-8 * 9.81 * math.sin(math.radians(60.0))
+
+
+# -- the study's data: claims, the speed-accuracy sweeps and the stable dt ---------------------------------
+def _run_quick(sweep, tmp_path, monkeypatch):
+    from fiberdem.study import runner, tables
+
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path))
+    s = runner.run_sweep(sweep, engines=["native"], quick=True)
+    assert s["failed"] == 0 and s["errors"] == 0
+    return tables.build(sweep, quick=True) if sweep in tables.table_names() else None
+
+
+@pytest.mark.parametrize("sweep", ["incline", "sliding-impact", "sliding-impact-fiber"])
+def test_the_friction_claims_hold_on_the_quick_native_study(sweep, tmp_path, monkeypatch):
+    # the acceptance figures as claims (Incline.claims, SlidingImpact.claims), every one decided on the
+    # QUICK=1 subset: incline at 20 and 70 deg (the fiber sticks, then slides; the sphere rolls, then
+    # slides), the sphere's impact at v_t = 3 m/s (gross sliding), the fiber's at 1 % and 0.1 % overlap
+    from fiberdem.study import claims, tables
+
+    _run_quick(sweep, tmp_path, monkeypatch)
+    c = claims.check(sweep, tables.read(sweep, quick=True))
+    assert len(c) and c["holds"].map(lambda v: v is True).all(), c[["variant", "claim", "measured", "holds"]]
+
+
+def test_the_friction_tradeoff_sweeps_run_quick(tmp_path, monkeypatch):
+    from fiberdem import tradeoff
+    from fiberdem.study.runner import run_sweep
+
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path))
+    for b in ("incline", "sliding-impact"):
+        assert b in tradeoff.benchmarks()  # the files present are the tradeoff study (and the Makefile's)
+        s = run_sweep(tradeoff.sweep_name(b), engines=["native"], quick=True)
+        assert s["failed"] == 0 and s["errors"] == 0
+    df = tradeoff.table(quick=True)
+    assert (df["status"] == "ok").all()
+    inc = df[df["benchmark"] == "incline"]
+    # the sliding fiber: the acceleration is round-off, so the worst error is the slip against the exact
+    # motion 1/2 g (sin a - mu cos a) t^2 (measured 4.2e-4 at T_min/100, 1.9e-3 at T_min/10, N = 5)
+    assert set(inc["worst_quantity"]) == {"slip"}
+    assert (inc["error"].astype(float) < 3e-3).all()
+    imp = df[(df["benchmark"] == "sliding-impact") & (df["variant"] == "native")]
+    err = imp.groupby("max_overlap")["error"].max().astype(float)
+    # the elastic fiber: the impulse-momentum solution is exact for the law (e = 1: no dashpot, no
+    # tensile force), the error is the fiber turning during a contact whose duration is proportional to
+    # the overlap (k_n ~ 1/overlap^2, Eq. 7): measured 0.41 % at 1 %, 0.042 % at 0.1 %
+    assert err[0.01] == pytest.approx(4.1e-3, rel=0.1)
+    assert err[0.01] / err[0.001] == pytest.approx(10.0, rel=0.15)
+    for path in tradeoff.figures(quick=True):
+        assert path.stat().st_size > 10_000
+
+
+def _damped_limit(e):
+    """omega dt at the stability limit of a linear oscillator with a dashpot of restitution e under
+    symplectic Euler (velocity update with the explicit dashpot, then position): the Jury condition
+    on z^2 - (2 - h^2 - 2 zeta h) z + (1 - 2 zeta h) gives h < 2 (sqrt(1 + zeta^2) - zeta), with Eq. 6's
+    damping ratio zeta = -ln e / sqrt(pi^2 + ln^2 e)."""
+    z = -math.log(e) / math.sqrt(math.pi**2 + math.log(e) ** 2)
+    return 2.0 * (math.sqrt(1.0 + z * z) - z)
+
+
+@pytest.mark.parametrize("variant", ["native", "native-vv"])
+def test_the_incline_stable_dt_with_the_tangential_spring(variant):
+    from fiberdem import stability
+
+    def fraction(**kw):
+        r = stability.stable_fraction("incline", {"angle_deg": 20.0, **kw}, variant, lo=0.5, hi=3.0, iterations=12)
+        assert r["lo_stable"] and r["hi_unstable"], r
+        return r["fraction"]
+
+    # the rolling sphere: the stick-roll mode omega_t^2 = k_s (1/m + r^2 / I) = 7 k_s / (2 m) sets the
+    # limit, and the scene's estimate has it (measured 0.995-1.000; the runaway, ten times the creep, is
+    # reached by the discrete overshoot just below the limit)
+    assert fraction(body="sphere") == pytest.approx(1.0, abs=0.015)
+    # k_s = 0.1 k_n: the normal mode sets it, with its dashpot (e = 0.5), which the estimate ignores:
+    # measured 0.8080 against 0.8075 (the 5000-step trials miss the slowest growth just beyond it)
+    assert fraction(body="sphere", tangential_ratio=0.1) == pytest.approx(_damped_limit(0.5) / 2, rel=2e-3)
+    # the sticking fiber, k_s = 10 k_n: the whole body's tangential-tilt mode, the largest eigenfrequency
+    # of its contact springs over its mass and inertia (below), not the one sphere's of the estimate:
+    # measured 1.746 against 1.760
+    bench = get_benchmark("incline")
+    p = bench.resolve({"body": "fiber", "angle_deg": 20.0, "tangential_ratio": 10.0})
+    scene = bench.build(p)
+    n, m, d = p["n_particles"], p["particle_mass"], p["diameter"]
+    r = d / 2
+    x = (np.arange(n) - (n - 1) / 2) * d  # the contacts along the slope from the centre
+    inertia = n * 0.4 * m * r * r + m * (x**2).sum()  # Eq. 11 corrected: the members' own plus parallel axis
+    kn, ks = scene.contact.stiffness, scene.contact.tangential_stiffness
+    # (X, Y, theta): a contact point r below the axis moves by (X + r theta, Y + x_i theta)
+    stiff = np.array([[n * ks, 0.0, n * ks * r], [0.0, n * kn, kn * x.sum()],
+                      [n * ks * r, kn * x.sum(), n * ks * r * r + kn * (x**2).sum()]])
+    omega = math.sqrt(np.linalg.eigvals(np.linalg.solve(np.diag([n * m, n * m, inertia]), stiff)).real.max())
+    assert fraction(body="fiber", tangential_ratio=10.0) == pytest.approx(2.0 / omega / scene.stable_dt(), rel=0.015)
+
+
 # -- engines ---------------------------------------------------------------------------------------------
 def _same(a, b, keys, rtol):
     for k in keys:
