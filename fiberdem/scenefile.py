@@ -4,13 +4,15 @@ key; ``fiberdem simulate`` runs one in an engine and writes its trajectory.
 A scene file holds (SI units; the README's "Your own scene" lists every key, unit, default and range,
 from :data:`SCHEMA`):
 
-- ``spheres``, ``bonds``, ``rigid_fibers``, ``flexible_fibers``, ``walls``, ``gravity``, ``contact``:
-  the scene itself, explicitly, in the shape of :meth:`fiberdem.scene.Scene.to_dict` (a file written
-  by :func:`write` reads back to identical arrays);
+- ``spheres``, ``bonds``, ``rigid_fibers``, ``flexible_fibers``, ``angles``, ``beams``, ``walls``,
+  ``point_loads``, ``gravity``, ``contact``: the scene itself, explicitly, in the shape of
+  :meth:`fiberdem.scene.Scene.to_dict` (a file written by :func:`write` reads back to identical arrays);
 - ``fibers``: generators for what users write: a straight flexible fiber of N spheres between two
   points (optionally plucked), a flexible fiber along an arc, a rigid fiber; with the axial rigidity
   EA and a prestress or a spring constant and rest length, a mass per sphere or per length, fixed
-  ends, an initial velocity;
+  ends, an initial velocity, a bending stiffness EI in the ``angle`` or the ``beam`` formulation
+  (built as :meth:`fiberdem.scene.Scene.add_flexible_fiber` builds it; ``pinned``: fixed spheres of
+  a beam fiber that still turn);
 - the contact law from k_n or the allowed overlap (Eq. 7), the damping absolute or from a
   restitution with a damping mass (Eq. 6);
 - ``run``: duration or steps, dt or dt_fraction, integrator, record interval.
