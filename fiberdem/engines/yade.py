@@ -102,8 +102,10 @@ CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
     friction=True, friction_limit=("compressive",), walls="axis-aligned", bonds_with_contacts=False,
     rigid_fibers=True,
-    member_inertia=("sphere", "disk"), bending=False,
-    why={"tensile": "its viscoelastic law Law2_ScGeom_ViscElPhys_Basic clips the tensile contact force; "
+    member_inertia=("sphere", "disk"), bending=("beam",),
+    why={"bending": "the beam formulation is CohFrictPhys with moments (stress-free at the run's start); YADE's "
+                    "DEM laws have no three-body angle spring",
+         "tensile": "its viscoelastic law Law2_ScGeom_ViscElPhys_Basic clips the tensile contact force; "
                     "leave tensile unset or --set tensile=cutoff",
          "bond_damping": "YADE's cohesive law Law2_ScGeom6D_CohFrictPhys_CohesionMoment has no dashpot",
          "friction_limit": "Law2_ScGeom_ViscElPhys_Basic limits the shear force by tan(frictionAngle) times the "
@@ -112,6 +114,9 @@ CAPABILITIES = Capabilities(
                                 "not interact",
          "walls": "YADE's Wall is a plane normal to a coordinate axis",
          "integrators": "YADE's NewtonIntegrator is the leapfrog (symplectic Euler)"})
+
+#: Tolerance (rad) on a beam bond's direction at the run's start against its rest direction.
+BEAM_START_TOL = 1e-12
 
 SCRIPT = "script.py"
 LOG = "yade.log"
@@ -185,17 +190,16 @@ def scene_data(scene: Scene) -> dict:
     body = scene.body_of()
     rows = []
     for i in range(sp.n):
-        fixed = bool(sp.fixed[i])
+        fixed, pinned = bool(sp.fixed[i]), bool(sp.pinned[i])
         vel = (0.0, 0.0) if fixed else tuple(sp.velocity[i])
-        w = 0.0 if fixed else float(sp.angular_velocity[i])
+        w = 0.0 if fixed and not pinned else float(sp.angular_velocity[i])
         if body[i] >= 0:
             w = float(scene.rigid_fibers[body[i]].angular_velocity)
         rows.append((float(sp.position[i, 0]), float(sp.position[i, 1]), float(vel[0]), float(vel[1]), w,
-                     float(sp.radius[i]), float(sp.mass[i]), float(sp.inertia[i]), fixed))
+                     float(sp.radius[i]), float(sp.mass[i]), float(sp.inertia[i]), fixed, pinned))
     fibers = [([int(m) for m in f.members], (float(f.velocity[0]), float(f.velocity[1])),
                float(f.angular_velocity), f.mass(sp), f.inertia(sp), f.member) for f in scene.rigid_fibers]
-    bd = scene.bonds
-    bonds = [(int(bd.i[k]), int(bd.j[k]), float(bd.stiffness[k]), float(bd.rest_length[k])) for k in range(bd.n)]
+    bonds = [list(row) for row in bond_rows(scene)]
     walls = [_wall_axis(k, w) for k, w in enumerate(scene.walls)] if scene.needs_contacts else []
     g = scene.gravity
     gravity = None if g is None or not np.any(np.asarray(g) != 0) else (float(g[0]), float(g[1]))
@@ -207,7 +211,24 @@ def scene_data(scene: Scene) -> dict:
                    "tensile": c.tensile, "ks": 0.0 if frictionless else float(c.tangential_stiffness),
                    "mu": 0.0 if frictionless else float(c.friction)}
     return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "gravity": gravity,
-            "contact": contact}
+            "contact": contact, "moments": bool(scene.bending.beams.n)}
+
+
+def bond_rows(scene: Scene) -> list[tuple]:
+    """(i, j, kn, l0, ks, kr) of every cohesive interaction: the scene's bonds (kn = k, rest length
+    l0), each with the shear and bending stiffness of the beam bond between the same spheres (ks =
+    k_s, kr = k_r; 0, 0 without one); a beam without a bond has kn = 0 and l0 its length at the
+    run's start. See the module docstring (beams) for why these map one to one."""
+    bd, bm, sp = scene.bonds, scene.bending.beams, scene.spheres
+    rows = {(int(bd.i[k]), int(bd.j[k])): [float(bd.stiffness[k]), float(bd.rest_length[k]), 0.0, 0.0]
+            for k in range(bd.n)}
+    for q in range(bm.n):
+        i, j = int(bm.i[q]), int(bm.j[q])
+        key = (j, i) if (j, i) in rows and (i, j) not in rows else (i, j)
+        if key not in rows:
+            rows[key] = [0.0, float(np.hypot(*(sp.position[j] - sp.position[i]))), 0.0, 0.0]
+        rows[key][2:] = [float(bm.shear[q]), float(bm.bending[q])]
+    return [(i, j, *v) for (i, j), v in rows.items()]
 
 
 def _rows(rows, fmt) -> str:
@@ -220,10 +241,10 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
     scene.validate()
     ENGINE.refuse_unsupported(scene)
     d = scene_data(scene)
-    sp_rows = _rows(d["spheres"], lambda r: "(" + ", ".join(_f(x) for x in r[:8]) + f", {r[8]!r})")
+    sp_rows = _rows(d["spheres"], lambda r: "(" + ", ".join(_f(x) for x in r[:8]) + f", {r[8]!r}, {r[9]!r})")
     fib_rows = _rows(d["fibers"], lambda f: f"({list(f[0])!r}, ({_f(f[1][0])}, {_f(f[1][1])}), {_f(f[2])}, "
                                             f"{_f(f[3])}, {_f(f[4])}, {f[5]!r})")
-    bond_rows = _rows(d["bonds"], lambda b: f"({b[0]}, {b[1]}, {_f(b[2])}, {_f(b[3])})")
+    bond_text = _rows(d["bonds"], lambda b: f"({b[0]}, {b[1]}, {_f(b[2])}, {_f(b[3])}, {_f(b[4])}, {_f(b[5])})")
     wall_rows = _rows(d["walls"], lambda w: f"({w[0]}, {_f(w[1])}, {w[2]})")
     g = d["gravity"]
     gravity = "None" if g is None else f"({_f(g[0])}, {_f(g[1])})"
@@ -240,7 +261,7 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
     return _TEMPLATE.format(
         version=__version__, summary=summary, python=PYTHON, yade_py=YADE_PY,
         dt=_f(dt), steps=int(steps), record_every=int(record_every), spheres=sp_rows, fibers=fib_rows,
-        bonds=bond_rows, walls=wall_rows, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
+        bonds=bond_text, moments=d["moments"], walls=wall_rows, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
         result=RESULT,
     )
 
@@ -321,6 +342,26 @@ class Yade(ExternalEngine):
     stderr_file = None
     #: rough cost, s per step and s per sphere and step (the recording PyRunner is Python)
     cost = (1e-4, 2e-5)
+
+    def _missing(self, scene, integrator=None):
+        """The contract's checks, then the beam formulation's: YADE's cohesive interactions take
+        the run's start as their reference (shear displacement and relative rotation 0), so the
+        spheres' orientations must be 0 and each beam bond at its rest direction."""
+        miss = super()._missing(scene, integrator)
+        bm, sp = scene.bending.beams, scene.spheres
+        if miss is not None or not bm.n:
+            return miss
+        if np.any(sp.angle != 0):
+            i = int(np.flatnonzero(sp.angle != 0)[0])
+            return ("bending", f"spheres.angle[{i}]", float(sp.angle[i]),
+                    "0: YADE's cohesive bonds take the run's start as stress-free")
+        d = sp.position[bm.j] - sp.position[bm.i]
+        off = np.abs(np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - bm.rest_direction))))
+        if np.any(off > BEAM_START_TOL):
+            q = int(np.argmax(off))
+            return ("bending", f"beams[{q}] direction - rest_direction", float(off[q]),
+                    f"<= {BEAM_START_TOL:g} rad: YADE's cohesive bonds take the run's start as stress-free")
+        return None
 
     def available(self) -> bool:
         return available()
@@ -403,16 +444,18 @@ RECORD_EVERY = {record_every}  # 0: only the initial and the final state
 
 # -- scene ----------------------------------------------------------------------------------------------
 # one row per sphere: x (m), y (m), vx (m/s), vy (m/s), wz (rad/s), radius (m), mass (kg),
-# inertia about its centre (kg m^2), fixed
+# inertia about its centre (kg m^2), fixed, pinned (fixed in place, free to turn)
 SPHERES = [{spheres}
 ]
 # rigid fibers -> clumps: member sphere indices, CM velocity (m/s), angular velocity (rad/s),
 # the scene's mass (kg) and inertia about z (kg m^2) that the clump must reproduce, member kind
 RIGID_FIBERS = [{fibers}
 ]
-# bonds (normal-only linear springs): i, j, stiffness k (N/m), rest length l0 (m)
+# bonds (cohesive interactions): i, j, normal stiffness kn (N/m), rest length l0 (m), shear stiffness ks
+# (N/m) on the contact point's relative displacement, bending stiffness kr (N m/rad) on the relative rotation
 BONDS = [{bonds}
 ]
+MOMENTS = {moments!r}  # whether the bonds carry shear forces and moments (the beam formulation)
 # walls: axis (0: x, 1: y), position along the axis (m), sense (+1/-1: the side the spheres are on)
 WALLS = [{walls}
 ]
@@ -437,8 +480,8 @@ def material(density=1000.0):
             mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=2 * CONTACT["ks"], cs=0.0,
                             frictionAngle=math.atan(CONTACT["mu"]), density=density)
         else:
-            # bonds: cohesive, no moments, unbreakable; kn and unp are set per bond below
-            mat = CohFrictMat(isCohesive=True, momentRotationLaw=False, normalCohesion=1e100,
+            # bonds: cohesive, unbreakable, moments only for beams; kn, ks, kr and unp are set per bond below
+            mat = CohFrictMat(isCohesive=True, momentRotationLaw=MOMENTS, normalCohesion=1e100,
                               shearCohesion=1e100, frictionAngle=0.0, poisson=0.0, density=density)
         MATERIALS[density] = O.materials.append(mat)
     return MATERIALS[density]
@@ -448,14 +491,15 @@ SPHERE_MASK, WALL_MASK = 2, 3  # with avoidSelfInteractionMask = 2: spheres touc
 
 
 def sphere_body(row, member=False):
-    x, y, vx, vy, wz, radius, mass, inertia, fixed = row
+    x, y, vx, vy, wz, radius, mass, inertia, fixed, pinned = row
     density = mass / (4.0 / 3.0 * math.pi * radius**3) if member else 1000.0
     b = utils.sphere((x, y, 0.0), radius, material=material(density))
     b.state.mass = mass
     b.state.inertia = Vector3(inertia, inertia, inertia)
     b.state.vel = Vector3(vx, vy, 0.0)  # leapfrog: read as v(-dt/2), i.e. the symplectic Euler v_0
     b.state.angVel = Vector3(0.0, 0.0, wz)
-    b.state.blockedDOFs = "xyzXYZ" if fixed else "zXY"  # the plane z = 0, rotation about z only
+    # the plane z = 0, rotation about z only; fixed: nothing moves; pinned: it only turns
+    b.state.blockedDOFs = ("xyzXY" if pinned else "xyzXYZ") if fixed else "zXY"
     if CONTACT is not None and not CONTACT["sphere_sphere"]:
         b.mask = SPHERE_MASK
     return b
@@ -542,10 +586,21 @@ O.engines = engines
 O.dt = DT
 
 # bonds: force kn (delta - unp) with delta = r_i + r_j - l, i.e. a spring of rest length l0 = r_i + r_j - unp
-for i, j, k, rest in BONDS:
+for i, j, k, rest, ks, kr in BONDS:
     inter = utils.createInteraction(IDS[i], IDS[j])
     inter.phys.kn = k
-    inter.phys.ks = 0.0
+    inter.phys.ks = ks  # shear force ks u_s, u_s the relative displacement of the contact point
+    inter.phys.kr = kr  # bending moment kr theta, theta the relative rotation (ScGeom6D.bending)
+    inter.phys.ktw = 0.0  # no twist in the plane
+    if ks:
+        # the shear force is incremental (shearForce -= ks dt v_t, v_t the contact point's tangential
+        # velocity): the first step adds dt v_t of the stored velocity v(-dt/2) although the spheres
+        # are still where the bond was made. Start the shear force at +ks dt v_t, so that it is 0
+        # there, and mark the bond as older than this step (a fresh one has its shear force zeroed)
+        geom = inter.geom
+        v_rel = geom.incidentVel(inter, True)
+        inter.phys.shearForce = ks * DT * (v_rel - geom.normal.dot(v_rel) * geom.normal)
+        inter.iterMadeReal = -1
     inter.phys.unp = SPHERES[i][5] + SPHERES[j][5] - rest
 
 # -- run --------------------------------------------------------------------------------------------------

@@ -32,22 +32,24 @@ RECORD_EVERY = 1  # 0: only the initial and the final state
 
 # -- scene ----------------------------------------------------------------------------------------------
 # one row per sphere: x (m), y (m), vx (m/s), vy (m/s), wz (rad/s), radius (m), mass (kg),
-# inertia about its centre (kg m^2), fixed
+# inertia about its centre (kg m^2), fixed, pinned (fixed in place, free to turn)
 SPHERES = [
-    (-0.0212, 0.005254100653599424, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (-0.0106, 0.005254100653599424, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (0.0, 0.005254100653599425, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (0.0106, 0.005254100653599426, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
-    (0.0212, 0.005254100653599426, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False),
+    (-0.0212, 0.005254100653599424, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False, False),
+    (-0.0106, 0.005254100653599424, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False, False),
+    (0.0, 0.005254100653599425, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False, False),
+    (0.0106, 0.005254100653599426, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False, False),
+    (0.0212, 0.005254100653599426, 0.0, 0.0, 0.0, 0.0053, 0.0886, 9.955096e-07, False, False),
 ]
 # rigid fibers -> clumps: member sphere indices, CM velocity (m/s), angular velocity (rad/s),
 # the scene's mass (kg) and inertia about z (kg m^2) that the clump must reproduce, member kind
 RIGID_FIBERS = [
     ([0, 1, 2, 3, 4], (0.0, 0.0), 0.0, 0.443, 0.000104528508, 'sphere'),
 ]
-# bonds (normal-only linear springs): i, j, stiffness k (N/m), rest length l0 (m)
+# bonds (cohesive interactions): i, j, normal stiffness kn (N/m), rest length l0 (m), shear stiffness ks
+# (N/m) on the contact point's relative displacement, bending stiffness kr (N m/rad) on the relative rotation
 BONDS = [
 ]
+MOMENTS = False  # whether the bonds carry shear forces and moments (the beam formulation)
 # walls: axis (0: x, 1: y), position along the axis (m), sense (+1/-1: the side the spheres are on)
 WALLS = [
     (1, 0.0, 1),
@@ -73,8 +75,8 @@ def material(density=1000.0):
             mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=2 * CONTACT["ks"], cs=0.0,
                             frictionAngle=math.atan(CONTACT["mu"]), density=density)
         else:
-            # bonds: cohesive, no moments, unbreakable; kn and unp are set per bond below
-            mat = CohFrictMat(isCohesive=True, momentRotationLaw=False, normalCohesion=1e100,
+            # bonds: cohesive, unbreakable, moments only for beams; kn, ks, kr and unp are set per bond below
+            mat = CohFrictMat(isCohesive=True, momentRotationLaw=MOMENTS, normalCohesion=1e100,
                               shearCohesion=1e100, frictionAngle=0.0, poisson=0.0, density=density)
         MATERIALS[density] = O.materials.append(mat)
     return MATERIALS[density]
@@ -84,14 +86,15 @@ SPHERE_MASK, WALL_MASK = 2, 3  # with avoidSelfInteractionMask = 2: spheres touc
 
 
 def sphere_body(row, member=False):
-    x, y, vx, vy, wz, radius, mass, inertia, fixed = row
+    x, y, vx, vy, wz, radius, mass, inertia, fixed, pinned = row
     density = mass / (4.0 / 3.0 * math.pi * radius**3) if member else 1000.0
     b = utils.sphere((x, y, 0.0), radius, material=material(density))
     b.state.mass = mass
     b.state.inertia = Vector3(inertia, inertia, inertia)
     b.state.vel = Vector3(vx, vy, 0.0)  # leapfrog: read as v(-dt/2), i.e. the symplectic Euler v_0
     b.state.angVel = Vector3(0.0, 0.0, wz)
-    b.state.blockedDOFs = "xyzXYZ" if fixed else "zXY"  # the plane z = 0, rotation about z only
+    # the plane z = 0, rotation about z only; fixed: nothing moves; pinned: it only turns
+    b.state.blockedDOFs = ("xyzXY" if pinned else "xyzXYZ") if fixed else "zXY"
     if CONTACT is not None and not CONTACT["sphere_sphere"]:
         b.mask = SPHERE_MASK
     return b
@@ -178,10 +181,21 @@ O.engines = engines
 O.dt = DT
 
 # bonds: force kn (delta - unp) with delta = r_i + r_j - l, i.e. a spring of rest length l0 = r_i + r_j - unp
-for i, j, k, rest in BONDS:
+for i, j, k, rest, ks, kr in BONDS:
     inter = utils.createInteraction(IDS[i], IDS[j])
     inter.phys.kn = k
-    inter.phys.ks = 0.0
+    inter.phys.ks = ks  # shear force ks u_s, u_s the relative displacement of the contact point
+    inter.phys.kr = kr  # bending moment kr theta, theta the relative rotation (ScGeom6D.bending)
+    inter.phys.ktw = 0.0  # no twist in the plane
+    if ks:
+        # the shear force is incremental (shearForce -= ks dt v_t, v_t the contact point's tangential
+        # velocity): the first step adds dt v_t of the stored velocity v(-dt/2) although the spheres
+        # are still where the bond was made. Start the shear force at +ks dt v_t, so that it is 0
+        # there, and mark the bond as older than this step (a fresh one has its shear force zeroed)
+        geom = inter.geom
+        v_rel = geom.incidentVel(inter, True)
+        inter.phys.shearForce = ks * DT * (v_rel - geom.normal.dot(v_rel) * geom.normal)
+        inter.iterMadeReal = -1
     inter.phys.unp = SPHERES[i][5] + SPHERES[j][5] - rest
 
 # -- run --------------------------------------------------------------------------------------------------
