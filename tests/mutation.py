@@ -99,6 +99,25 @@ MUTATIONS = [
      "chain path (symplectic Euler): the external y load (gravity) 1e-4 high", BENCH),
     ("kernel-rigid-rotation", "fiberdem/engines/_kernels.py",
      "th[b] += dt * W[b]", "th[b] += 1.01 * dt * W[b]", "rigid bodies turn 1 % too fast per step", BENCH),
+    # -- the beam formulation ---------------------------------------------------------------------
+    ("beam-shear-stiffness", "fiberdem/physics.py",
+     "12.0 * bending_stiffness / spacing**3", "11.9 * bending_stiffness / spacing**3",
+     "beam bond's shear stiffness 12 EI/a^3 -> 11.9 EI/a^3", ["tests/test_beam.py"]),
+    ("beam-shear-torque-sign", "fiberdem/physics.py",
+     "return -c * dy, c * dx, m - s, -m - s", "return -c * dy, c * dx, m + s, -m - s",
+     "beam bond: the shear couple's torque on sphere i of the wrong sign", ["tests/test_beam.py"]),
+    ("beam-pinned-spin", "fiberdem/engines/_kernels.py",
+     "w[i] += hi_pinned[q] * tq[i]", "w[i] += 0.0 * tq[i]",
+     "pinned spheres do not turn (a pinned end clamped)", ["tests/test_beam.py"]),
+    ("beam-orientation-drift", "fiberdem/engines/_kernels.py",
+     "phi[i] += h_drift * w[i]", "phi[i] += 1.001 * h_drift * w[i]",
+     "the spheres' orientations advance 0.1 % too fast", ["tests/test_beam.py"]),
+    ("beam-string-rotary-inertia", "fiberdem/analytic.py",
+     "def stiff_beam_string_modes(n_particles, length, linear_density, tension, bending_stiffness, mode=1,\n"
+     "                            inertia_factor=0.4):",
+     "def stiff_beam_string_modes(n_particles, length, linear_density, tension, bending_stiffness, mode=1,\n"
+     "                            inertia_factor=0.5):",
+     "the beam string's exact modes with disk instead of sphere inertia", ["tests/test_beam.py"]),
     # -- the adapters -----------------------------------------------------------------------------
     ("liggghts-bond-K", "fiberdem/engines/liggghts.py",
      'out.append(f"{t} {_num(k / 2.0)} {_num(rest)}")', 'out.append(f"{t} {_num(k / 2.0 * 1.0001)} {_num(rest)}")',
