@@ -33,6 +33,20 @@ How the scene maps to LAMMPS (units ``si``: nothing is converted):
   A = 1e-4 L, and to 1.4e-6 at A = 1e-3 L in mode 3 (cosine's theta^4/24, quadratic in A); the
   settled cantilever-static tip deflection to 1.33e-4 at P L^2/EI = 1 and 1.8e-6 at 0.1 (the same
   term, quadratic in the load).
+- **Bending** (the ``beam`` formulation, :func:`beam_bonds`). ``atom_style bpm/sphere`` (orientation
+  quaternions), every bond one ``bond_style bpm/rotational`` bond (LAMMPS cannot hybridise BPM with
+  other bond styles) with **Kr = k, Ks = k_s, Kb = k_r** (checked on one bond against
+  :func:`fiberdem.physics.beam_forces`: equal forces and torques to rounding at rotations 1e-3 and
+  0.1 rad), ``fix nve/bpm/sphere`` (velocity Verlet, Richardson quaternion; ``disc`` for 1/2 m r^2),
+  a pinned sphere in it with ``fix setforce 0 0 0``. A BPM bond takes its state at the first force
+  evaluation as its rest state; a prestressed fiber's bonds get their rest length from a ``run 0``
+  with the spheres at :func:`rest_positions`, after which ``set atom`` puts them where the scene has
+  them. Measured against the native engine (same dt, velocity Verlet): the periods differ by two
+  terms of LAMMPS' own: its angles come from ``acos`` of a cosine near 1, whose rounding (1.1e-16)
+  is an angle error 1.1e-16/gamma, a relative period error falling as 1/A^2 (cantilever N = 13,
+  mode 1: 1.5e-6 at A = 1e-4 L, 1.4e-8 at 1e-3 L, 1.3e-10 at 1e-2 L), and a geometric term growing
+  as A^2 (mode 3: 1.95e-7 at 1e-3 L, 1.4e-5 at 1e-2 L; the lever r against the scene's l0, the
+  quaternion update).
 - **Point loads and drag** (:func:`_load_fixes`). ``fix addforce`` per loaded sphere; the drag
   gamma as ``fix viscous`` with gamma m and ``fix viscous/sphere`` with gamma I, one group per
   distinct (m, I) of the free spheres: the native force -gamma m v and torque -gamma I w.

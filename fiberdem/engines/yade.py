@@ -51,6 +51,22 @@ How the scene maps to YADE (SI throughout, no unit conversion; the plane is z = 
   rest length ``l0`` that resists tension and compression alike (measured: a bond at 10 N prestress
   carries 10.000000000000023 N = k (a - l0)). YADE's cohesive law has no dashpot: a bond with
   ``damping > 0`` is refused (:class:`~fiberdem.errors.ParameterError`).
+- **Beams** (the ``beam`` formulation of bending): the same cohesive interactions with
+  ``momentRotationLaw=True`` and, per bond, ``phys.ks = k_s`` and ``phys.kr = k_r`` (YADE's default
+  would be kr = alphaKr ks R1 R2; a bond without a beam keeps ks = 0 and no moment). The shear force
+  is ks times the relative displacement of the contact point (ScGeom6D: the middle of the bond for
+  touching spheres, the velocity levers the radii r_i, r_j: u_s = w_j - w_i - r_i phi_i - r_j phi_j),
+  the moment kr times the relative rotation (``ScGeom6D.getBending()``, total form), which are the
+  scene's two springs one to one in the linear regime. The shear force is incremental and YADE's first
+  step would add dt v_s of the stored velocity v(-dt/2) although the spheres have not moved: the script
+  starts it at +ks dt v_s and marks the bond as not fresh (a fresh bond's shear force is zeroed), which
+  removed a period difference of 1.3e-5 (cantilever N = 13, mode 3), first order in dt. A pinned
+  sphere is ``blockedDOFs = "xyzXY"``. The bonds are made by hand (``utils.createInteraction``), so
+  spheres that exactly touch all get one (the collider would miss some unless
+  ``interactionDetectionFactor`` were above 1). Measured against the native symplectic Euler: periods
+  equal to 1.6e-15 (cantilever N = 13, mode 1), 5.1e-12 (mode 2) and 1.1e-9 (mode 3, growing as A^2:
+  9.9e-8 at A = 1e-3 L, the incremental shear force turned with the contact against the total law).
+  The ``angle`` formulation is refused: YADE's DEM laws have no three-body spring.
 - **Gravity** ``NewtonIntegrator(gravity=(gx, gy, 0))`` only when the scene has gravity;
   ``damping = 0`` always (YADE's default numerical damping 0.2 would be a different model).
 
