@@ -198,12 +198,14 @@ def bounded(scene, result, growth: float = GROWTH) -> tuple[bool, str]:
     return True, ""
 
 
-def build(benchmark: str, params: dict):
-    """(resolved params, scene) of a benchmark case."""
+def build(benchmark: str, params: dict, engine: str | None = None):
+    """(resolved params, scene) of a benchmark case; with ``engine``, resolved for it (its own
+    choices filled in, such as the end of a contact it has: YADE's cutoff)."""
     from .benchmarks import get_benchmark
+    from .study.sweeps import resolve
 
     bench = get_benchmark(benchmark)
-    p = bench.resolve(params)
+    p = bench.resolve(params) if engine is None else resolve(bench, params, engine)
     return p, bench.build(p)
 
 
@@ -248,7 +250,7 @@ def stable_fraction(benchmark: str, params: dict, variant: str, lo: float = BISE
     docstring. Returns a JSON-ready dict (``fraction`` is the midpoint of the final bracket,
     ``resolution`` its half-width; ``lo_stable`` / ``hi_unstable`` False when the bracket failed)."""
     engine, integrator = _variant(variant)
-    p, scene = build(benchmark, params)
+    p, scene = build(benchmark, params, engine)
     dt_pred = scene.stable_dt()
     t0 = time.perf_counter()
     test = _runaway(benchmark, p, scene)
@@ -281,7 +283,7 @@ def stiffness_ratio(benchmark: str, params: dict):
 def map_point(benchmark: str, params: dict, variant: str, fraction: float, steps: int = MAP_STEPS) -> dict:
     """One run at ``dt = fraction * scene.stable_dt()``: stable or not (and why)."""
     engine, integrator = _variant(variant)
-    p, scene = build(benchmark, params)
+    p, scene = build(benchmark, params, engine)
     ok, why = trial(engine, integrator, scene, fraction * scene.stable_dt(), steps, _runaway(benchmark, p, scene))
     return {"benchmark": benchmark, "variant": variant, "engine": engine, "integrator": integrator,
             "params": params, "ratio": stiffness_ratio(benchmark, params), "fraction": fraction,
