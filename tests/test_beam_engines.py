@@ -10,7 +10,8 @@ cantilever unless said, 3 cycles; the stiff string at its defaults, 4 cycles):
 
 - YADE: mode 1 8.9e-16, mode 2 5.4e-12, mode 3 9.3e-10 at A = 1e-4 L; 100x that at A = 1e-3 L
   (5.4e-10 and 9.3e-8): a geometric term growing as A^2 (YADE's incremental shear force turned with
-  the contact against the native total law); stiff string -8.3e-14.
+  the contact against the native total law); stiff string -8.3e-14; cantilever-static (beam, N = 13)
+  tip deflection -4.4e-8.
 - LAMMPS: mode 1 1.6e-6 at A = 1e-4 L and 1.5e-8 at 1e-3 L, falling as 1/A^2: bpm/rotational
   takes its angles from acos of a cosine near 1, whose rounding is an angle error 1.1e-16/gamma;
   mode 3 1.8e-7 at 1e-3 L and 1.4e-5 at 1e-2 L, growing as A^2 (its lever r against the scene's
@@ -69,6 +70,14 @@ def test_yade_stiff_string_period_equals_native():
     """Prestressed, pinned ends (blockedDOFs xyzXY): measured -8.3e-14."""
     diff = _difference("stiff-string", "yade", cycles=4)
     assert abs(diff) < 1e-11, diff
+
+
+@pytest.mark.yade
+def test_yade_cantilever_static_beam_equals_native():
+    """Tip load (permanent force) and drag on the beam cantilever, N = 13, P L^2/EI = 1: tip
+    deflection -4.4e-8 (-5.9e-10 at P L^2/EI = 0.1: quadratic in the load, geometric)."""
+    diff = _difference("cantilever-static", "yade", key="tip_deflection", n_particles=13)
+    assert abs(diff) < 1e-7, diff
 
 
 @pytest.mark.yade

@@ -126,6 +126,25 @@ def test_spinning_disk_clump_agrees_with_native():
     np.testing.assert_array_equal(b.t, a.t)
 
 
+def test_point_loads_and_drag_agree_with_native():
+    """Permanent forces (two loads on one sphere: their sum) and the drag PyRunner (-gamma m v,
+    -gamma I w of the stored velocities, from the first step) on a chain with a tip load and a
+    spinning free sphere: the native symplectic Euler to rounding (measured 2e-19 m, w equal)."""
+    scene = Scene(drag=3.0)
+    pos = np.column_stack([np.linspace(0.0, 0.04, 5), np.zeros(5)])
+    scene.add_flexible_fiber(pos, 0.005, 0.002, 500.0, 0.0099, fixed=np.arange(5) == 0)
+    scene.add_point_load(4, (0.01, -0.02))
+    scene.add_point_load(4, (0.0, 0.005))
+    spin = scene.add_sphere((0.0, 0.1), 0.01, 0.003, velocity=(0.2, -0.1))
+    scene.spheres.angular_velocity[spin] = 40.0
+    nat = get_engine("native").run(scene, dt=1e-5, steps=2000, record_every=500, integrator="symplectic-euler")
+    res = yade.run(scene, dt=1e-5, steps=2000, record_every=500)
+    np.testing.assert_allclose(res.x, nat.x, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res.v, nat.v, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(res.w[:, spin], nat.w[:, spin], rtol=1e-12, atol=0)
+    assert np.abs(res.w[:, :spin]).max() < 1e-15  # the chain turns only by rounding of its bond torques
+
+
 # -- (b) no listening socket --------------------------------------------------------------------------
 def _listening_inodes() -> set[str]:
     inodes = set()

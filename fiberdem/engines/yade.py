@@ -67,6 +67,12 @@ How the scene maps to YADE (SI throughout, no unit conversion; the plane is z = 
   equal to 1.6e-15 (cantilever N = 13, mode 1), 5.1e-12 (mode 2) and 1.1e-9 (mode 3, growing as A^2:
   9.9e-8 at A = 1e-3 L, the incremental shear force turned with the contact against the total law).
   The ``angle`` formulation is refused: YADE's DEM laws have no three-body spring.
+- **Point loads** are permanent forces (``O.forces.setPermF``, the sum of a sphere's loads); the
+  **drag** gamma is a ``PyRunner`` every step (``initRun``: the first step too) after the
+  interactions, adding -gamma m v and -gamma I w of the stored velocities (the native symplectic
+  Euler's v_n) to every sphere that moves or turns: the native trajectory to rounding (measured
+  2e-19 m). cantilever-static (beam, N = 13, P L^2/EI = 1): tip deflection -4.4e-8 from the native
+  one, -5.9e-10 at P L^2/EI = 0.1 (quadratic in the load: the geometric term of the beams above).
 - **Gravity** ``NewtonIntegrator(gravity=(gx, gy, 0))`` only when the scene has gravity;
   ``damping = 0`` always (YADE's default numerical damping 0.2 would be a different model).
 
@@ -118,7 +124,7 @@ CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
     friction=True, friction_limit=("compressive",), walls="axis-aligned", bonds_with_contacts=False,
     rigid_fibers=True,
-    member_inertia=("sphere", "disk"), bending=("beam",),
+    member_inertia=("sphere", "disk"), bending=("beam",), point_loads=True, drag=True,
     why={"bending": "the beam formulation is CohFrictPhys with moments (stress-free at the run's start); YADE's "
                     "DEM laws have no three-body angle spring",
          "tensile": "its viscoelastic law Law2_ScGeom_ViscElPhys_Basic clips the tensile contact force; "
@@ -226,8 +232,15 @@ def scene_data(scene: Scene) -> dict:
         contact = {"kn": float(c.stiffness), "cn": float(c.damping), "sphere_sphere": bool(c.sphere_sphere),
                    "tensile": c.tensile, "ks": 0.0 if frictionless else float(c.tangential_stiffness),
                    "mu": 0.0 if frictionless else float(c.friction)}
+    pl = scene.point_loads
+    loads: dict = {}
+    for q in range(pl.n):  # several loads on one sphere: their sum (one permanent force per body)
+        f = loads.setdefault(int(pl.sphere[q]), [0.0, 0.0])
+        f[0] += float(pl.force[q, 0])
+        f[1] += float(pl.force[q, 1])
     return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "gravity": gravity,
-            "contact": contact, "moments": bool(scene.bending.beams.n)}
+            "contact": contact, "moments": bool(scene.bending.beams.n),
+            "loads": [(i, f[0], f[1]) for i, f in loads.items()], "drag": float(scene.drag)}
 
 
 def bond_rows(scene: Scene) -> list[tuple]:
@@ -277,7 +290,8 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
     return _TEMPLATE.format(
         version=__version__, summary=summary, python=PYTHON, yade_py=YADE_PY,
         dt=_f(dt), steps=int(steps), record_every=int(record_every), spheres=sp_rows, fibers=fib_rows,
-        bonds=bond_text, moments=d["moments"], walls=wall_rows, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
+        bonds=bond_text, moments=d["moments"], loads=_rows(d["loads"], lambda r: f"({r[0]}, {_f(r[1])}, {_f(r[2])})"),
+        drag=_f(d["drag"]), walls=wall_rows, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
         result=RESULT,
     )
 
@@ -480,6 +494,10 @@ GRAVITY = {gravity}  # (gx, gy) m/s^2, or None
 # ks (N/m, no tangential dashpot) and Coulomb coefficient mu (0, 0: frictionless)
 CONTACT = {contact}
 CLUMP_RTOL = {clump_rtol!r}
+# point loads: sphere, force (N) x, y: constant forces of fixed direction (permanent forces)
+LOADS = [{loads}
+]
+DRAG = {drag}  # 1/s: a force -DRAG m v and a torque -DRAG I w on every moving sphere (0: none)
 
 # -- materials --------------------------------------------------------------------------------------------
 MATERIALS = {{}}
@@ -594,12 +612,27 @@ elif BONDS:
     engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D()],
                                    [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True)],
                                    [Law2_ScGeom6D_CohFrictPhys_CohesionMoment()]))
+if DRAG:
+    engines.append(PyRunner(command="drag()", iterPeriod=1, initRun=True))  # after the forces, before the step; every step
 newton = NewtonIntegrator(damping=0.0)  # no numerical damping
 if GRAVITY is not None:
     newton.gravity = Vector3(GRAVITY[0], GRAVITY[1], 0.0)
 engines.append(newton)
 O.engines = engines
 O.dt = DT
+for i, fx, fy in LOADS:
+    O.forces.setPermF(IDS[i], Vector3(fx, fy, 0.0))
+# drag on the spheres that move or turn: (body id, state, gamma m, gamma I)
+DRAGGED = [(IDS[i], O.bodies[IDS[i]].state, DRAG * row[6], DRAG * row[7]) for i, row in enumerate(SPHERES)
+           if DRAG and (not row[8] or row[9])]
+
+
+def drag():
+    """The drag of the stored velocities (the symplectic Euler v_n), added to this step's forces."""
+    for b, s, gm, gi in DRAGGED:
+        O.forces.addF(b, Vector3(-gm * s.vel[0], -gm * s.vel[1], 0.0))
+        O.forces.addT(b, Vector3(0.0, 0.0, -gi * s.angVel[2]))
+
 
 # bonds: force kn (delta - unp) with delta = r_i + r_j - l, i.e. a spring of rest length l0 = r_i + r_j - unp
 for i, j, k, rest, ks, kr in BONDS:

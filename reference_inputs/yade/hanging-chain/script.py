@@ -101,6 +101,10 @@ GRAVITY = (0.0, -9.81)  # (gx, gy) m/s^2, or None
 # ks (N/m, no tangential dashpot) and Coulomb coefficient mu (0, 0: frictionless)
 CONTACT = None
 CLUMP_RTOL = 1e-12
+# point loads: sphere, force (N) x, y: constant forces of fixed direction (permanent forces)
+LOADS = [
+]
+DRAG = 0.0  # 1/s: a force -DRAG m v and a torque -DRAG I w on every moving sphere (0: none)
 
 # -- materials --------------------------------------------------------------------------------------------
 MATERIALS = {}
@@ -215,12 +219,27 @@ elif BONDS:
     engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D()],
                                    [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True)],
                                    [Law2_ScGeom6D_CohFrictPhys_CohesionMoment()]))
+if DRAG:
+    engines.append(PyRunner(command="drag()", iterPeriod=1, initRun=True))  # after the forces, before the step; every step
 newton = NewtonIntegrator(damping=0.0)  # no numerical damping
 if GRAVITY is not None:
     newton.gravity = Vector3(GRAVITY[0], GRAVITY[1], 0.0)
 engines.append(newton)
 O.engines = engines
 O.dt = DT
+for i, fx, fy in LOADS:
+    O.forces.setPermF(IDS[i], Vector3(fx, fy, 0.0))
+# drag on the spheres that move or turn: (body id, state, gamma m, gamma I)
+DRAGGED = [(IDS[i], O.bodies[IDS[i]].state, DRAG * row[6], DRAG * row[7]) for i, row in enumerate(SPHERES)
+           if DRAG and (not row[8] or row[9])]
+
+
+def drag():
+    """The drag of the stored velocities (the symplectic Euler v_n), added to this step's forces."""
+    for b, s, gm, gi in DRAGGED:
+        O.forces.addF(b, Vector3(-gm * s.vel[0], -gm * s.vel[1], 0.0))
+        O.forces.addT(b, Vector3(0.0, 0.0, -gi * s.angVel[2]))
+
 
 # bonds: force kn (delta - unp) with delta = r_i + r_j - l, i.e. a spring of rest length l0 = r_i + r_j - unp
 for i, j, k, rest, ks, kr in BONDS:
