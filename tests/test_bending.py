@@ -335,7 +335,7 @@ def test_lammps_deck_maps_angles_and_refuses_the_rest():
     with pytest.raises(Exception, match="rest_angle"):
         lammps.data_text(scene)
     static = get_benchmark("cantilever-static")
-    assert "point_loads" in get_engine("lammps").unsupported(static.build(static.resolve({})))
+    assert get_engine("lammps").unsupported(static.build(static.resolve({}))) is None  # fix addforce, viscous
 
 
 @pytest.mark.parametrize("ei, ea", [(0.05, 1.0), (1e-3, 200.0)])

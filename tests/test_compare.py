@@ -101,11 +101,13 @@ BOUNDS = {
     # divergence time: 2.3e-5 L (LAMMPS), 0.099 L (LIGGGHTS, whose friction differs most): for LIGGGHTS the
     # test only holds that it runs and the fiber stays in the scene's box
     ("frictional-drop", "lammps"): 1e-4, ("frictional-drop", "liggghts"): 0.5, ("frictional-drop", "yade"): None,
-    # the beam formulation: LIGGGHTS and YADE refuse bending; LAMMPS' bond_style bpm/rotational measured
+    # the beam formulation: LIGGGHTS refuses bending; LAMMPS' bond_style bpm/rotational measured
     # 4.7e-7 L from native velocity-verlet (its shear force acts on the current bond length, the scene's
-    # on l0: a difference of the order of the bonds' strain; 4.8e-8 L with EA ten times larger)
+    # on l0: a difference of the order of the bonds' strain; 4.8e-8 L with EA ten times larger); YADE's
+    # CohFrictPhys with moments measured 2.6e-7 L from native symplectic Euler (its incremental shear
+    # force turned with the contact against the native total law: geometric, quadratic in the rotations)
     ("clamped-and-pinned-beam", "lammps"): 1e-5, ("clamped-and-pinned-beam", "liggghts"): None,
-    ("clamped-and-pinned-beam", "yade"): None,
+    ("clamped-and-pinned-beam", "yade"): 1e-5,
 }
 
 MARKS = {"liggghts": pytest.mark.liggghts, "yade": pytest.mark.yade, "lammps": pytest.mark.lammps}
