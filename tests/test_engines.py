@@ -171,7 +171,7 @@ def test_unsupported_integrator_and_refusal_before_anything_is_written(tmp_path)
 
 def test_capabilities_are_plain_data():
     caps = get_engine("yade").capabilities.as_dict()
-    assert caps["tensile"] == ["cutoff"] and caps["friction"] is True and caps["bending"] is False
+    assert caps["tensile"] == ["cutoff"] and caps["friction"] is True and caps["bending"] == ["beam"]
     assert caps["friction_limit"] == ["compressive"]
     assert Capabilities().as_dict()["walls"] == "any"
 
