@@ -406,7 +406,8 @@ def _load_fixes(scene: Scene, free) -> list[tuple[str, str]]:
     A point load F on sphere i is ``fix addforce Fx Fy 0`` on a group of that sphere (a constant
     force, as the scene's). The drag gamma (1/s), a force -gamma m v and a torque -gamma I w on every
     moving sphere, is ``fix viscous`` (force -gamma' v) and ``fix viscous/sphere`` (torque
-    -gamma' w) with gamma' = gamma m and gamma I on one group per distinct (m, I) of the free spheres:
+    -gamma' w) with gamma' = gamma m and gamma I on one group per distinct (m, I) of the spheres in
+    ``free`` (those that move or, pinned in a beam scene, turn):
     the coefficients are the scene's products, so the force is the native engine's to the rounding
     of the sum. Both act on the velocity at force time (the half-step velocity of velocity Verlet),
     as the native engine's velocity-verlet."""
@@ -779,6 +780,12 @@ class Lammps(ExternalEngine):
         if scene.bending.angles.n:
             return ("bending", "bending_model", "angle and beam in one scene",
                     "one formulation per scene (BPM bond styles cannot be used with three-body terms)")
+        bonded = {(int(i), int(j)) for i, j in zip(scene.bonds.i, scene.bonds.j)}
+        for q in range(bm.n):
+            i, j = int(bm.i[q]), int(bm.j[q])
+            if (i, j) not in bonded and (j, i) not in bonded:
+                return ("bending", f"beams[{q}]", f"spheres {i} and {j} without a bond",
+                        "a beam bond beside an axial bond of the same spheres (as flexible fibers have)")
         turning = _turning(scene)
         for i in np.nonzero(turning)[0]:
             if _inertia_kind(sp.mass[i], sp.radius[i], sp.inertia[i]) not in ("sphere", "disk"):
