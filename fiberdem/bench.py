@@ -63,8 +63,9 @@ class Spec:
 
 def scenes() -> tuple:
     """The loop scenes: each benchmark's bench case (:attr:`~fiberdem.benchmarks.Benchmark.bench_case`,
-    at each of its ``bench_sizes`` when it declares a size series), then the string with the
-    contact search switched on."""
+    at each of its ``bench_sizes`` when it declares a size series; a benchmark with several bending
+    formulations, its ``bending_model`` choices, in each of them, labelled ``<benchmark> (<model>)``
+    beyond the default one), then the string with the contact search switched on."""
     from .benchmarks import benchmark_names, get_benchmark
 
     out = []
@@ -74,7 +75,12 @@ def scenes() -> tuple:
             continue
         over = {k: v for k, v in b.bench_case.items() if k != "n_particles"}
         sizes = b.bench_sizes or (b.bench_case.get("n_particles"),)
-        out.extend(Spec(name, name, n, overrides=over) for n in sizes)
+        param = {q.name: q for q in b.params}.get("bending_model")
+        default = param.default if param is not None else None
+        for model in (param.choices if param is not None and "bending_model" not in over else (default,)):
+            extra = {} if model == default else {"bending_model": model}
+            out.extend(Spec(name if model == default else f"{name} ({model})", name, n, overrides={**over, **extra})
+                       for n in sizes)
     out.append(Spec("string+contacts", "taut-string", 49, contacts=True))
     return tuple(out)
 
@@ -189,8 +195,11 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
             row = {"timing": "loop", "scene": spec.label, "n_particles": n, "engine": eng_name,
                    "integrator": integ, "engine_version": version if mod else "", "dt": dt,
                    "steps": 0, "repeats": 0, "note": ""}
+            why = getattr(mod, "unsupported", None) and mod.unsupported(scene, integ)
             if mod is None:
                 row["note"] = version
+            elif why:  # an engine that cannot represent the scene says so before anything is written
+                row["note"] = f"not representable: {why}"
             elif n > MAX_N.get(eng_name, math.inf):
                 row["note"] = f"skipped: N > {MAX_N[eng_name]} in {eng_name} ({MAX_N_WHY[eng_name]})"
             else:
