@@ -3,11 +3,13 @@ its on-disk cache once, and the exact chain solver of :mod:`fiberdem.references`
 solve the exact references of the benchmarks' default cases (cached under the results folder), so
 that the first real run is as fast as the second.
 
-The native engine has three stepping paths (chain, rigid, general; :mod:`fiberdem.engines.native`),
-each one compiled function for both integrators. :func:`warm` runs a tiny scene through each path
-with each integrator; a path whose kernels are already cached loads them (well under a second), one
-that is not compiles them (15-25 s each on a 2-core machine) and stores them in the cache folder of
-:mod:`fiberdem.engines._numba_cache` (per user, one per version of the kernel sources).
+The native engine has four stepping paths (chain, rigid, general, bending;
+:mod:`fiberdem.engines.native`), each one compiled function for both integrators. :func:`warm` runs
+a tiny scene through each path with each integrator (the bending path once per formulation, angle
+and beam, with a point load and a drag); a path whose kernels are already cached loads them (well
+under a second), one that is not compiles them (15-25 s each on a 2-core machine) and stores them
+in the cache folder of :mod:`fiberdem.engines._numba_cache` (per user, one per version of the
+kernel sources).
 
 Dask (and any other pool of workers): a worker on the same machine and user finds the same folder;
 one on another machine either shares it (``NUMBA_CACHE_DIR`` on a shared file system, set in the
@@ -26,7 +28,8 @@ INTEGRATORS = ("symplectic-euler", "velocity-verlet")
 
 
 def scenes():
-    """(path, scene) pairs: one tiny scene per stepping path of the native engine."""
+    """(path, scene) pairs: one tiny scene per stepping path of the native engine (the bending path
+    once per formulation, ``"bending (beam)"`` the beam's)."""
     import numpy as np
 
     from .scene import ContactLaw, Scene
@@ -41,7 +44,19 @@ def scenes():
     general.add_rigid_fiber((0.0, 0.05), 0.3, 5, 2 * r, m, velocity=(0.0, -1.0))
     general.add_sphere((0.03, 0.1), r, m, velocity=(0.0, -1.0))
     general.add_wall((0.0, 0.0), (0.0, 1.0))
-    return (("chain", chain), ("rigid", rigid), ("general", general))
+    out = [("chain", chain), ("rigid", rigid), ("general", general)]
+    # the bending path in each formulation (its kernels for the angle springs, and the beam bonds with
+    # the spheres' rotations), with a point load and the settling drag of the static benchmark
+    pos = np.stack([np.arange(5) * 2 * r, np.zeros(5)], 1)
+    fixed = np.array([True, True, False, False, False])
+    for model in ("angle", "beam"):
+        bent = Scene()
+        bent.add_flexible_fiber(pos, r, m, k, 2 * r, fixed=fixed, bending_stiffness=1e-4, bending_model=model,
+                                spacing=2 * r)
+        bent.add_point_load(4, (0.0, -1e-3))
+        bent.drag = 1.0
+        out.append(("bending" if model == "angle" else "bending (beam)", bent))
+    return tuple(out)
 
 
 def warm(log=print) -> dict:
@@ -53,26 +68,27 @@ def warm(log=print) -> dict:
     out = {}
     for path, scene in scenes():
         t, cpu = time.perf_counter(), time.process_time()
-        with _numba_cache.announce_compilation(path, stream=io.StringIO()) as listener:
+        kernel = path.split()[0]
+        with _numba_cache.announce_compilation(kernel, stream=io.StringIO()) as listener:
             for integrator in INTEGRATORS:
                 res = native.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=3, integrator=integrator)
-                if res.counters["kernel"] != path:
+                if res.counters["kernel"] != kernel:
                     raise RuntimeError(f"warm-up scene of the {path} path ran on the {res.counters['kernel']} "
                                        "path; fix fiberdem.warmup.scenes")
         took = time.perf_counter() - t
         out[path] = (took, "compiled" if listener.compiled else "cached")
-        log(f"  {path:<9} {out[path][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)")
+        log(f"  {path:<14} {out[path][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)")
     t, cpu = time.perf_counter(), time.process_time()
     with _numba_cache.announce_compilation("reference", stream=io.StringIO()) as listener:
         if _warm_references():
             took = time.perf_counter() - t
             out["reference"] = (took, "compiled" if listener.compiled else "cached")
-            log(f"  {'reference':<9} {out['reference'][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)"
+            log(f"  {'reference':<14} {out['reference'][1]:<9} {took:6.1f} s (CPU {time.process_time() - cpu:.1f} s)"
                 "  the exact chain solver of fiberdem.references")
     t, cpu = time.perf_counter(), time.process_time()
     names = _warm_default_references()
     out["defaults"] = (time.perf_counter() - t, "solved")
-    log(f"  {'defaults':<9} {'solved':<9} {out['defaults'][0]:6.1f} s (CPU {time.process_time() - cpu:.1f} s)"
+    log(f"  {'defaults':<14} {'solved':<9} {out['defaults'][0]:6.1f} s (CPU {time.process_time() - cpu:.1f} s)"
         f"  the exact references of the default cases ({', '.join(names)}), cached under "
         f"{_reference_cache()}")
     log(f"fiberdem warmup: done in {time.perf_counter() - t0:.1f} s")
