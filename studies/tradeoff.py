@@ -63,7 +63,7 @@
 #   0.2-0.8 % that no dt removes (the benchmark reports).
 # - **The stable dt with friction** (table below, `point` the case): for the rolling sphere the
 #   estimate of `Scene.stable_dt` (the stick-roll mode, omega_t^2 = k_s (1/m + r^2/I)) is the limit
-#   (0.995-1.000); for the sticking fiber it is conservative (1.41-1.75: the whole body's tangential
+#   (0.98-1.00); for the sticking fiber it is conservative (1.41-1.75: the whole body's tangential
 #   mode is slower than one sphere's); but where a soft tangential spring leaves the normal mode the
 #   fastest (k_s = 0.1 k_n), the normal dashpot lowers the limit to omega_n dt = 2 (sqrt(1 + zeta^2) -
 #   zeta), 0.808 of the estimate at e = 0.5 (zeta = 0.215), which the estimate ignores.

@@ -327,7 +327,7 @@ def test_the_incline_stable_dt_with_the_tangential_spring(variant):
         return r["fraction"]
 
     # the rolling sphere: the stick-roll mode omega_t^2 = k_s (1/m + r^2 / I) = 7 k_s / (2 m) sets the
-    # limit, and the scene's estimate has it (measured 0.995-1.000; the runaway, ten times the creep, is
+    # limit, and the scene's estimate has it (measured 0.98-1.00; the runaway, ten times the creep, is
     # reached by the discrete overshoot just below the limit)
     assert fraction(body="sphere") == pytest.approx(1.0, abs=0.015)
     # k_s = 0.1 k_n: the normal mode sets it, with its dashpot (e = 0.5), which the estimate ignores:
