@@ -74,8 +74,9 @@ def _bound_row(bench, df, variant, condition, claim, sel, column, bound, keys):
         return C.row(bench, df, variant, condition, claim, "no case in the sweep's grid", None)
     e = sel[column].abs()
     k = e.idxmax()
+    worst = f"{100 * e.loc[k]:.3g} %" if bound >= 1e-4 else f"{e.loc[k]:.3g}"  # as the bound is stated
     return C.row(bench, df, variant, condition, claim,
-                 f"max {e.loc[k]:.3g} at {_fmt_case(sel.loc[k], keys)} ({_cases(len(sel))})", bool(e.max() <= bound))
+                 f"max {worst} at {_fmt_case(sel.loc[k], keys)} ({_cases(len(sel))})", bool(e.max() <= bound))
 
 
 def observed_orders(ok: pd.DataFrame, by, column="rel_error") -> pd.DataFrame:
