@@ -244,7 +244,7 @@ class Incline(Benchmark):
             ok = g[(g["status"] == "ok") & (g["quantity"] == "acceleration")].copy()
             condition = f"body = {body}"
             if ok.empty:
-                rows.append(C.row(self.name, df, variant, condition, "Coulomb's law on the incline", "no results",
+                rows.append(C.row(self.name, df, variant, condition, "Coulomb law on the incline", "no results",
                                   None))
                 continue
             tan = ok["angle_deg"].map(lambda a: math.tan(math.radians(a)))

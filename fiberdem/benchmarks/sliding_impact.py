@@ -296,7 +296,7 @@ class SlidingImpact(Benchmark):
             p_ok = [(p, m, q) for p, m, q in cases if self._gross(p, q)]
             if body == "fiber":
                 at = [(p, m, q) for p, m, q in p_ok if abs(p["max_overlap"] - 0.01) < 1e-12]
-                claim = f"fiber within {100 * self.CLAIM_FIBER:g} % of the impulse theory (the law's e) at 1 % overlap"
+                claim = f"fiber within {100 * self.CLAIM_FIBER:g} % of the impulse theory with the restitution of the law at 1 % overlap"
                 if not at:
                     rows.append(C.row(self.name, df, variant, condition, claim, "no fiber case at 1 % overlap", None))
                 else:
@@ -330,7 +330,7 @@ class SlidingImpact(Benchmark):
                                   bool(err <= self.CLAIM_OMEGA)))
             else:
                 rows.append(C.row(self.name, df, variant, condition, claim, "no case in gross sliding", None))
-            claim = "cutoff, nominal e: the V+ error is the contact law's restitution (rest < 1/10 of it)"
+            claim = "cutoff, nominal e: the V+ error is the restitution of the contact law (the rest under a tenth of it)"
             cutq = [q for p, m, q in p_ok if p["tensile"] == "cutoff"]
             if cutq:
                 err = max(abs(float(q.loc["velocity_after", "rel_error"])) for q in cutq)
