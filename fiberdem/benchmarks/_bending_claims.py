@@ -206,6 +206,6 @@ def cantilever_static(bench, df: pd.DataFrame) -> pd.DataFrame:
         for q in ("tip_deflection", "tip_angle"):
             rows.append(_bound_row(bench.name, df, variant, f"{form}, every N and load",
                                    f"|{q.replace('_', ' ')} error| vs the exact discrete equilibrium <= "
-                                   f"{SETTLING_BOUND:g} (the drag's settling residual)", ok[ok["quantity"] == q],
+                                   f"{SETTLING_BOUND:g} (the settling residual of the drag)", ok[ok["quantity"] == q],
                                    "rel_error_discrete", SETTLING_BOUND, keys))
     return pd.DataFrame(rows, columns=C.COLUMNS)
