@@ -1,5 +1,6 @@
 """The bending benchmarks in the study: their sweep, trade-off and stability files, the engines
-each variant runs in, and their claims on a QUICK=1 run in the native engine (about 15 s).
+each variant runs in, and their claims on a QUICK=1 run in the native engine, both formulations
+(about 12 s in all).
 
 Bounds: the acceptance figures of fiberdem.benchmarks._bending_claims (0.1 % against the continuum
 and 1e-5 against the exact discrete model for N >= 49; the elastica within 0.1 % at P L^2/EI = 1-10).
@@ -99,7 +100,8 @@ def quick_tables(tmp_path_factory):
     mp.setenv("FIBERDEM_RESULTS", str(root))
     try:
         for name in BENDING:
-            summary = runner.run_sweep(name, engines=["native"], quick=True)
+            # one variant per formulation (the others are the integrator's twins of the external rows)
+            summary = runner.run_sweep(name, variants=["native", "native-beam"], quick=True)
             assert summary["failed"] == 0 and summary["errors"] == 0
             tables.build(name, quick=True)
             tables.build(f"analytic-{name}", quick=True)
