@@ -351,6 +351,21 @@ def _bending_models(ok: pd.DataFrame, ana: pd.DataFrame) -> list:
     return sorted(have) or ["angle"]
 
 
+def _formulation_free(variant: str, ok: pd.DataFrame) -> str:
+    """A variant's label without its formulation suffix (``native-vv-beam`` -> ``native-vv``), where
+    the formulation is a column of the table (the bending figures draw it as a row of panels)."""
+    for model in (set(ok["bending_model"]) if "bending_model" in ok else ()):
+        if variant.endswith(f"-{model}"):
+            return variant[: -len(model) - 1]
+    return variant
+
+
+def _bending_style(variant: str, engine: str, ok: pd.DataFrame, colour) -> dict:
+    base = _formulation_free(variant, ok)
+    return {"marker": style(base, engine)["marker"], "color": colour,
+            "markerfacecolor": "none" if "-" in base or engine != "native" else colour}
+
+
 def _second_order_guide(ax, ns, err):
     """A dash-dotted line proportional to (N - 1)^-2 through three times the largest error at the
     smallest N (above the data, so that it hides none of it)."""
@@ -364,7 +379,7 @@ def _bending_convergence(t: Tables, sweep: str, series: str, series_label, colum
     """|relative error| vs N, log-log: one row of panels per bending formulation, one panel per
     entry of ``columns`` (``(label, select)``: ``select`` picks the rows of a table for the panel),
     one colour per value of ``series`` (``series_label(value, rows)`` names it), the marker by engine
-    variant. Solid: against the benchmark's (continuum) reference; dotted: against the exact
+    variant (its formulation suffix left out: the row says it). Solid: against the benchmark's (continuum) reference; dotted: against the exact
     discrete model; thin dashed: the exact discrete model against the reference, on the sweep's fine
     analytic grid (where it varies N); dash-dotted: a (N - 1)^-2 guide; grey dotted: 0.1 % and 1e-5."""
     df, ok, ana = t[sweep], t.ok(sweep), t[f"analytic-{sweep}"]
@@ -386,8 +401,7 @@ def _bending_convergence(t: Tables, sweep: str, series: str, series_label, colum
                     r = a[a["variant"] == variant].sort_values("n_particles")
                     if r.empty:
                         continue
-                    st = {"marker": style(variant, engine)["marker"], "color": colour[v], "ms": 4,
-                          "markerfacecolor": "none" if "-" in variant or engine != "native" else colour[v]}
+                    st = {**_bending_style(variant, engine, ok, colour[v]), "ms": 4}
                     ax.plot(r["n_particles"], r["rel_error"].abs(), "-", lw=0.9, **st)
                     d = r["rel_error_discrete"].abs()
                     ax.plot(r["n_particles"][d > 0], d[d > 0], ":", lw=0.9, **st)
@@ -413,9 +427,10 @@ def _bending_convergence(t: Tables, sweep: str, series: str, series_label, colum
         axes[i, 0].set_ylabel("|relative error|")
     handles = [plt.Line2D([], [], color=colour[v], lw=1.2, label=series_label(v, ok[ok[series] == v]))
                for v in values]
-    handles += [plt.Line2D([], [], ls="none", color="k", marker=style(variant, engine)["marker"],
-                           markerfacecolor="none" if "-" in variant or engine != "native" else "k",
-                           label=_label(variant, engine, integ)) for variant, engine, integ in vs]
+    seen = {}
+    for variant, engine, integ in vs:  # one marker per engine variant, whichever formulation
+        seen.setdefault(_label(_formulation_free(variant, ok), engine, integ), _bending_style(variant, engine, ok, "k"))
+    handles += [plt.Line2D([], [], ls="none", label=lab, **st) for lab, st in seen.items()]
     handles += [plt.Line2D([], [], color="k", ls="-", label="vs the continuum"),
                 plt.Line2D([], [], color="k", ls=":", label="vs the exact discrete model")]
     if not ana.empty and ana["n_particles"].nunique() > 1:
