@@ -205,5 +205,5 @@ def test_a_cold_cache_is_announced_before_compiling_then_used(tmp_path):
 def test_each_warmup_scene_takes_its_path():
     from fiberdem import warmup
 
-    for path, scene in warmup.scenes():
-        assert native.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=2).counters["kernel"] == path
+    for path, scene in warmup.scenes():  # "bending (beam)": the bending path with beam bonds
+        assert native.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=2).counters["kernel"] == path.split()[0]
