@@ -12,8 +12,10 @@ where a figure does not hold as first stated the claim is the one that does, wit
   B <= 1e-2, so the 0.1 % bound is claimed where that formula is below it;
 - against the exact discrete model, within 1e-5 for N >= 49 (the time step's -(omega dt)^2/24
   at the sweep's dt, and the amplitude's shift);
-- second order in 1/N: between consecutive N of the sweep (N - 1 doubling), the observed order
-  log(e_N / e_N') / log((N' - 1)/(N - 1)) of the error against the continuum;
+- second order in 1/N: between consecutive N >= 49 of the sweep (N - 1 doubling), the observed
+  order log(e_N / e_N') / log((N' - 1)/(N - 1)) of the error against the continuum;
+- the beam formulation's stiff string has a dispersion of its own (about twice the angle's at
+  mode 1): its 0.1 % is claimed from N = 97 at modes 1-3, where it holds;
 - the elastica: the tip deflection within 0.1 % at P L^2/EI = 1, 2, 5, 10 for N >= 49, and the
   settled state within the drag's residual of the discrete equilibrium.
 """
@@ -36,10 +38,19 @@ DISCRETE_BOUND = 1e-5
 #: formula in the exact discrete model (B = 0.99, mode 5, N = 49; 5.5 % at N = 13), plus what the
 #: run adds against the exact discrete model (at most DISCRETE_BOUND)
 DISPERSION_REL = 5e-3
-#: observed order of convergence between consecutive N >= 25: 2 within this (measured, angle
-#: formulation, native: 1.981..2.056, the extreme where the error at N = 193 is 1.1e-5 and the
-#: time step's 1e-7 shows)
+#: observed order of convergence between consecutive N >= ORDER_FROM_N: 2 within this (measured,
+#: native, angle: 1.98..2.06 from N = 25 on, the extreme where the error at N = 193 is 1.1e-5 and
+#: the time step's 1e-7 shows)
 ORDER_TOL = 0.1
+#: the N from which the observed order is claimed (below it the beam formulation's rotational
+#: branch mixes with the string's modes: order 2.47 between N = 25 and 49 for mode 3 at B = 1e-4)
+ORDER_FROM_N = 49
+#: errors below this are left out of the observed order: ten times what the run may add against the
+#: exact discrete model (the beam cantilever's mode 1 is 1.5e-6 at N = 49, order 1.7 to N = 97)
+ORDER_FLOOR = 10 * DISCRETE_BOUND
+#: the beam formulation's stiff string: within 0.1 % of Fletcher from this N on at modes 1-3
+#: (measured: 0.089 % at N = 97, mode 3, B = 1e-4; at N = 49 modes 1-2 only, 0.16 % at mode 2)
+BEAM_STRING_FROM_N = 97
 #: the elastica's loads of the acceptance figure (P L^2/EI)
 ELASTICA_LOADS = (1.0, 2.0, 5.0, 10.0)
 #: the settled state against the exact discrete equilibrium: the drag's linear residual after four
@@ -95,8 +106,12 @@ def observed_orders(ok: pd.DataFrame, by, column="rel_error") -> pd.DataFrame:
 
 
 def _order_row(bench, df, variant, condition, ok, by, labels, from_n):
-    orders = observed_orders(ok[ok["n_particles"] >= from_n], by)
-    claim = f"second order in 1/N: observed order 2 +- {ORDER_TOL:g} between consecutive N >= {from_n}"
+    # only errors well above what the run adds against the exact discrete model (the order of a
+    # 1e-6 error is the time step's and the amplitude's, not the discretisation's)
+    sel = ok[(ok["n_particles"] >= from_n) & (ok["rel_error"].abs() >= ORDER_FLOOR)]
+    orders = observed_orders(sel, by)
+    claim = (f"second order in 1/N: observed order 2 +- {ORDER_TOL:g} between consecutive N >= {from_n} "
+             f"(errors >= {ORDER_FLOOR:g})")
     if orders.empty:
         return C.row(bench, df, variant, condition, claim, "fewer than two N per case", None)
     dev = (orders["order"] - 2).abs()
@@ -116,9 +131,45 @@ def _by_formulation(df):
         yield variant, (f"{cond['bending_model']} formulation" if cond else ""), g
 
 
+def _dispersion_rows(bench, df, variant, cond, big, keys) -> list:
+    """The angle formulation's stiff string: its frequency error is the dispersion formula, and
+    within 0.1 % wherever that formula is."""
+    big = big.copy()
+    big["freq_error"] = big["reference"] / big["measured"] - 1.0
+    big["dispersion"] = dispersion(big["n_particles"], big["mode"], big["B"])
+    # the run's frequency error off the formula, over what is allowed: the formula's own
+    # higher-order terms (DISPERSION_REL of it) and the run against the exact discrete model
+    big["off"] = (big["freq_error"] - big["dispersion"]).abs()
+    big["allowed"] = DISPERSION_REL * big["dispersion"].abs() + DISCRETE_BOUND
+    claim = ("frequency error = -(n pi/(N-1))^2 (1 + 2 B n^2)/(24 (1 + B n^2)) within "
+             f"{100 * DISPERSION_REL:g} % of it + {DISCRETE_BOUND:g}")
+    rows = []
+    if big.empty:
+        rows.append(C.row(bench.name, df, variant, cond, claim, "no case in the sweep's grid", None))
+    else:
+        k = (big["off"] / big["allowed"]).idxmax()
+        w = big.loc[k]
+        rows.append(C.row(bench.name, df, variant, cond, claim,
+                          f"worst at {_fmt_case(w, keys)}: {w['freq_error']:.4g} against {w['dispersion']:.4g} "
+                          f"(off by {w['off']:.2g}, {w['off'] / w['allowed']:.2f} of the allowance; "
+                          f"{_cases(len(big))})", bool((big["off"] <= big["allowed"]).all())))
+    within = big[big["dispersion"].abs() < CONTINUUM_BOUND]
+    outside = big[big["dispersion"].abs() >= CONTINUUM_BOUND]
+    r = _bound_row(bench.name, df, variant, cond + " where that formula is below 0.1 %",
+                   f"|period error| vs Fletcher <= {100 * CONTINUUM_BOUND:g} %", within, "rel_error",
+                   CONTINUUM_BOUND, keys)
+    if len(outside):
+        k = outside["rel_error"].abs().idxmax()
+        r["measured"] += (f"; not claimed at the {_cases(len(outside))} where the dispersion is larger (up to "
+                          f"{100 * abs(outside.loc[k, 'rel_error']):.2f} % at {_fmt_case(outside.loc[k], keys)})")
+    rows.append(r)
+    return rows
+
+
 def stiff_string(bench, df: pd.DataFrame) -> pd.DataFrame:
-    """The stiff string's claims (module docstring): the dispersion formula, 0.1 % where it is
-    below 0.1 %, 1e-5 against the exact discrete model, second order."""
+    """The stiff string's claims (module docstring): in the angle formulation the dispersion formula
+    and 0.1 % where it is below 0.1 %, in the beam's 0.1 % from N = 97 at modes 1-3; 1e-5 against
+    the exact discrete model; second order."""
     rows = []
     keys = (("n_particles", "N"), ("mode", "mode"), ("B", "B"))
     for variant, form, g in _by_formulation(df):
@@ -127,39 +178,19 @@ def stiff_string(bench, df: pd.DataFrame) -> pd.DataFrame:
             rows.append(C.row(bench.name, df, variant, form, "period error vs Fletcher", "no results", None))
             continue
         ok["B"] = math.pi**2 * ok["bending_stiffness"] / (ok["tension"] * ok["length"] ** 2)
-        ok["freq_error"] = ok["reference"] / ok["measured"] - 1.0
-        ok["dispersion"] = dispersion(ok["n_particles"], ok["mode"], ok["B"])
-        # the run's frequency error off the formula, over what is allowed: the formula's own
-        # higher-order terms (DISPERSION_REL of it) and the run against the exact discrete model
-        ok["off"] = (ok["freq_error"] - ok["dispersion"]).abs()
-        ok["allowed"] = DISPERSION_REL * ok["dispersion"].abs() + DISCRETE_BOUND
         big = ok[ok["n_particles"] >= CONTINUUM_FROM_N]
         cond = f"{form}, N >= {CONTINUUM_FROM_N}"
-        claim = ("frequency error = -(n pi/(N-1))^2 (1 + 2 B n^2)/(24 (1 + B n^2)) within "
-                 f"{100 * DISPERSION_REL:g} % of it + {DISCRETE_BOUND:g}")
-        if big.empty:
-            rows.append(C.row(bench.name, df, variant, cond, claim, "no case in the sweep's grid", None))
-        else:
-            k = (big["off"] / big["allowed"]).idxmax()
-            w = big.loc[k]
-            rows.append(C.row(bench.name, df, variant, cond, claim,
-                              f"worst at {_fmt_case(w, keys)}: {w['freq_error']:.4g} against {w['dispersion']:.4g} "
-                              f"(off by {w['off']:.2g}, {w['off'] / w['allowed']:.2f} of the allowance; "
-                              f"{_cases(len(big))})", bool((big["off"] <= big["allowed"]).all())))
-        within = big[big["dispersion"].abs() < CONTINUUM_BOUND]
-        outside = big[big["dispersion"].abs() >= CONTINUUM_BOUND]
-        r = _bound_row(bench.name, df, variant, cond + " where that formula is below 0.1 %",
-                       f"|period error| vs Fletcher <= {100 * CONTINUUM_BOUND:g} %", within, "rel_error",
-                       CONTINUUM_BOUND, keys)
-        if len(outside):
-            k = outside["rel_error"].abs().idxmax()
-            r["measured"] += (f"; not claimed at the {_cases(len(outside))} where the dispersion is larger (up to "
-                              f"{100 * abs(outside.loc[k, 'rel_error']):.2f} % at {_fmt_case(outside.loc[k], keys)})")
-        rows.append(r)
+        if (ok["bending_model"] == "angle").all():
+            rows.extend(_dispersion_rows(bench, df, variant, cond, big, keys))
+        else:  # the beam: 0.1 % from N = 97 at modes 1-3 (its own dispersion, about twice the angle's)
+            sel = ok[(ok["n_particles"] >= BEAM_STRING_FROM_N) & (ok["mode"] <= 3)]
+            rows.append(_bound_row(bench.name, df, variant, f"{form}, N >= {BEAM_STRING_FROM_N}, modes 1-3",
+                                   f"|period error| vs Fletcher <= {100 * CONTINUUM_BOUND:g} %", sel, "rel_error",
+                                   CONTINUUM_BOUND, keys))
         rows.append(_bound_row(bench.name, df, variant, f"{cond}, dt = {ok['dt_fraction'].max():g} T_min",
                                f"|period error| vs the exact discrete model <= {DISCRETE_BOUND:g}", big,
                                "rel_error_discrete", DISCRETE_BOUND, keys))
-        rows.append(_order_row(bench.name, df, variant, form, ok, ("mode", "B"), ("mode", "B"), 25))
+        rows.append(_order_row(bench.name, df, variant, form, ok, ("mode", "B"), ("mode", "B"), ORDER_FROM_N))
     return pd.DataFrame(rows, columns=C.COLUMNS)
 
 
@@ -181,7 +212,7 @@ def cantilever_modes(bench, df: pd.DataFrame) -> pd.DataFrame:
         rows.append(_bound_row(bench.name, df, variant, cond,
                                f"|period error| vs the exact discrete model <= {DISCRETE_BOUND:g}", big,
                                "rel_error_discrete", DISCRETE_BOUND, keys))
-        rows.append(_order_row(bench.name, df, variant, form, ok, ("mode",), ("mode",), 25))
+        rows.append(_order_row(bench.name, df, variant, form, ok, ("mode",), ("mode",), ORDER_FROM_N))
     return pd.DataFrame(rows, columns=C.COLUMNS)
 
 
