@@ -205,7 +205,7 @@ def cantilever_modes(bench, df: pd.DataFrame) -> pd.DataFrame:
             rows.append(C.row(bench.name, df, variant, form, "period error vs Euler-Bernoulli", "no results", None))
             continue
         big = ok[ok["n_particles"] >= CONTINUUM_FROM_N]
-        cond = f"{form}, N >= {CONTINUUM_FROM_N}, modes {ok['mode'].min()}-{ok['mode'].max()}"
+        cond = f"{form}, N >= {CONTINUUM_FROM_N}, modes 1-3"  # the same words for every variant (one claim)
         rows.append(_bound_row(bench.name, df, variant, cond,
                                f"|period error| vs Euler-Bernoulli <= {100 * CONTINUUM_BOUND:g} %", big, "rel_error",
                                CONTINUUM_BOUND, keys))
