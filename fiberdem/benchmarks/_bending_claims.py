@@ -39,15 +39,15 @@ DISCRETE_BOUND = 1e-5
 #: run adds against the exact discrete model (at most DISCRETE_BOUND)
 DISPERSION_REL = 5e-3
 #: observed order of convergence between consecutive N >= ORDER_FROM_N: 2 within this (measured,
-#: native, angle: 1.98..2.06 from N = 25 on, the extreme where the error at N = 193 is 1.1e-5 and
-#: the time step's 1e-7 shows)
+#: native, errors >= ORDER_FLOOR: 1.997..2.020 angle and 2.016..2.055 beam for the stiff string,
+#: 1.985..2.003 angle and 1.982 beam for the cantilever)
 ORDER_TOL = 0.1
 #: the N from which the observed order is claimed (below it the beam formulation's rotational
 #: branch mixes with the string's modes: order 2.47 between N = 25 and 49 for mode 3 at B = 1e-4)
 ORDER_FROM_N = 49
-#: errors below this are left out of the observed order: ten times what the run may add against the
+#: errors below this are left out of the observed order: twice what the run may add against the
 #: exact discrete model (the beam cantilever's mode 1 is 1.5e-6 at N = 49, order 1.7 to N = 97)
-ORDER_FLOOR = 10 * DISCRETE_BOUND
+ORDER_FLOOR = 2 * DISCRETE_BOUND
 #: the beam formulation's stiff string: within 0.1 % of Fletcher from this N on at modes 1-3
 #: (measured: 0.089 % at N = 97, mode 3, B = 1e-4; at N = 49 modes 1-2 only, 0.16 % at mode 2)
 BEAM_STRING_FROM_N = 97
@@ -106,8 +106,8 @@ def observed_orders(ok: pd.DataFrame, by, column="rel_error") -> pd.DataFrame:
 
 
 def _order_row(bench, df, variant, condition, ok, by, labels, from_n):
-    # only errors well above what the run adds against the exact discrete model (the order of a
-    # 1e-6 error is the time step's and the amplitude's, not the discretisation's)
+    # only errors above what the run adds against the exact discrete model (the order of a 1e-6
+    # error is the time step's and the amplitude's, not the discretisation's)
     sel = ok[(ok["n_particles"] >= from_n) & (ok["rel_error"].abs() >= ORDER_FLOOR)]
     orders = observed_orders(sel, by)
     claim = (f"second order in 1/N: observed order 2 +- {ORDER_TOL:g} between consecutive N >= {from_n} "
