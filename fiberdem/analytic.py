@@ -835,7 +835,7 @@ def discrete_elastica_beam(n_particles, spacing, bending_stiffness, axial_stiffn
 
     q = np.concatenate([np.stack([a * np.arange(1, n), np.zeros(n - 1)], 1).ravel(), np.zeros(n - 1)])
     # converged: the gradient within 1e-10 of the load, or at the round-off of the springs' forces
-    tolerance = 1e-10 * abs(load) + 1e2 * np.finfo(float).eps * (ka * a + ks * a * a + kr)
+    tolerance = 1e-10 * abs(load) + 1e3 * np.finfo(float).eps * (ka * a + ks * a * a + kr)
     step = np.concatenate([np.full(2 * (n - 1), 1e-7 * a), np.full(n - 1, 1e-7)])
     steps = max(1, int(np.ceil(load * (a * (n - 1)) ** 2 / bending_stiffness / 0.5)))
     for k in range(1, steps + 1):
