@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import BENCHMARKS, get_benchmark, run_case, write_reference_inputs
+from fiberdem.benchmarks import get_benchmark, reference_cases, run_case, write_reference_inputs
 from fiberdem.engines import get_engine, lammps
 from fiberdem.errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError
 from fiberdem.scene import ContactLaw, Scene
@@ -35,9 +35,14 @@ from fiberdem.study.sweeps import load
 pytestmark = pytest.mark.lammps
 
 
+#: reference_inputs/lammps/: folder -> (folder, benchmark, overrides) of the cases LAMMPS can represent
+_CASES = {case[0]: case for case in reference_cases("lammps")}
+
+
 def _representable():
-    """The benchmarks whose default scene LAMMPS can represent (the others have no reference inputs)."""
-    return [n for n in BENCHMARKS if not lammps.ENGINE.unsupported(get_benchmark(n).build(get_benchmark(n).resolve({})))]
+    """The reference-input folders: each benchmark's default case and its other bending
+    formulations, where LAMMPS can represent them (the others have no reference inputs)."""
+    return list(_CASES)
 
 #: the acceptance bound on periods (measured: <= 2.4e-15, see the module docstring)
 PERIOD_RTOL = 1e-12
@@ -409,8 +414,9 @@ def test_reference_inputs_run_by_hand(name, tmp_path):
     proc = subprocess.run([lammps.executable(), "-in", lammps.DECK], cwd=folder, capture_output=True, text=True,
                           stdin=subprocess.DEVNULL, timeout=300, env=lammps.child_env())
     assert proc.returncode == 0 and "ERROR" not in proc.stdout, proc.stdout[-2000:]
-    b = get_benchmark(name)
-    p = b.resolve({}, engine="lammps")
+    _, bench, overrides = _CASES[name]
+    b = get_benchmark(bench)
+    p = b.resolve(overrides, engine="lammps")
     scene = b.build(p)
     plan = b.plan(scene, p)
     steps, _ = lammps.read_dump(folder / lammps.DUMP, scene.n_spheres)

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import get_benchmark, run_case, write_reference_inputs
+from fiberdem.benchmarks import get_benchmark, reference_cases, run_case, write_reference_inputs
 from fiberdem.engines import get_engine, yade
 from fiberdem.errors import EngineError, EngineNotFoundError, ParameterError
 from fiberdem.scene import ContactLaw, Scene
@@ -303,14 +303,16 @@ def test_unrepresentable_scenes_are_refused_before_a_run(tmp_path):
 def test_reference_inputs_regenerate_identically(tmp_path):
     write_reference_inputs("yade", tmp_path)
     ref = Path(yade.__file__).resolve().parents[2] / "reference_inputs" / "yade"
-    for name in ("rigid-impact", "taut-string", "hanging-chain"):
+    folders = [case[0] for case in reference_cases("yade")]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(folders)
+    for name in folders:
         new = (tmp_path / name / "script.py").read_text()
         old = (ref / name / "script.py").read_text()
         assert new == old, (f"reference_inputs/yade/{name}/script.py is stale: regenerate with "
                             "`make reference-inputs`")
 
 
-@pytest.mark.parametrize("name", ["rigid-impact", "taut-string", "hanging-chain"])
+@pytest.mark.parametrize("name", ["rigid-impact", "taut-string", "hanging-chain", "cantilever-modes-beam"])
 def test_reference_scripts_run_by_hand(name, tmp_path):
     """Copy the reference script, run it as a user would, and measure its result like the benchmark."""
     ref = Path(yade.__file__).resolve().parents[2] / "reference_inputs" / "yade" / name / "script.py"
@@ -319,8 +321,9 @@ def test_reference_scripts_run_by_hand(name, tmp_path):
     proc = subprocess.run([yade.PYTHON, "script.py"], cwd=tmp_path, capture_output=True, text=True,
                           env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    b = get_benchmark(name)
-    p = b.resolve({}, engine="yade")
+    _, bench, overrides = {case[0]: case for case in reference_cases("yade")}[name]
+    b = get_benchmark(bench)
+    p = b.resolve(overrides, engine="yade")
     scene = b.build(p)
     plan = b.plan(scene, p)
     data = yade.read_result(tmp_path, scene.n_spheres, plan["steps"], plan["record_every"])

@@ -375,11 +375,34 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     }
 
 
+def reference_cases(engine: str) -> list:
+    """The cases of ``reference_inputs/<engine>/``: ``(folder, benchmark, overrides)`` for each
+    benchmark's default case (folder: the benchmark's name) and, for a benchmark with several
+    bending formulations, each other formulation (folder ``<benchmark>-<formulation>``), those
+    ``engine`` can represent (its ``unsupported(scene)`` is empty)."""
+    from ..engines import get_engine
+
+    eng = get_engine(engine)
+    unsupported = getattr(eng, "unsupported", None)
+    out = []
+    for name in benchmark_names():
+        bench = get_benchmark(name)
+        param = {q.name: q for q in bench.params}.get("bending_model")
+        variants = [(name, {})]
+        if param is not None:
+            variants += [(f"{name}-{m}", {"bending_model": m}) for m in param.choices if m != param.default]
+        for folder, over in variants:
+            scene = bench.build(bench.resolve(over, engine=eng))
+            if unsupported is None or not unsupported(scene):
+                out.append((folder, name, over))
+    return out
+
+
 def write_reference_inputs(engine: str, root=None) -> list:
-    """Write each benchmark's default case, as ``engine`` would run it, into ``root/<benchmark>/``
-    (default ``reference_inputs/<engine>/``) with the engine's ``write_inputs``; return the folders.
-    A benchmark whose default scene the engine cannot represent (its ``unsupported(scene)``) is left
-    out. ``make reference-inputs`` calls this for every engine that writes input files."""
+    """Write each case of :func:`reference_cases`, as ``engine`` would run it, into
+    ``root/<folder>/`` (default ``reference_inputs/<engine>/``) with the engine's ``write_inputs``;
+    return the folders. ``make reference-inputs`` calls this for every engine that writes input
+    files."""
     from pathlib import Path
 
     from ..engines import get_engine
@@ -388,19 +411,16 @@ def write_reference_inputs(engine: str, root=None) -> list:
     eng = get_engine(engine)
     root = Path(root) if root is not None else REFERENCE_INPUTS / engine
     folders = []
-    for name in benchmark_names():
+    for folder, name, over in reference_cases(engine):
         bench = get_benchmark(name)
-        p = bench.resolve({}, engine=eng)
+        p = bench.resolve(over, engine=eng)
         scene = bench.build(p)
-        unsupported = getattr(eng, "unsupported", None)
-        if unsupported is not None and unsupported(scene):
-            continue
         plan = bench.plan(scene, p)
-        eng.write_inputs(scene, root / name, plan["dt"], plan["steps"], plan["record_every"])
-        folders.append(root / name)
+        eng.write_inputs(scene, root / folder, plan["dt"], plan["steps"], plan["record_every"])
+        folders.append(root / folder)
     return folders
 
 
 __all__ = ["BENCHMARKS", "Benchmark", "COMMON", "Param", "benchmark_names", "check_cost", "estimate_cost",
-           "get_benchmark", "run_case",
+           "get_benchmark", "reference_cases", "run_case",
            "write_reference_inputs"]
