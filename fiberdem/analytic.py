@@ -834,8 +834,9 @@ def discrete_elastica_beam(n_particles, spacing, bending_stiffness, axial_stiffn
         return np.concatenate([gx[1:].ravel(), gp[1:]])
 
     q = np.concatenate([np.stack([a * np.arange(1, n), np.zeros(n - 1)], 1).ravel(), np.zeros(n - 1)])
-    # converged: the gradient within 1e-10 of the load, or at the round-off of the springs' forces
-    tolerance = 1e-10 * abs(load) + 1e3 * np.finfo(float).eps * (ka * a + ks * a * a + kr)
+    # converged: the gradient within 1e-10 of the load, or Newton's step at the round-off of the
+    # positions (1e-13 of the spacing: the axial springs' round-off, EA eps, can exceed 1e-10 P)
+    tolerance = 1e-10 * abs(load)
     step = np.concatenate([np.full(2 * (n - 1), 1e-7 * a), np.full(n - 1, 1e-7)])
     steps = max(1, int(np.ceil(load * (a * (n - 1)) ** 2 / bending_stiffness / 0.5)))
     for k in range(1, steps + 1):
@@ -849,7 +850,10 @@ def discrete_elastica_beam(n_particles, spacing, bending_stiffness, axial_stiffn
                 dq = np.zeros(q.size)
                 dq[c] = step[c]
                 jac[:, c] = (gradient(q + dq, p) - gradient(q - dq, p)) / (2 * step[c])
-            q = q - np.linalg.solve(jac, g)
+            dq = np.linalg.solve(jac, g)
+            q = q - dq
+            if np.abs(dq[:2 * (n - 1)]).max() <= 1e-13 * a and np.abs(dq[2 * (n - 1):]).max() <= 1e-13:
+                break
         else:
             raise RuntimeError(f"the discrete beam elastica did not converge at P = {p} "
                                f"(gradient {np.abs(g).max():.3g} N against {tolerance:.3g})")
