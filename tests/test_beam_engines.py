@@ -151,3 +151,21 @@ def test_lammps_deck_maps_the_beam_and_refuses_what_it_cannot():
     straight.spheres.angle[3] = 0.1
     with pytest.raises(ParameterError, match="spheres.angle"):
         lammps.run(straight, dt=1e-5, steps=10)
+
+
+@pytest.mark.parametrize("engine", ["lammps", "yade"])
+def test_a_beam_start_that_is_not_at_rest_is_refused_in_one_line(engine):
+    """Both engines' beam bonds take the run's start as stress-free: a turned sphere or a bond off
+    its rest direction is refused, naming it (the native engine runs both)."""
+    from fiberdem.engines import get_engine
+
+    b = get_benchmark("cantilever-modes")
+    scene = b.build(b.resolve({"bending_model": "beam", "n_particles": 6}))
+    assert get_engine(engine).unsupported(scene) is None
+    scene.spheres.angle[2] = 0.1
+    line = get_engine(engine).unsupported(scene)
+    assert "spheres.angle[2]" in line and "\n" not in line
+    scene.spheres.angle[2] = 0.0
+    scene.spheres.position[3, 1] += 1e-3
+    line = get_engine(engine).unsupported(scene)
+    assert "beams[2] direction" in line and "\n" not in line

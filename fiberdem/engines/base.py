@@ -194,6 +194,27 @@ def _inertia_kind(mass, radius, inertia) -> str | None:
     return None
 
 
+def beam_start_miss(scene, tolerance: float, engine_words: str):
+    """For an engine whose beam bonds take the run's start as stress-free: None when the start of
+    ``scene`` is its beam bonds' rest state (every orientation 0, every beam bond at its rest
+    direction within ``tolerance`` rad), else the miss tuple of :meth:`Engine._missing` naming the
+    first sphere or bond that is not (``engine_words``: who takes the start as stress-free)."""
+    bm, sp = scene.bending.beams, scene.spheres
+    if not bm.n:
+        return None
+    if np.any(sp.angle != 0):
+        i = int(np.flatnonzero(sp.angle != 0)[0])
+        return ("bending", f"spheres.angle[{i}]", float(sp.angle[i]),
+                f"0: {engine_words} take the run's start as stress-free")
+    d = sp.position[bm.j] - sp.position[bm.i]
+    off = np.abs(np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - bm.rest_direction))))
+    if np.any(off > tolerance):
+        q = int(np.argmax(off))
+        return ("bending", f"beams[{q}] direction - rest_direction", float(off[q]),
+                f"<= {tolerance:g} rad: {engine_words} take the run's start as stress-free")
+    return None
+
+
 def _has_bending(scene) -> bool:
     """Whether the scene holds bending stiffness (a field a later scene may have)."""
     bending = getattr(scene, "bending", None)

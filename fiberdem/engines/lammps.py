@@ -91,7 +91,7 @@ from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputE
 from ..scene import Scene
 from . import _deck
 from ._deck import deck_text  # the deck's text: part of this adapter's write step
-from .base import Capabilities, ExternalEngine, RunResult, _inertia_kind, probe, recorded_steps
+from .base import Capabilities, ExternalEngine, RunResult, _inertia_kind, beam_start_miss, probe, recorded_steps
 
 NAME = "lammps"
 #: The exact install command (``make setup`` installs the project's ``engines`` extra).
@@ -791,17 +791,7 @@ class Lammps(ExternalEngine):
             if _inertia_kind(sp.mass[i], sp.radius[i], sp.inertia[i]) not in ("sphere", "disk"):
                 return ("bending", f"spheres.inertia[{i}]", float(sp.inertia[i]),
                         "2/5 m r^2 or 1/2 m r^2 for a turning sphere of a beam scene (fix nve/bpm/sphere)")
-        if np.any(sp.angle != 0):
-            i = int(np.flatnonzero(sp.angle != 0)[0])
-            return ("bending", f"spheres.angle[{i}]", float(sp.angle[i]),
-                    "0: LAMMPS' BPM bonds take the run's start as stress-free")
-        d = sp.position[bm.j] - sp.position[bm.i]
-        off = np.abs(np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - bm.rest_direction))))
-        if np.any(off > BEAM_START_RTOL):
-            q = int(np.argmax(off))
-            return ("bending", f"beams[{q}] direction - rest_direction", float(off[q]),
-                    f"<= {BEAM_START_RTOL:g} rad: LAMMPS' BPM bonds take the run's start as stress-free")
-        return None
+        return beam_start_miss(scene, BEAM_START_RTOL, "LAMMPS' BPM bonds")
 
     def available(self) -> bool:
         try:

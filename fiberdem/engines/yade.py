@@ -104,7 +104,7 @@ import numpy as np
 from .. import __version__
 from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
 from ..scene import Scene
-from .base import Capabilities, ExternalEngine, RunResult, probe
+from .base import Capabilities, ExternalEngine, RunResult, beam_start_miss, probe
 
 NAME = "yade"
 default_integrator = "symplectic-euler"
@@ -378,20 +378,9 @@ class Yade(ExternalEngine):
         the run's start as their reference (shear displacement and relative rotation 0), so the
         spheres' orientations must be 0 and each beam bond at its rest direction."""
         miss = super()._missing(scene, integrator)
-        bm, sp = scene.bending.beams, scene.spheres
-        if miss is not None or not bm.n:
+        if miss is not None:
             return miss
-        if np.any(sp.angle != 0):
-            i = int(np.flatnonzero(sp.angle != 0)[0])
-            return ("bending", f"spheres.angle[{i}]", float(sp.angle[i]),
-                    "0: YADE's cohesive bonds take the run's start as stress-free")
-        d = sp.position[bm.j] - sp.position[bm.i]
-        off = np.abs(np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - bm.rest_direction))))
-        if np.any(off > BEAM_START_TOL):
-            q = int(np.argmax(off))
-            return ("bending", f"beams[{q}] direction - rest_direction", float(off[q]),
-                    f"<= {BEAM_START_TOL:g} rad: YADE's cohesive bonds take the run's start as stress-free")
-        return None
+        return beam_start_miss(scene, BEAM_START_TOL, "YADE's cohesive bonds")
 
     def available(self) -> bool:
         return available()
