@@ -77,6 +77,59 @@ def tangential_force(history: float, tangential_velocity: float, dt: float, norm
     return f, xi
 
 
+# -- conventions of the tangential contact ------------------------------------------------------------
+#: Where a sphere's contact point lies for the tangential contact (:class:`fiberdem.scene.ContactLaw`
+#: ``lever_arm``): the lever arm of sphere i is r_i - c alpha (alpha the overlap), with one c for the
+#: contact-point velocity (Eq. 5) and one for the torque of the tangential force, each between two
+#: spheres and at a wall: ``(c_pair_velocity, c_pair_torque, c_wall_velocity, c_wall_torque)``.
+#:
+#: - ``radius``: r for both, everywhere (Eq. 5 as written; the paper's law);
+#: - ``radius-velocity``: the velocity at r, the torque at r - alpha/2 between spheres and at r at a
+#:   wall (LAMMPS ``pair granular`` and ``fix wall/gran``, ``GranularModel::calculate_forces``);
+#: - ``half-overlap``: r - alpha/2 for both, everywhere (LIGGGHTS 3.8 ``surface_model_default.h``:
+#:   ``cri = radi - 0.5 deltan`` for pairs and walls);
+#: - ``contact-point``: the distance to the contact point for both: r - alpha/2 between spheres (the
+#:   middle of the overlap) and r - alpha at a wall (the point on the wall's surface) (YADE
+#:   ``Law2_ScGeom_ViscElPhys_Basic``: ``c1x = contactPoint - pos``).
+LEVER_ARMS = {
+    "radius": (0.0, 0.0, 0.0, 0.0),
+    "radius-velocity": (0.0, 0.5, 0.0, 0.0),
+    "half-overlap": (0.5, 0.5, 0.5, 0.5),
+    "contact-point": (0.5, 0.5, 1.0, 1.0),
+}
+
+#: How the tangential history of a contact follows its normal when the normal turns by dtheta between
+#: two steps (:class:`fiberdem.scene.ContactLaw` ``history``; the codes of :func:`turn_history`):
+#:
+#: - ``rotate`` (0): the history turns with the normal and keeps its length (Eq. 8 in 2D, where the
+#:   history is one number along the tangent; LAMMPS ``linear_history``'s rotate-and-rescale);
+#: - ``project`` (1): projected on the new tangent, so it shrinks by cos dtheta (LIGGGHTS
+#:   ``tangential_model_history.h``, classic LAMMPS ``gran/hooke/history``);
+#: - ``first-order`` (2): YADE's first-order rotation ``F -= F x (n_old x n_new)``
+#:   (``ScGeom::rotate``), whose tangential part grows by cos dtheta + sin^2 dtheta.
+HISTORY_TURNS = {"rotate": 0, "project": 1, "first-order": 2}
+
+
+def lever_arm(radius: float, overlap: float, coefficient: float) -> float:
+    """The lever arm r - c alpha (m) of a sphere of ``radius`` r (m) at a contact of ``overlap`` alpha
+    (m) under the coefficient c of :data:`LEVER_ARMS`; c = 0 gives r exactly."""
+    return radius - coefficient * overlap
+
+
+def turn_history(history: float, cos_turn: float, sin_turn: float, rule: int) -> float:
+    """The tangential history (m) of a contact whose normal turned from n_old to n_new since the
+    last step, before this step's increment: ``cos_turn`` = n_old . n_new, ``sin_turn`` =
+    (n_old x n_new) . z; ``rule`` a code of :data:`HISTORY_TURNS`. In 2D the history is the
+    extension xi along the tangent s = z x n. ``rotate``: xi; ``project``: xi cos (the vector xi s_old
+    projected on s_new); ``first-order``: xi (cos + sin^2), the tangential part of
+    xi s_old - xi s_old x (sin z) (its normal part, xi sin (1 - cos), is third order in the turn)."""
+    if rule == 1:
+        return history * cos_turn
+    if rule == 2:
+        return history * (cos_turn + sin_turn * sin_turn)
+    return history
+
+
 def bond_force(length: float, rest_length: float, length_rate: float, stiffness: float,
                damping: float) -> float:
     """Linear spring (and optional dashpot) between two fiber particles (Sec. 2.3.2): the tension

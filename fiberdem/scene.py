@@ -25,11 +25,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import physics
 from .errors import SceneError
 
 #: The Coulomb limits of :class:`ContactLaw` (``friction_limit``): mu_s |F_n| (Eq. 8 as written) or
 #: mu_s max(F_n, 0).
 FRICTION_LIMITS = ("absolute", "compressive")
+
+#: The lever-arm conventions of :class:`ContactLaw` (``lever_arm``) and the ways its tangential
+#: history follows a turning normal (``history``): :data:`fiberdem.physics.LEVER_ARMS`,
+#: :data:`fiberdem.physics.HISTORY_TURNS`.
+LEVER_ARMS = tuple(physics.LEVER_ARMS)
+HISTORY_TURNS = tuple(physics.HISTORY_TURNS)
 
 #: Moment of inertia factor of a member about its own centre, I = c m r^2.
 MEMBER_INERTIA = {"sphere": 2.0 / 5.0, "disk": 1.0 / 2.0}
@@ -382,6 +389,13 @@ class ContactLaw:
         mu_s max(F_n, 0) (YADE): a tensile normal force (the dashpot pulling at the end of a
         ``"tail"`` contact) carries no friction. The same under ``"cutoff"``
         (:func:`fiberdem.physics.friction_limit`).
+    lever_arm : where the tangential contact acts on each sphere, for the contact-point velocity
+        (Eq. 5) and the torque: ``"radius"`` (r, Eq. 5 as written), ``"radius-velocity"`` (LAMMPS),
+        ``"half-overlap"`` (LIGGGHTS), ``"contact-point"`` (YADE); the lever arms of each are
+        :data:`fiberdem.physics.LEVER_ARMS`. Frictionless contacts do not read it.
+    history : how a sphere-sphere contact's tangential history follows its normal when the normal
+        turns: ``"rotate"`` (kept along the new tangent, Eq. 8 in 2D; LAMMPS), ``"project"``
+        (LIGGGHTS) or ``"first-order"`` (YADE) (:data:`fiberdem.physics.HISTORY_TURNS`).
 
     A friction coefficient needs a tangential spring: ``friction > 0`` with
     ``tangential_stiffness = 0`` is refused (Eq. 8's force is k_s times the extension, so it would
@@ -395,6 +409,8 @@ class ContactLaw:
     tensile: str = "tail"
     sphere_sphere: bool = True
     friction_limit: str = "absolute"
+    lever_arm: str = "radius"
+    history: str = "rotate"
 
     @property
     def frictionless(self) -> bool:
@@ -792,8 +808,9 @@ class Scene:
             out["contact"] = {"stiffness": float(c.stiffness), "damping": float(c.damping),
                               "tangential_stiffness": float(c.tangential_stiffness), "friction": float(c.friction),
                               "tensile": str(c.tensile), "sphere_sphere": bool(c.sphere_sphere)}
-            if c.friction_limit != "absolute":
-                out["contact"]["friction_limit"] = str(c.friction_limit)
+            for key, default in (("friction_limit", "absolute"), ("lever_arm", "radius"), ("history", "rotate")):
+                if getattr(c, key) != default:
+                    out["contact"][key] = str(getattr(c, key))
         return out
 
     @classmethod
@@ -868,7 +885,7 @@ class Scene:
         contact = data.get("contact")
         if contact is not None:
             keys("contact.", contact, ("stiffness", "damping", "tangential_stiffness", "friction", "tensile",
-                                       "sphere_sphere", "friction_limit"))
+                                       "sphere_sphere", "friction_limit", "lever_arm", "history"))
             contact = ContactLaw(**contact)
         loads = list(data.get("point_loads", ()))
         for k, q in enumerate(loads):
@@ -940,6 +957,10 @@ class Scene:
                 raise SceneError("contact.tensile", c.tensile, "'tail' or 'cutoff'")
             if c.friction_limit not in FRICTION_LIMITS:
                 raise SceneError("contact.friction_limit", c.friction_limit, "'absolute' or 'compressive'")
+            if c.lever_arm not in LEVER_ARMS:
+                raise SceneError("contact.lever_arm", c.lever_arm, "one of " + ", ".join(map(repr, LEVER_ARMS)))
+            if c.history not in HISTORY_TURNS:
+                raise SceneError("contact.history", c.history, "one of " + ", ".join(map(repr, HISTORY_TURNS)))
             if c.friction > 0 and c.tangential_stiffness == 0:
                 raise SceneError("contact.friction", c.friction,
                                  "0 while contact.tangential_stiffness = 0 (Eq. 8's friction acts through the "

@@ -171,6 +171,13 @@ CONTACT = (
         "always do; members of one rigid fiber and bonded neighbours never do)"),
     _s("friction_limit", "absolute", "Coulomb limit of Eq. 8: 'absolute' (mu abs(F_n), as written; LIGGGHTS, "
        "LAMMPS) or 'compressive' (mu max(F_n, 0); YADE); the same under 'cutoff'", ("absolute", "compressive")),
+    _s("lever_arm", "radius", "where the tangential contact acts on a sphere, for the contact-point velocity and "
+       "the torque: 'radius' (r, Eq. 5), 'radius-velocity' (velocity at r, torque at r - overlap/2 between "
+       "spheres; LAMMPS), 'half-overlap' (r - overlap/2; LIGGGHTS), 'contact-point' (r - overlap/2 between "
+       "spheres, r - overlap at a wall; YADE)", ("radius", "radius-velocity", "half-overlap", "contact-point")),
+    _s("history", "rotate", "how a sphere-sphere contact's tangential history follows its turning normal: "
+       "'rotate' (kept along the new tangent; LAMMPS), 'project' (shrinks by cos of the turn; LIGGGHTS), "
+       "'first-order' (YADE's first-order rotation, grows by cos + sin^2)", ("rotate", "project", "first-order")),
 )
 
 SPHERE = (
@@ -866,7 +873,7 @@ def _contact(c: _Checker, table: dict, spheres: list) -> dict:
         cn = got["damping"] or 0.0
     return {"stiffness": float(kn), "damping": float(cn), "tangential_stiffness": got["tangential_stiffness"],
             "friction": got["friction"], "tensile": got["tensile"], "sphere_sphere": got["sphere_sphere"],
-            "friction_limit": got["friction_limit"]}
+            "friction_limit": got["friction_limit"], "lever_arm": got["lever_arm"], "history": got["history"]}
 
 
 def expand(data: dict, file="scene") -> tuple[dict, dict, list]:

@@ -93,9 +93,12 @@ def _taut(damping=0.0, n=5):
     return s
 
 
-def _ball(normal=(0.0, 1.0), tensile="tail", friction=0.0, inertia=None, friction_limit="absolute"):
+def _ball(normal=(0.0, 1.0), tensile="tail", friction=0.0, inertia=None, friction_limit="absolute",
+          lever_arm="contact-point"):
+    # lever arm: YADE's at a wall (r - overlap); LIGGGHTS and LAMMPS have other lever arms there
     law = ContactLaw(stiffness=1e5, damping=1.0, tensile=tensile, friction=friction,
-                     tangential_stiffness=5e4 if friction else 0.0, friction_limit=friction_limit)
+                     tangential_stiffness=5e4 if friction else 0.0, friction_limit=friction_limit,
+                     lever_arm=lever_arm)
     s = Scene(contact=law)
     s.add_sphere((0.0, 0.02), 0.01, 0.01)
     if inertia is not None:
@@ -126,14 +129,23 @@ CASES = {
     "tilted wall": (lambda: _ball(normal=(0.6, 0.8), tensile="cutoff"),
                     {"native": None, "liggghts": "walls[0].normal", "yade": "walls[0].normal"}),
     "tensile tail": (lambda: _ball(tensile="tail"), {"native": None, "liggghts": None, "yade": "`tensile` = 'tail'"}),
-    "friction": (lambda: _ball(tensile="cutoff", friction=0.5),
-                 {"native": None, "liggghts": None, "yade": None}),
-    "compressive friction limit, cutoff": (lambda: _ball(tensile="cutoff", friction=0.5, friction_limit="compressive"),
-                                           {"native": None, "liggghts": None, "yade": None}),
+    "friction": (lambda: _ball(tensile="cutoff", friction=0.5, lever_arm="half-overlap"),
+                 {"native": None, "liggghts": None, "yade": "contact.lever_arm", "lammps": "contact.lever_arm"}),
+    "friction, lever arm r": (lambda: _ball(tensile="cutoff", friction=0.5, lever_arm="radius"),
+                              {"native": None, "liggghts": "contact.lever_arm", "yade": "contact.lever_arm",
+                               "lammps": None}),
+    "friction, contact point": (lambda: _ball(tensile="cutoff", friction=0.5),
+                                {"native": None, "liggghts": "contact.lever_arm", "yade": None,
+                                 "lammps": "contact.lever_arm"}),
+    "compressive friction limit, cutoff": (lambda: _ball(tensile="cutoff", friction=0.5, friction_limit="compressive",
+                                                         lever_arm="half-overlap"),
+                                           {"native": None, "liggghts": None, "yade": "contact.lever_arm",
+                                            "lammps": "contact.lever_arm"}),
     "compressive friction limit, tail": (lambda: _ball(friction=0.5, friction_limit="compressive"),
                                          {"native": None, "liggghts": "contact.friction_limit", "yade": "`tensile`"}),
-    "friction, disk inertia": (lambda: _ball(friction=0.5, inertia=0.5 * 0.01 * 0.01**2),
-                               {"native": None, "liggghts": "spheres.inertia[0]", "yade": "`tensile`"}),
+    "friction, disk inertia": (lambda: _ball(friction=0.5, inertia=0.5 * 0.01 * 0.01**2, lever_arm="half-overlap"),
+                               {"native": None, "liggghts": "spheres.inertia[0]", "yade": "`tensile`",
+                                "lammps": "contact.lever_arm"}),
     "bonds with contacts": (_bonds_and_contacts, {"native": None, "liggghts": None, "yade": "bonds or contacts"}),
     "rigid disk members": (_rigid, {"native": None, "liggghts": None, "yade": None}),
     "string": (_taut, {"native": None, "liggghts": None, "yade": None}),
@@ -141,7 +153,7 @@ CASES = {
 
 
 for _build, _expected in CASES.values():  # LAMMPS maps the scene as LIGGGHTS does (harmonic bonds, plane walls)
-    _expected["lammps"] = _expected["liggghts"]
+    _expected.setdefault("lammps", _expected["liggghts"])
 
 
 @pytest.mark.parametrize("case", list(CASES))

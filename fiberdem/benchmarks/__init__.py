@@ -214,7 +214,7 @@ class Benchmark:
     def resolve(self, overrides: dict, engine=None) -> dict:
         """Every parameter resolved: defaults, then ``overrides`` (parsed and range-checked). With
         an ``engine`` (module or name), the parameters left to the engine (``integrator``, and
-        ``tensile`` where a benchmark has it) take that engine's own choice, and the engine's own
+        ``tensile``, ``lever_arm`` and ``history`` where a benchmark has them) take that engine's own choice, and the engine's own
         options (``Engine.options``, such as LAMMPS' ``ranks``) are accepted and kept."""
         known = {p.name: p for p in self.all_params()}
         if isinstance(engine, str):
@@ -237,6 +237,10 @@ class Benchmark:
                 out["integrator"] = engine.default_integrator
             if "tensile" in out and out["tensile"] is None:
                 out["tensile"] = getattr(engine, "default_tensile", "tail")
+            caps = getattr(engine, "capabilities", None)
+            for name in ("lever_arm", "history"):
+                if name in out and out[name] is None and caps is not None:
+                    out[name] = getattr(caps, name)[0]
         self.check(out)
         return out
 
@@ -265,6 +269,18 @@ class Benchmark:
         columns of :data:`fiberdem.benchmarks._claims.COLUMNS`, one row per claim and variant, or
         None when the benchmark makes no claim (helpers in :mod:`fiberdem.benchmarks._claims`)."""
         return None
+
+
+#: The tangential contact's conventions as benchmark parameters (unset: the engine's own; the native
+#: engine's is Eq. 5's lever arm r and a history that turns with the normal).
+CONVENTIONS = (
+    Param("lever_arm", None, "", "where the tangential contact acts on a sphere (contact.lever_arm): radius "
+          "(Eq. 5), radius-velocity (LAMMPS), half-overlap (LIGGGHTS), contact-point (YADE); unset: the engine's "
+          "own", str, choices=("radius", "radius-velocity", "half-overlap", "contact-point"), optional=True),
+    Param("history", None, "", "how a sphere-sphere history follows its turning normal (contact.history): "
+          "rotate (LAMMPS), project (LIGGGHTS), first-order (YADE); unset: the engine's own", str,
+          choices=("rotate", "project", "first-order"), optional=True),
+)
 
 
 def _benchmark_classes(module):

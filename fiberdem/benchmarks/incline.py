@@ -48,7 +48,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import ParameterError
 from ..scene import ContactLaw, Scene
-from . import Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, steps_for
 
 
 class Incline(Benchmark):
@@ -78,7 +78,7 @@ class Incline(Benchmark):
               "(mu max(F_n, 0))", str, choices=("absolute", "compressive")),
         Param("run_time", None, "s", "simulated time; unset: 60 time constants of the normal contact",
               low=0.0, high=1e3, low_open=True, optional=True),
-    )
+    ) + CONVENTIONS
 
     # -- the scene --------------------------------------------------------------------------------
     def check(self, p):
@@ -106,7 +106,8 @@ class Incline(Benchmark):
         cn = physics.damping_coefficient(kn, p["restitution"], p["particle_mass"])
         return ContactLaw(stiffness=kn, damping=cn, tangential_stiffness=p["tangential_ratio"] * kn,
                           friction=p["friction"], tensile=p["tensile"] or "tail", sphere_sphere=False,
-                          friction_limit=p["friction_limit"])
+                          friction_limit=p["friction_limit"], lever_arm=p["lever_arm"] or "radius",
+                          history=p["history"] or "rotate")
 
     def build(self, p):
         a = math.radians(p["angle_deg"])

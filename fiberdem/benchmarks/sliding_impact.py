@@ -49,7 +49,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import OutputError, ParameterError
 from ..scene import ContactLaw, Scene
-from . import COMMON, Benchmark, Param, steps_for
+from . import COMMON, CONVENTIONS, Benchmark, Param, steps_for
 
 
 class SlidingImpact(Benchmark):
@@ -82,7 +82,7 @@ class SlidingImpact(Benchmark):
               "(mu max(F_n, 0))", str, choices=("absolute", "compressive")),
         Param("run_time", None, "s", "simulated time; unset: twice the longest possible contact",
               low=0.0, high=1e3, low_open=True, optional=True),
-    )
+    ) + CONVENTIONS
 
     # -- mechanics of the body ---------------------------------------------------------------------
     def body(self, p) -> tuple[float, float, tuple[float, float]]:
@@ -132,7 +132,8 @@ class SlidingImpact(Benchmark):
         cn = physics.damping_coefficient(kn, p["restitution"], m)
         return ContactLaw(stiffness=kn, damping=cn, tangential_stiffness=p["tangential_ratio"] * kn,
                           friction=p["friction"], tensile=p["tensile"] or "tail", sphere_sphere=False,
-                          friction_limit=p["friction_limit"])
+                          friction_limit=p["friction_limit"], lever_arm=p["lever_arm"] or "radius",
+                          history=p["history"] or "rotate")
 
     def build(self, p):
         d = p["diameter"]

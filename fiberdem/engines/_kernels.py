@@ -69,6 +69,8 @@ from . import _numba_cache
 
 _normal_force = njit(cache=True)(physics.normal_force)
 _tangential_force = njit(cache=True)(physics.tangential_force)
+_lever_arm = njit(cache=True)(physics.lever_arm)
+_turn_history = njit(cache=True)(physics.turn_history)
 _bond_force = njit(cache=True)(physics.bond_force)
 
 SYMPLECTIC_EULER = 0
@@ -105,17 +107,22 @@ Walls = namedtuple("Walls", "point normal")
 #: damping v_n N s/m, tangential_stiffness k_s N/m, friction mu_s, gravity_x, gravity_y m/s^2;
 #: history_slots int: tangential history slots per sphere (0 without sphere-sphere friction);
 #: friction_compressive bool: the Coulomb limit mu_s max(F_n, 0) instead of mu_s |F_n|
-#: (:func:`fiberdem.physics.friction_limit`).
+#: (:func:`fiberdem.physics.friction_limit`); arm_pair_velocity, arm_pair_torque, arm_wall_velocity,
+#: arm_wall_torque: the lever-arm coefficients c of the contact law's convention (a sphere's lever arm
+#: is r - c alpha; :data:`fiberdem.physics.LEVER_ARMS`); history_turn int: how a sphere-sphere
+#: history follows its turning normal (:data:`fiberdem.physics.HISTORY_TURNS`).
 Law = namedtuple("Law", "contacts gravity tangential sphere_sphere cutoff stiffness damping "
                         "tangential_stiffness friction gravity_x gravity_y history_slots "
-                        "friction_compressive")
+                        "friction_compressive arm_pair_velocity arm_pair_torque arm_wall_velocity "
+                        "arm_wall_torque history_turn")
 Model = namedtuple("Model", "spheres bodies bonds walls law")
 #: excluded_ptr (n+1,), excluded (n_excluded,) int: CSR lists of the bonded partners of each sphere
 #: (they never touch); skin m of the neighbour list; wall_spring (n, nw) m: tangential spring
 #: extension of each sphere-wall contact; pair_partner (n, slots) int, pair_spring (n, slots) m:
 #: the partner (-1: free slot) and the spring extension of the sphere-sphere contacts, kept on the
-#: lower index of the pair.
-Contacts = namedtuple("Contacts", "excluded_ptr excluded skin wall_spring pair_partner pair_spring")
+#: lower index of the pair; pair_normal (n, slots, 2): the unit normal of that contact at the last
+#: force evaluation, from the lower index towards the higher (a turning history reads it).
+Contacts = namedtuple("Contacts", "excluded_ptr excluded skin wall_spring pair_partner pair_spring pair_normal")
 #: force (n,2) N, torque (n,) N m on the spheres; body_force (nr,2) N, body_torque (nr,) N m.
 Loads = namedtuple("Loads", "force torque body_force body_torque")
 #: dt s; steps; integrator (SYMPLECTIC_EULER, VELOCITY_VERLET); record_every (0: only the last
@@ -247,16 +254,18 @@ def energy(model):
 
 # -- forces of the general path ----------------------------------------------------------------------
 @njit(cache=True)
-def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, v, w, r, f, tq, law, hist, dt):
-    """Add the force of a contact to sphere i (velocity v, spin w, radius r, force f, torque tq:
-    arrays of :class:`Spheres` and :class:`Loads`) and return (fx, fy, torque on i, new tangential
-    history), so that the caller can apply the reaction on j. n = (nx, ny) points from i to j;
-    j moves at (vjx, vjy), spins at wj and has radius rj (all 0 for a wall)."""
-    # contact point velocities, Eq. 5 corrected: v_i + w_i x (r_i n), v_j + w_j x (-r_j n)
-    vci_x = v[i, 0] - w[i] * r[i] * ny
-    vci_y = v[i, 1] + w[i] * r[i] * nx
-    vcj_x = vjx + wj * rj * ny
-    vcj_y = vjy - wj * rj * nx
+def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, arm_vj, v, w, arm_vi, arm_ti, f, tq, law, hist, dt):
+    """Add the force of a contact to sphere i (velocity v, spin w, force f, torque tq: arrays of
+    :class:`Spheres` and :class:`Loads`) and return (fx, fy, tangential force ft along s, new
+    tangential history), so that the caller can apply the reaction on j. n = (nx, ny) points from i
+    to j; j moves at (vjx, vjy) and spins at wj (all 0 for a wall). The lever arms of the contact
+    law's convention (:data:`fiberdem.physics.LEVER_ARMS`): arm_vi, arm_vj of the contact-point
+    velocities, arm_ti of the torque on i (r_i, r_j, r_i under Eq. 5); read only with friction."""
+    # contact point velocities, Eq. 5 corrected: v_i + w_i x (a_i n), v_j + w_j x (-a_j n)
+    vci_x = v[i, 0] - w[i] * arm_vi * ny
+    vci_y = v[i, 1] + w[i] * arm_vi * nx
+    vcj_x = vjx + wj * arm_vj * ny
+    vcj_y = vjy - wj * arm_vj * nx
     dvx = vcj_x - vci_x
     dvy = vcj_y - vci_y
     vn = dvx * nx + dvy * ny
@@ -264,7 +273,7 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, v, w, r, f, tq, law, his
     # repulsion on i along -n
     fx = -fn * nx
     fy = -fn * ny
-    torque_i = 0.0
+    ft = 0.0
     new_hist = hist
     if law.tangential:
         sx, sy = -ny, nx
@@ -273,12 +282,11 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, rj, v, w, r, f, tq, law, his
                                          law.friction_compressive)
         fx += ft * sx
         fy += ft * sy
-        # torque on i: (r_i n) x (ft s) = r_i ft
-        torque_i = r[i] * ft
+        # torque on i: (a_i n) x (ft s) = a_i ft
+        tq[i] += arm_ti * ft
     f[i, 0] += fx
     f[i, 1] += fy
-    tq[i] += torque_i
-    return fx, fy, torque_i, new_hist
+    return fx, fy, ft, new_hist
 
 
 @njit(cache=True)
@@ -290,12 +298,13 @@ def compute_forces(model, pairs, contacts, dt, loads, counters):
     sp, _, bonds, walls, law = model
     _forces(sp.position, sp.velocity, sp.spin, sp.radius, sp.mass, bonds.i, bonds.j, bonds.stiffness,
             bonds.rest_length, bonds.damping, walls.point, walls.normal, law, pairs, contacts.wall_spring,
-            contacts.pair_partner, contacts.pair_spring, dt, loads.force, loads.torque, counters)
+            contacts.pair_partner, contacts.pair_spring, contacts.pair_normal, dt, loads.force, loads.torque,
+            counters)
 
 
 @njit(cache=True)
 def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal, law,
-            pairs, wall_spring, partner, pair_spring, dt, f, tq, counters):
+            pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters):
     """:func:`compute_forces` on the arrays of :class:`Spheres`, :class:`Bonds`, :class:`Walls`,
     :class:`Contacts` and :class:`Loads` (a stepping loop calls this: numba counts a reference for
     every array taken out of a tuple, which per step would cost as much as a small scene's forces)."""
@@ -332,8 +341,10 @@ def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_dampi
             overlap = r[i] - dist
             if overlap > 0.0:
                 counters[CONTACTS_EVALUATED] += 1
+                arm_v = _lever_arm(r[i], overlap, law.arm_wall_velocity)
+                arm_t = _lever_arm(r[i], overlap, law.arm_wall_torque)
                 _, _, _, spring = _contact_pair(i, -wn[k, 0], -wn[k, 1], overlap, 0.0, 0.0, 0.0, 0.0,
-                                                v, w, r, f, tq, law, wall_spring[i, k], dt)
+                                                v, w, arm_v, arm_t, f, tq, law, wall_spring[i, k], dt)
                 wall_spring[i, k] = spring
             else:
                 wall_spring[i, k] = 0.0
@@ -364,29 +375,54 @@ def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_dampi
             dist = np.sqrt(d2)
             nx = dx / dist
             ny = dy / dist
+            overlap = rs - dist
             hist = 0.0
+            arm_vi = r[i]
+            arm_vj = r[j]
+            arm_ti = r[i]
+            arm_tj = r[j]
             if law.tangential:
+                # the normal from the lower index towards the higher
+                lnx = nx if lo == i else -nx
+                lny = ny if lo == i else -ny
                 if slot < 0:
                     for s in range(n_slots):
                         if partner[lo, s] < 0:
                             slot = s
                             partner[lo, s] = hi
                             pair_spring[lo, s] = 0.0
+                            pair_normal[lo, s, 0] = lnx
+                            pair_normal[lo, s, 1] = lny
                             break
                 if slot >= 0:
                     hist = pair_spring[lo, slot] if lo == i else -pair_spring[lo, slot]
+                    if law.history_turn != 0:
+                        ox = pair_normal[lo, slot, 0]
+                        oy = pair_normal[lo, slot, 1]
+                        hist = _turn_history(hist, ox * lnx + oy * lny, ox * lny - oy * lnx, law.history_turn)
+                    pair_normal[lo, slot, 0] = lnx
+                    pair_normal[lo, slot, 1] = lny
                 elif counters[HISTORY_FULL] == 0:
                     counters[HISTORY_FULL] = lo + 1
-            fx, fy, torque_i, spring = _contact_pair(i, nx, ny, rs - dist, v[j, 0], v[j, 1], w[j], r[j],
-                                                     v, w, r, f, tq, law, hist, dt)
+                arm_vi = _lever_arm(r[i], overlap, law.arm_pair_velocity)
+                arm_vj = _lever_arm(r[j], overlap, law.arm_pair_velocity)
+                arm_ti = _lever_arm(r[i], overlap, law.arm_pair_torque)
+                arm_tj = _lever_arm(r[j], overlap, law.arm_pair_torque)
+            fx, fy, ft, spring = _contact_pair(i, nx, ny, overlap, v[j, 0], v[j, 1], w[j], arm_vj,
+                                               v, w, arm_vi, arm_ti, f, tq, law, hist, dt)
             if law.tangential and slot >= 0:
                 pair_spring[lo, slot] = spring if lo == i else -spring
             # reaction on j: equal and opposite force; the tangential force acts at j's contact
-            # point (-r_j n), so its torque on j is (-r_j n) x (-F_t) = r_j ft (same sign as on i)
+            # point (-a_j n), so its torque on j is (-a_j n) x (-F_t) = a_j ft (same sign as on i)
             f[j, 0] -= fx
             f[j, 1] -= fy
-            if r[i] > 0.0:
-                tq[j] += torque_i * r[j] / r[i]
+            if law.arm_pair_torque == 0.0:
+                # lever arms r_i, r_j: j's torque scaled from i's (the rounding of the trajectories
+                # held by tests/test_kernels.py)
+                if r[i] > 0.0:
+                    tq[j] += arm_ti * ft * r[j] / r[i]
+            else:
+                tq[j] += arm_tj * ft
 
 
 @njit(cache=True)
@@ -574,6 +610,7 @@ def run_general(model, contacts, loads, stepping, records, counters):
     bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
     wall_point, wall_normal = walls.point, walls.normal
     wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
+    pair_normal = contacts.pair_normal
     f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
     out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
     n = x.shape[0]
@@ -591,7 +628,7 @@ def run_general(model, contacts, loads, stepping, records, counters):
     n_recorded = _record_first(records, sp, stepping)
     if verlet:
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, 0
         if n_bodies > 0:
@@ -609,7 +646,7 @@ def run_general(model, contacts, loads, stepping, records, counters):
             built_at[:] = x
             counters[NEIGHBOUR_BUILDS] += 1
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, step
         if n_bodies > 0:
@@ -1348,6 +1385,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
     bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
     wall_point, wall_normal = walls.point, walls.normal
     wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
+    pair_normal = contacts.pair_normal
     f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
     ai, aj, ak, a_stiffness, a_rest = bending.angles
     bi, bj, b_bending, b_shear, b_length, b_rest = bending.beams
@@ -1375,7 +1413,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
         angle_records[0] = phi
     if verlet:
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, 0
         _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,
@@ -1397,7 +1435,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
             built_at[:] = x
             counters[NEIGHBOUR_BUILDS] += 1
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, step
         _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,

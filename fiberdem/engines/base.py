@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EngineError, EngineNotFoundError, InstabilityError, ParameterError, SceneError
-from ..scene import FRICTION_LIMITS, MEMBER_INERTIA, check_dt
+from ..physics import LEVER_ARMS as _ARMS
+from ..scene import FRICTION_LIMITS, HISTORY_TURNS, LEVER_ARMS, MEMBER_INERTIA, check_dt
 
 #: Integrator names. ``symplectic-euler`` is the paper's "Euler's method" (semi-implicit: v then x
 #: with the new v; YADE's leapfrog is the same scheme); ``velocity-verlet`` is LIGGGHTS' and LAMMPS'.
@@ -148,6 +149,11 @@ class Capabilities:
     friction_limit : the Coulomb limits of :data:`fiberdem.scene.FRICTION_LIMITS` the engine's
         tangential law applies under ``tensile = "tail"`` (``absolute``: mu |F_n|, ``compressive``:
         mu max(F_n, 0)); under ``"cutoff"`` F_n >= 0 and every engine represents both
+    lever_arm : the lever-arm conventions of :data:`fiberdem.scene.LEVER_ARMS` the engine's tangential
+        contact follows (the first is its own); a scene's convention is accepted where it gives the
+        same lever arms on the contacts the scene has (between spheres, at walls)
+    history : the ways of :data:`fiberdem.scene.HISTORY_TURNS` a sphere-sphere history follows a
+        turning normal in the engine (the first is its own); read only with sphere-sphere friction
     free_inertia : what the inertia of a free sphere may be in a frictional scene (the only scene
         where it acts): ``("any",)`` or member kinds of :data:`fiberdem.scene.MEMBER_INERTIA`
     walls : one of :data:`WALL_KINDS`, or ``"none"``
@@ -166,6 +172,8 @@ class Capabilities:
     bond_damping: bool = True
     friction: bool = True
     friction_limit: tuple = FRICTION_LIMITS
+    lever_arm: tuple = LEVER_ARMS
+    history: tuple = HISTORY_TURNS
     free_inertia: tuple = ("any",)
     walls: str = "any"
     bonds_with_contacts: bool = True
@@ -179,6 +187,22 @@ class Capabilities:
     def as_dict(self) -> dict:
         """The declared features as plain data (for tables and ``fiberdem list``)."""
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items() if k != "why"}
+
+
+def _tangential_contacts(scene) -> tuple[bool, bool]:
+    """Whether a frictional scene can have tangential contacts between spheres (two spheres not of one
+    rigid fiber, with ``contact.sphere_sphere``) and at walls."""
+    body = scene.body_of()
+    pairs = bool(scene.contact.sphere_sphere and scene.n_spheres > 1
+                 and not (len(scene.rigid_fibers) == 1 and np.all(body >= 0)))
+    return pairs, bool(scene.walls)
+
+
+def _same_arms(a: str, b: str, pairs: bool, walls: bool) -> bool:
+    """Whether the lever-arm conventions ``a`` and ``b`` give the same lever arms on a scene's
+    tangential contacts (between spheres: ``pairs``; at walls: ``walls``)."""
+    ca, cb = _ARMS[a], _ARMS[b]
+    return (not pairs or ca[:2] == cb[:2]) and (not walls or ca[2:] == cb[2:])
 
 
 def _axis_aligned(normal) -> bool:
@@ -325,6 +349,11 @@ class Engine:
             if c.tensile == "tail" and c.friction_limit not in cap.friction_limit:
                 return ("friction_limit", "contact.friction_limit", c.friction_limit,
                         _or(cap.friction_limit) + " under tensile = 'tail' (any under 'cutoff')")
+            pairs, at_walls = _tangential_contacts(scene)
+            if not any(_same_arms(c.lever_arm, own, pairs, at_walls) for own in cap.lever_arm):
+                return "lever_arm", "contact.lever_arm", c.lever_arm, _or(cap.lever_arm)
+            if pairs and c.history not in cap.history:
+                return "history", "contact.history", c.history, _or(cap.history)
             if "any" not in cap.free_inertia:
                 free = (scene.body_of() < 0) & ~sp.fixed
                 for i in np.nonzero(free)[0]:

@@ -87,10 +87,16 @@ supported_integrators = ("velocity-verlet",)
 #: What the adapter can represent (:class:`fiberdem.engines.base.Capabilities`).
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
-    friction=True, friction_limit=("absolute",), free_inertia=("sphere",), walls="axis-aligned",
+    friction=True, friction_limit=("absolute",),
+    lever_arm=("half-overlap",), history=("project",),
+    free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
     why={"bond_damping": "bond_style harmonic has no dashpot",
+         "lever_arm": "its surface_model_default.h puts the contact point of the tangential contact at the "
+                      "contact radius cri = radi - deltan/2 (velocity and torque, between spheres and at walls)",
+         "history": "its tangential_model_history.h projects the shear history on the new tangent plane "
+                    "(shrinking it by cos of the normal's turn)",
          "friction_limit": "its tangential_model_history.h limits the force by xmu * fabs(Fn); a tensile "
                            "normal force carries friction",
          "free_inertia": "LIGGGHTS' nve/sphere uses a solid sphere's inertia 2/5 m r^2",

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .. import __version__
+from .. import __version__, physics
 from ..errors import EngineError, InstabilityError
 from ..scene import Scene, check_dt
 from . import _kernels as K
@@ -85,6 +85,15 @@ class Native(Engine):
 ENGINE = Native()
 
 
+def _convention(c) -> dict:
+    """The kernels' numbers of the contact law's tangential convention: the lever-arm coefficients
+    (:data:`fiberdem.physics.LEVER_ARMS`) and the history turn (:data:`~fiberdem.physics.HISTORY_TURNS`)."""
+    arms = physics.LEVER_ARMS[c.lever_arm if c is not None else "radius"]
+    return dict(arm_pair_velocity=float(arms[0]), arm_pair_torque=float(arms[1]), arm_wall_velocity=float(arms[2]),
+                arm_wall_torque=float(arms[3]),
+                history_turn=int(physics.HISTORY_TURNS[c.history if c is not None else "rotate"]))
+
+
 class _State:
     """The scene as the structured values the kernels take (:mod:`fiberdem.engines._kernels`:
     copies, the scene is never modified)."""
@@ -130,7 +139,8 @@ class _State:
                     friction=float(c.friction) if c else 0.0,
                     gravity_x=float(g[0]) if use_gravity else 0.0, gravity_y=float(g[1]) if use_gravity else 0.0,
                     history_slots=int(history_slots),
-                    friction_compressive=bool(c is not None and c.friction_limit == "compressive"))
+                    friction_compressive=bool(c is not None and c.friction_limit == "compressive"),
+                    **_convention(c))
         self.model = K.Model(spheres, bodies, bonds, walls, law)
         # bonded partners never touch: CSR exclusion lists
         partners = [[] for _ in range(n)]
@@ -143,7 +153,7 @@ class _State:
         self.contacts = K.Contacts(
             excluded_ptr=excluded_ptr, excluded=np.array([j for p in partners for j in p], np.int64), skin=skin,
             wall_spring=np.zeros((n, nw)), pair_partner=-np.ones((n, max(history_slots, 1)), np.int64),
-            pair_spring=np.zeros((n, max(history_slots, 1))))
+            pair_spring=np.zeros((n, max(history_slots, 1))), pair_normal=np.zeros((n, max(history_slots, 1), 2)))
         self.loads = K.Loads(force=np.zeros((n, 2)), torque=np.zeros(n), body_force=np.zeros((nr, 2)),
                              body_torque=np.zeros(nr))
         self.counters = np.zeros(K.N_COUNTERS, np.int64)

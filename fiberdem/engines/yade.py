@@ -122,11 +122,16 @@ INSTALL = "apt-get install -y yade"
 #: What the adapter can represent (:class:`fiberdem.engines.base.Capabilities`).
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
-    friction=True, friction_limit=("compressive",), walls="axis-aligned", bonds_with_contacts=False,
+    friction=True, friction_limit=("compressive",),
+    lever_arm=("contact-point",), history=("first-order",),
+    walls="axis-aligned", bonds_with_contacts=False,
     rigid_fibers=True,
     member_inertia=("sphere", "disk"), bending=("beam",), point_loads=True, drag=True,
     why={"bending": "the beam formulation is CohFrictPhys with moments (stress-free at the run's start); YADE's "
                     "DEM laws have no three-body angle spring",
+         "lever_arm": "Law2_ScGeom_ViscElPhys_Basic takes velocity and torque at the contact point, "
+                      "c1x = contactPoint - pos (r - delta/2 between spheres, r - delta at a wall)",
+         "history": "ScGeom::rotate turns the shear force to first order, F -= F x (n_old x n_new)",
          "tensile": "its viscoelastic law Law2_ScGeom_ViscElPhys_Basic clips the tensile contact force; "
                     "leave tensile unset or --set tensile=cutoff",
          "bond_damping": "YADE's cohesive law Law2_ScGeom6D_CohFrictPhys_CohesionMoment has no dashpot",
