@@ -61,8 +61,10 @@ def cmd_list(args) -> int:
 
 def cmd_run(args) -> int:
     from .benchmarks import run_case
+    from .paths import check_output
 
-    case = run_case(args.benchmark, engine=args.engine, run_dir=args.run_dir,
+    run_dir = None if args.run_dir is None else check_output(args.run_dir, "--run-dir", folder=True)
+    case = run_case(args.benchmark, engine=args.engine, run_dir=run_dir,
                     keep_run=True if args.keep_run else None, allow_large=True if args.allow_large else None,
                     **_parse_sets(args.set))
     if args.json:

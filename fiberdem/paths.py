@@ -21,8 +21,63 @@ REPO = SOURCE if (SOURCE / "pyproject.toml").is_file() else Path.cwd()
 REFERENCE_INPUTS = REPO / "reference_inputs"
 
 
+#: the environment variable naming the results folder
+RESULTS_ENV = "FIBERDEM_RESULTS"
+
+
 def results() -> Path:
-    return Path(os.environ.get("FIBERDEM_RESULTS", "results")).resolve()
+    """``$FIBERDEM_RESULTS`` (default ``results``), resolved; a path that is a file, or under one, is
+    refused (:class:`~fiberdem.errors.ParameterError`)."""
+    value = os.environ.get(RESULTS_ENV, "results")
+    return check_output(value, f"${RESULTS_ENV}", folder=True)
+
+
+def _nearest_existing(path: Path) -> Path:
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def check_output(path, name: str, *, inputs=(), folder: bool = False) -> Path:
+    """``path`` (resolved) if a run may write there, else :class:`~fiberdem.errors.ParameterError`
+    naming ``name``, before anything is written: an output is not one of the ``inputs``, not an
+    existing folder (``folder``: not an existing file), not under a file, and its nearest existing
+    folder takes a new file (probed with a temporary file that is removed at once)."""
+    import tempfile
+
+    from .errors import ParameterError
+
+    text = str(path)
+    if not text.strip():
+        raise ParameterError(name, text, "a path (empty here)")
+    p = Path(path).expanduser().absolute()
+    try:
+        resolved = p.resolve()
+    except (OSError, RuntimeError) as exc:  # a symlink loop
+        raise ParameterError(name, text, f"a path that can be resolved ({exc})") from None
+    for inp in inputs:
+        q = Path(inp)
+        same = q.exists() and resolved.exists() and os.path.samefile(q, resolved)
+        if same or q.absolute().resolve() == resolved:
+            raise ParameterError(name, text, f"a path other than the input {str(q)!r} (a run never writes "
+                                 "over what it reads)")
+    if folder and resolved.exists() and not resolved.is_dir():
+        raise ParameterError(name, text, "a folder (or a path to create), not an existing file")
+    if not folder and resolved.is_dir():
+        raise ParameterError(name, text, "a file name, not an existing folder")
+    base = _nearest_existing(resolved if folder else resolved.parent)
+    if not base.is_dir():
+        raise ParameterError(name, text, f"a path under a folder ({str(base)!r} is a file)")
+    if resolved.exists() and not os.access(resolved, os.W_OK):
+        raise ParameterError(name, text, "a writable path (this one is read-only)")
+    try:
+        with tempfile.TemporaryFile(dir=base):
+            pass
+    except OSError as exc:
+        raise ParameterError(name, text, f"a writable path ({str(base)!r} takes no new file: "
+                             f"{exc.strerror or exc})") from None
+    return resolved
 
 
 def runs(engine: str) -> Path:

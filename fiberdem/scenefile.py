@@ -1318,6 +1318,20 @@ def check_out(out) -> Path:
     return out
 
 
+def check_outputs(out, sf: SceneFile, engine: str) -> tuple[Path, Path]:
+    """(trajectory, summary) paths of ``fiberdem simulate``, checked before the run: the trajectory
+    (``--out``, or :func:`default_out`) and the summary beside it (its ``.json``) are neither the
+    scene file, nor an existing folder, nor under a file, and can be written
+    (:func:`fiberdem.paths.check_output`)."""
+    from .paths import check_output
+
+    path = check_out(out) if out else default_out(sf, engine)
+    name = "--out" if out else "the default trajectory file"
+    traj = check_output(path, name, inputs=[sf.path])
+    info = check_output(path.with_suffix(".json"), f"{name} (its summary .json)", inputs=[sf.path])
+    return traj, info
+
+
 def write_trajectory(result, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     table = trajectory_table(result)
@@ -1377,11 +1391,10 @@ def cmd_simulate(args) -> int:
     from .study.runner import jsonable
 
     sf = load(args.scene, args.set)
-    out = check_out(args.out) if args.out else default_out(sf, args.engine)
+    out, info_path = check_outputs(args.out, sf, args.engine)
     result, plan, note = run_file(sf, args.engine, keep_run=True if args.keep_run else None)
     write_trajectory(result, out)
     info = summary(sf, result, plan, note, args.set, out)
-    info_path = out.with_suffix(".json")
     info_path.write_text(json.dumps(jsonable(info), indent=1) + "\n")
     if args.json:
         print(json.dumps(jsonable(info)))

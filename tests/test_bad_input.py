@@ -217,6 +217,42 @@ BEAM_SCENES = [
     (("[run]", _BEAM_ROW.replace("rest_direction = 0.0", 'rest_direction = "east"')), "beams[0].rest_direction"),
 ]
 
+#: ``fiberdem simulate examples/two-spheres.toml --set ...``: (the --set values, the name in the message)
+SETS = [
+]
+
+#: outputs a run may not write, in a folder holding ``scene.toml`` and ``scene.json`` (the example),
+#: a file ``afile`` and a folder ``adir.csv``: (argv, environment, the name in the message); the
+#: refusal comes before the run and nothing is written
+OUTPUTS = [
+    ("simulate scene.json --out scene.csv", {}, "--out (its summary .json)"),  # the summary over the input
+    ("simulate scene.toml --out adir.csv", {}, "--out"),
+    ("simulate scene.toml --out afile/x.csv", {}, "--out"),
+    ("simulate scene.toml --out afile/sub/x.csv", {}, "--out"),
+    ("simulate scene.toml --out /proc/x.csv", {}, "--out"),
+    ("run taut-string --run-dir afile", {}, "--run-dir"),
+    ("run taut-string --run-dir afile/sub", {}, "--run-dir"),
+    ("simulate scene.toml", {"FIBERDEM_RESULTS": "afile"}, "$FIBERDEM_RESULTS"),
+    ("run taut-string", {"FIBERDEM_RESULTS": "afile/results"}, "$FIBERDEM_RESULTS"),
+]
+
+
+def _output_world(folder: Path) -> dict:
+    """The files of :data:`OUTPUTS` in ``folder``: {name: content} of every file made."""
+    import json
+    import tomllib
+
+    text = (REPO / "examples" / "two-spheres.toml").read_text()
+    (folder / "scene.toml").write_text(text)
+    (folder / "scene.json").write_text(json.dumps(tomllib.loads(text)))
+    (folder / "afile").write_text("a file\n")
+    (folder / "adir.csv").mkdir()
+    return _snapshot(folder)
+
+
+def _snapshot(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None) for p in sorted(folder.rglob("*"))}
+
 
 def _sweep_text(old: str, new: str) -> str:
     assert old in SWEEP, old
@@ -292,6 +328,29 @@ def test_beam_scene_file(change, name, results, capsys):
     assert not (results / "results").exists()  # nothing was run or written
 
 
+@pytest.mark.parametrize("sets, name", SETS, ids=[" ".join(v) for v, _ in SETS])
+def test_scene_file_override(sets, name, results, capsys):
+    argv = ["simulate", str(REPO / "examples" / "two-spheres.toml")]
+    for v in sets:
+        argv += ["--set", v]
+    line = _refused(argv, capsys)
+    assert name in line
+    assert line.isprintable()  # what it echoes is quoted: no control character reaches the terminal
+    assert not (results / "results").exists()  # nothing was run or written
+
+
+@pytest.mark.parametrize("argv, env, name", OUTPUTS, ids=[a for a, _, _ in OUTPUTS])
+def test_an_output_path_is_refused_before_the_run(argv, env, name, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path / "results"))
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    before = _output_world(tmp_path)
+    line = _refused(argv.split(" "), capsys)
+    assert f"`{name}`" in line
+    assert _snapshot(tmp_path) == before  # nothing written: the inputs as they were, no new file or folder
+
+
 def test_the_corpus_has_at_least_100_values():
     assert len(CLI) + len(SWEEPS) + len(SCENES) + len(BEAM_SCENES) >= 100
 
@@ -358,6 +417,24 @@ if __name__ == "__main__":  # the README's table: input -> message
     def cell(text):
         return text.replace("|", "\\|").replace("\n", " ")
 
+    def output_message(argv, env):
+        with tempfile.TemporaryDirectory() as tmp:
+            here = os.getcwd()
+            os.chdir(tmp)
+            saved = dict(os.environ)
+            os.environ["FIBERDEM_RESULTS"] = str(Path(tmp) / "results")
+            os.environ.update(env)
+            _output_world(Path(tmp))
+            err = io.StringIO()
+            try:
+                with contextlib.redirect_stderr(err):
+                    main(argv)
+            finally:
+                os.chdir(here)
+                os.environ.clear()
+                os.environ.update(saved)
+            return err.getvalue().strip().replace(str(Path(tmp).resolve()), "...").replace(tmp, "...")
+
     print("| input | message |\n|---|---|")
     for argv, _ in CLI:
         print(f"| `fiberdem {cell(argv)}` | {cell(message(argv.split(' ')))} |")
@@ -366,6 +443,14 @@ if __name__ == "__main__":  # the README's table: input -> message
     for change, _ in SCENES:
         print(f"| scene file: `{cell(change[1].split(chr(10))[-1])}` | "
               f"{cell(message(['simulate'], scene=_scene_text(*change)))} |")
+    for sets, _ in SETS:
+        argv = ["simulate", str(REPO / "examples" / "two-spheres.toml")] + [a for v in sets for a in ("--set", v)]
+        shown = " ".join(f"--set {v!r}" if not v.isprintable() or " " in v else f"--set {v}" for v in sets)
+        print(f"| `fiberdem simulate examples/two-spheres.toml {cell(shown)}` | "
+              f"{cell(message(argv).replace(str(REPO) + '/', ''))} |")
+    for argv, env, _ in OUTPUTS:
+        envs = "".join(f"{k}={v} " for k, v in env.items())
+        print(f"| `{envs}fiberdem {cell(argv)}` | {cell(output_message(argv.split(' '), env))} |")
     for change, _ in BEAM_SCENES:
         print(f"| beam scene file: `{cell(_beam_label(change[1]))}` | "
               f"{cell(message(['simulate'], scene=_scene_text(*change, example='clamped-and-pinned-beam')))} |")
