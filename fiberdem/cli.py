@@ -101,7 +101,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv=None) -> int:
-    from .errors import FiberdemError
+    from .errors import FiberdemError, Terminated
 
     parser = _Parser(prog="fiberdem", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -143,15 +143,20 @@ def main(argv=None) -> int:
     stability.add_cli(sub)
     warmup.add_cli(sub)
     args = parser.parse_args(argv)
+    restore = _stop_on_sigterm()
     try:
         return args.func(args)
     except FiberdemError as exc:
         print(f"fiberdem: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         import signal
 
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # exiting: a further Ctrl-C changes nothing
+        if isinstance(exc, Terminated):
+            print("fiberdem: terminated (SIGTERM): stopped, with every engine process it had started",
+                  file=sys.stderr)
+            return exc.exit_code
         print("fiberdem: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `fiberdem list | head`
@@ -159,6 +164,30 @@ def main(argv=None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        restore()
+
+
+def _stop_on_sigterm():
+    """SIGTERM raises :class:`~fiberdem.errors.Terminated` in the main thread (a clean stop, as
+    Ctrl-C: an engine's processes are killed on the way out) while a command runs; returns the
+    function that puts the previous handler back. Nothing changes where SIGTERM is not at its
+    default (a study worker has its own) or off the main thread."""
+    import signal
+    import threading
+
+    from .errors import Terminated
+
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return lambda: None
+
+    def on_sigterm(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once: the clean-up is not interrupted
+        raise Terminated()
+
+    signal.signal(signal.SIGTERM, on_sigterm)
+    return lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 if __name__ == "__main__":

@@ -13,6 +13,13 @@ traceback is shown only for bugs, never for these.
 from __future__ import annotations
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (``fiberdem`` raises it in its main thread): everything a Ctrl-C stops is
+    stopped the same way (an engine's process group killed), and the command exits 143."""
+
+    exit_code = 128 + 15
+
+
 class FiberdemError(Exception):
     """Base of every error a user can cause or an engine can report."""
 

@@ -296,3 +296,65 @@ def test_a_dead_runners_claim_is_taken_over_and_a_living_ones_is_left(world, mon
     assert (s["ran"], s["elsewhere"]) == (3, 1)
     assert {f.stem for f in _cases(world)} == {c.case_id for c in cases} - {cases[1].case_id}
     assert runner.run_sweep("faults", stream=open(os.devnull, "w"))["ran"] == 1
+
+
+# --- killing fiberdem while a real engine runs --------------------------------------------------------
+
+#: a tiny scene every external engine runs, long enough (2e6 steps) to be killed in the middle
+LONG_SCENE = """title = "a long plucked string"
+[[fibers]]
+kind = "flexible"
+start = [0.0, 0.0]
+end = [1.0, 0.0]
+n_particles = 5
+linear_density = 0.01
+axial_rigidity = 200.0
+prestress = 10.0
+fixed = "both"
+pluck_position = 0.5
+pluck_amplitude = 0.05
+[run]
+steps = 2000000
+record_every = 0
+"""
+
+#: per engine: the extra arguments of `fiberdem run` and how many marked processes a started engine
+#: has (fiberdem, the guard, the engine; LAMMPS on 2 ranks: mpiexec and both ranks)
+KILLED_ENGINES = {"liggghts": ((), 3), "yade": ((), 3), "lammps": (("--set", "ranks=2"), 5)}
+
+
+def _engine_or_skip(name):
+    from fiberdem.engines import get_engine
+
+    if not get_engine(name).available():
+        pytest.skip(f"{name} is not installed")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "kill-TERM"])
+@pytest.mark.parametrize("command", ["simulate", "run"])
+@pytest.mark.parametrize("engine", sorted(KILLED_ENGINES))
+def test_killing_fiberdem_kills_its_engine(world, engine, command, sig):
+    _engine_or_skip(engine)
+    extra, started = KILLED_ENGINES[engine]
+    world["env"]["FIBERDEM_TIME_LIMIT"] = "600"  # only the signal may end the run here
+    if command == "simulate":  # no engine options here: LAMMPS on 1 rank
+        extra, started = (), 3
+        scene = world["root"] / "long.toml"
+        scene.write_text(LONG_SCENE)
+        argv = ["simulate", str(scene), "--engine", engine]
+    else:
+        argv = ["run", "taut-string", "--engine", engine, "--set", "n_particles=5", "--set", "cycles=10000", *extra]
+    # the real engine, not the shim: the shim's folder leaves PATH
+    world["env"]["PATH"] = os.pathsep.join(p for p in world["env"]["PATH"].split(os.pathsep)
+                                           if p != str(world["root"] / "bin"))
+    proc = _start(world, *argv)
+    # the engine has started once its processes exist (nothing else of the command forks)
+    assert _wait_for(lambda: len(_marked(world["mark"])) >= started, 90), _marked(world["mark"])
+    time.sleep(0.5)  # well inside the run: 2e6 steps take minutes
+    os.kill(proc.pid, sig)  # fiberdem alone, as `kill` does: its engine must follow it
+    _, err = proc.communicate(timeout=30)
+    if sig == signal.SIGTERM:  # a clean stop: one line, the exit status of SIGTERM
+        assert proc.returncode == 143 and "terminated" in _one_line(err), (proc.returncode, err)
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    _no_orphans(world["mark"], within=1.0)  # nothing of the run is left 1 s later

@@ -17,9 +17,10 @@ An engine is an :class:`Engine` instance named ``ENGINE`` in its own module of
 An external engine (:class:`ExternalEngine`) implements :meth:`~ExternalEngine.write_inputs`,
 :meth:`~ExternalEngine.command` and :meth:`~ExternalEngine.read`; the base class runs them in that
 order in a run folder. The command always runs under a time limit (:meth:`Engine.time_limit`: from
-the step count and the scene size, or the ``time_limit`` argument, or ``$FIBERDEM_TIME_LIMIT``) as the
-leader of a process group of its own, and the whole group is killed when the limit passes or the run ends
-(nothing the engine started outlives it). After a successful read the run folder is deleted unless
+the step count and the scene size, or the ``time_limit`` argument, or ``$FIBERDEM_TIME_LIMIT``) under
+a guard (:mod:`fiberdem.engines._guard`) that leads a process group of its own, and the whole group
+is killed when the limit passes or the run ends, and by the guard when the process that started the
+run dies, by SIGKILL too (nothing the engine started outlives it or fiberdem). After a successful read the run folder is deleted unless
 it is kept (``keep_run=True``, ``$FIBERDEM_KEEP_RUNS=1``, or a ``run_dir`` given by the caller); a
 failed run keeps it and the error names it.
 """
@@ -31,6 +32,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -498,27 +500,48 @@ def _kill_tree(pid: int) -> None:
             pass
 
 
+#: the guard script every external command runs under (see :func:`run_limited`)
+GUARD = Path(__file__).with_name("_guard.py")
+
+
 def run_limited(argv, *, cwd=None, env=None, time_limit: float, stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE) -> subprocess.CompletedProcess:
-    """Run ``argv`` as the leader of a new process group (``start_new_session``) and wait at most ``time_limit``
-    seconds. Past the limit, or if this process is interrupted, the child's whole process group and
-    every descendant of the child are killed (``os.killpg``, SIGKILL) and :class:`TimeLimitExceeded`
-    raised; after a normal exit any
-    process the child left behind in its group is killed too. Output goes to ``stdout``/``stderr``
+    """Run ``argv`` under its guard (:mod:`fiberdem.engines._guard`) as the leader of a new process
+    group (``start_new_session``) and wait at most ``time_limit`` seconds.
+
+    The guard holds the read end of a pipe whose write end only this process holds: when this process
+    dies, however (SIGKILL included), the guard sees the pipe's end and kills the command, its
+    process group and every descendant (an MPI launcher's ranks in sessions of their own too), and
+    the command itself gets SIGKILL when its guard dies (``PR_SET_PDEATHSIG``). Past the limit, or if
+    this process is interrupted (Ctrl-C, SIGTERM), the whole process group and every descendant are
+    killed here (``os.killpg``, SIGKILL) and :class:`TimeLimitExceeded` raised (the interruption
+    re-raised); after a normal exit any process the command left behind is killed too. The exit
+    status is the command's (a negative one for a signal). Output goes to ``stdout``/``stderr``
     (pipes by default: returned as bytes)."""
-    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=stdout, stderr=stderr,
-                            start_new_session=True)
-    pgid = proc.pid  # start_new_session: the child leads a new process group
+    watch, keep = os.pipe()
     try:
-        out, err = proc.communicate(timeout=time_limit)
-    except subprocess.TimeoutExpired:
-        _kill_tree(pgid)
-        proc.communicate()
-        raise TimeLimitExceeded(time_limit) from None
+        proc = subprocess.Popen([sys.executable, "-S", "-I", str(GUARD), str(watch), *map(str, argv)], cwd=cwd,
+                                env=env, stdin=subprocess.DEVNULL, stdout=stdout, stderr=stderr,
+                                start_new_session=True, pass_fds=(watch,))
     except BaseException:
-        _kill_tree(pgid)
-        proc.wait()
+        os.close(keep)
         raise
+    finally:
+        os.close(watch)
+    pgid = proc.pid  # start_new_session: the guard leads a new process group
+    try:
+        try:
+            out, err = proc.communicate(timeout=time_limit)
+        except subprocess.TimeoutExpired:
+            _kill_tree(pgid)
+            proc.communicate()
+            raise TimeLimitExceeded(time_limit) from None
+        except BaseException:
+            _kill_tree(pgid)
+            proc.wait()
+            raise
+    finally:
+        os.close(keep)
     _kill_group(pgid)  # stray children (a helper of an MPI launcher, ...)
     return subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
