@@ -1004,6 +1004,84 @@ def sliding_impact_sphere(velocity, tangential_velocity, friction, restitution, 
     return -e * vn, float(vt_after), float(2.5 * (vt_after - vt) / r)
 
 
+def sliding_contact(damping, stiffness, mass, approach_speed, tensile="tail", friction_limit="absolute"):
+    """A sliding contact of the damped linear spring (Eq. 2) in continuous time, on the mass ``mass``
+    m (kg) that its normal motion sees, approaching at ``approach_speed`` u (m/s): the overlap
+    x(t) = u / omega e^(-zeta omega_0 t) sin(omega t) (omega = omega_0 sqrt(1 - zeta^2)) and the normal
+    force F = k x + c x'. The contact ends at omega t = pi (``tail``) or where F first vanishes
+    (``cutoff``). Friction in gross sliding is mu L(F) at every instant, L the Coulomb limit's normal
+    force (``absolute``: |F|; ``compressive``: max(F, 0); under ``cutoff`` F >= 0).
+
+    Returns ``restitution`` (:func:`restitution_of_contact`), ``friction_impulse`` (the integral of
+    L(F) over the contact in units of m u: the friction impulse over mu m u, as
+    :func:`friction_impulse_ratio`) and ``overlap_weight`` (m): the integral of x L(F) over that of
+    L(F), the mean overlap that a lever arm r - c x sees (by quadrature of the closed form)."""
+    from scipy import integrate
+
+    k, c, m, u = float(stiffness), float(damping), float(mass), float(approach_speed)
+    w0 = np.sqrt(k / m)
+    zeta = c / (2.0 * np.sqrt(k * m))
+    if zeta >= 1.0:
+        raise ValueError(f"the contact is overdamped (zeta = {zeta:.4g} >= 1): no bounce")
+    s = np.sqrt(1.0 - zeta * zeta)
+    w = w0 * s
+
+    def x(t):
+        return u / w * np.exp(-zeta * w0 * t) * np.sin(w * t)
+
+    def force(t):
+        xd = u * np.exp(-zeta * w0 * t) * (np.cos(w * t) - zeta / s * np.sin(w * t))
+        return k * x(t) + c * xd
+
+    # the force vanishes where the cutoff ends the contact (restitution_of_contact)
+    t_cut = (np.pi - np.arctan2(2.0 * zeta * s, 1.0 - 2.0 * zeta * zeta)) / w
+    t_end = np.pi / w if tensile == "tail" else t_cut
+    if tensile == "tail" and friction_limit == "absolute":
+        def limit(t):
+            return abs(force(t))
+    else:
+        def limit(t):
+            return max(force(t), 0.0)
+    pts = [t_cut] if t_cut < t_end else None
+    opts = dict(epsabs=0.0, epsrel=1e-13, limit=200)
+    impulse = integrate.quad(limit, 0.0, t_end, points=pts, **opts)[0]
+    moment = integrate.quad(lambda t: x(t) * limit(t), 0.0, t_end, points=pts, **opts)[0]
+    return {"restitution": restitution_of_contact(damping, stiffness, mass, tensile),
+            "friction_impulse": impulse / (m * u), "overlap_weight": moment / impulse}
+
+
+def oblique_impact_spheres(m1, r1, i1, m2, r2, i2, normal_speed, tangential_speed, friction, restitution,
+                           friction_impulse=None, torque_arms=None):
+    """Two spheres colliding obliquely, rigid-body impulse-momentum with Coulomb friction at a fixed
+    normal n (Maw, Barber & Fawcett 1976; Walton 1993). Sphere 2 (mass ``m2`` kg, radius ``r2`` m,
+    inertia ``i2`` kg m^2) rests at the origin; sphere 1 (``m1``, ``r1``, ``i1``) hits it with the
+    velocity (``tangential_speed``, ``normal_speed``) in the frame (t, n), n = +y from 1 to 2, neither
+    spinning. Coefficient of restitution ``restitution`` e, Coulomb coefficient ``friction`` mu.
+
+    Normal impulse J_n = m* (1 + e) u_n, m* = m1 m2 / (m1 + m2). The contact point's tangential
+    velocity u_t falls by J_t / m_t, 1/m_t = 1/m1 + 1/m2 + r1^2/i1 + r2^2/i2. Gross sliding
+    (mu J_n < m_t u_t): J_t = mu J_n against the slip (``friction_impulse``: the friction impulse in
+    units of mu m* u_n instead of 1 + e, for a contact law whose friction does not follow its normal
+    impulse, :func:`sliding_contact`); otherwise the contact point stops, J_t = m_t u_t. The spins
+    take J_t at the lever arms ``torque_arms`` (r1, r2 unless given): w_i = a_i J_t / i_i, both
+    counter-clockwise for u_t > 0.
+
+    Returns ``(v1, v2, w1, w2)``: the velocities (2,) m/s and spins rad/s after."""
+    un, ut = float(normal_speed), float(tangential_speed)
+    ms = m1 * m2 / (m1 + m2)
+    jn = ms * (1.0 + restitution) * un
+    ratio = (1.0 + restitution) if friction_impulse is None else float(friction_impulse)
+    mt = 1.0 / (1.0 / m1 + 1.0 / m2 + r1 * r1 / i1 + r2 * r2 / i2)
+    jt = friction * ratio * ms * un
+    if jt >= mt * abs(ut):
+        jt = mt * abs(ut)
+    jt = float(np.copysign(jt, ut))
+    a1, a2 = (r1, r2) if torque_arms is None else torque_arms
+    v1 = np.array([ut - jt / m1, un - jn / m1])
+    v2 = np.array([jt / m2, jn / m2])
+    return v1, v2, a1 * jt / i1, a2 * jt / i2
+
+
 def fiber_contact_arm(n_particles, diameter, angle_deg):
     """(r_x, r_y): the contact point of the lower end of a rigid fiber on a plate below, relative
     to its centre of mass (m); fiber of ``n_particles`` spheres of ``diameter`` d at ``angle_deg``
