@@ -81,9 +81,24 @@ def differences(ref, res) -> dict:
             "max_dw": float(dw_t.max()), "t_max_dx": float(ref.t[k])}
 
 
-def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[dict]:
+def with_convention(scene, lever_arm: str, history: str):
+    """A copy of ``scene`` whose contact law has the tangential conventions ``lever_arm`` and
+    ``history`` (:class:`fiberdem.scene.ContactLaw`)."""
+    from .scene import Scene
+
+    out = Scene.from_dict(scene.to_dict())
+    out.contact.lever_arm, out.contact.history = lever_arm, history
+    return out
+
+
+def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, conventions: str = "scene") -> list[dict]:
     """Rows (dicts) of the comparison of the loaded scene file ``sf`` in ``engines`` (names; None:
-    every engine); see the module docstring. The native reference runs always."""
+    every engine); see the module docstring. The native reference runs always.
+
+    ``conventions``: ``"scene"`` runs every engine on the scene as it is (an engine that cannot follow
+    its tangential conventions, ``contact.lever_arm`` and ``contact.history``, refuses it);
+    ``"engine"`` runs each engine at its own conventions and compares it with a native run at the same
+    ones (the row's ``convention`` names them)."""
     from . import scenefile
     from .engines import ENGINES, get_engine
 
@@ -93,6 +108,8 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
     for name in names:
         if name not in ENGINES:
             get_engine(name)  # UnknownNameError with the closest name
+    if conventions not in CONVENTIONS:
+        raise ParameterError("--conventions", conventions, " or ".join(map(repr, CONVENTIONS)))
     names = ["native"] + [n for n in names if n != "native"]
     scene = sf.scene
     plan = sf.plan()
@@ -105,15 +122,16 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
         if log is not None:
             log(text)
 
-    def reference(integrator):
-        if integrator not in refs:
-            say(f"native reference, {integrator}")
-            res = refs[integrator] = _run(native, scene, plan, integrator)
-            twin = _run(native, perturbed(scene, PERTURBATION * length), plan, integrator)
+    def reference(integrator, scn=scene):
+        key = (integrator, _convention(scn))
+        if key not in refs:
+            say(f"native reference, {integrator}" + (f", {_convention_words(scn)}" if scn is not scene else ""))
+            res = refs[key] = _run(native, scn, plan, integrator)
+            twin = _run(native, perturbed(scn, PERTURBATION * length), plan, integrator)
             sep = np.linalg.norm(twin.x - res.x, axis=2).max(1)
             over = np.nonzero(sep > tolerance * length)[0]
-            horizons[integrator] = (float(res.t[over[0]]) if len(over) else None, float(sep.max()))
-        return refs[integrator]
+            horizons[key] = (float(res.t[over[0]]) if len(over) else None, float(sep.max()))
+        return refs[key], horizons[key]
 
     rows = []
     for name in names:
@@ -126,7 +144,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
                "max_position_difference_before_divergence_rel": None,
                "energy_start": None, "energy_end": None, "energy_drift": None, "wall_s": None, "loop_s": None,
                "dt": plan["dt"], "steps": plan["steps"], "record_every": plan["record_every"], "available": None,
-               "reason": ""}
+               "reason": "", "convention": _convention_words(scene)}
         rows.append(row)
         try:
             eng = get_engine(name)
@@ -137,7 +155,16 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
         row["integrator"] = integrator
         if integrator != wanted:
             row["integrator_note"] = f"{name} has no {wanted}: compared with native {integrator}"
+        scn = scene
         line = eng.unsupported(scene, integrator)
+        if line and conventions == "engine" and scene.contact is not None:
+            # the engine's own conventions, where the scene's are what it refuses
+            caps = eng.capabilities
+            own = with_convention(scene, caps.lever_arm[0], caps.history[0])
+            own_line = eng.unsupported(own, integrator)
+            if own_line != line:
+                scn, line = own, own_line
+                row["convention"] = _convention_words(own)
         if line:
             row.update(status="unsupported", reason=line)
             continue
@@ -146,12 +173,12 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
             row.update(status="failed", reason=str(eng.not_found()))
             continue
         try:
-            ref = reference(integrator)
+            ref, (t_div, _sep) = reference(integrator, scn)
             if name == "native":
                 res = ref
             else:
                 say(f"{name}, {integrator}")
-                res = _run(eng, scene, plan, integrator)
+                res = _run(eng, scn, plan, integrator)
         except FiberdemError as exc:
             if name == "native":
                 raise
@@ -161,7 +188,6 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
         speed = float(np.linalg.norm(ref.v, axis=2).max()) if ref.v.size else 0.0
         energy = scenefile.recorded_energy(scene, res)  # None: beam orientations not recorded
         ke = float(kinetic_energy(scene, res).max())
-        t_div, _sep = horizons[integrator]
         window = ref.t < t_div if t_div is not None else np.ones(len(ref.t), bool)
         dx_win = float(d["dx_t"][window].max()) if window.any() else 0.0
         dv_win = float(d["dv_t"][window].max()) if window.any() else 0.0
@@ -195,6 +221,20 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None) -> list[di
     return rows
 
 
+#: ``compare(conventions=...)``: the scene's tangential conventions for every engine, or each engine's own
+CONVENTIONS = ("scene", "engine")
+
+
+def _convention(scene) -> tuple:
+    c = scene.contact
+    return (None, None) if c is None else (c.lever_arm, c.history)
+
+
+def _convention_words(scene) -> str:
+    c = scene.contact
+    return "" if c is None else f"lever_arm = {c.lever_arm!r}, history = {c.history!r}"
+
+
 def _run(eng, scene, plan, integrator):
     from .scenefile import Progress
 
@@ -223,6 +263,8 @@ def format_table(sf, rows) -> str:
     lines = [head] + ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
     for r in rows:
         notes = [n for n in (r["integrator_note"], r["reason"]) if n]
+        if r["engine"] != "native" and r["convention"] != (rows[0]["convention"] if rows else ""):
+            notes.insert(0, f"at its own convention ({r['convention']}), native too")
         if r["chaotic"] and r["engine"] != "native" and r["status"] != "unsupported":
             notes.append(f"before the divergence time: {_g(r['max_position_difference_before_divergence_rel'])} L")
         if notes:
@@ -254,7 +296,8 @@ def cmd_compare(args) -> int:
     sf = scenefile.load(args.scene, args.set)
     t0 = time.perf_counter()
     rows = compare(sf, engines, args.tolerance or TOLERANCE,
-                   log=None if args.json else (lambda s: print(f"fiberdem compare: {s}", file=sys.stderr)))
+                   log=None if args.json else (lambda s: print(f"fiberdem compare: {s}", file=sys.stderr)),
+                   conventions=args.conventions)
     if args.json:
         print(json.dumps(jsonable(rows)))
     else:
@@ -272,5 +315,9 @@ def add_cli(sub) -> None:
                    help=f"largest allowed position difference relative to the length scale (default "
                    f"{TOLERANCE:g}); exit 1 beyond it")
     p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE", help="override a key of the file")
+    p.add_argument("--conventions", choices=CONVENTIONS, default="scene",
+                   help="the tangential contact's conventions (contact.lever_arm, contact.history): the scene's "
+                   "for every engine (one that cannot follow them refuses), or each engine's own, with native "
+                   "run at the same (default: scene)")
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per engine")
     p.set_defaults(func=cmd_compare)
