@@ -96,11 +96,14 @@ BOUNDS = {
     # LAMMPS-family fix rigid rotates by its Richardson-iterated quaternion, not by exactly W dt, a
     # difference the collisions magnify (measured 8.3e-5 L before the divergence time)
     ("rigid-staircase", "yade"): 1e-8, ("rigid-staircase", "liggghts"): 1e-3, ("rigid-staircase", "lammps"): 1e-3,
-    # friction: the tangential history of LAMMPS and LIGGGHTS is not the native Eq. 8 step for step
-    # (frictionless, the same drop agrees to 2.1e-10 L up to its divergence time); measured up to the
-    # divergence time: 2.3e-5 L (LAMMPS), 0.099 L (LIGGGHTS, whose friction differs most): for LIGGGHTS the
-    # test only holds that it runs and the fiber stays in the scene's box
-    ("frictional-drop", "lammps"): 1e-4, ("frictional-drop", "liggghts"): 0.5, ("frictional-drop", "yade"): None,
+    # friction, each engine at its own tangential conventions and native at the same (at Eq. 5's lever
+    # arm r they differed by 2.3e-5 L, LAMMPS, and 0.099 L, LIGGGHTS); measured up to the divergence
+    # time: 8.2e-11 L (LAMMPS), 9.0e-12 L (LIGGGHTS); YADE: bonds with contacts refused
+    ("frictional-drop", "lammps"): 1e-9, ("frictional-drop", "liggghts"): 1e-9, ("frictional-drop", "yade"): None,
+    # sphere-sphere friction (beads on fixed pegs), each engine at its own conventions: measured up to
+    # the divergence time 2.2e-11 L (LAMMPS), 2.9e-12 L (LIGGGHTS), both under the cutoff (under the tail
+    # LIGGGHTS measured 4.3e-3 L, a pair-contact difference not yet found); YADE: bonds with contacts refused
+    ("chain-over-pegs", "lammps"): 1e-9, ("chain-over-pegs", "liggghts"): 1e-9, ("chain-over-pegs", "yade"): None,
     # the beam formulation: LIGGGHTS refuses bending; LAMMPS' bond_style bpm/rotational measured
     # 4.7e-7 L from native velocity-verlet (its shear force acts on the current bond length, the scene's
     # on l0: a difference of the order of the bonds' strain; 4.8e-8 L with EA ten times larger); YADE's
@@ -125,8 +128,13 @@ def test_example_in_engine_agrees_with_native(example, engine):
     assert eng.available(), f"{engine} is missing: install it with `{eng.install}`"
     sf = _load(example)
     wanted = sf.run.get("integrator") or compare.DEFAULT_INTEGRATOR
-    refusal = eng.unsupported(sf.scene, wanted if wanted in eng.supported_integrators else eng.default_integrator)
-    rows = compare.compare(sf, ["native", engine], tolerance=1e-9)
+    integrator = wanted if wanted in eng.supported_integrators else eng.default_integrator
+    refusal = eng.unsupported(sf.scene, integrator)
+    if refusal and sf.scene.contact is not None:  # compared at the engine's own tangential conventions
+        own = compare.with_convention(sf.scene, eng.capabilities.lever_arm[0], eng.capabilities.history[0])
+        if eng.unsupported(own, integrator) != refusal:
+            refusal = eng.unsupported(own, integrator)
+    rows = compare.compare(sf, ["native", engine], tolerance=1e-9, conventions="engine")
     row = rows[1]
     if refusal:  # the engine declares it cannot represent the scene: compare says so in its one line
         assert row["status"] == "unsupported" and row["reason"] == refusal, row
