@@ -211,3 +211,54 @@ class ObliqueImpact(Benchmark):
         out["friction_ratio"] /= p["friction"]
         out["rebound_angle_deg"] = math.radians(out["rebound_angle_deg"])
         return out
+
+    # -- claims ------------------------------------------------------------------------------------------
+    #: acceptance in gross sliding at 0.1 % overlap: the friction ratio within 1e-4 of mu (measured with
+    #: the cutoff: 4.5e-8 at lever r, 1.4e-6 at r - c alpha)
+    CLAIM_RATIO = 1e-4
+
+    def claims(self, df):
+        """Coulomb's law between two spheres, on this benchmark's sweep table ``df`` (one row per claim
+        and variant; :mod:`fiberdem.benchmarks._claims`), gross-sliding cases only (below the threshold
+        the tangential spring decides):
+
+        - the friction ratio J_t / J_n within :data:`CLAIM_RATIO` of mu (the contact law's, with its
+          lever arm) at 0.1 % overlap;
+        - the observables read in the frame of the first touch (beta, the spins, e_n): their error
+          against the impulse theory falls with the overlap (the normal's turn during the contact).
+        """
+        import pandas as pd
+
+        from . import _claims as C
+
+        rows = []
+        frame = ("tangential_restitution", "spin_1", "normal_restitution")
+        for variant, _cond, g in C.groups(df):
+            ok = g[g["status"] == "ok"]
+            cases = []
+            for _, c in ok.groupby("case_id", sort=False):
+                p = {k: c[k].iloc[0] for k in ("incidence_deg", "friction", "restitution", "max_overlap")}
+                cases.append((p, c.set_index("quantity")))
+            gross = [(p, q) for p, q in cases if math.tan(math.radians(float(p["incidence_deg"])))
+                     > 3.5 * float(p["friction"]) * (1.0 + float(p["restitution"]))]
+            condition = "gross sliding"
+            at = [q for p, q in gross if abs(float(p["max_overlap"]) - 0.001) < 1e-12]
+            claim = f"friction ratio J_t / J_n within {self.CLAIM_RATIO:g} of mu at 0.1 % overlap"
+            if at:
+                worst = max(abs(float(q.loc["friction_ratio", "rel_error_discrete"])) for q in at)
+                rows.append(C.row(self.name, df, variant, condition, claim, f"max |error| {worst:.2g} of mu "
+                                  f"({len(at)} cases)", bool(worst <= self.CLAIM_RATIO)))
+            else:
+                rows.append(C.row(self.name, df, variant, condition, claim, "no gross-sliding case at 0.1 % overlap",
+                                  None))
+            by = pd.DataFrame([{"overlap": float(p["max_overlap"]), "a": float(p["incidence_deg"]),
+                                "err": max(abs(float(q.loc[k, "rel_error_discrete"])) for k in frame)}
+                               for p, q in gross])
+            verdicts = [C.monotone_decreasing(-h["overlap"], h["err"]) for _, h in by.groupby("a")] if len(by) else []
+            known = [v for v in verdicts if v is not None]
+            worst = by.groupby("overlap")["err"].max().sort_index(ascending=False) if len(by) else by
+            rows.append(C.row(self.name, df, variant, condition,
+                              "frame of the first touch: the error of beta, the spins and e_n falls with the overlap",
+                              ", ".join(f"{e:.2g} at {100 * o:g} %" for o, e in worst.items()) or "no case",
+                              None if not known else all(known)))
+        return pd.DataFrame(rows, columns=C.COLUMNS)
