@@ -286,9 +286,10 @@ def cmd_compare(args) -> int:
 
     if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
         raise ParameterError("--tolerance", args.tolerance, "a number > 0 (relative to the length scale)")
-    engines = None
-    if args.engines:
-        engines = [e.strip() for e in args.engines.split(",") if e.strip()]
+    from .errors import engine_list
+
+    engines = engine_list(args.engines)
+    if engines is not None:
         from .engines import get_engine
 
         for e in engines:

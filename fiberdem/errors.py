@@ -45,10 +45,22 @@ class ParameterError(FiberdemError, ValueError):
         self.name = name
         self.value = value
         self.allowed = allowed
-        msg = f"`{name}` = {value!r} is not allowed: expected {allowed}"
+        msg = f"`{shown(name)}` = {value!r} is not allowed: expected {allowed}"
         if hint:
             msg += f"; {hint}"
         super().__init__(msg)
+
+
+def engine_list(text, option: str = "--engines"):
+    """The engine names of a comma-separated option (None: the option was not given, every engine);
+    an empty list (``--engines ''``, ``--engines ,``) is refused, not read as every engine."""
+    if text is None:
+        return None
+    names = [e.strip() for e in str(text).split(",") if e.strip()]
+    if not names:
+        raise ParameterError(option, text, "a comma-separated list of engine names (leave the option out for "
+                             "every engine)")
+    return names
 
 
 class SceneError(ParameterError):

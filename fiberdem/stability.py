@@ -779,7 +779,9 @@ def available_variants(requested=None, stream=None) -> list[str]:
 
 
 def main(args) -> int:
-    engines = args.engines.split(",") if args.engines else None
+    from .errors import engine_list
+
+    engines = engine_list(args.engines)
     labels = available_variants(engines)
     summary = run_all(labels, args.quick, args.jobs, args.executor, args.scheduler)
     tables(labels, args.quick)
@@ -793,7 +795,7 @@ def add_cli(subparsers) -> None:
     p = subparsers.add_parser("stability", help="largest stable dt, stability map and extremes, per engine variant "
                               "(tables/stability*.csv, stable_dt.csv, figures/stability_map.png)")
     p.add_argument("--quick", action="store_true", help="the QUICK=1 subset, under results/quick/")
-    p.add_argument("--engines", default="", help="comma-separated engine names (default: every engine)")
+    p.add_argument("--engines", default=None, help="comma-separated engine names (default: every engine)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--executor", default="local", choices=("local", "dask"))
     p.add_argument("--scheduler", default=None, help="a dask scheduler address (with --executor dask)")

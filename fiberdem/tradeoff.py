@@ -246,7 +246,9 @@ def figures(quick: bool = False) -> list:
 
 
 def main(args) -> int:
-    engines = args.engines.split(",") if args.engines else None
+    from .errors import engine_list
+
+    engines = engine_list(args.engines)
     rc = 0
     if args.what in ("all", "run"):
         s = run(engines=engines, quick=args.quick, jobs=args.jobs, executor=args.executor,
@@ -267,7 +269,7 @@ def add_cli(subparsers) -> None:
                               "with CPU times, tables/tradeoff*.csv, figures/tradeoff-<benchmark>.png")
     p.add_argument("what", nargs="?", default="all", choices=("all", "run", "tables", "figures"))
     p.add_argument("--quick", action="store_true", help="the QUICK=1 subset, under results/quick/")
-    p.add_argument("--engines", default="", help="comma-separated engine names (default: every engine)")
+    p.add_argument("--engines", default=None, help="comma-separated engine names (default: every engine)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--executor", default="local", choices=("local", "dask"))
     p.add_argument("--scheduler", default=None, help="a dask scheduler address (with --executor dask)")
