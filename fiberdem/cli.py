@@ -17,10 +17,10 @@ import sys
 def _parse_sets(items):
     out = {}
     for item in items or ():
-        if "=" not in item:
+        if "=" not in item or any(ch in item for ch in "\n\r"):
             from .errors import ParameterError
 
-            raise ParameterError("--set", item, "NAME=VALUE")
+            raise ParameterError("--set", item, "NAME=VALUE on one line")
         k, v = item.split("=", 1)
         k = k.strip()
         if k in out:
@@ -97,11 +97,13 @@ class _Parser(argparse.ArgumentParser):
     """A command-line mistake is one line too (argparse's usage block is left to ``-h``)."""
 
     def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+        from .errors import one_line
+
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} -h)\n")
 
 
 def main(argv=None) -> int:
-    from .errors import FiberdemError, Terminated
+    from .errors import FiberdemError, Terminated, one_line
 
     parser = _Parser(prog="fiberdem", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -147,7 +149,7 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except FiberdemError as exc:
-        print(f"fiberdem: error: {exc}", file=sys.stderr)
+        print(f"fiberdem: error: {one_line(exc)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt as exc:
         import signal

@@ -13,6 +13,20 @@ traceback is shown only for bugs, never for these.
 from __future__ import annotations
 
 
+def shown(text) -> str:
+    """``text`` as a message may echo it: unchanged when every character is printable, else quoted
+    repr-style (``'a\\nb'``), so that a key, a title or a file name with a line break or an escape
+    sequence neither forges a second line nor reaches the terminal as a control sequence."""
+    text = str(text)
+    return text if text.isprintable() else repr(text)
+
+
+def one_line(text) -> str:
+    """``text`` on one printable line: every character that is not printable as its escape (the
+    last guard of what the command line prints)."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in str(text))
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived (``fiberdem`` raises it in its main thread): everything a Ctrl-C stops is
     stopped the same way (an engine's process group killed), and the command exits 143."""
@@ -73,12 +87,12 @@ class UnknownNameError(FiberdemError, KeyError):
     def __init__(self, kind: str, name: str, known):
         self.kind, self.name = kind, name
         known = sorted(known)
-        msg = f"unknown {kind} `{name}`: expected one of {', '.join(known)}"
+        msg = f"unknown {kind} `{shown(name)}`: expected one of {', '.join(shown(k) for k in known)}"
         import difflib
 
         close = difflib.get_close_matches(name, known, n=1)
         if close:
-            msg += f" (perhaps you meant `{close[0]}`?)"
+            msg += f" (perhaps you meant `{shown(close[0])}`?)"
         super().__init__(msg)
 
     def __str__(self):  # KeyError would quote the message

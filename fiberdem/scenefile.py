@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError, SceneError
+from .errors import ParameterError, SceneError, shown
 from .scene import BENDING_MODELS, MEMBER_INERTIA, Scene
 
 #: Suffixes of scene files and the formats they are read as.
@@ -57,6 +57,18 @@ DEFAULT_RECORDS = 1000
 #: engines differ on whether a contact at exactly zero overlap acts (README, LIGGGHTS and YADE).
 TOUCH_RTOL = 1e-12
 
+#: The largest magnitude of a number in a scene file (and the smallest of a positive one): beyond it
+#: the model's arithmetic (k/m, m r^2, squared distances) overflows or underflows a double.
+MAGNITUDE = 1e30
+
+#: The largest integer of a scene file (2^53: every integer up to it is exact as a number).
+INT_MAX = 2**53
+
+#: Bytes the reading of a scene file takes per sphere before its arrays exist (the generated rows,
+#: their origins and bonds as Python objects): the sphere count is checked against the memory budget
+#: before any of them is built.
+BUILD_BYTES_PER_SPHERE = 4096
+
 #: Seconds after which a run prints a progress line, and the interval of the next ones.
 PROGRESS_AFTER_S = 3.0
 PROGRESS_EVERY_S = 10.0
@@ -68,7 +80,7 @@ class SceneFileError(SceneError):
     ``name`` is the key path (None for a problem with the whole file: missing, empty, syntax)."""
 
     def __init__(self, file, name, value=None, allowed: str = "", hint: str = "", *, text: str | None = None):
-        self.file = str(file)
+        self.file = shown(file)
         if text is not None:
             self.name, self.value, self.allowed = name, value, allowed
             Exception.__init__(self, f"{self.file}: {text}")
@@ -422,18 +434,53 @@ def read(path) -> dict:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise SceneFileError(path, None, text=f"TOML syntax error: {exc}") from None
+        except RecursionError:
+            raise SceneFileError(path, None, text=_TOO_DEEP) from None
+        except ValueError:  # an integer beyond Python's digit limit
+            raise SceneFileError(path, None, text=_TOO_LONG) from None
     else:
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_no_duplicates)
         except json.JSONDecodeError as exc:
             raise SceneFileError(path, None, text=f"JSON syntax error: {exc.msg} (at line {exc.lineno}, "
                                  f"column {exc.colno})") from None
+        except _DuplicateKey as exc:
+            raise SceneFileError(path, exc.key, exc.value, "each key once in a JSON object (the file gives it "
+                                 "twice; TOML refuses that too)") from None
+        except RecursionError:
+            raise SceneFileError(path, None, text=_TOO_DEEP) from None
+        except ValueError:  # an integer beyond Python's digit limit
+            raise SceneFileError(path, None, text=_TOO_LONG) from None
         if not isinstance(data, dict):
             raise SceneFileError(path, "(top level)", type(data).__name__, "a JSON object (a table of keys)")
     if not data:
         raise SceneFileError(path, None, text="the file holds no keys: expected a scene (a [run] table and at "
                              "least one sphere or fiber; see examples/)")
     return data
+
+
+_TOO_DEEP = "nested too deeply to read (tables or lists inside each other beyond Python's limit): a scene " \
+    "file is a few levels deep"
+
+
+_TOO_LONG = ("unreadable number: an integer of more than 4300 digits (no key takes an integer beyond "
+             f"{INT_MAX:.4g})")
+
+
+class _DuplicateKey(ValueError):
+    def __init__(self, key, value):
+        self.key, self.value = key, value
+        super().__init__(key)
+
+
+def _no_duplicates(pairs):
+    """``json.loads``' object hook: a dict, :class:`_DuplicateKey` for a key given twice."""
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(k, v)
+        out[k] = v
+    return out
 
 
 def _parse_path(text: str):
@@ -450,22 +497,38 @@ def _parse_path(text: str):
     return parts
 
 
+#: a number as ``--set`` takes it: decimal digits, an optional fraction and exponent (not TOML's
+#: 0x10, 0o7, 0b1 or 1_000, which would silently be another number than the text reads)
+_DECIMAL = r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?(inf|nan)"
+
+
 def _parse_value(text: str):
-    """A ``--set`` value: a TOML value (number, true/false, string, array) or else the bare text."""
+    """A ``--set`` value: a TOML value (number, true/false, string, array) or else the bare text.
+    A number must be written in decimal (``_DECIMAL``); anything else that TOML reads as a number
+    (``0x10``, ``1_0``) stays text, and is refused where a number is expected."""
+    import re
     import tomllib
 
     try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+        value = tomllib.loads(f"v = {text}")
+    except (tomllib.TOMLDecodeError, RecursionError, ValueError):
         return text
+    if set(value) != {"v"}:  # more than the one value (TOML after a line break): the text as given
+        return text
+    value = value["v"]
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and not re.fullmatch(_DECIMAL, text.strip()):
+        return text
+    if isinstance(value, list) and re.search(r"(?<![\w.])[+-]?0[xob]|\d_\d", text):  # [0x1, 0] likewise
+        return text
+    return value
 
 
 def apply_sets(data: dict, sets, file) -> dict:
     """``data`` with each ``KEY.PATH=VALUE`` of ``sets`` applied (a table on the way is created when
     missing; a list index must exist). The values are checked with the rest of the file."""
     for item in sets or ():
-        if "=" not in item:
-            raise ParameterError("--set", item, "KEY.PATH=VALUE, e.g. contact.friction=0.3")
+        if "=" not in item or any(ch in item for ch in "\n\r"):
+            raise ParameterError("--set", item, "KEY.PATH=VALUE on one line, e.g. contact.friction=0.3")
         key, text = (s.strip() for s in item.split("=", 1))
         parts = _parse_path(key)
         if not parts:
@@ -495,6 +558,16 @@ def apply_sets(data: dict, sets, file) -> dict:
 
 
 # -- checking values --------------------------------------------------------------------------------------
+def _short(v):
+    """``v`` for a message: an integer beyond :data:`INT_MAX` as its length (its digits may be
+    thousands), a list element by element."""
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) > INT_MAX:
+        return f"an integer of about {int(abs(v).bit_length() * 0.30103) + 1} digits"
+    if isinstance(v, list):
+        return [_short(c) for c in v]
+    return v
+
+
 class _Checker:
     """Checks the tables of one file against :data:`SCHEMA`, raising :class:`SceneFileError`."""
 
@@ -538,9 +611,14 @@ class _Checker:
     def number(self, name, v, key: Key):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.error(name, v, key.allowed())
+        if isinstance(v, int) and abs(v) > INT_MAX:  # before float(), which overflows on 400 digits
+            raise self.error(name, _short(v), f"{key.allowed()}, at most {INT_MAX:.4g} in magnitude")
         x = float(v)
         if not math.isfinite(x):
             raise self.error(name, v, key.allowed())
+        if abs(x) > MAGNITUDE or (key.low == 0 and key.low_open and x < 1 / MAGNITUDE):
+            raise self.error(name, v, f"{key.allowed()}, between {1 / MAGNITUDE:g} and {MAGNITUDE:g} in magnitude "
+                             "(beyond, the model's arithmetic overflows or underflows)")
         if key.low is not None and (x < key.low or (key.low_open and x == key.low)):
             raise self.error(name, v, key.allowed())
         if key.high is not None and (x > key.high or (key.high_open and x == key.high)):
@@ -552,10 +630,9 @@ class _Checker:
         if kind == "float":
             return self.number(name, v, key)
         if kind == "int":
-            if isinstance(v, float) and v.is_integer():
-                v = int(v)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise self.error(name, v, key.allowed())
+            if isinstance(v, bool) or not isinstance(v, int):  # 13.0 too: an integer is written as one
+                raise self.error(name, v, key.allowed() + (" (written without a decimal point)"
+                                                           if isinstance(v, float) else ""))
             self.number(name, v, key)
             return int(v)
         if kind == "bool":
@@ -567,10 +644,18 @@ class _Checker:
                 raise self.error(name, v, key.allowed())
             return v
         if kind == "vec2":
-            if not (isinstance(v, list) and len(v) == 2 and all(
-                    isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in v)):
+            def finite(c):
+                if isinstance(c, bool) or not isinstance(c, (int, float)):
+                    return False
+                return abs(c) <= INT_MAX if isinstance(c, int) else math.isfinite(c)
+
+            if not (isinstance(v, list) and len(v) == 2 and all(finite(c) for c in v)):
                 unit = f" ({key.unit})" if key.unit else ""
-                raise self.error(name, v, f"a 2-vector [x, y] of finite numbers{unit}")
+                raise self.error(name, _short(v), f"a 2-vector [x, y] of finite numbers{unit}")
+            if any(abs(float(c)) > MAGNITUDE for c in v):
+                unit = f" ({key.unit})" if key.unit else ""
+                raise self.error(name, v, f"a 2-vector [x, y] of numbers of magnitude at most {MAGNITUDE:g}{unit} "
+                                 "(beyond, the model's arithmetic overflows)")
             return [float(v[0]), float(v[1])]
         if kind == "indices":
             if not (isinstance(v, list) and v and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
@@ -644,11 +729,20 @@ class SceneFile:
         if run.get("steps") is not None:
             steps = int(run["steps"])
         else:
+            if run["duration"] < dt * (1 - 1e-9):  # one step would run longer than asked: not rounded up
+                raise SceneFileError(self.path, "run.duration", run["duration"], f"at least one step, "
+                                     f"duration >= dt = {dt:.4g} s", "give a longer duration or a smaller dt")
             steps = max(1, int(math.ceil(run["duration"] / dt - 1e-9)))
         if run.get("record_every") is not None:
             every = int(run["record_every"])
+            if every > steps:  # the last state would not be recorded, and the first be taken for it
+                raise SceneFileError(self.path, "run.record_every", every, f"at most the run's steps ({steps}; "
+                                     "0 records the first and the last state)")
         elif run.get("record_interval") is not None:
             every = max(1, int(round(run["record_interval"] / dt)))
+            if every > max(steps, 1):
+                raise SceneFileError(self.path, "run.record_interval", run["record_interval"], f"at most the "
+                                     f"run's duration ({steps * dt:.4g} s)")
         else:
             every = max(1, int(math.ceil(steps / DEFAULT_RECORDS)))
         return {"dt": float(dt), "steps": steps, "record_every": every,
@@ -890,6 +984,7 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
     c.one_of(run, "run.", "dt", "dt_fraction", False, "")
     c.one_of(run, "run.", "record_every", "record_interval", False, "")
     run = {k: c.get(run, "run.", run_keys[k]) for k in run_keys if k in run or k == "dt_fraction"}
+    _check_count(c, data)
 
     spheres, origins = [], []
     for k, s in enumerate(c.get(data, "", top["spheres"])):
@@ -1042,12 +1137,14 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         p = f"walls[{k}]."
         c.table(p, w, WALL, "a wall")
         point = c.get(w, p, WALL[0])
-        normal = np.array(c.get(w, p, WALL[1]))
-        norm = float(np.hypot(*normal))
-        if norm == 0:
-            raise c.error(f"{p}normal", normal.tolist(), "a non-zero vector")
-        if norm != 1.0:
-            normal = normal / np.linalg.norm(normal)
+        given = c.get(w, p, WALL[1])
+        normal = np.array(given)
+        big = float(np.abs(normal).max())
+        if big == 0:
+            raise c.error(f"{p}normal", given, "a non-zero vector")
+        if float(np.hypot(*normal)) != 1.0:
+            normal = normal / big  # scaled first: the norm of [1e30, 1e30] squared would overflow
+            normal = normal / np.hypot(*normal)
         walls.append({"point": point, "normal": [float(normal[0]), float(normal[1])]})
 
     out = {"spheres": spheres, "bonds": bonds, "rigid_fibers": rigid, "flexible_fibers": flexible, "walls": walls}
@@ -1073,6 +1170,37 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
     if data.get("contact") is not None:
         out["contact"] = _contact(c, data["contact"], spheres)
     return out, run, origins
+
+
+def _check_count(c: _Checker, data: dict) -> int:
+    """The number of spheres the file asks for (``spheres`` entries, each row's and fiber's
+    ``n_particles``), counted before any is built and refused beyond the memory budget at
+    :data:`BUILD_BYTES_PER_SPHERE` each (as the run's own cost check: ``$FIBERDEM_MAX_MEMORY``, opt in
+    with ``$FIBERDEM_ALLOW_LARGE=1``)."""
+    import os
+
+    from .benchmarks import ALLOW_LARGE_ENV, MAX_MEMORY_ENV, _size, memory_budget
+
+    n, where = 0, []
+    top = {k.name: k for k in TOP}
+    n += len(c.get(data, "", top["spheres"]))
+    for kind, keys in (("rows", ROW), ("fibers", None)):
+        for k, entry in enumerate(c.get(data, "", top[kind])):
+            key = next(key for key in (keys or (RIGID if entry.get("kind") == "rigid" else FLEXIBLE))
+                       if key.name == "n_particles")
+            if "n_particles" in entry:
+                count = c.value(f"{kind}[{k}].n_particles", entry["n_particles"], key)
+                n += count
+                where.append((count, f"{kind}[{k}].n_particles"))
+    if os.environ.get(ALLOW_LARGE_ENV, "").strip().lower() in ("1", "yes", "true", "on"):
+        return n
+    budget = memory_budget()
+    if n * BUILD_BYTES_PER_SPHERE > budget:
+        count, name = max(where) if where else (n, "spheres")
+        raise c.error(name, count, f"a scene within {_size(budget)} (half this machine's RAM; ${MAX_MEMORY_ENV}): "
+                      f"its {n:.3g} spheres take about {_size(n * BUILD_BYTES_PER_SPHERE)} to build",
+                      f"fewer spheres, or opt in with ${ALLOW_LARGE_ENV}=1")
+    return n
 
 
 def _check_rigid_motion(c: _Checker, path, fib, spheres):
@@ -1399,12 +1527,12 @@ def cmd_simulate(args) -> int:
     if args.json:
         print(json.dumps(jsonable(info)))
     else:
-        print(f"{sf.title} in {result.engine} ({result.engine_version}), {note}, dt = {result.dt:.4g} s, "
+        print(f"{shown(sf.title)} in {result.engine} ({result.engine_version}), {note}, dt = {result.dt:.4g} s, "
               f"{result.steps} steps, {sf.scene.n_spheres} spheres, {result.wall_s:.2f} s (loop {result.loop_s:.2f} s)")
         end = "not recorded (the beam spheres' orientations are not in the records)" \
             if info["energy_end"] is None else f"{info['energy_end']:.6g} J"
         print(f"  energy {info['energy_start']:.6g} J -> {end}")
-        print(f"  trajectory {out} ({len(result.t)} records), summary {info_path}")
+        print(f"  trajectory {shown(out)} ({len(result.t)} records), summary {shown(info_path)}")
     return 0
 
 

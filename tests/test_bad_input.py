@@ -99,6 +99,11 @@ CLI = [
     ("run taut-string --set gravity=9.81", "gravity"),
     ("run taut-string --engine nosuch", "nosuch"),
     ("run taut-string --set ranks=2", "ranks"),
+    ("run taut-string --set n_particles=13\nfoo=1", "--set"),  # a line break: not the rest dropped
+    ("run taut-string --set n_particles=13\rcycles=3", "--set"),
+    ("run taut-string --set n\x1b[2Jparticles=13", "'n\\x1b[2Jparticles'"),  # quoted: no escape sequence
+    ("run taut\nstring", "'taut\\nstring'"),  # quoted: no second line
+    ("run taut-string --engine nat\nive", "'nat\\nive'"),
     # hanging-chain
     ("run hanging-chain --set length=1e-300", "length"),
     ("run hanging-chain --set gravity=1e-300", "gravity"),
@@ -122,6 +127,10 @@ CLI = [
     ("study run taut-string --jobs x", "--jobs"),
     ("study run taut-string --executor ray", "--executor"),
     ("study run taut-string --engine nosuch", "--variant/--engine"),
+    ("compare examples/two-spheres.toml --engines ", "--engines"),  # an empty list is not every engine
+    ("compare examples/two-spheres.toml --engines ,", "--engines"),
+    ("stability --quick --engines ", "--engines"),
+    ("tradeoff run --quick --engines ", "--engines"),
 ]
 
 #: sweep files ``fiberdem/sweeps/bad.toml``, each a change of :data:`SWEEP` (a valid tiny sweep):
@@ -197,6 +206,20 @@ SCENES = [
     (("stiffness = 1.0e4", "stiffness = -1.0e4"), "stiffness"),
     (("restitution = 0.7", "restitution = 2"), "restitution"),
     (("tensile = \"cutoff\"", "tensile = \"glue\""), "tensile"),
+    (("duration = 0.25", "steps = 50.0"), "run.steps"),  # an integer is written as one, as in benchmarks
+    (("duration = 0.25", "steps = 1" + "0" * 400), "run.steps"),  # beyond 2^53: before float() overflows
+    (("duration = 0.25", "steps = 1" + "0" * 5000), "4300 digits"),  # beyond what Python reads
+    (("[[walls]]", "[[rows]]\nstart = [1.0, 1.0]\nend = [2.0, 1.0]\nn_particles = 1e7\nradius = 1e-3\nmass = 1e-3\n\n"
+      "[[walls]]"), "rows[0].n_particles"),
+    (("[[walls]]", "[[rows]]\nstart = [1.0, 1.0]\nend = [2.0, 1.0]\nn_particles = 13.0\nradius = 1e-3\nmass = 1e-3\n\n"
+      "[[walls]]"), "rows[0].n_particles"),
+    (("[[walls]]", "[[rows]]\nstart = [1.0, 1.0]\nend = [2.0, 1.0]\nn_particles = 10000000000\nradius = 1e-3\n"
+      "mass = 1e-3\n\n[[walls]]"), "rows[0].n_particles"),  # counted against the memory budget before it is built
+    (("[[walls]]", "[[fibers]]\nkind = \"flexible\"\nstart = [1.0, 1.0]\nend = [2.0, 1.0]\nn_particles = 1000000000000\n"
+      "linear_density = 0.01\naxial_rigidity = 200.0\n\n[[walls]]"), "fibers[0].n_particles"),
+    (("title = \"two spheres dropped onto a plate\"", "\"a\\nb\" = 1"), "'a\\nb'"),  # a key is quoted
+    (("title = \"two spheres dropped onto a plate\"", "\"a\\u001b[31mb\" = 1"), "'a\\x1b[31mb'"),
+    (("a = 1", "a = 1"), "nested too deeply"),
 ]
 
 #: beam-formulation scene files: (a change of examples/clamped-and-pinned-beam.toml, the key path in the message)
@@ -219,6 +242,25 @@ BEAM_SCENES = [
 
 #: ``fiberdem simulate examples/two-spheres.toml --set ...``: (the --set values, the name in the message)
 SETS = [
+    (["contact.stiffness=1e307"], "contact.stiffness"),  # k/m would overflow
+    (["contact.stiffness=1e308"], "contact.stiffness"),
+    (["contact.stiffness=1e31"], "contact.stiffness"),
+    (["spheres[0].radius=1e300"], "spheres[0].radius"),  # m r^2 would overflow
+    (["spheres[0].radius=1e-300"], "spheres[0].radius"),  # m r^2 would underflow to 0
+    (["spheres[0].mass=1e-300"], "spheres[0].mass"),
+    (["spheres[0].position=[1e308, 0]"], "spheres[0].position"),  # the contact search's distances overflow
+    (["walls[0].normal=[1e308, 1e308]"], "walls[0].normal"),  # was normalised to [0, 0]
+    (["gravity=[0, -1e300]"], "gravity"),
+    (["run.duration=1e-300"], "run.duration"),
+    (["run.duration=1e-10"], "run.duration"),  # shorter than one step: was rounded up to one
+    (["run.duration=0x10"], "run.duration"),  # TOML's hexadecimal: was 16
+    (["run.duration=1_0"], "run.duration"),  # TOML's digit separator: was 10
+    (["spheres[1].velocity=[0x1, 0]"], "spheres[1].velocity"),
+    (["run.record_every=100000"], "run.record_every"),  # past the end: the first state was taken for the last
+    (["run.record_interval=1"], "run.record_interval"),
+    (["run.duration=0.25\nrun.dt=1"], "--set"),  # a line break: not the rest dropped
+    (["run.\x1b[31mx=1"], "--set"),
+    (["run.b\nad=1"], "--set"),
 ]
 
 #: outputs a run may not write, in a folder holding ``scene.toml`` and ``scene.json`` (the example),
@@ -262,6 +304,8 @@ def _sweep_text(old: str, new: str) -> str:
 
 
 def _scene_text(old: str, new: str, example: str = "two-spheres") -> str:
+    if old == new == "a = 1":  # a file nested beyond Python's recursion limit
+        return "a = " + "[" * 100000 + "]" * 100000 + "\n"
     text = (REPO / "examples" / f"{example}.toml").read_text()
     assert old in text, old
     return text.replace(old, new, 1)
@@ -305,7 +349,16 @@ def test_sweep_file(old, new, name, results, monkeypatch, capsys):
     assert not (results / "results" / "raw").exists()
 
 
-@pytest.mark.parametrize("change, name", SCENES, ids=[c[1] for c, _ in SCENES])
+def _scene_label(change) -> str:
+    """The changed line of a :data:`SCENES` entry, at most 70 characters."""
+    if change[0] == change[1] == "a = 1":
+        return "a = [[[...]]] (nested 1e5 deep)"
+    line = change[1].split("\n")[-1] if not change[1].endswith("[[walls]]") else \
+        next(ln for ln in change[1].split("\n") if "n_particles" in ln)
+    return line if len(line) <= 70 else line[:60] + f"... ({len(line)} characters)"
+
+
+@pytest.mark.parametrize("change, name", SCENES, ids=[_scene_label(c) for c, _ in SCENES])
 def test_scene_file(change, name, results, capsys):
     path = results / "scene.toml"
     path.write_text(_scene_text(*change))
@@ -351,8 +404,37 @@ def test_an_output_path_is_refused_before_the_run(argv, env, name, tmp_path, mon
     assert _snapshot(tmp_path) == before  # nothing written: the inputs as they were, no new file or folder
 
 
-def test_the_corpus_has_at_least_100_values():
-    assert len(CLI) + len(SWEEPS) + len(SCENES) + len(BEAM_SCENES) >= 100
+#: JSON scene files (the example as JSON, changed): (label, the change of the JSON text, the name in the message)
+JSON_SCENES = [
+    ("a key given twice", ('"run": {', '"run": {"steps": 1}, "run": {'), "`run`"),  # was: the last won
+    ("steps = 50.0", ('"duration": 0.25', '"steps": 50.0'), "run.steps"),
+    ("n_particles = 13.0", ('"walls": [', '"rows": [{"start": [1.0, 1.0], "end": [2.0, 1.0], "n_particles": 13.0, '
+                            '"radius": 0.001, "mass": 0.001}], "walls": ['), "rows[0].n_particles"),
+    ("an integer of 5000 digits", ('"duration": 0.25', '"steps": 1' + "0" * 5000), "4300 digits"),
+    ("nested 1e5 deep", ('"title"', '"a": ' + "[" * 100000 + "]" * 100000 + ', "title"'), "nested too deeply"),
+]
+
+
+def _json_text(old: str, new: str) -> str:
+    import json
+    import tomllib
+
+    text = json.dumps(tomllib.loads((REPO / "examples" / "two-spheres.toml").read_text()))
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+@pytest.mark.parametrize("change, name", [(c, n) for _, c, n in JSON_SCENES], ids=[k for k, _, _ in JSON_SCENES])
+def test_json_scene_file(change, name, results, capsys):
+    path = results / "scene.json"
+    path.write_text(_json_text(*change))
+    line = _refused(["simulate", str(path)], capsys)
+    assert name in line and "scene.json" in line
+    assert not (results / "results").exists()  # nothing was run or written
+
+
+def test_the_corpus_has_at_least_200_values():
+    assert len(CLI) + len(SWEEPS) + len(SCENES) + len(BEAM_SCENES) + len(SETS) + len(OUTPUTS) + len(JSON_SCENES) >= 200
 
 
 def test_the_cost_budget_has_an_opt_in(results, monkeypatch, capsys):
@@ -441,13 +523,21 @@ if __name__ == "__main__":  # the README's table: input -> message
     for old, new, _ in SWEEPS:
         print(f"| sweep file: `{cell(new)}` | {cell(message(['study', 'run', 'bad'], sweep=_sweep_text(old, new)))} |")
     for change, _ in SCENES:
-        print(f"| scene file: `{cell(change[1].split(chr(10))[-1])}` | "
+        print(f"| scene file: `{cell(_scene_label(change))}` | "
               f"{cell(message(['simulate'], scene=_scene_text(*change)))} |")
     for sets, _ in SETS:
         argv = ["simulate", str(REPO / "examples" / "two-spheres.toml")] + [a for v in sets for a in ("--set", v)]
         shown = " ".join(f"--set {v!r}" if not v.isprintable() or " " in v else f"--set {v}" for v in sets)
         print(f"| `fiberdem simulate examples/two-spheres.toml {cell(shown)}` | "
               f"{cell(message(argv).replace(str(REPO) + '/', ''))} |")
+    for label, change, _ in JSON_SCENES:
+        with tempfile.TemporaryDirectory() as tmp:
+            (Path(tmp) / "scene.json").write_text(_json_text(*change))
+            os.environ["FIBERDEM_RESULTS"] = tmp
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                main(["simulate", str(Path(tmp) / "scene.json")])
+            print(f"| JSON scene file: {cell(label)} | {cell(err.getvalue().strip().replace(tmp, '...'))} |")
     for argv, env, _ in OUTPUTS:
         envs = "".join(f"{k}={v} " for k, v in env.items())
         print(f"| `{envs}fiberdem {cell(argv)}` | {cell(output_message(argv.split(' '), env))} |")
