@@ -64,6 +64,8 @@ case "$SHIM_MODE" in
     echo "Loop time of 0.01 on 1 procs for 10 steps with 5 atoms" > log.fiberdem
     printf 'ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n5\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id x y vx vy omegaz\n1 0 0 0 0 0\n2 0.25 0 0 0 0\n' > dump.fiberdem
     exit 0 ;;
+  loop-e) echo "Loop time of e on 1 procs for 10 steps with 5 atoms" > log.fiberdem; exit 0 ;;
+  loop-inf) echo "Loop time of 1e999 on 1 procs for 10 steps with 5 atoms" > log.fiberdem; exit 0 ;;
 esac
 """
 
@@ -187,6 +189,8 @@ def test_a_hanging_version_probe_is_killed_at_its_limit(world, monkeypatch):
     ("signal", 5, "killed by signal 11"),
     ("garbage", 5, "characters of binary output"),
     ("truncated", 6, "is truncated: 2 of 5 atom lines"),
+    ("loop-e", 6, "'Loop time of 'e' on' is not a time"),  # was a ValueError traceback
+    ("loop-inf", 6, "'Loop time of '1e999' on' is not a time"),  # was a loop time of null
 ])
 def test_a_failing_engine_is_one_line(world, mode, code, words):
     rc, out, err, took = _run(world, *RUN, mode=mode)
@@ -358,3 +362,69 @@ def test_killing_fiberdem_kills_its_engine(world, engine, command, sig):
     else:
         assert proc.returncode == -signal.SIGKILL
     _no_orphans(world["mark"], within=1.0)  # nothing of the run is left 1 s later
+
+
+# --- reading an engine's output -----------------------------------------------------------------------
+
+
+def _liggghts_folder(folder, scene, x0_first):
+    """A finished LIGGGHTS run of ``scene`` (0 steps: one record) written by hand, its first x value
+    ``x0_first``."""
+    from fiberdem.engines import liggghts
+
+    n = scene.n_spheres
+    head = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\n"
+    rows = [f"{i + 1} {x0_first if i == 0 else repr(float(p[0]))} {float(p[1])!r} 0 0 0"
+            for i, p in enumerate(scene.spheres.position)]
+    (folder / liggghts.DUMP).write_text(head.format(n=n) + "ITEM: ATOMS " + " ".join(liggghts.DUMP_COLUMNS) + "\n"
+                                        + "\n".join(rows) + "\n")
+    masses = [f"{i + 1} {float(m)!r}" for i, m in enumerate(scene.spheres.mass)]
+    (folder / liggghts.MASSES).write_text(head.format(n=n) + "ITEM: ATOMS id mass\n" + "\n".join(masses) + "\n")
+    (folder / liggghts.LOG).write_text("Loop time of 0.01 on 1 procs for 0 steps with 5 atoms\n")
+
+
+def test_a_non_finite_start_in_a_dump_is_an_output_fault_not_an_instability(tmp_path):
+    from fiberdem.benchmarks import get_benchmark
+    from fiberdem.engines import liggghts
+    from fiberdem.errors import InstabilityError, OutputError
+
+    bench = get_benchmark("taut-string")
+    scene = bench.build(bench.resolve({"n_particles": 5}))
+    _liggghts_folder(tmp_path, scene, "nan")
+    # step 0 is the start fiberdem wrote, finite: a NaN there is the engine's output fault (exit 6)
+    with pytest.raises(OutputError, match="first record") as info:
+        liggghts.read(tmp_path, scene, dt=1e-4, steps=0, record_every=0, integrator="velocity-verlet", version="")
+    assert not isinstance(info.value, InstabilityError)
+    _liggghts_folder(tmp_path, scene, repr(float(scene.spheres.position[0, 0])))  # the same, finite: read
+    result = liggghts.read(tmp_path, scene, dt=1e-4, steps=0, record_every=0, integrator="velocity-verlet",
+                           version="")
+    assert result.loop_s == 0.01 and (result.x[0] == scene.spheres.position).all()
+
+
+def test_logs_are_read_in_bounded_pieces(tmp_path):
+    from fiberdem.engines import base
+    from fiberdem.errors import OutputError
+
+    log = tmp_path / "log"
+    log.write_bytes(b"x" * (3 * base.LINE_BYTES) + b"\nLoop time of 2.5 on 1 procs\n" + b"y" * 100)
+    pieces = list(base.log_lines(log))
+    assert max(len(p) for p in pieces) <= base.LINE_BYTES  # a line without a break is read in pieces
+    assert base.loop_seconds(log, "LIGGGHTS") == 2.5
+    log.write_bytes(b"z" * (3 * base.LINE_BYTES))
+    with pytest.raises(OutputError, match="no 'Loop time' line"):
+        base.loop_seconds(log, "LIGGGHTS")
+    out = tmp_path / "stdout"
+    out.write_bytes(b"a" * (4 * base.OUTPUT_READ_BYTES))
+    text = base.read_bounded(out)
+    assert len(text) < 1.1 * base.OUTPUT_READ_BYTES and "bytes left out" in text  # its first and last half
+
+
+def test_a_dump_larger_than_its_records_is_not_read(tmp_path):
+    from fiberdem.engines import base
+    from fiberdem.errors import OutputError
+
+    dump = tmp_path / "dump"
+    dump.write_bytes(b"1 2 3 4 5 6\n" * 100000)  # 1.2 MB for one record of 5 atoms
+    with pytest.raises(OutputError, match="more than its 1 records of 5 atoms"):
+        base.check_dump_size(dump, 1, 5, 6, "LIGGGHTS")
+    base.check_dump_size(dump, 10000, 5, 6, "LIGGGHTS")  # 10000 records may be that large

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError, EngineNotFoundError, InstabilityError, ParameterError, SceneError
+from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError, SceneError
 from ..physics import LEVER_ARMS as _ARMS
 from ..scene import FRICTION_LIMITS, HISTORY_TURNS, LEVER_ARMS, MEMBER_INERTIA, check_dt
 
@@ -546,6 +546,109 @@ def run_limited(argv, *, cwd=None, env=None, time_limit: float, stdout=subproces
     return subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
+# -- reading an engine's output in bounded memory ------------------------------------------------------
+#: The most of an engine's standard output or error read whole (bytes; beyond: its first and last half)
+OUTPUT_READ_BYTES = 1 << 20
+
+#: Lines of a log are read in pieces of at most this many bytes (a log without line breaks too)
+LINE_BYTES = 1 << 16
+
+#: A text dump may be at most this many bytes per number it must hold (a number and its separator are
+#: at most 25 characters; a larger file is not the dump of this run)
+DUMP_BYTES_PER_NUMBER = 32
+
+
+def read_bounded(path, limit: int = OUTPUT_READ_BYTES) -> str:
+    """The text of ``path`` ('' when missing), at most ``limit`` bytes of it: a larger file as its
+    first and last ``limit / 2`` bytes around a line saying how much was left out."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError:
+        return ""
+    with open(path, "rb") as f:
+        if size <= limit:
+            return f.read().decode(errors="replace")
+        head = f.read(limit // 2)
+        f.seek(size - limit // 2)
+        tail = f.read()
+    return (head.decode(errors="replace") + f"\n[... {size - len(head) - len(tail)} bytes left out ...]\n"
+            + tail.decode(errors="replace"))
+
+
+def log_lines(path):
+    """The lines of ``path`` one by one, streaming (a line longer than :data:`LINE_BYTES` comes in
+    pieces), as text; nothing when it is missing."""
+    try:
+        f = open(path, "rb")
+    except OSError:
+        return
+    with f:
+        while True:
+            line = f.readline(LINE_BYTES)
+            if not line:
+                return
+            yield line.decode(errors="replace")
+
+
+def first_error_line(paths, prefix: str = "ERROR") -> str | None:
+    """The first line starting with ``prefix`` of the files ``paths`` (in order), read streaming."""
+    for p in paths:
+        for line in log_lines(p):
+            if line.lstrip().startswith(prefix):
+                return line.strip()
+    return None
+
+
+def loop_seconds(path, engine: str) -> float:
+    """The last ``Loop time of S on`` of an engine's log (its run after any ``run 0``), read
+    streaming; :class:`OutputError` when there is none or S is not a finite time >= 0."""
+    import re
+
+    last = None
+    for line in log_lines(path):
+        if "Loop time of" in line:
+            m = re.search(r"Loop time of (\S*) on", line)
+            if m:
+                last = m.group(1)
+    if last is None:
+        raise OutputError(f"the {engine} log has no 'Loop time' line: the run did not finish")
+    try:
+        value = float(last)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise OutputError(f"the {engine} log's 'Loop time of {last[:40]!r} on' is not a time in seconds")
+    return value
+
+
+def check_dump_size(path, records: int, n: int, columns: int, engine: str) -> None:
+    """:class:`OutputError` when the text dump ``path`` is larger than ``records`` records of ``n``
+    atoms and ``columns`` numbers can be (:data:`DUMP_BYTES_PER_NUMBER`): it is then not read."""
+    try:
+        size = Path(path).stat().st_size
+    except OSError:
+        return
+    most = DUMP_BYTES_PER_NUMBER * max(records, 1) * (n * columns + 32) + 4096
+    if size > most:
+        raise OutputError(f"the {engine} dump {path} holds {size} bytes, more than its {records} records of {n} "
+                          f"atoms can ({most}): not this run's dump, not read")
+
+
+def check_finite_records(engine: str, dt: float, stable: float, steps, x, v, w) -> None:
+    """A non-finite value in the recorded states: in the first record (the start fiberdem wrote, which
+    is finite) :class:`OutputError`, a fault of the engine's output; later,
+    :class:`InstabilityError` at that record's step, with ``stable`` the step to advise."""
+    finite = np.isfinite(x).all(axis=(1, 2)) & np.isfinite(v).all(axis=(1, 2)) & np.isfinite(w).all(axis=1)
+    if finite.all():
+        return
+    k = int(np.argmin(finite))
+    if k == 0:
+        raise OutputError(f"the {engine} output holds a non-finite value in its first record (step 0, the start "
+                          "fiberdem wrote, which is finite): the engine's output is wrong, not the physics")
+    raise InstabilityError(float(dt), stable, int(steps[min(k, len(steps) - 1)]), f"non-finite state in {engine}")
+
+
 class ExternalEngine(Engine):
     """An engine that is another program: :meth:`run` is the template check -> write inputs ->
     execute (time limit, process group) -> read; see the module docstring.
@@ -622,8 +725,8 @@ class ExternalEngine(Engine):
             finally:
                 if err is not None:
                     err.close()
-        stdout = (folder / self.stdout_file).read_bytes().decode(errors="replace")
-        stderr = (folder / self.stderr_file).read_bytes().decode(errors="replace") if self.stderr_file else ""
+        stdout = read_bounded(folder / self.stdout_file)
+        stderr = read_bounded(folder / self.stderr_file) if self.stderr_file else ""
         quote = self.error_line(folder, stdout, stderr)
         if quote is None and proc.returncode != 0:
             quote = self.failure_quote(proc.returncode, stdout, stderr)
@@ -667,6 +770,10 @@ class ExternalEngine(Engine):
             if not keep:
                 shutil.rmtree(folder, ignore_errors=True)
             raise
+        except OutputError as exc:
+            if str(folder) in str(exc):
+                raise
+            raise OutputError(f"{exc} (run folder kept: {folder})") from None
         result.wall_s = time.perf_counter() - t_start
         if keep:
             result.run_dir = str(folder)

@@ -87,11 +87,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
+from ..errors import EngineError, EngineNotFoundError, OutputError
 from ..scene import Scene
 from . import _deck
 from ._deck import deck_text  # the deck's text: part of this adapter's write step
-from .base import Capabilities, ExternalEngine, RunResult, _inertia_kind, beam_start_miss, probe, recorded_steps
+from .base import (Capabilities, ExternalEngine, RunResult, _inertia_kind, beam_start_miss, check_dump_size,
+                   check_finite_records, first_error_line, loop_seconds, probe, recorded_steps)
 
 NAME = "lammps"
 #: The exact install command (``make setup`` installs the project's ``engines`` extra).
@@ -692,24 +693,12 @@ def read_dump(path, n: int, columns=DUMP_COLUMNS):
     return np.array(steps), np.array(values)
 
 
-def loop_time(log_text: str) -> float:
-    m = re.findall(r"Loop time of ([0-9.eE+-]+) on", log_text)  # the last: the run after any `run 0`
-    if not m:
-        raise OutputError("the LAMMPS log has no 'Loop time' line: the run did not finish")
-    return float(m[-1])
-
-
 def _error_line(folder: Path, *texts) -> str | None:
-    sources = list(texts)
-    for name in (SCREEN, LOG):
-        p = folder / name
-        if p.exists():
-            sources.append(p.read_text(errors="replace"))
-    for text in sources:
+    for text in texts:
         for line in (text or "").splitlines():
             if line.lstrip().startswith("ERROR"):
                 return line.strip()
-    return None
+    return first_error_line([folder / SCREEN, folder / LOG])  # streaming: a log of any size
 
 
 def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
@@ -719,12 +708,12 @@ def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, inte
     :class:`EngineError`) and the loop time of the log; :class:`InstabilityError` for a
     non-finite state."""
     folder = Path(folder)
-    log_path = folder / LOG
-    loop_s = loop_time(log_path.read_text(errors="replace") if log_path.exists() else "")
+    loop_s = loop_seconds(folder / LOG, "LAMMPS")
     n = scene.n_spheres
-    rec_steps, vals = read_dump(folder / DUMP, n)
     expected = recorded_steps(steps, record_every)
     dumped = expected if not (record_every == 0 and steps == 0) else expected[:1]
+    check_dump_size(folder / DUMP, len(dumped), n, len(DUMP_COLUMNS), "LAMMPS")
+    rec_steps, vals = read_dump(folder / DUMP, n)
     if len(rec_steps) != len(dumped) or not np.array_equal(rec_steps, dumped):
         raise OutputError(f"{folder / DUMP}: recorded steps {rec_steps[:3].tolist()}... "
                           f"({len(rec_steps)} records), expected {len(dumped)} records "
@@ -740,10 +729,7 @@ def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, inte
         vals = np.concatenate([vals, vals])
     x, v, w = vals[:, :, 1:3].copy(), vals[:, :, 3:5].copy(), vals[:, :, 5].copy()
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
-        k = int(np.nonzero(~np.isfinite(vals).all(axis=(1, 2)))[0][0])
-        stable = scene.stable_dt()
-        raise InstabilityError(float(dt), 0.5 * min(dt, stable), int(expected[min(k, len(expected) - 1)]),
-                               "non-finite state in the LAMMPS dump")
+        check_finite_records("the LAMMPS dump", dt, 0.5 * min(dt, scene.stable_dt()), expected, x, v, w)
     return RunResult(
         engine=NAME, engine_version=version, integrator=integrator, dt=float(dt), steps=int(steps),
         t=expected.astype(float) * float(dt), x=x, v=v, w=w, loop_s=loop_s,

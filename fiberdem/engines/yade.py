@@ -102,9 +102,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError
+from ..errors import EngineError, EngineNotFoundError, OutputError
 from ..scene import Scene
-from .base import Capabilities, ExternalEngine, RunResult, beam_start_miss, probe
+from .base import Capabilities, ExternalEngine, RunResult, beam_start_miss, check_finite_records, probe
 
 NAME = "yade"
 default_integrator = "symplectic-euler"
@@ -344,10 +344,9 @@ def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, inte
     x, v, w = data["x"], data["v"], data["w"]
     finite = np.isfinite(x).all(axis=(1, 2)) & np.isfinite(v).all(axis=(1, 2)) & np.isfinite(w).all(axis=1)
     if not finite.all():
-        bad = int(np.argmin(finite))
         limit = scene.stable_dt()
         stable = 0.9 * limit if dt > limit else 0.5 * dt
-        raise InstabilityError(float(dt), stable, int(data["steps"][bad]), "non-finite state in YADE")
+        check_finite_records("YADE", dt, stable, data["steps"], x, v, w)
     counters = {"contacts_enabled": bool(scene.needs_contacts),
                 "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
                 "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n),
