@@ -1134,3 +1134,73 @@ def sliding_impact_fiber(mass, inertia, arm, velocity, tangential_velocity, fric
     vy1 = vy + jn / M
     w1 = (rx * jn - ry * pt) / I
     return vy1, vx1, w1, vx1 - w1 * ry
+
+
+# ----------------------------------------------------------------------------
+# Rotating drum: one body against the inside of a turning circle
+# ----------------------------------------------------------------------------
+# Conventions of this section: 2D, gravity g along -y, the drum the inside of a circle of radius R
+# centred at the origin turning counter-clockwise at a constant angular velocity omega > 0 (its wall
+# moves towards +x at the bottom). Angles are in the lab frame, measured about the drum's axis from
+# the bottom (-y), counter-clockwise positive: a point at angle theta on a circle of radius rho is at
+# rho (sin theta, -cos theta); e_r = (sin theta, -cos theta) points out of the drum, the wall's
+# direction of motion there is t = (cos theta, sin theta). The spheres have radius r; "lever arm" a is
+# the distance from a sphere's centre to the point where the wall's tangential force acts (r for the
+# contact point of Eq. 5; an engine's own convention otherwise), so that force acts at the radius
+# R - r + a about the axis. For omega < 0 every angle changes sign.
+def _drum_pendulum_length(R, r, inertia_factor, lever_arm):
+    """(R - r)(1 + c r^2 / a^2) (m): the length of the simple pendulum equivalent to the rolling sphere."""
+    R, r = float(R), float(r)
+    a = r if lever_arm is None else float(lever_arm)
+    if not R > r > 0.0 or not a > 0.0:
+        raise ValueError(f"need R > r > 0 and a lever arm > 0 (R = {R!r}, r = {r!r}, a = {a!r})")
+    return (R - r) * (1.0 + float(inertia_factor) * r * r / (a * a))
+
+
+def drum_rolling_period(R, r, g, inertia_factor=0.4, amplitude=0.0, lever_arm=None):
+    """Period (s) of a sphere (radius ``r`` m, inertia I = c m r^2, c = ``inertia_factor``) rolling
+    without slipping on the inside of a drum of radius ``R`` (m) turning at any constant omega, under
+    gravity ``g`` (m/s^2), swinging between -theta_max and theta_max = ``amplitude`` (rad):
+
+        T = 4 K(sin^2(theta_max / 2)) sqrt(l / g),   l = (R - r)(1 + c),
+
+    K the complete elliptic integral of the first kind with parameter m = k^2
+    (``scipy.special.ellipk``); T -> 2 pi sqrt((R - r)(1 + c) / g) at small amplitude. The equilibrium
+    is theta = 0, the sphere spinning there at omega R / r.
+
+    Derivation. The centre moves on the circle of radius R' = R - r at the angle theta, velocity
+    R' theta' t. The sphere's material at the contact point (r e_r from the centre) moves at
+    (R' theta' + w r) t (w its spin, counter-clockwise), the wall there at omega R t; rolling without
+    slipping, w = (omega R - R' theta') / r, so w' = -R' theta'' / r: omega is gone once differentiated
+    (it is constant). With F the wall's tangential force along t, m R' theta'' = -m g sin theta + F and
+    I w' = r F give F = -c m R' theta'', hence (1 + c) R' theta'' = -g sin theta: exactly the simple
+    pendulum of length l, whose period is the elliptic integral above. The wall's speed only sets the
+    spin (and the constant rolling speed at the contact, which does no work).
+
+    ``lever_arm`` a (m; default r): where the engine applies the tangential force (an overlapping
+    contact's lever r - delta/2 or r - delta): then w = (omega R_w - R' theta') / a for any wall point
+    radius R_w and l = (R - r)(1 + c r^2 / a^2).
+
+    Validity: the wall pushes, N = m g ((3 + c) cos theta - 2 cos theta_max) / (1 + c) >= 0 all the way
+    iff theta_max <= pi / 2 (N = m g cos theta_max at the turning point); rolling needs
+    |F| / N <= mu, whose largest value is c tan(theta_max) / (1 + c) at the turning point (2/7 tan for
+    the solid sphere, as on an incline)."""
+    length = _drum_pendulum_length(R, r, inertia_factor, lever_arm)
+    theta_max = abs(float(amplitude))
+    if not theta_max < np.pi:
+        raise ValueError(f"the amplitude must be below pi (got {amplitude!r} rad)")
+    return float(4.0 * special.ellipk(np.sin(0.5 * theta_max) ** 2) * np.sqrt(length / float(g)))
+
+
+def drum_rolling_angle(time, R, r, g, inertia_factor=0.4, amplitude=0.0, lever_arm=None):
+    """Angle theta(t) (rad) of the rolling sphere of :func:`drum_rolling_period` released at rest
+    (relative to the lab) at theta = ``amplitude`` at t = 0 (``time`` s, scalar or array):
+
+        sin(theta / 2) = k cd(u | m),   u = t sqrt(g / l),   k = sin(theta_max / 2),   m = k^2,
+
+    cd = cn / dn the Jacobi elliptic function (the exact pendulum; cd(0) = 1, period 4 K(m) in u)."""
+    length = _drum_pendulum_length(R, r, inertia_factor, lever_arm)
+    k = np.sin(0.5 * float(amplitude))
+    u = np.asarray(time, dtype=float) * np.sqrt(float(g) / length)
+    sn, cn, dn, _ = special.ellipj(u, k * k)
+    return _scalar_or_array(2.0 * np.arcsin(k * cn / dn))
