@@ -105,7 +105,10 @@ class _Parser(argparse.ArgumentParser):
 def main(argv=None) -> int:
     from .errors import FiberdemError, Terminated, one_line
 
-    parser = _Parser(prog="fiberdem", description=__doc__.splitlines()[0])
+    from .errors import exit_codes_text
+
+    parser = _Parser(prog="fiberdem", description=__doc__.splitlines()[0], epilog=exit_codes_text(),
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     p_list = sub.add_parser("list", help="benchmarks, their parameters (defaults, units) and engines")
     p_list.set_defaults(func=cmd_list)

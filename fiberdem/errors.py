@@ -140,3 +140,22 @@ class OutputError(FiberdemError, RuntimeError):
     """An engine's output is missing, truncated or unreadable."""
 
     exit_code = 6
+
+
+#: The exit statuses of ``fiberdem`` (``fiberdem --help`` and the README list them).
+EXIT_CODES = (
+    (0, "success"),
+    (1, "`compare`: an engine deviates or failed; `study run`, `stability`: a case raised an unexpected exception"),
+    (2, "bad input (ParameterError, SceneError): one line naming the parameter, its range and the value"),
+    (3, "the run went unstable (InstabilityError): the line names a stable dt"),
+    (4, "an engine is not installed (EngineNotFoundError): the line names its install command"),
+    (5, "an engine failed (EngineError): its error line, or its time limit, and the kept run folder"),
+    (6, "an engine's output is missing, truncated or unreadable (OutputError)"),
+    (130, "interrupted (Ctrl-C); 143: terminated (SIGTERM); engines stopped with fiberdem"),
+)
+
+
+def exit_codes_text() -> str:
+    """:data:`EXIT_CODES` as the lines ``fiberdem --help`` ends with."""
+    return "exit status:\n" + "\n".join(f"  {code:<4} {what}" for code, what in EXIT_CODES)
+
