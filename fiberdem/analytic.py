@@ -1204,3 +1204,135 @@ def drum_rolling_angle(time, R, r, g, inertia_factor=0.4, amplitude=0.0, lever_a
     u = np.asarray(time, dtype=float) * np.sqrt(float(g) / length)
     sn, cn, dn, _ = special.ellipj(u, k * k)
     return _scalar_or_array(2.0 * np.arcsin(k * cn / dn))
+
+
+def drum_point_rest_angle(friction):
+    """Angle (rad) at which a body that cannot roll (a sliding block, or any body touching the wall at
+    one point with the tangential force acting at its centre of mass) rests in the lab frame while the
+    drum's wall slides beneath it, with kinetic Coulomb friction ``friction`` mu:
+
+        tan theta = mu,   whatever omega > 0, R and g.
+
+    At rest in the lab there is no acceleration, so the normal force is N = m g cos theta and the
+    wall's kinetic friction, mu N along the wall's motion t, balances gravity's m g sin theta along
+    -t: tan theta = mu (the incline's stick-slip angle, reached from the other side). For omega < 0,
+    -atan(mu). It is stable: sliding, m R_c theta'' = m g (mu cos theta - sin theta) + mu m R_c theta'^2
+    (R_c the radius of the centre of mass's circle), about which it swings
+    (:func:`drum_point_swing_period`)."""
+    return float(np.arctan(float(friction)))
+
+
+def drum_point_swing_period(friction, radius, g):
+    """Small-amplitude period (s) of the swing of the sliding point body of
+    :func:`drum_point_rest_angle` about its rest angle, its centre of mass on the circle of radius
+    ``radius`` R_c (m):
+
+        T = 2 pi sqrt(R_c / (g sqrt(1 + mu^2))).
+
+    From R_c theta'' = g (mu cos theta - sin theta) + mu R_c theta'^2 = -g sqrt(1 + mu^2)
+    sin(theta - atan mu) + mu R_c theta'^2: the last term is quadratic, and even in theta', so the
+    motion is time-reversible and the swing neither grows nor decays (while the body keeps sliding,
+    theta' < omega, and N > 0). The fiber's: :func:`drum_fiber_swing_period`."""
+    mu = float(friction)
+    return float(2.0 * np.pi * np.sqrt(float(radius) / (float(g) * np.sqrt(1.0 + mu * mu))))
+
+
+def _drum_chord(R, L, r, lever_arm):
+    """The geometry of a straight rigid fiber whose two end spheres (radius r, centres L apart) touch
+    the wall: (cos alpha, sin alpha, R_cm, R_a) with sin alpha = L / (2 (R - r)) the chord's
+    half-angle about the axis, R_cm = (R - r) cos alpha the centre of mass's radius (the chord's
+    midpoint) and R_a = R - r + a the radius where the wall's tangential forces act."""
+    R, L, r = float(R), float(L), float(r)
+    a = r if lever_arm is None else float(lever_arm)
+    rho = R - r
+    if not (r >= 0.0 and a >= 0.0 and rho > 0.0 and 0.0 < L < 2.0 * rho):
+        raise ValueError(f"need 0 < L < 2 (R - r), r >= 0 and a lever arm >= 0 (R = {R!r}, L = {L!r}, "
+                         f"r = {r!r}, a = {a!r})")
+    s = 0.5 * L / rho
+    c = np.sqrt(1.0 - s * s)
+    return c, s, rho * c, rho + a
+
+
+def drum_fiber_rest_angle(friction, R, L, r, lever_arm=None):
+    """Rest angle of a straight rigid fiber held against the sliding wall of the drum at both ends.
+
+    The fiber's end spheres (radius ``r`` m, centres ``L`` m apart, on the circle of radius
+    R' = ``R`` - r) cannot roll; the wall slides beneath both (omega > 0), each contact i pushing with
+    N_i towards the axis and rubbing with kinetic friction mu N_i (``friction`` mu) along the wall's
+    motion, at the radius R_a = R' + a (a the ``lever_arm``, default r: the contact point on the wall).
+    The fiber (centre of mass at the chord's midpoint, radius R_cm = R' cos alpha,
+    sin alpha = L / (2 R')) rests in the lab frame with its midpoint at the angle phi, its ends at
+    phi -+ alpha (contact 1 the lower one, phi - alpha):
+
+        tan phi = 1 / W,   W = kappa cos(alpha) / mu - mu (1 - kappa cos alpha),   kappa = R_cm / R_a,
+        N_1 + N_2 = m g kappa sin(phi) / mu,   N_1 - N_2 = m g sin(phi) (1 - kappa cos alpha) / sin(alpha).
+
+    Derivation. At rest the forces and moments balance. About the axis the normals have no moment
+    and each friction mu N_i has the arm R_a: mu R_a (N_1 + N_2) = m g R_cm sin phi. Along the
+    midpoint's radius e_r and tangent t (the contacts' e_r, t turned by -+ alpha):
+    (N_1 + N_2) cos a - mu (N_1 - N_2) sin a = m g cos phi and
+    (N_1 - N_2) sin a + mu (N_1 + N_2) cos a = m g sin phi. The first and the third give N_1 + N_2 and
+    N_1 - N_2 in sin phi; the second then fixes phi. The normals differ because the frictions act
+    outside the centre of mass (R_a > R_cm cos alpha): their moment about it, mu (N_1 + N_2)
+    (R_a - R_cm cos alpha), is carried by the normals' arm R_cm sin alpha, so the lower contact presses
+    harder. Point contacts (r = a = 0) on a short chord (L -> 0): kappa cos alpha -> 1, W -> 1/mu,
+    tan phi -> mu (:func:`drum_point_rest_angle`). With r > 0 the limit L -> 0 is singular instead:
+    N_1 - N_2 grows like (1 - kappa) / alpha and N_2 turns negative.
+
+    The equilibrium exists iff N_2 >= 0 (N_1 > 0 always), i.e. kappa sin(alpha) >= mu (1 - kappa cos
+    alpha) (:func:`drum_fiber_rest_lengths`); it then lies in 0 < phi < pi / 2. For omega < 0, mirror
+    it (phi -> -phi, contacts swapped). The swing about it: :func:`drum_fiber_swing_period`.
+
+    Returns ``(phi, (N_1, N_2))``: phi (rad) and the normal forces in units of m g (N_2 < 0 where the
+    equilibrium does not exist)."""
+    mu = float(friction)
+    c, s, r_cm, r_a = _drum_chord(R, L, r, lever_arm)
+    kc = r_cm / r_a * c
+    phi = float(np.arctan2(mu, kc * (1.0 + mu * mu) - mu * mu))
+    total = r_cm / r_a * np.sin(phi) / mu
+    diff = np.sin(phi) * (1.0 - kc) / s
+    return phi, (float(0.5 * (total + diff)), float(0.5 * (total - diff)))
+
+
+def drum_fiber_rest_lengths(friction, R, r, lever_arm=None):
+    """The chord lengths L (m) for which the rest equilibrium of :func:`drum_fiber_rest_angle` exists:
+    ``(L_min, L_max)``, or None when there is none.
+
+    N_2 >= 0 reads kappa sin(alpha) >= mu (1 - kappa cos alpha) with kappa = rho cos(alpha),
+    rho = (R - r) / R_a (R_a = R - r + a, a the ``lever_arm``, default r), i.e.
+    rho (sin 2 alpha + mu cos 2 alpha) >= mu (2 - rho), i.e. sin(2 alpha + beta) >= q with
+    beta = atan(mu), q = mu (2 - rho) / (rho sqrt(1 + mu^2)): alpha between (asin q - beta) / 2 and
+    (pi - asin q - beta) / 2, L = 2 (R - r) sin alpha. Point contacts (rho = 1): 0 < L up to
+    mu tan(alpha) = 1, where the chord lies on the edge of both friction cones (past it the fiber
+    wedges itself in the drum)."""
+    mu, R, r = float(friction), float(R), float(r)
+    a = r if lever_arm is None else float(lever_arm)
+    rho = (R - r) / (R - r + a)
+    beta = np.arctan(mu)
+    q = mu * (2.0 - rho) / (rho * np.sqrt(1.0 + mu * mu))
+    if q > 1.0:
+        return None
+    lo, hi = 0.5 * (np.arcsin(q) - beta), 0.5 * (np.pi - np.arcsin(q) - beta)
+    return float(2.0 * (R - r) * np.sin(max(lo, 0.0))), float(2.0 * (R - r) * np.sin(hi))
+
+
+def drum_fiber_swing_period(friction, R, L, r, g, gyration_sq, lever_arm=None):
+    """Small-amplitude period (s) of the swing of the fiber of :func:`drum_fiber_rest_angle` about its
+    rest angle while the wall slides beneath both ends (``gyration_sq`` = I_cm / m, m^2: the fiber's
+    moment of inertia about its centre of mass per unit mass; ``g`` m/s^2):
+
+        T = 2 pi sqrt(J / (g sqrt(1 + W^2))),   J = R_cm W + (1 + mu^2) cos(alpha) I_cm / (m mu R_a),
+
+    with W, R_cm, R_a, alpha of :func:`drum_fiber_rest_angle`. Derivation: both ends stay on the
+    circle, so the fiber turns about the axis at phi'; its centre of mass accelerates by
+    R_cm (phi'' t - phi'^2 e_r) and the moment about the axis is (I_cm + m R_cm^2) phi''. The three
+    balances of the rest angle with these inertial terms eliminate N_1, N_2 and leave
+    J phi'' = g (cos phi - W sin phi) + R_cm phi'^2 = -g sqrt(1 + W^2) sin(phi - phi_rest)
+    + R_cm phi'^2, time-reversible as the point's (:func:`drum_point_swing_period`, the limit
+    r = a = I_cm = 0, L -> 0). Valid while both ends keep sliding (phi' < omega) and pressing."""
+    mu = float(friction)
+    c, s, r_cm, r_a = _drum_chord(R, L, r, lever_arm)
+    kc = r_cm / r_a * c
+    w = kc / mu - mu * (1.0 - kc)
+    j = r_cm * w + (1.0 + mu * mu) * c * float(gyration_sq) / (mu * r_a)
+    return float(2.0 * np.pi * np.sqrt(j / (float(g) * np.sqrt(1.0 + w * w))))
