@@ -1336,3 +1336,70 @@ def drum_fiber_swing_period(friction, R, L, r, g, gyration_sq, lever_arm=None):
     w = kc / mu - mu * (1.0 - kc)
     j = r_cm * w + (1.0 + mu * mu) * c * float(gyration_sq) / (mu * r_a)
     return float(2.0 * np.pi * np.sqrt(j / (float(g) * np.sqrt(1.0 + w * w))))
+
+
+def drum_carry_threshold_point(friction):
+    """Froude number Fr = omega^2 R_c / g above which a point body held by static friction
+    (``friction`` mu) on the turning wall is carried all the way round without slipping:
+
+        Fr_c = sqrt(1 + 1 / mu^2),   reached at theta = pi / 2 + atan(mu) (above the horizontal)
+
+    and at its mirror image about the top (static friction has no preferred direction).
+
+    R_c is the radius of the circle of the body's centre of mass (R - r for a sphere of radius r on
+    the wall), not the drum's R: the drum's own omega^2 R / g is Fr_c R / R_c. Derivation: moving
+    with the wall, the body's acceleration is -omega^2 R_c e_r, so N = m (omega^2 R_c + g cos theta)
+    and the friction it needs is F = m g sin theta along t; |F| <= mu N at every theta reads
+    sin theta - mu cos theta <= mu Fr, whose largest left side is sqrt(1 + mu^2)
+    (sin(theta - atan mu) = 1). N > 0 follows (Fr_c > 1). The fiber's: :func:`drum_carry_threshold_fiber`."""
+    mu = float(friction)
+    return float(np.sqrt(1.0 + 1.0 / (mu * mu)))
+
+
+def drum_carry_threshold_fiber(friction, R, L, r, lever_arm=None):
+    """Froude number Fr = omega^2 R_cm / g above which the straight rigid fiber of
+    :func:`drum_fiber_rest_angle` (end spheres of radius ``r`` m, centres ``L`` m apart, on the
+    circle of radius R' = ``R`` - r), held at both ends by static friction (``friction`` mu), is
+    carried all the way round with the wall, R_cm = sqrt(R'^2 - L^2 / 4) its centre of mass's radius
+    (the drum's omega^2 R / g is Fr_c R / R_cm):
+
+        Fr_c = sqrt(1 + W^2),   at the angle phi = pi / 2 + atan(1 / W) and its mirror image,
+
+    with sin alpha = L / (2 R'), kappa = R_cm / R_a (R_a = R' + a, a the ``lever_arm``, default r),
+    X = mu (1 - kappa cos alpha) / sin alpha and
+
+        W = kappa cos(alpha) / mu - mu (1 - kappa cos alpha)   if X <= kappa (the ends slip),
+        W = (cos(alpha) - kappa) / sin(alpha)                  if X > kappa (an end lifts off),
+
+    while mu tan(alpha) <= 1. Past that the chord lies inside both friction cones and the fiber can
+    wedge itself in the drum: a compressive load along it is held at any angle and any omega
+    (0 is returned). Where the rest angle exists (X <= kappa) the threshold is 1 / sin(phi_rest)
+    (:func:`drum_fiber_rest_angle`, tan phi_rest = 1 / W), as for the point: sqrt(1 + 1/mu^2) =
+    1 / sin(atan mu), its limit for point contacts (r = a = 0) as L -> 0. With r > 0, W grows like
+    (1 - kappa) / alpha as L -> 0: a short fiber of big spheres needs ever larger Fr.
+
+    Derivation. Turning rigidly with the wall at the angle phi of its midpoint, the fiber's centre of
+    mass accelerates by -omega^2 R_cm e_r and it has no angular acceleration, so (per m g, N_i the
+    normal forces towards the axis, T_i the tangential forces along the wall's motion at the contacts
+    phi -+ alpha, Fr = omega^2 R_cm / g): the moment about the axis (whose angular momentum is
+    constant), R_a (T_1 + T_2) = R_cm sin phi; along t, (N_1 - N_2) sin a + (T_1 + T_2) cos a = sin phi;
+    along e_r, (N_1 + N_2) cos a - (T_1 - T_2) sin a = cos phi + Fr. So T_1 + T_2 and N_1 - N_2 are
+    fixed (as at rest) and T_1 - T_2 = tau is free (two contacts, three equations): the body sticks
+    iff some tau gives |T_i| <= mu N_i at both ends (a rigid body with both ends on the circle can only
+    slip by turning about the axis, both ends at once). Each bound is linear in tau; with
+    p = cos a - mu sin a >= 0 the binding pair is T_2 <= mu N_2 (below) and T_1 <= mu N_1 (X <= kappa)
+    or -T_2 <= mu N_2 (X > kappa: N_2 = 0, lift-off, whatever mu), and the interval of tau is empty
+    iff cos phi + Fr < W |sin phi|. The largest Fr over phi is sqrt(1 + W^2). With p < 0 the upper
+    bound on tau becomes a lower one, and every angle can be held.
+
+    Fr_c is that of a perfectly rigid contact; an elastic one, whose tangential springs share the load
+    by their history, may slip at one end before (the micro-slip redistributes the load until both ends
+    slide at once)."""
+    mu = float(friction)
+    c, s, r_cm, r_a = _drum_chord(R, L, r, lever_arm)
+    if c - mu * s < 0.0:
+        return 0.0
+    kappa = r_cm / r_a
+    x = mu * (1.0 - kappa * c) / s
+    w = kappa * c / mu - mu * (1.0 - kappa * c) if x <= kappa else (c - kappa) / s
+    return float(np.sqrt(1.0 + w * w))

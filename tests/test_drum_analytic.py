@@ -375,3 +375,101 @@ def test_fiber_rests_and_swings_about_its_angle(length, r, lever):
         assert max(forces(y)[2] for y in sol.y.T) < 0.0 and max(forces(y)[3] for y in sol.y.T) < 0.0
     assert periods[0] == pytest.approx(ref, rel=5e-8)
     assert periods[0] - (periods[1] - periods[0]) / 3.0 == pytest.approx(ref, rel=5e-11)
+
+
+# -- carried round by static friction ---------------------------------------------------------------------
+def test_point_carry_threshold_by_scanning_angles():
+    # the smallest Fr with |sin theta| <= mu (Fr + cos theta) at every one of 200001 angles round the
+    # drum, refined by bisection: measured 6.5e-11 (the grid's own error)
+    theta = np.linspace(0.0, 2.0 * math.pi, 200001)
+    for mu in (0.2, 0.5, 1.0, 3.0):
+        def holds(fr):
+            return bool(np.all(np.abs(np.sin(theta)) <= mu * (fr + np.cos(theta))))
+
+        fr = optimize.brentq(lambda f: 1.0 if holds(f) else -1.0, 0.0, 100.0, xtol=1e-14)
+        assert fr == pytest.approx(an.drum_carry_threshold_point(mu), rel=2e-9)
+
+
+def fiber_carry_lp(phi, fr, length, mu, r, lever, minimise=False):
+    """The rigid fiber turning with the wall at the angle phi: is there a set of contact forces
+    (N_1, N_2, T_1, T_2, per m g) with |T_i| <= mu N_i, N_i >= 0 that gives the centre of mass its
+    centripetal acceleration omega^2 R_cm = Fr g and no angular acceleration? Force and moment (about
+    the centre of mass) written as vectors; a linear program over the forces. With ``minimise``: the
+    smallest Fr that holds at phi (None where every Fr does: unbounded)."""
+    cm, contacts = fiber_contact_forces(phi, length, 0.0, r, lever)  # positions only; unit normals -n_i
+    e_cm = cm / np.linalg.norm(cm)
+    cols = []
+    for q, f in contacts:
+        n = -f
+        cols.append((-n, cross(q - cm, -n)))
+    for q, f in contacts:
+        t = zcross(1.0, -f)
+        cols.append((t, cross(q - cm, t)))
+    # rows: x force, y force, moment; unknowns N_1, N_2, T_1, T_2 (and Fr when minimised)
+    A_eq = np.array([[c[0][0] for c in cols], [c[0][1] for c in cols], [c[1] for c in cols]])
+    b_eq = np.array([0.0, 1.0, 0.0])  # sum of contact forces = m g y_hat - m omega^2 R_cm e_cm
+    A_ub = np.array([[-mu, 0.0, 1.0, 0.0], [-mu, 0.0, -1.0, 0.0], [0.0, -mu, 0.0, 1.0], [0.0, -mu, 0.0, -1.0]])
+    opts = dict(primal_feasibility_tolerance=1e-10, dual_feasibility_tolerance=1e-10)
+    bounds = [(0, None), (0, None), (None, None), (None, None)]
+    if minimise:
+        A_eq = np.hstack([A_eq, np.append(e_cm, 0.0)[:, None]])
+        A_ub = np.hstack([A_ub, np.zeros((4, 1))])
+        res = optimize.linprog(np.array([0, 0, 0, 0, 1.0]), A_ub=A_ub, b_ub=np.zeros(4), A_eq=A_eq, b_eq=b_eq,
+                               bounds=bounds + [(None, None)], method="highs", options=opts)
+        if res.status == 3:
+            return None
+        assert res.status == 0
+        return res.x[4]
+    res = optimize.linprog(np.zeros(4), A_ub=A_ub, b_ub=np.zeros(4), A_eq=A_eq, b_eq=b_eq - fr * np.append(e_cm, 0.0),
+                           bounds=bounds, method="highs", options=opts)
+    return res.status == 0
+
+
+def scanned_threshold(length, mu, r, lever):
+    """The largest over phi of the smallest Fr holding at phi: a scan of 181 angles round the drum,
+    refined by a bounded search about the worst ((None, None) if every angle holds at every Fr: the
+    fiber wedged)."""
+    phis = np.linspace(0.0, 2.0 * math.pi, 181)
+    need = [fiber_carry_lp(p, 0.0, length, mu, r, lever, minimise=True) for p in phis]
+    if all(v is None for v in need):
+        return None, None
+    k = int(np.argmax([-np.inf if v is None else v for v in need]))
+    res = optimize.minimize_scalar(lambda p: -fiber_carry_lp(p, 0.0, length, mu, r, lever, minimise=True),
+                                   bounds=(phis[k] - 0.04, phis[k] + 0.04), method="bounded",
+                                   options=dict(xatol=1e-10))
+    return -res.fun, res.x
+
+
+@pytest.mark.parametrize("length,r,lever", CASES + [(0.003, 0.005, 0.005), (0.008, 0.01, 0.0095)])
+def test_fiber_carry_threshold_against_the_linear_program(length, r, lever):
+    # the contact forces as a linear program at each angle (written here from the vector balances),
+    # the worst angle found by scanning: the threshold measured within 2.2e-15 of the closed form (both
+    # branches: the ends slipping, and the upper end lifting off for the two short fibers of big
+    # spheres), at the angle pi/2 + atan(1/W) or its mirror image about the top (measured 3e-8 rad: the
+    # flat top of the maximum)
+    ref = an.drum_carry_threshold_fiber(MU, R, length, r, lever_arm=lever)
+    fr, phi = scanned_threshold(length, MU, r, lever)
+    assert fr == pytest.approx(ref, rel=1e-13)
+    worst = math.pi / 2 + math.atan(1.0 / math.sqrt(ref * ref - 1.0))
+    assert min(abs(phi - worst), abs(phi - (2 * math.pi - worst))) < 1e-6
+    # just above it every angle holds, just below the worst does not
+    phis = np.linspace(0.0, 2.0 * math.pi, 73)
+    assert all(fiber_carry_lp(p, ref * (1 + 1e-6), length, MU, r, lever) for p in phis)
+    assert not fiber_carry_lp(phi, ref * (1 - 1e-6), length, MU, r, lever)
+
+
+def test_fiber_carry_threshold_limits_and_the_wedge():
+    # point contacts on a short chord: the point's sqrt(1 + 1/mu^2) (measured 2.5e-9 relative at
+    # L = 1e-4 R, 2.5e-7 at 1e-3 R: falling as L^2)
+    assert an.drum_carry_threshold_fiber(MU, R, 1e-5, 0.0) == pytest.approx(an.drum_carry_threshold_point(MU), rel=1e-7)
+    # where the fiber has a rest angle, the threshold is 1/sin(phi_rest), as for the point
+    for length, r, lever in CASES:
+        phi, _ = an.drum_fiber_rest_angle(MU, R, length, r, lever_arm=lever)
+        assert an.drum_carry_threshold_fiber(MU, R, length, r, lever_arm=lever) == pytest.approx(1 / math.sin(phi), rel=1e-14)
+    # r > 0 and L -> 0: the threshold diverges (a locked sphere's friction has a moment about its centre)
+    assert an.drum_carry_threshold_fiber(MU, R, 1e-4, 0.005) > 50.0  # measured 95: (1 - kappa) / alpha
+    # mu tan(alpha) > 1: the chord inside both friction cones wedges; the linear program holds every
+    # angle at Fr = 0 (it is unbounded below)
+    length = 2.0 * (R - 0.002) * math.sin(math.atan(1.0 / MU) + 0.05)
+    assert an.drum_carry_threshold_fiber(MU, R, length, 0.002) == 0.0
+    assert all(fiber_carry_lp(p, 0.0, length, MU, 0.002, 0.002) for p in np.linspace(0.0, 2 * math.pi, 37))
