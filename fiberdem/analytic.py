@@ -1387,14 +1387,15 @@ def drum_carry_threshold_fiber(friction, R, L, r, lever_arm=None):
     fixed (as at rest) and T_1 - T_2 = tau is free (two contacts, three equations): the body sticks
     iff some tau gives |T_i| <= mu N_i at both ends (a rigid body with both ends on the circle can only
     slip by turning about the axis, both ends at once). Each bound is linear in tau; with
-    p = cos a - mu sin a >= 0 the binding pair is T_2 <= mu N_2 (below) and T_1 <= mu N_1 (X <= kappa)
-    or -T_2 <= mu N_2 (X > kappa: N_2 = 0, lift-off, whatever mu), and the interval of tau is empty
-    iff cos phi + Fr < W |sin phi|. The largest Fr over phi is sqrt(1 + W^2). With p < 0 the upper
-    bound on tau becomes a lower one, and every angle can be held.
+    p = cos a - mu sin a >= 0, on the rising side (sin phi > 0; mirrored on the other), the binding
+    pair is T_2 <= mu N_2 (below) and T_1 <= mu N_1 (X <= kappa) or -T_2 <= mu N_2 (X > kappa: N_2 = 0,
+    lift-off, whatever mu), and the interval of tau is empty iff cos phi + Fr < W |sin phi|. The
+    largest Fr over phi is sqrt(1 + W^2). With p < 0 the upper bound on tau becomes a lower one, and
+    every angle can be held.
 
-    Fr_c is that of a perfectly rigid contact; an elastic one, whose tangential springs share the load
-    by their history, may slip at one end before (the micro-slip redistributes the load until both ends
-    slide at once)."""
+    Below Fr_c no set of contact forces holds the fiber at the worst angle, so it slips whatever the
+    contacts' elasticity; above it rigid contacts hold it, and elastic ones do if their tangential
+    springs reach an admissible share of the load (a micro-slip at one end loads the other)."""
     mu = float(friction)
     c, s, r_cm, r_a = _drum_chord(R, L, r, lever_arm)
     if c - mu * s < 0.0:

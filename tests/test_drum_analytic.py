@@ -285,7 +285,8 @@ def test_fiber_rest_lengths_bracket_where_n2_vanishes(r):
     for length, inside in ((lmin, 1.0), (lmax, -1.0)):
         if length == 0.0:
             continue
-        root = optimize.brentq(lambda p: fiber_balance(p, length, MU, r, r)[2], 1e-3, math.pi - 1e-3, xtol=1e-15)
+        root = optimize.brentq(lambda p, ln=length: fiber_balance(p, ln, MU, r, r)[2], 1e-3, math.pi - 1e-3,
+                               xtol=1e-15)
         assert abs(fiber_balance(root, length, MU, r, r)[1]) < 1e-13
         for sign in (1.0, -1.0):
             n2 = an.drum_fiber_rest_angle(MU, R, length * (1 + sign * inside * 1e-3), r)[1][1]
@@ -383,10 +384,10 @@ def test_point_carry_threshold_by_scanning_angles():
     # drum, refined by bisection: measured 6.5e-11 (the grid's own error)
     theta = np.linspace(0.0, 2.0 * math.pi, 200001)
     for mu in (0.2, 0.5, 1.0, 3.0):
-        def holds(fr):
+        def holds(fr, mu=mu):
             return bool(np.all(np.abs(np.sin(theta)) <= mu * (fr + np.cos(theta))))
 
-        fr = optimize.brentq(lambda f: 1.0 if holds(f) else -1.0, 0.0, 100.0, xtol=1e-14)
+        fr = optimize.brentq(lambda f, h=holds: 1.0 if h(f) else -1.0, 0.0, 100.0, xtol=1e-14)
         assert fr == pytest.approx(an.drum_carry_threshold_point(mu), rel=2e-9)
 
 
@@ -443,9 +444,9 @@ def scanned_threshold(length, mu, r, lever):
 @pytest.mark.parametrize("length,r,lever", CASES + [(0.003, 0.005, 0.005), (0.008, 0.01, 0.0095)])
 def test_fiber_carry_threshold_against_the_linear_program(length, r, lever):
     # the contact forces as a linear program at each angle (written here from the vector balances),
-    # the worst angle found by scanning: the threshold measured within 2.2e-15 of the closed form (both
+    # the worst angle found by scanning: the threshold measured within 1.1e-15 of the closed form (both
     # branches: the ends slipping, and the upper end lifting off for the two short fibers of big
-    # spheres), at the angle pi/2 + atan(1/W) or its mirror image about the top (measured 3e-8 rad: the
+    # spheres), at the angle pi/2 + atan(1/W) or its mirror image about the top (measured 5e-8 rad: the
     # flat top of the maximum)
     ref = an.drum_carry_threshold_fiber(MU, R, length, r, lever_arm=lever)
     fr, phi = scanned_threshold(length, MU, r, lever)
@@ -465,7 +466,8 @@ def test_fiber_carry_threshold_limits_and_the_wedge():
     # where the fiber has a rest angle, the threshold is 1/sin(phi_rest), as for the point
     for length, r, lever in CASES:
         phi, _ = an.drum_fiber_rest_angle(MU, R, length, r, lever_arm=lever)
-        assert an.drum_carry_threshold_fiber(MU, R, length, r, lever_arm=lever) == pytest.approx(1 / math.sin(phi), rel=1e-14)
+        fr = an.drum_carry_threshold_fiber(MU, R, length, r, lever_arm=lever)
+        assert fr == pytest.approx(1 / math.sin(phi), rel=1e-14)
     # r > 0 and L -> 0: the threshold diverges (a locked sphere's friction has a moment about its centre)
     assert an.drum_carry_threshold_fiber(MU, R, 1e-4, 0.005) > 50.0  # measured 95: (1 - kappa) / alpha
     # mu tan(alpha) > 1: the chord inside both friction cones wedges; the linear program holds every
