@@ -105,7 +105,7 @@ CLUMP_RTOL = 1e-12
 LOADS = [
     (24, 0.0, -0.001),
 ]
-DRAG = 2.133874596222902  # 1/s: a force -DRAG m v and a torque -DRAG I w on every moving sphere (0: none)
+DRAG = 2.1338745960587033  # 1/s: a force -DRAG m v and a torque -DRAG I w on every moving sphere (0: none)
 
 # -- materials --------------------------------------------------------------------------------------------
 MATERIALS = {}

@@ -26,7 +26,7 @@ from yade import utils  # noqa: E402
 from yade.minieigenHP import Matrix3, Vector3  # noqa: E402
 
 # -- run ----------------------------------------------------------------------------------------------
-DT = 0.00018162553879041076  # s
+DT = 0.00018162553879041073  # s
 STEPS = 91852
 RECORD_EVERY = 114  # 0: only the initial and the final state
 
