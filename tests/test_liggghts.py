@@ -34,7 +34,8 @@ pytestmark = pytest.mark.liggghts
 
 def _representable():
     """The benchmarks whose default scene LIGGGHTS can represent (the others have no reference inputs)."""
-    return [n for n in BENCHMARKS if not liggghts.ENGINE.unsupported(get_benchmark(n).build(get_benchmark(n).resolve({})))]
+    return [n for n in BENCHMARKS
+            if not liggghts.ENGINE.unsupported(get_benchmark(n).build(get_benchmark(n).resolve({}, engine="liggghts")))]
 
 #: Acceptance bounds of the LIGGGHTS adapter (measured differences are far below, see the module docstring).
 PERIOD_RTOL = 1e-4
