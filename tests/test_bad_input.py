@@ -464,6 +464,18 @@ def test_valid_values_are_not_reinterpreted():
     assert bench.resolve({"dt": "auto", "dt_fraction": 0.05})["dt_fraction"] == 0.05  # dt unset: no conflict
 
 
+@pytest.mark.parametrize("benchmark", ["taut-string", "hanging-chain", "stiff-string", "cantilever-modes"])
+def test_the_documented_minimum_of_cycles_runs(benchmark, results):
+    from fiberdem.benchmarks import get_benchmark, run_case
+
+    low = next(p.low for p in get_benchmark(benchmark).params if p.name == "cycles")
+    assert low == 2.0  # the range `fiberdem list` states
+    case = run_case(benchmark, cycles=low)  # a bound that is documented runs (it was refused: too few crossings)
+    # two periods read the period as the default runs do: measured -9.2e-4 .. +6.9e-4 against the
+    # continuum reference (the discretisation error of the default sizes), within 2e-3
+    assert abs(case["rel_error"]["period"]) < 2e-3
+
+
 @pytest.mark.parametrize("argv, name", [CLI[0], CLI[31], CLI[66]])
 def test_through_the_installed_script(argv, name, tmp_path):
     exe = Path(sys.executable).with_name("fiberdem")

@@ -7,7 +7,7 @@ import numpy as np
 from ..errors import OutputError
 
 
-def period_from_zero_crossings(t: np.ndarray, q: np.ndarray, min_crossings: int = 5) -> float:
+def period_from_zero_crossings(t: np.ndarray, q: np.ndarray, min_crossings: int = 3) -> float:
     """Period (s) of a signal ``q(t)`` (arrays of shape (n,)) from its zero crossings.
 
     Crossing times are found by linear interpolation between the samples that bracket each sign
@@ -15,7 +15,8 @@ def period_from_zero_crossings(t: np.ndarray, q: np.ndarray, min_crossings: int 
     interpolation error is third order in the sample interval), and the period is twice the slope of
     a least-squares line through the crossing times against their index, so that a constant bias of
     the crossing times cancels. Raises :class:`~fiberdem.errors.OutputError` with fewer than
-    ``min_crossings`` crossings.
+    ``min_crossings`` crossings (default 3, two half periods and a check of the line: what two periods,
+    the documented minimum ``cycles``, record of a mode started at rest with q(0) = 0 or at its peak).
     """
     q = np.asarray(q, float)
     t = np.asarray(t, float)
