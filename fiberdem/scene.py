@@ -368,6 +368,29 @@ class Wall:
 
 
 @dataclass
+class Drum:
+    """The inside of a circle turning about its centre: the wall of a rotating drum.
+
+    ``center`` (m), ``radius`` R (m), ``angular_velocity`` omega (rad/s, counter-clockwise positive)
+    reached from rest by a linear ramp over ``ramp_time`` (s; 0: turning from the start). A sphere
+    of radius r at x overlaps it by alpha = |x - center| + r - R; the contact normal is radial and the
+    wall's surface at the contact point p = center + R n moves at omega(t) z x (p - center), which
+    enters the contact's relative velocity (the normal dashpot and the tangential history) with the
+    scene's contact law."""
+
+    center: np.ndarray
+    radius: float
+    angular_velocity: float = 0.0
+    ramp_time: float = 0.0
+
+    def omega_at(self, t: float) -> float:
+        """omega(t) (rad/s): the ramp from rest, then constant."""
+        if self.ramp_time > 0 and t < self.ramp_time:
+            return self.angular_velocity * t / self.ramp_time
+        return self.angular_velocity
+
+
+@dataclass
 class ContactLaw:
     """The damped linear spring contact law (Eq. 2-8), with absolute coefficients.
 
@@ -429,6 +452,8 @@ class Scene:
     rigid_fibers: list = field(default_factory=list)
     flexible_fibers: list = field(default_factory=list)
     walls: list = field(default_factory=list)
+    #: the rotating drum (:class:`Drum`), or None
+    drum: Drum | None = None
     gravity: np.ndarray | None = None
     contact: ContactLaw | None = None
     bending: Bending = field(default_factory=Bending)
@@ -533,6 +558,11 @@ class Scene:
         self.walls.append(wall)
         return wall
 
+    def add_drum(self, center, radius, angular_velocity=0.0, ramp_time=0.0) -> Drum:
+        """Set the scene's rotating drum (:class:`Drum`; one per scene) and return it."""
+        self.drum = Drum(np.asarray(center, float), float(radius), float(angular_velocity), float(ramp_time))
+        return self.drum
+
     # -- derived quantities -------------------------------------------------------------------
     @property
     def n_spheres(self) -> int:
@@ -551,7 +581,7 @@ class Scene:
         touch (a wall, or sphere-sphere contacts between different bodies)."""
         if self.contact is None or self.n_spheres == 0:
             return False
-        return bool(self.walls) or (self.contact.sphere_sphere and self.n_spheres > 1)
+        return bool(self.walls) or self.drum is not None or (self.contact.sphere_sphere and self.n_spheres > 1)
 
     def max_frequency(self, exact: bool | None = None) -> float:
         """Largest angular frequency omega_max (rad/s) of the linearised scene.
@@ -717,6 +747,9 @@ class Scene:
             for wall in self.walls:
                 overlap = sp.radius[None, :] - (x - wall.point) @ wall.normal
                 e = e + 0.5 * self.contact.stiffness * (np.maximum(overlap, 0.0) ** 2).sum(1)
+        if self.contact is not None and self.drum is not None:
+            overlap = np.linalg.norm(x - self.drum.center, axis=2) + sp.radius[None, :] - self.drum.radius
+            e = e + 0.5 * self.contact.stiffness * (np.maximum(overlap, 0.0) ** 2).sum(1)
         if self.gravity is not None:
             e = e - (sp.mass[None, free] * (x[:, free, :] @ np.asarray(self.gravity, float))).sum(1)
         pl = self.point_loads
@@ -776,6 +809,9 @@ class Scene:
             "flexible_fibers": [{"particles": [int(i) for i in f.particles], "bonds": [int(i) for i in f.bonds]}
                                 for f in self.flexible_fibers],
             "walls": [{"point": vec(w.point), "normal": vec(w.normal)} for w in self.walls],
+            **({"drum": {"center": vec(self.drum.center), "radius": float(self.drum.radius),
+                         "angular_velocity": float(self.drum.angular_velocity),
+                         "ramp_time": float(self.drum.ramp_time)}} if self.drum is not None else {}),
         }
         for k, row in enumerate(out["spheres"]):
             if sp.angle[k] != 0.0:
@@ -825,7 +861,7 @@ class Scene:
                 if key not in known:
                     raise SceneError(f"{where}{key}", d[key], "one of " + ", ".join(known))
 
-        keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "gravity", "contact",
+        keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "drum", "gravity", "contact",
                         "angles", "beams", "point_loads", "drag"))
         rows = list(data.get("spheres", ()))
         for k, s in enumerate(rows):
@@ -881,6 +917,11 @@ class Scene:
         for k, w in enumerate(data.get("walls", ())):
             keys(f"walls[{k}].", w, ("point", "normal"))
             walls.append(Wall(np.array(w["point"], float), np.array(w["normal"], float)))
+        drum = data.get("drum")
+        if drum is not None:
+            keys("drum.", drum, ("center", "radius", "angular_velocity", "ramp_time"))
+            drum = Drum(np.array(drum["center"], float), float(drum["radius"]),
+                        float(drum.get("angular_velocity", 0.0)), float(drum.get("ramp_time", 0.0)))
         gravity = data.get("gravity")
         contact = data.get("contact")
         if contact is not None:
@@ -892,7 +933,7 @@ class Scene:
             keys(f"point_loads[{k}].", q, ("sphere", "force"))
         point_loads = PointLoads(np.array([q["sphere"] for q in loads], np.int64),
                                  np.array([q["force"] for q in loads], float).reshape(len(loads), 2))
-        return cls(spheres=spheres, bonds=bonds, rigid_fibers=rigid, flexible_fibers=flexible, walls=walls,
+        return cls(spheres=spheres, bonds=bonds, rigid_fibers=rigid, flexible_fibers=flexible, walls=walls, drum=drum,
                    gravity=None if gravity is None else np.array(gravity, float), contact=contact,
                    bending=Bending(angles, beams), point_loads=point_loads, drag=float(data.get("drag", 0.0)))
 
@@ -943,6 +984,8 @@ class Scene:
             _vec2(f"walls[{k}].normal", w.normal)
             if abs(np.linalg.norm(w.normal) - 1) > 1e-12:
                 raise SceneError(f"walls[{k}].normal", w.normal.tolist(), "a unit vector")
+        if self.drum is not None:
+            self._validate_drum()
         if self.gravity is not None:
             self.gravity = _vec2("gravity", self.gravity)
         c = self.contact
@@ -967,6 +1010,29 @@ class Scene:
                                  "tangential spring)", "set contact.tangential_stiffness > 0 (the paper: k_s = k_n) "
                                  "or friction = 0")
         return self
+
+    def _validate_drum(self) -> None:
+        d = self.drum
+        d.center = _vec2("drum.center", d.center)
+        sp = self.spheres
+        r_max = float(sp.radius.max()) if sp.n else 0.0
+        if not (math.isfinite(d.radius) and d.radius > r_max and d.radius <= 1e6):
+            raise SceneError("drum.radius", d.radius, f"a radius > the largest sphere's ({r_max:.6g} m) and <= 1e6 m")
+        if not (math.isfinite(d.angular_velocity) and abs(d.angular_velocity) <= 1e6):
+            raise SceneError("drum.angular_velocity", d.angular_velocity, "a number of rad/s within +-1e6")
+        if not (math.isfinite(d.ramp_time) and 0 <= d.ramp_time <= 1e6):
+            raise SceneError("drum.ramp_time", d.ramp_time, "a time >= 0 and <= 1e6 s (0: turning from the start)")
+        if self.contact is None:
+            raise SceneError("drum", "a drum without a contact law", "a scene with a contact law ([contact])",
+                             "set the contact law: the drum acts through it")
+        if sp.n:
+            # inside, or pressed into the wall by at most half its radius (a sphere resting on it)
+            over = (np.linalg.norm(sp.position - d.center, axis=1) + sp.radius - d.radius) / sp.radius
+            out = int(np.argmax(over))
+            if over[out] > 0.5:
+                raise SceneError(f"spheres[{out}].position", sp.position[out].tolist(),
+                                 f"a sphere inside the drum at the start (|x - drum.center| + r - drum.radius <= r / 2, "
+                                 f"drum.radius = {d.radius:.6g} m; here {over[out]:.3g} r)")
 
     def _validate_bending(self) -> None:
         n = self.spheres.n

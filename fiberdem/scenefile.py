@@ -219,6 +219,15 @@ WALL = (
        "infinite)"),
 )
 
+DRUM = (
+    _v("center", "m", [0.0, 0.0], "the drum's axis [x, y]"),
+    _f("radius", "m", REQUIRED, "inner radius R: spheres touch the inside of this circle", low=0.0, low_open=True),
+    _f("angular_velocity", "rad/s", 0.0, "omega, counter-clockwise positive: the wall's surface moves at omega R",
+       low=-1e6, high=1e6),
+    _f("ramp_time", "s", 0.0, "omega reached from rest by a linear ramp over this time (0: turning from the start)",
+       low=0.0, high=1e6),
+)
+
 RIGID_EXPLICIT = (
     Key("members", "indices", "", REQUIRED, "the member spheres, in order along the axis"),
     _v("velocity", "m/s", [0.0, 0.0], "centre-of-mass velocity (the members' velocities must be this "
@@ -340,6 +349,7 @@ TOP = (
     Key("fibers", "tables", "", [], "fiber generators (flexible: line or arc; rigid)"),
     Key("bonds", "tables", "", [], "springs between spheres"),
     Key("walls", "tables", "", [], "walls: infinite lines"),
+    Key("drum", "table", "", None, "a rotating drum: the inside of a circle turning about its axis"),
     Key("rigid_fibers", "tables", "", [], "rigid fibers of listed spheres (as written by `Scene.to_dict`)"),
     Key("flexible_fibers", "tables", "", [], "chains of listed spheres and bonds (as written by "
         "`Scene.to_dict`)"),
@@ -367,6 +377,7 @@ SCHEMA = (
     ("[[fibers]] kind = 'rigid'", "fibers[k].", RIGID),
     ("[[bonds]]", "bonds[k].", BOND),
     ("[[walls]]", "walls[k].", WALL),
+    ("[drum]", "drum.", DRUM),
     ("[[rigid_fibers]]", "rigid_fibers[k].", RIGID_EXPLICIT),
     ("[[flexible_fibers]]", "flexible_fibers[k].", FLEXIBLE_EXPLICIT),
     ("[[angles]]", "angles[k].", ANGLE),
@@ -1148,6 +1159,10 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         walls.append({"point": point, "normal": [float(normal[0]), float(normal[1])]})
 
     out = {"spheres": spheres, "bonds": bonds, "rigid_fibers": rigid, "flexible_fibers": flexible, "walls": walls}
+    drum = c.get(data, "", top["drum"])
+    if drum is not None:
+        c.table("drum.", drum, DRUM, "the drum")
+        out["drum"] = {key.name: c.get(drum, "drum.", key) for key in DRUM}
     if angles:
         out["angles"] = angles
     if beams:

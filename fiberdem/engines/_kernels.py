@@ -111,18 +111,22 @@ Walls = namedtuple("Walls", "point normal")
 #: arm_wall_torque: the lever-arm coefficients c of the contact law's convention (a sphere's lever arm
 #: is r - c alpha; :data:`fiberdem.physics.LEVER_ARMS`); history_turn int: how a sphere-sphere
 #: history follows its turning normal (:data:`fiberdem.physics.HISTORY_TURNS`).
+#: drum bool: the scene's rotating drum (:class:`fiberdem.scene.Drum`): its centre drum_x, drum_y m,
+#: drum_radius m, drum_omega rad/s reached by a linear ramp over drum_ramp s (0: from the start).
 Law = namedtuple("Law", "contacts gravity tangential sphere_sphere cutoff stiffness damping "
                         "tangential_stiffness friction gravity_x gravity_y history_slots "
                         "friction_compressive arm_pair_velocity arm_pair_torque arm_wall_velocity "
-                        "arm_wall_torque history_turn")
+                        "arm_wall_torque history_turn drum drum_x drum_y drum_radius drum_omega drum_ramp")
 Model = namedtuple("Model", "spheres bodies bonds walls law")
 #: excluded_ptr (n+1,), excluded (n_excluded,) int: CSR lists of the bonded partners of each sphere
 #: (they never touch); skin m of the neighbour list; wall_spring (n, nw) m: tangential spring
 #: extension of each sphere-wall contact; pair_partner (n, slots) int, pair_spring (n, slots) m:
 #: the partner (-1: free slot) and the spring extension of the sphere-sphere contacts, kept on the
 #: lower index of the pair; pair_normal (n, slots, 2): the unit normal of that contact at the last
-#: force evaluation, from the lower index towards the higher (a turning history reads it).
-Contacts = namedtuple("Contacts", "excluded_ptr excluded skin wall_spring pair_partner pair_spring pair_normal")
+#: force evaluation, from the lower index towards the higher (a turning history reads it); drum_spring
+#: (n,) m: the tangential spring extension of each sphere's contact with the drum.
+Contacts = namedtuple("Contacts", "excluded_ptr excluded skin wall_spring pair_partner pair_spring pair_normal "
+                                  "drum_spring")
 #: force (n,2) N, torque (n,) N m on the spheres; body_force (nr,2) N, body_torque (nr,) N m.
 Loads = namedtuple("Loads", "force torque body_force body_torque")
 #: dt s; steps; integrator (SYMPLECTIC_EULER, VELOCITY_VERLET); record_every (0: only the last
@@ -221,7 +225,8 @@ def _check_state(model, stepping):
 @njit(cache=True)
 def energy(model):
     """Total mechanical energy (J): kinetic (free spheres and rigid fibers), bond springs, normal
-    contact springs and gravity (relative to y = 0). Dashpot and friction losses are not included."""
+    contact springs (walls, the drum) and gravity (relative to y = 0). Dashpot and friction losses and the
+    drum's work are not included."""
     sp, bodies, bonds, walls, law = model
     x, v, w = sp.position, sp.velocity, sp.spin
     gx, gy = law.gravity_x, law.gravity_y
@@ -247,6 +252,11 @@ def energy(model):
         for i in range(n):
             for k in range(wp.shape[0]):
                 overlap = sp.radius[i] - ((x[i, 0] - wp[k, 0]) * wn[k, 0] + (x[i, 1] - wp[k, 1]) * wn[k, 1])
+                if overlap > 0.0:
+                    e += 0.5 * law.stiffness * overlap * overlap
+        if law.drum:
+            for i in range(n):
+                overlap = np.sqrt((x[i, 0] - law.drum_x) ** 2 + (x[i, 1] - law.drum_y) ** 2) + sp.radius[i] - law.drum_radius
                 if overlap > 0.0:
                     e += 0.5 * law.stiffness * overlap * overlap
     return e
@@ -290,7 +300,7 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, arm_vj, v, w, arm_vi, arm_ti
 
 
 @njit(cache=True)
-def compute_forces(model, pairs, contacts, dt, loads, counters):
+def compute_forces(model, pairs, contacts, dt, loads, counters, t=0.0):
     """Fill loads.force (n,2) N and loads.torque (n,) N m with the forces on every sphere at the
     state of ``model``. Sphere-sphere contacts are looked for among the rows (i, j) of ``pairs``,
     the Verlet neighbour list of :func:`build_pairs` (it holds every pair that can touch). The
@@ -298,13 +308,13 @@ def compute_forces(model, pairs, contacts, dt, loads, counters):
     sp, _, bonds, walls, law = model
     _forces(sp.position, sp.velocity, sp.spin, sp.radius, sp.mass, bonds.i, bonds.j, bonds.stiffness,
             bonds.rest_length, bonds.damping, walls.point, walls.normal, law, pairs, contacts.wall_spring,
-            contacts.pair_partner, contacts.pair_spring, contacts.pair_normal, dt, loads.force, loads.torque,
-            counters)
+            contacts.pair_partner, contacts.pair_spring, contacts.pair_normal, contacts.drum_spring, t, dt,
+            loads.force, loads.torque, counters)
 
 
 @njit(cache=True)
 def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal, law,
-            pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters):
+            pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, t, dt, f, tq, counters):
     """:func:`compute_forces` on the arrays of :class:`Spheres`, :class:`Bonds`, :class:`Walls`,
     :class:`Contacts` and :class:`Loads` (a stepping loop calls this: numba counts a reference for
     every array taken out of a tuple, which per step would cost as much as a small scene's forces)."""
@@ -348,6 +358,28 @@ def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_dampi
                 wall_spring[i, k] = spring
             else:
                 wall_spring[i, k] = 0.0
+    # the rotating drum: the inside of a circle whose surface moves at omega(t) z x (p - centre)
+    if law.drum:
+        omega = law.drum_omega
+        if law.drum_ramp > 0.0 and t < law.drum_ramp:
+            omega = law.drum_omega * t / law.drum_ramp
+        big_r = law.drum_radius
+        for i in range(n):
+            ex = x[i, 0] - law.drum_x
+            ey = x[i, 1] - law.drum_y
+            rho = np.sqrt(ex * ex + ey * ey)
+            overlap = rho + r[i] - big_r
+            if overlap > 0.0 and rho > 0.0:
+                counters[CONTACTS_EVALUATED] += 1
+                nx = ex / rho
+                ny = ey / rho
+                arm_v = _lever_arm(r[i], overlap, law.arm_wall_velocity)
+                arm_t = _lever_arm(r[i], overlap, law.arm_wall_torque)
+                _, _, _, spring = _contact_pair(i, nx, ny, overlap, -omega * big_r * ny, omega * big_r * nx, 0.0,
+                                                0.0, v, w, arm_v, arm_t, f, tq, law, drum_spring[i], dt)
+                drum_spring[i] = spring
+            else:
+                drum_spring[i] = 0.0
     # sphere-sphere contacts: the candidates of the neighbour list
     if law.sphere_sphere:
         n_slots = law.history_slots
@@ -610,7 +642,7 @@ def run_general(model, contacts, loads, stepping, records, counters):
     bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
     wall_point, wall_normal = walls.point, walls.normal
     wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
-    pair_normal = contacts.pair_normal
+    pair_normal, drum_spring = contacts.pair_normal, contacts.drum_spring
     f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
     out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
     n = x.shape[0]
@@ -628,7 +660,7 @@ def run_general(model, contacts, loads, stepping, records, counters):
     n_recorded = _record_first(records, sp, stepping)
     if verlet:
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, 0.0, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, 0
         if n_bodies > 0:
@@ -645,8 +677,10 @@ def run_general(model, contacts, loads, stepping, records, counters):
             pairs = build_pairs(sp, contacts)
             built_at[:] = x
             counters[NEIGHBOUR_BUILDS] += 1
+        # the time of the forces: t_{n+1} after velocity Verlet's drift, t_n before symplectic Euler's kick
+        t_force = (step if verlet else step - 1) * dt
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, t_force, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, step
         if n_bodies > 0:
@@ -1385,7 +1419,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
     bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
     wall_point, wall_normal = walls.point, walls.normal
     wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
-    pair_normal = contacts.pair_normal
+    pair_normal, drum_spring = contacts.pair_normal, contacts.drum_spring
     f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
     ai, aj, ak, a_stiffness, a_rest = bending.angles
     bi, bj, b_bending, b_shear, b_length, b_rest = bending.beams
@@ -1413,7 +1447,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
         angle_records[0] = phi
     if verlet:
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, 0.0, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, 0
         _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,
@@ -1434,8 +1468,10 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
             pairs = build_pairs(sp, contacts)
             built_at[:] = x
             counters[NEIGHBOUR_BUILDS] += 1
+        # the time of the forces: t_{n+1} after velocity Verlet's drift, t_n before symplectic Euler's kick
+        t_force = (step if verlet else step - 1) * dt
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, t_force, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, step
         _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,

@@ -156,6 +156,7 @@ class Capabilities:
         same lever arms on the contacts the scene has (between spheres, at walls)
     history : the ways of :data:`fiberdem.scene.HISTORY_TURNS` a sphere-sphere history follows a
         turning normal in the engine (the first is its own); read only with sphere-sphere friction
+    drum : the rotating drum (:class:`fiberdem.scene.Drum`) as an exact circle
     free_inertia : what the inertia of a free sphere may be in a frictional scene (the only scene
         where it acts): ``("any",)`` or member kinds of :data:`fiberdem.scene.MEMBER_INERTIA`
     walls : one of :data:`WALL_KINDS`, or ``"none"``
@@ -176,6 +177,7 @@ class Capabilities:
     friction_limit: tuple = FRICTION_LIMITS
     lever_arm: tuple = LEVER_ARMS
     history: tuple = HISTORY_TURNS
+    drum: bool = True
     free_inertia: tuple = ("any",)
     walls: str = "any"
     bonds_with_contacts: bool = True
@@ -363,6 +365,8 @@ class Engine:
                         kinds = " or ".join(f"{MEMBER_INERTIA[k]:g} m r^2" for k in cap.free_inertia)
                         return ("free_inertia", f"spheres.inertia[{i}]", float(sp.inertia[i]),
                                 f"{kinds} for a free sphere of a frictional scene")
+        if getattr(scene, "drum", None) is not None and not cap.drum:
+            return "drum", "drum", f"a drum of radius {scene.drum.radius:g} m", "no drum (walls only)"
         for k, w in enumerate(scene.walls):
             if cap.walls == "none":
                 return "walls", "walls", len(scene.walls), "no walls"

@@ -119,13 +119,14 @@ ANGLE_STYLE = "cosine"
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",),
-    lever_arm=("radius-velocity",), history=("rotate",),
+    drum=False, lever_arm=("radius-velocity",), history=("rotate",),
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=BENDING_MODELS, point_loads=True, drag=True,
     why={"bending": "angle_style cosine maps the angle formulation (straight at rest), bond_style bpm/rotational "
                     "the beam formulation (stress-free at the run's start, spheres of inertia 2/5 or 1/2 m r^2, "
                     "no three-body terms beside it)",
+         "drum": "the adapter does not write LAMMPS' rotating cylinder region (fix wall/gran/region) yet",
          "lever_arm": "its GranularModel::calculate_forces takes the contact-point velocity at the radii and "
                       "the torque at dist_to_contact = radi - delta/2 between spheres (at radi at a wall)",
          "history": "its linear_history rotates the history with the normal and rescales it to its length",

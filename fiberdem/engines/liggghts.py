@@ -89,11 +89,12 @@ supported_integrators = ("velocity-verlet",)
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",),
-    lever_arm=("half-overlap",), history=("project",),
+    drum=False, lever_arm=("half-overlap",), history=("project",),
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
     why={"bond_damping": "bond_style harmonic has no dashpot",
+         "drum": "a drum in LIGGGHTS is a mesh wall (an STL cylinder turned by move/mesh), which the adapter does not write yet",
          "lever_arm": "its surface_model_default.h puts the contact point of the tangential contact at the "
                       "contact radius cri = radi - deltan/2 (velocity and torque, between spheres and at walls)",
          "history": "its tangential_model_history.h projects the shear history on the new tangent plane "

@@ -32,6 +32,10 @@ supported_integrators = INTEGRATORS
 #: Energy growth, in units of the scene's energy scale, that counts as "without bound".
 ENERGY_GROWTH = 10.0
 
+#: The strain of every spring in the energy floor of the instability check (:meth:`_State.rest_energy_scale`):
+#: far above round-off (1e-16) and far below any motion a run is made to resolve.
+REST_STRAIN = 1e-6
+
 #: Tangential history slots per sphere for its frictional contacts with higher-numbered spheres;
 #: a run in which one more contact begins stops with an EngineError naming the sphere (equal
 #: spheres in a plane touch at most 6 others).
@@ -94,6 +98,14 @@ def _convention(c) -> dict:
                 history_turn=int(physics.HISTORY_TURNS[c.history if c is not None else "rotate"]))
 
 
+def _drum(drum) -> dict:
+    """The kernels' numbers of the scene's drum (:class:`fiberdem.scene.Drum`; none: drum = False)."""
+    if drum is None:
+        return dict(drum=False, drum_x=0.0, drum_y=0.0, drum_radius=0.0, drum_omega=0.0, drum_ramp=0.0)
+    return dict(drum=True, drum_x=float(drum.center[0]), drum_y=float(drum.center[1]), drum_radius=float(drum.radius),
+                drum_omega=float(drum.angular_velocity), drum_ramp=float(drum.ramp_time))
+
+
 class _State:
     """The scene as the structured values the kernels take (:mod:`fiberdem.engines._kernels`:
     copies, the scene is never modified)."""
@@ -140,7 +152,7 @@ class _State:
                     gravity_x=float(g[0]) if use_gravity else 0.0, gravity_y=float(g[1]) if use_gravity else 0.0,
                     history_slots=int(history_slots),
                     friction_compressive=bool(c is not None and c.friction_limit == "compressive"),
-                    **_convention(c))
+                    **_convention(c), **_drum(scene.drum))
         self.model = K.Model(spheres, bodies, bonds, walls, law)
         # bonded partners never touch: CSR exclusion lists
         partners = [[] for _ in range(n)]
@@ -153,7 +165,8 @@ class _State:
         self.contacts = K.Contacts(
             excluded_ptr=excluded_ptr, excluded=np.array([j for p in partners for j in p], np.int64), skin=skin,
             wall_spring=np.zeros((n, nw)), pair_partner=-np.ones((n, max(history_slots, 1)), np.int64),
-            pair_spring=np.zeros((n, max(history_slots, 1))), pair_normal=np.zeros((n, max(history_slots, 1), 2)))
+            pair_spring=np.zeros((n, max(history_slots, 1))), pair_normal=np.zeros((n, max(history_slots, 1), 2)),
+            drum_spring=np.zeros(n))
         self.loads = K.Loads(force=np.zeros((n, 2)), torque=np.zeros(n), body_force=np.zeros((nr, 2)),
                              body_torque=np.zeros(nr))
         self.counters = np.zeros(K.N_COUNTERS, np.int64)
@@ -173,7 +186,25 @@ class _State:
             extent = float(np.ptp(sp.position, axis=0).max() + 2 * sp.radius.max())
             g = math.hypot(law.gravity_x, law.gravity_y)
             scale += float(sp.mass.sum()) * g * extent
-        return max(scale, 1e-300)
+        if law.drum:  # the kinetic energy the drum's wall can give: every sphere at its surface speed
+            scale += 0.5 * float(sp.mass.sum()) * (law.drum_omega * law.drum_radius) ** 2
+        return max(scale + self.rest_energy_scale(), 1e-300)
+
+    def rest_energy_scale(self) -> float:
+        """An energy (J) from the scene's stiffnesses and sizes that round-off cannot reach: every
+        spring strained by :data:`REST_STRAIN` (bonds and beam shear by that fraction of their
+        length, angle and beam bending springs by that angle in rad, contacts by that fraction of
+        the radius). A scene at rest starts with an energy of round-off, whose growth is no instability;
+        an unstable run grows exponentially past this floor within a few periods."""
+        sp, bonds, law = self.model.spheres, self.model.bonds, self.model.law
+        e = float(np.sum(bonds.stiffness * (REST_STRAIN * bonds.rest_length) ** 2))
+        if law.contacts:
+            e += float(law.stiffness * np.sum((REST_STRAIN * sp.radius) ** 2))
+        if self.bending is not None:
+            an, bm = self.bending.angles, self.bending.beams
+            e += float(np.sum(an.stiffness) + np.sum(bm.bending)) * REST_STRAIN**2
+            e += float(np.sum(bm.shear * (REST_STRAIN * bm.length) ** 2))
+        return 0.5 * e
 
     def kernel(self, scene: Scene):
         """Which kernel steps the scene, and its extra argument:
@@ -197,12 +228,12 @@ class _State:
         if self.bending is not None:
             return "bending", None
         chain_contacts = (not law.contacts) or (
-            not law.tangential and len(walls.point) == 0 and law.sphere_sphere)
+            not law.tangential and len(walls.point) == 0 and not law.drum and law.sphere_sphere)
         if chain_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(bonds.i) > 0)):
             runs = _chain_runs(bonds.i, bonds.j)
             if len(runs):
                 return "chain", runs
-        if (nb == 0 and nr > 0 and bool(np.all(sp.body >= 0)) and not law.tangential
+        if (nb == 0 and nr > 0 and bool(np.all(sp.body >= 0)) and not law.tangential and not law.drum
                 and (not law.sphere_sphere or nr == 1)):
             return "rigid", None
         return "general", None

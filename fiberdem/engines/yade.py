@@ -123,12 +123,13 @@ INSTALL = "apt-get install -y yade"
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
     friction=True, friction_limit=("compressive",),
-    lever_arm=("contact-point",), history=("first-order",),
+    drum=False, lever_arm=("contact-point",), history=("first-order",),
     walls="axis-aligned", bonds_with_contacts=False,
     rigid_fibers=True,
     member_inertia=("sphere", "disk"), bending=("beam",), point_loads=True, drag=True,
     why={"bending": "the beam formulation is CohFrictPhys with moments (stress-free at the run's start); YADE's "
                     "DEM laws have no three-body angle spring",
+         "drum": "a drum in YADE is facets turned by a RotationEngine, which the adapter does not write yet",
          "lever_arm": "Law2_ScGeom_ViscElPhys_Basic takes velocity and torque at the contact point, "
                       "c1x = contactPoint - pos (r - delta/2 between spheres, r - delta at a wall)",
          "history": "ScGeom::rotate turns the shear force to first order, F -= F x (n_old x n_new)",
