@@ -119,7 +119,7 @@ ANGLE_STYLE = "cosine"
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",),
-    drum=False, lever_arm=("radius-velocity",), history=("rotate",),
+    drum=True, lever_arm=("radius-velocity",), history=("rotate",),
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=BENDING_MODELS, point_loads=True, drag=True,
@@ -407,6 +407,26 @@ def _model(scene: Scene) -> str:
     return f"hooke {_num(c.stiffness)} {_num(c.damping)} damping velocity {tangential}{limit}"
 
 
+def _drum_stages(drum, model: str) -> list[tuple[str, str]]:
+    """The rotating drum as LAMMPS stages: the inside (``side in``) of a cylinder region along z,
+    turned about its axis by the angle variable theta(t) (``rotate v_drum_angle``: omega t, or the
+    ramp omega t^2 / (2 T) up to T and omega (t - T/2) after), and ``fix wall/gran/region`` with the
+    scene's granular model. The region's velocity at a contact point is omega x (p - axis), with
+    omega from theta's change over the step (``Region::set_velocity``): exact for a constant omega,
+    omega at the middle of the step during a ramp."""
+    cx, cy = (_num(float(v)) for v in drum.center)
+    w, ramp = _num(drum.angular_velocity), _num(drum.ramp_time)
+    if drum.ramp_time > 0:
+        theta = f'"(time<{ramp})*0.5*{w}/{ramp}*time*time+(time>={ramp})*{w}*(time-0.5*{ramp})"'
+    else:
+        theta = f'"{w}*time"'
+    return [("#", "the rotating drum: the inside of a turning cylinder region"),
+            ("variable", f"drum_angle equal {theta}"),
+            ("region", f"drum cylinder z {cx} {cy} {_num(drum.radius)} INF INF side in "
+                       f"rotate v_drum_angle {cx} {cy} 0 0 0 1"),
+            ("fix", f"drum all wall/gran/region granular {model} region drum")]
+
+
 def _load_fixes(scene: Scene, free) -> list[tuple[str, str]]:
     """The point loads and the drag as ``group`` and ``fix`` stages.
 
@@ -507,6 +527,8 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         for k, wall in enumerate(scene.walls):
             style, lo, hi = _wall_plane(wall, k)
             deck.append(("fix", f"wall{k} all wall/gran granular {model} {style} {lo} {hi}"))
+        if scene.drum is not None:
+            deck += _drum_stages(scene.drum, model)
     if use_gravity:
         gv = np.asarray(g, float)
         mag = float(np.hypot(gv[0], gv[1]))
