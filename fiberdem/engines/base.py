@@ -61,9 +61,11 @@ KEEP_RUNS_ENV = "FIBERDEM_KEEP_RUNS"
 VERSION_TIME_LIMIT = 30.0
 
 #: The default time limit of a run: ``START_S + SAFETY * steps * (step_s + n * sphere_step_s)`` with
-#: the engine's own ``cost`` estimate (s per step, s per sphere and step).
-START_S = 60.0
-SAFETY = 20.0
+#: the engine's own ``cost`` estimate (s per step, s per sphere and step). Measured: the benchmarks'
+#: default cases take 0.04-1.15 times the estimate in their stepping and at most 3.2 s to start (YADE),
+#: so a hung engine on a job of an estimated second is stopped after 15 s, a sound one never.
+START_S = 10.0
+SAFETY = 5.0
 
 
 def check_integrator(integrator: str, supported=INTEGRATORS) -> str:
