@@ -137,9 +137,11 @@ class EngineError(FiberdemError, RuntimeError):
 
 
 class OutputError(FiberdemError, RuntimeError):
-    """An engine's output is missing, truncated or unreadable."""
+    """An engine's output is missing, truncated or unreadable. Attribute ``run_dir``: the kept run
+    folder, when the engine's run named it."""
 
     exit_code = 6
+    run_dir = None
 
 
 #: The exit statuses of ``fiberdem`` (``fiberdem --help`` and the README list them).

@@ -220,12 +220,27 @@ def trial(engine: str, integrator: str, scene, dt: float, steps: int, runaway=No
     except InstabilityError as exc:
         return False, f"InstabilityError at step {exc.step}: {exc.reason}"
     except (EngineError, OutputError) as exc:
+        _drop_run_dir(exc)
         return False, f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}"
     ok, why = bounded(scene, r)
     if ok and runaway is not None:
         why = runaway(r)
         ok = not why
     return ok, why
+
+
+def _drop_run_dir(exc) -> None:
+    """Remove the run folder a failed trial kept (``exc.run_dir``): a trial beyond the stable dt fails
+    by design, its reason is the table's, and its folder would fill ``results/`` (17 MB of the full
+    study's 44 MB); ``$FIBERDEM_KEEP_RUNS=1`` keeps them."""
+    import os
+    import shutil
+
+    from .engines.base import KEEP_RUNS_ENV
+
+    run_dir = getattr(exc, "run_dir", None)
+    if run_dir and os.environ.get(KEEP_RUNS_ENV, "").strip().lower() not in ("1", "yes", "true", "on"):
+        shutil.rmtree(run_dir, ignore_errors=True)
 
 
 def _runaway(benchmark: str, p: dict, scene):

@@ -190,3 +190,33 @@ def test_an_external_engine_runs_the_subset_of_the_tradeoff_grid_its_variant_dec
     quick = tradeoff.cases("taut-string", ["yade"], quick=True)
     assert [c.point for c in quick] == [{"n_particles": 13, "dt_fraction": 0.1}]
     assert all(c.spec()["cpu_time"] for c in sub)
+
+
+@pytest.mark.parametrize("keep", ["", "1"])
+def test_a_failed_trial_leaves_no_run_folder_unless_asked(keep, tmp_path, monkeypatch):
+    from fiberdem import stability
+    from fiberdem.errors import EngineError, OutputError
+
+    folders = []
+
+    class Failing:  # an engine that loses its atoms beyond the stable dt, as LIGGGHTS and LAMMPS do
+        def __init__(self, error):
+            self.error = error
+
+        def run(self, scene, **kw):
+            folder = tmp_path / f"run-{len(folders)}"
+            folder.mkdir()
+            folders.append(folder)
+            exc = EngineError("liggghts", "ERROR: Lost atoms", str(folder)) if self.error is EngineError else \
+                OutputError(f"{folder}/dump: truncated")
+            if self.error is OutputError:
+                exc.run_dir = str(folder)
+            raise exc
+
+    monkeypatch.setenv("FIBERDEM_KEEP_RUNS", keep)
+    for error in (EngineError, OutputError):
+        monkeypatch.setattr(stability, "_engine", lambda name, e=error: Failing(e))
+        ok, why = stability.trial("liggghts", "velocity-verlet", None, 1e-3, 10)
+        assert not ok and error.__name__ in why  # the reason stays in the table
+    # a deliberately unstable trial's folder went (17 MB of the full study's 44 MB), unless kept on request
+    assert [f.exists() for f in folders] == [bool(keep)] * 2

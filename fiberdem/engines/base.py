@@ -777,9 +777,10 @@ class ExternalEngine(Engine):
                 shutil.rmtree(folder, ignore_errors=True)
             raise
         except OutputError as exc:
-            if str(folder) in str(exc):
-                raise
-            raise OutputError(f"{exc} (run folder kept: {folder})") from None
+            if str(folder) not in str(exc):
+                exc = OutputError(f"{exc} (run folder kept: {folder})")
+            exc.run_dir = str(folder)
+            raise exc from None
         result.wall_s = time.perf_counter() - t_start
         if keep:
             result.run_dir = str(folder)
