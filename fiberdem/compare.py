@@ -250,7 +250,9 @@ def _g(v, fmt=".2e"):
 def format_table(sf, rows) -> str:
     """The comparison as text: one row per engine, then the reasons."""
     length = rows[0]["length_scale"] if rows else 0.0
-    head = (f"{sf.title} ({sf.path}): {sf.scene.n_spheres} spheres, dt = {rows[0]['dt']:.4g} s, "
+    from .errors import shown
+
+    head = (f"{shown(sf.title)} ({shown(sf.path)}): {sf.scene.n_spheres} spheres, dt = {rows[0]['dt']:.4g} s, "
             f"{rows[0]['steps']} steps, length scale L = {length:.4g} m, tolerance {rows[0]['tolerance']:g}")
     cols = ("engine", "status", "integrator", "max |dx| m", "|dx|/L", "max |dv| m/s", "|dv|/v_max",
             "energy drift", "wall s")

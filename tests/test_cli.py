@@ -74,3 +74,20 @@ def test_exit_statuses_are_documented_in_the_help_and_the_readme():
         assert cls.__name__ in line, line
     assert "143" in out.stdout and "130" in out.stdout
     assert errors.exit_codes_text() in readme  # the README's list is the help's
+
+
+def test_a_title_and_a_file_name_are_printed_quoted(tmp_path, monkeypatch, capsys):
+    from pathlib import Path
+
+    from fiberdem.cli import main
+
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path / "results"))
+    scene = Path(__file__).resolve().parent.parent / "examples" / "two-spheres.toml"
+    out = tmp_path / "a\x1b[2Jb.csv"
+    rc = main(["simulate", str(scene), "--set", 'title="red \\u001b[31m title\\nsecond line"', "--set",
+               "run.duration=0.01", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert rc == 0 and out.exists()
+    # nothing but text reaches the terminal: the escape sequences and the line break come quoted
+    assert "\x1b" not in text and all(line.isprintable() for line in text.splitlines())
+    assert "'red \\x1b[31m title\\nsecond line'" in text and "a\\x1b[2Jb.csv" in text
