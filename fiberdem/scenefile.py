@@ -627,13 +627,13 @@ class _Checker:
         x = float(v)
         if not math.isfinite(x):
             raise self.error(name, v, key.allowed())
-        if abs(x) > MAGNITUDE or (key.low == 0 and key.low_open and x < 1 / MAGNITUDE):
-            raise self.error(name, v, f"{key.allowed()}, between {1 / MAGNITUDE:g} and {MAGNITUDE:g} in magnitude "
-                             "(beyond, the model's arithmetic overflows or underflows)")
         if key.low is not None and (x < key.low or (key.low_open and x == key.low)):
             raise self.error(name, v, key.allowed())
         if key.high is not None and (x > key.high or (key.high_open and x == key.high)):
             raise self.error(name, v, key.allowed())
+        if abs(x) > MAGNITUDE or (key.low == 0 and key.low_open and x < 1 / MAGNITUDE):
+            raise self.error(name, v, f"{key.allowed()}, between {1 / MAGNITUDE:g} and {MAGNITUDE:g} in magnitude "
+                             "(beyond, the model's arithmetic overflows or underflows)")
         return x
 
     def value(self, name, v, key: Key):
