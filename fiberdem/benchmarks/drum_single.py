@@ -1,0 +1,240 @@
+"""``drum-single``: one body in a rotating drum, against the exact references of a turning wall.
+
+Scene. A drum (:class:`fiberdem.scene.Drum`) of radius R = ``drum_radius`` centred at the origin,
+turning counter-clockwise at the constant ``angular_velocity`` omega; gravity g = ``gravity`` along
+-y; angles about the axis from the bottom (-y), counter-clockwise positive (the wall at the bottom
+moves towards +x and drags a body up the right side).
+
+- ``body = sphere``: a solid sphere (diameter d, mass m_p, I = 2/5 m r^2) on the wall at the angle
+  ``amplitude_deg`` theta_0, at rest in the lab and spinning at omega R / r, so that its contact point
+  moves with the wall: it rolls without slipping and swings about the bottom.
+- ``body = fiber``: a straight rigid fiber of ``n_particles`` spheres (the chord between its end
+  spheres' centres L = (n - 1) d, both ends on the circle of radius R - r) at rest at its exact rest
+  angle (or ``angle_deg`` when given), while the wall slides beneath both ends.
+
+Contact law (Eq. 2-8, the drum's wall through the scene's law). k_n = m_p g / (``max_overlap`` r):
+the static overlap under one sphere's weight is ``max_overlap`` r; the normal dashpot from Eq. 6 with
+``restitution`` and m_p (it damps the ringing of the start); k_s = ``tangential_ratio`` k_n, Coulomb
+``friction`` mu, ``tensile``, ``friction_limit`` and the conventions ``lever_arm``, ``history``
+(unset: the engine's own).
+
+Observables and references (:mod:`fiberdem.analytic`, the drum section):
+
+- sphere: ``period`` (s), from the zero crossings of theta(t) (at least 3): a pendulum of length
+  (R - r)(1 + I / (m a^2)), a the lever arm, whatever omega: 4 K(sin^2(theta_0/2)) sqrt(l / g)
+  (:func:`~fiberdem.analytic.drum_rolling_period`; ``reference`` with a = r, ``reference_discrete``
+  on the centre's circle R - r + alpha, alpha the static overlap, with the convention's a = r - c alpha);
+- fiber: ``rest_angle`` (rad), the angle of its centre of mass averaged over the second half of the
+  run: the balance of gravity and kinetic friction at both ends with unequal normal forces
+  (:func:`~fiberdem.analytic.drum_fiber_rest_angle`; ``reference_discrete`` with the friction at the
+  convention's radius R - r + a).
+
+Errors. ``period`` relative to its reference; ``rest_angle`` in rad (absolute).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import analytic, physics
+from ..errors import OutputError, ParameterError
+from ..scene import ContactLaw, Scene
+from . import COMMON, CONVENTIONS, Benchmark, Param, steps_for
+from ._signal import period_from_zero_crossings
+
+#: the inertia factor of a solid sphere, I = 2/5 m r^2
+SPHERE = 0.4
+
+
+class DrumSingle(Benchmark):
+    name = "drum-single"
+    title = "One body in a rotating drum vs the exact rolling period and rest angle"
+    order = 13
+    bench_case = None
+    DT_FRACTION = 0.02
+    params = (
+        Param("body", "sphere", "", "sphere (rolls and swings) or fiber (a rigid fiber resting on the sliding wall)",
+              str, choices=("sphere", "fiber")),
+        Param("drum_radius", 0.1, "m", "drum radius R", low=1e-4, high=100.0),
+        Param("diameter", 0.01, "m", "sphere diameter d", low=1e-6, high=1.0),
+        Param("particle_mass", 0.01, "kg", "mass of one sphere m_p", low=1e-12, high=1e3),
+        Param("n_particles", 5, "", "spheres in the fiber (body = fiber)", int, low=2, high=1000),
+        Param("angular_velocity", 2.0, "rad/s", "drum angular velocity omega (counter-clockwise)", low=-1e4,
+              high=1e4),
+        Param("gravity", 9.81, "m/s^2", "gravitational acceleration g", low=0.0, high=1e4, low_open=True),
+        Param("friction", 0.5, "", "Coulomb coefficient mu", low=0.0, high=10.0, low_open=True),
+        Param("amplitude_deg", 3.0, "deg", "body = sphere: the starting angle theta_0 (the amplitude)", low=0.0,
+              high=85.0, low_open=True),
+        Param("angle_deg", None, "deg", "body = fiber: the starting angle; unset: its exact rest angle", low=-89.0,
+              high=89.0, optional=True),
+        Param("max_overlap", 0.001, "r", "static overlap under one sphere's weight, a fraction of r", low=1e-7,
+              high=0.1),
+        Param("restitution", 0.5, "", "coefficient of restitution e (Eq. 6, particle mass)", low=0.0, high=1.0,
+              low_open=True),
+        Param("tangential_ratio", 1.0, "", "k_s / k_n (the paper: 1)", low=0.0, high=10.0, low_open=True),
+        Param("tensile", None, "", "end of contact: tail or cutoff; unset: the engine's own", str,
+              choices=("tail", "cutoff"), optional=True),
+        Param("friction_limit", "absolute", "", "Coulomb limit: absolute (mu |F_n|) or compressive (mu max(F_n, 0))",
+              str, choices=("absolute", "compressive")),
+        Param("cycles", 3.0, "", "sphere: the run in periods; fiber: in periods of its swing", low=2.0, high=1e4),
+    ) + CONVENTIONS
+
+    def all_params(self):
+        return tuple(self.params) + tuple(
+            Param("dt_fraction", self.DT_FRACTION, q.unit, q.doc.replace("paper: 1/10", f"here {self.DT_FRACTION:g}"),
+                  q.kind, low=q.low, low_open=q.low_open) if q.name == "dt_fraction" else q for q in COMMON)
+
+    # -- geometry and the law -------------------------------------------------------------------------
+    def _radius(self, p) -> float:
+        return p["diameter"] / 2
+
+    def chord(self, p) -> float:
+        """L (m): the chord between the fiber's end spheres' centres."""
+        return (p["n_particles"] - 1) * p["diameter"]
+
+    def check(self, p):
+        R, r = p["drum_radius"], self._radius(p)
+        if R <= 2 * r:
+            raise ParameterError("drum_radius", R, f"a radius > d = {2 * r:g} m (the body inside the drum)")
+        if p["body"] == "fiber":
+            L = self.chord(p)
+            if L >= 2 * (R - r):
+                raise ParameterError("n_particles", p["n_particles"], f"a fiber shorter than the drum's inner "
+                                     f"diameter 2 (R - r) = {2 * (R - r):g} m (here L = {L:g} m)")
+            if p["angle_deg"] is None and analytic.drum_fiber_rest_lengths(p["friction"], R, r) is not None:
+                lo, hi = analytic.drum_fiber_rest_lengths(p["friction"], R, r)
+                if not lo <= L <= hi:
+                    raise ParameterError("n_particles", p["n_particles"], f"a fiber whose rest equilibrium exists "
+                                         f"(L = (n - 1) d within {lo:.4g} to {hi:.4g} m; here {L:.4g} m)")
+
+    def contact_law(self, p) -> ContactLaw:
+        r, m = self._radius(p), p["particle_mass"]
+        kn = m * p["gravity"] / (p["max_overlap"] * r)
+        cn = physics.damping_coefficient(kn, p["restitution"], m)
+        return ContactLaw(stiffness=kn, damping=cn, tangential_stiffness=p["tangential_ratio"] * kn,
+                          friction=p["friction"], tensile=p["tensile"] or "tail", sphere_sphere=False,
+                          friction_limit=p["friction_limit"], lever_arm=p["lever_arm"] or "radius",
+                          history=p["history"] or "rotate")
+
+    def _static_overlap(self, p, load=1.0) -> float:
+        """The overlap (m) under ``load`` times one sphere's weight."""
+        return load * p["max_overlap"] * self._radius(p)
+
+    def _arm(self, p, overlap) -> float:
+        """The lever arm a = r - c alpha (m) at the drum's wall under the law's convention."""
+        c = physics.LEVER_ARMS[p["lever_arm"] or "radius"]
+        return self._radius(p) - c[3] * overlap
+
+    def rest_angle(self, p, arm=None) -> float:
+        return analytic.drum_fiber_rest_angle(p["friction"], p["drum_radius"], self.chord(p), self._radius(p),
+                                              lever_arm=arm)[0]
+
+    def build(self, p):
+        R, r, m = p["drum_radius"], self._radius(p), p["particle_mass"]
+        scene = Scene(contact=self.contact_law(p), gravity=np.array([0.0, -p["gravity"]]))
+        if p["body"] == "sphere":
+            th = math.radians(p["amplitude_deg"])
+            rho = R - r + self._static_overlap(p, math.cos(th))
+            scene.add_sphere((rho * math.sin(th), -rho * math.cos(th)), r, m)
+            # rolling: the contact point moves with the wall, w a = omega R
+            scene.spheres.angular_velocity[0] = p["angular_velocity"] * R / self._arm(p, self._static_overlap(p))
+        else:
+            n, L = p["n_particles"], self.chord(p)
+            phi = math.radians(p["angle_deg"]) if p["angle_deg"] is not None else self.rest_angle(p)
+            half = math.asin(L / (2 * (R - r)))
+            rcm = (R - r) * math.cos(half)
+            center = (rcm * math.sin(phi), -rcm * math.cos(phi))
+            # the chord is perpendicular to the radius through its middle; the fiber's axis angle from +y
+            # towards +x (Scene.add_rigid_fiber): the direction (cos phi, sin phi) is sin(a) = cos phi
+            axis = math.atan2(math.cos(phi), math.sin(phi))
+            scene.add_rigid_fiber(center, axis, n, p["diameter"], m)
+        scene.add_drum((0.0, 0.0), R, p["angular_velocity"])
+        return scene
+
+    def period(self, p, arm=None) -> float:
+        return analytic.drum_rolling_period(p["drum_radius"], self._radius(p), p["gravity"], SPHERE,
+                                            math.radians(p["amplitude_deg"]), lever_arm=arm)
+
+    def swing_period(self, p) -> float:
+        R, r, L, n = p["drum_radius"], self._radius(p), self.chord(p), p["n_particles"]
+        gyr = analytic.rigid_fiber_inertia(n, p["diameter"], p["particle_mass"]) / (n * p["particle_mass"])
+        return analytic.drum_fiber_swing_period(p["friction"], R, L, r, p["gravity"], gyr)
+
+    def plan(self, scene, p):
+        dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
+        base = self.period(p) if p["body"] == "sphere" else self.swing_period(p)
+        return {"dt": dt, "steps": steps_for(p["cycles"] * base, dt), "record_every": max(1, int(base / dt / 200))}
+
+    # -- observables ------------------------------------------------------------------------------------
+    def measure(self, result, scene, p):
+        if p["body"] == "sphere":
+            x = result.x[:, 0, :]
+            theta = np.arctan2(x[:, 0], -x[:, 1])
+            return {"period": period_from_zero_crossings(result.t, theta)}
+        idx = scene.rigid_fibers[0].members
+        cm = result.x[:, idx, :].mean(1)
+        phi = np.arctan2(cm[:, 0], -cm[:, 1])
+        half = len(phi) // 2
+        if len(phi) < 4:
+            raise OutputError("too few records to average the rest angle")
+        return {"rest_angle": float(phi[half:].mean())}
+
+    def references(self, p):
+        static = self._static_overlap(p)
+        if p["body"] == "sphere":
+            # discrete: the centre's circle R - r + alpha (the static overlap), the lever arm r - c alpha
+            discrete = analytic.drum_rolling_period(p["drum_radius"] + static, self._radius(p), p["gravity"], SPHERE,
+                                                    math.radians(p["amplitude_deg"]), lever_arm=self._arm(p, static))
+            return {"period": self.period(p)}, {"period": discrete}
+        # each end carries about half the fiber's weight
+        arm = self._arm(p, static * p["n_particles"] / 2)
+        return {"rest_angle": self.rest_angle(p)}, {"rest_angle": self.rest_angle(p, arm)}
+
+    def rel_error(self, measured, reference, p):
+        if "period" in measured:
+            return {"period": (measured["period"] - reference["period"]) / reference["period"]}
+        return {"rest_angle": measured["rest_angle"] - reference["rest_angle"]}
+
+    # -- claims ------------------------------------------------------------------------------------------
+    #: acceptance: the rolling period within 1e-3 of the exact one, the rest angle within 1e-3 rad (at
+    #: 0.1 % static overlap; measured 6e-5 and 6.3e-5 rad), and the period the same at every omega
+    CLAIM_PERIOD = 1e-3
+    CLAIM_ANGLE = 1e-3
+    CLAIM_OMEGA = 1e-6
+
+    def claims(self, df):
+        """The drum's exact references, on this benchmark's sweep table ``df`` (one row per claim and
+        variant; :mod:`fiberdem.benchmarks._claims`): the rolling period within :data:`CLAIM_PERIOD` of
+        the exact one; the same period at every omega (its spread over omega at each R within
+        :data:`CLAIM_OMEGA`); the fiber's rest angle within :data:`CLAIM_ANGLE` rad."""
+        import pandas as pd
+
+        from . import _claims as C
+
+        rows = []
+        for variant, cond, g in C.groups(df, ("body",)):
+            ok = g[g["status"] == "ok"]
+            body = cond["body"]
+            if body == "sphere":
+                q = ok[ok["quantity"] == "period"]
+                claim = f"rolling period within {self.CLAIM_PERIOD:g} of 4 K sqrt((R - r)(1 + 2/5) / g)"
+                worst = float(q["rel_error"].abs().max()) if len(q) else None
+                rows.append(C.row(self.name, df, variant, "body = sphere", claim,
+                                  f"max |error| {worst:.2g} ({len(q)} cases)" if worst is not None else "no case",
+                                  None if worst is None else bool(worst <= self.CLAIM_PERIOD)))
+                spread = [float((h["measured"].max() - h["measured"].min()) / h["measured"].mean())
+                          for _, h in q.groupby("drum_radius") if h["angular_velocity"].nunique() > 1]
+                rows.append(C.row(self.name, df, variant, "body = sphere",
+                                  f"the period does not depend on omega (spread within {self.CLAIM_OMEGA:g})",
+                                  f"largest spread {max(spread):.2g}" if spread else "one omega per radius",
+                                  bool(max(spread) <= self.CLAIM_OMEGA) if spread else None))
+            else:
+                q = ok[ok["quantity"] == "rest_angle"]
+                claim = f"rest angle within {self.CLAIM_ANGLE:g} rad of the force and moment balance"
+                worst = float(q["rel_error"].abs().max()) if len(q) else None
+                rows.append(C.row(self.name, df, variant, "body = fiber", claim,
+                                  f"max |error| {worst:.2g} rad ({len(q)} cases)" if worst is not None else "no case",
+                                  None if worst is None else bool(worst <= self.CLAIM_ANGLE)))
+        return pd.DataFrame(rows, columns=C.COLUMNS)
