@@ -104,6 +104,10 @@ BOUNDS = {
     # the divergence time 2.2e-11 L (LAMMPS), 2.9e-12 L (LIGGGHTS), both under the cutoff (under the tail
     # LIGGGHTS measured 4.3e-3 L, a pair-contact difference not yet found); YADE: bonds with contacts refused
     ("chain-over-pegs", "lammps"): 1e-9, ("chain-over-pegs", "liggghts"): 1e-9, ("chain-over-pegs", "yade"): None,
+    # the rotating drum (a turning cylinder region in LAMMPS) with fibers in frictional contact, each
+    # engine at its own conventions: measured 1.1e-11 L up to the divergence time (0.074 s); LIGGGHTS and
+    # YADE build a drum from facets, which their adapters do not write
+    ("drum-fibers", "lammps"): 1e-9, ("drum-fibers", "liggghts"): None, ("drum-fibers", "yade"): None,
     # the beam formulation: LIGGGHTS refuses bending; LAMMPS' bond_style bpm/rotational measured
     # 4.7e-7 L from native velocity-verlet (its shear force acts on the current bond length, the scene's
     # on l0: a difference of the order of the bonds' strain; 4.8e-8 L with EA ten times larger); YADE's
