@@ -338,6 +338,29 @@ def sliding_impact_tangential(t: Tables):
                           scale=lambda d: d["tangential_velocity"].where(d["tangential_velocity"] != 0))
 
 
+def oblique_impact_rebound(t: Tables):
+    """The tangential restitution of two spheres colliding obliquely (beta = -u_t+ / u_t-, the contact
+    point's tangential velocity after over before) against the incidence, every engine variant, over
+    impulse-momentum with Coulomb friction (black line: -1 + 7/2 mu (1 + e) / tan a in gross sliding,
+    0 below the threshold, where the rigid theory has the contact point stop). What to look at: above
+    the threshold (51.6 deg) the points on the line, closer at the smaller overlap (the normal turns
+    during a contact); below it the tangential spring reverses the contact point (beta > 0, Maw's
+    regime) alike in every engine."""
+    return _against_curve(t, "oblique-impact", "incidence_deg", "tangential_restitution", "max_overlap",
+                          r"$\beta = -u_t^+ / u_t^-$", "Oblique impact of two spheres: tangential restitution vs "
+                          "incidence\n(line: impulse-momentum with Coulomb friction, nominal e)")
+
+
+def drum_rolling_period(t: Tables):
+    """The period of a sphere rolling in a rotating drum against the drum's angular velocity, one
+    panel per drum radius, every engine variant, over the exact period (black line:
+    4 K(sin^2(theta_0/2)) sqrt((R - r)(1 + 2/5) / g), the same at every omega). What to look at: the
+    points on the flat line in both engines."""
+    return _against_curve(t, "drum-single", "angular_velocity", "period", "drum_radius", "period (s)",
+                          "Drum: period of a rolling sphere vs the drum's angular velocity\n(line: the exact "
+                          "pendulum of length (R - r)(1 + 2/5), independent of omega)")
+
+
 # --- bending: error vs N per mode (or load) and per formulation -----------------------------------
 
 #: the acceptance bounds drawn on the bending figures: against the continuum (0.1 %) and against the
@@ -578,6 +601,8 @@ PAPER_FIGURES = {
     "string-error-vs-amplitude": ("taut-string", string_error_vs_amplitude),
     "incline-acceleration": ("incline", incline_acceleration),
     "sliding-impact-tangential": ("sliding-impact", sliding_impact_tangential),
+    "oblique-impact-rebound": ("oblique-impact", oblique_impact_rebound),
+    "drum-rolling-period": ("drum-single", drum_rolling_period),
     "bending-stiff-string": ("stiff-string", bending_stiff_string),
     "bending-cantilever-modes": ("cantilever-modes", bending_cantilever_modes),
     "bending-cantilever-static": ("cantilever-static", bending_cantilever_static),
