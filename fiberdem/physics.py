@@ -81,21 +81,24 @@ def tangential_force(history: float, tangential_velocity: float, dt: float, norm
 #: Where a sphere's contact point lies for the tangential contact (:class:`fiberdem.scene.ContactLaw`
 #: ``lever_arm``): the lever arm of sphere i is r_i - c alpha (alpha the overlap), with one c for the
 #: contact-point velocity (Eq. 5) and one for the torque of the tangential force, each between two
-#: spheres and at a wall: ``(c_pair_velocity, c_pair_torque, c_wall_velocity, c_wall_torque)``.
+#: spheres, at a wall and at the drum's wall: ``(c_pair_velocity, c_pair_torque, c_wall_velocity,
+#: c_wall_torque, c_drum_velocity, c_drum_torque)``.
 #:
 #: - ``radius``: r for both, everywhere (Eq. 5 as written; the paper's law);
 #: - ``radius-velocity``: the velocity at r, the torque at r - alpha/2 between spheres and at r at a
-#:   wall (LAMMPS ``pair granular`` and ``fix wall/gran``, ``GranularModel::calculate_forces``);
+#:   wall and at the drum (LAMMPS ``pair granular``, ``fix wall/gran`` and ``fix wall/gran/region``,
+#:   ``GranularModel::calculate_forces``);
 #: - ``half-overlap``: r - alpha/2 for both, everywhere (LIGGGHTS 3.8 ``surface_model_default.h``:
-#:   ``cri = radi - 0.5 deltan`` for pairs and walls);
+#:   ``cri = radi - 0.5 deltan`` for pairs, primitive walls and mesh walls);
 #: - ``contact-point``: the distance to the contact point for both: r - alpha/2 between spheres (the
-#:   middle of the overlap) and r - alpha at a wall (the point on the wall's surface) (YADE
-#:   ``Law2_ScGeom_ViscElPhys_Basic``: ``c1x = contactPoint - pos``).
+#:   middle of the overlap), r - alpha at a wall (the point on the wall's plane, YADE's ``Wall``) and
+#:   r - alpha/2 at the drum (YADE's facets put the contact point in the middle of the overlap)
+#:   (YADE ``Law2_ScGeom_ViscElPhys_Basic``: ``c1x = contactPoint - pos``).
 LEVER_ARMS = {
-    "radius": (0.0, 0.0, 0.0, 0.0),
-    "radius-velocity": (0.0, 0.5, 0.0, 0.0),
-    "half-overlap": (0.5, 0.5, 0.5, 0.5),
-    "contact-point": (0.5, 0.5, 1.0, 1.0),
+    "radius": (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    "radius-velocity": (0.0, 0.5, 0.0, 0.0, 0.0, 0.0),
+    "half-overlap": (0.5, 0.5, 0.5, 0.5, 0.5, 0.5),
+    "contact-point": (0.5, 0.5, 1.0, 1.0, 0.5, 0.5),
 }
 
 #: How the tangential history of a contact follows its normal when the normal turns by dtheta between

@@ -38,6 +38,10 @@ FRICTION_LIMITS = ("absolute", "compressive")
 LEVER_ARMS = tuple(physics.LEVER_ARMS)
 HISTORY_TURNS = tuple(physics.HISTORY_TURNS)
 
+#: The kinds of :class:`Drum` (``Drum.kind``): the exact circle, or a polygon of facets with the turning
+#: drum's surface velocity or the circle's surface speed along each face.
+DRUM_KINDS = ("circle", "polygon/rigid", "polygon/along-face")
+
 #: Moment of inertia factor of a member about its own centre, I = c m r^2.
 MEMBER_INERTIA = {"sphere": 2.0 / 5.0, "disk": 1.0 / 2.0}
 
@@ -382,6 +386,40 @@ class Drum:
     radius: float
     angular_velocity: float = 0.0
     ramp_time: float = 0.0
+    #: 0: the exact circle; N >= 3: the regular N-gon of standing flat faces whose vertices lie on the
+    #: circle, vertex j at the angle -pi/2 + (2 j + 1) pi / N from +x (face 0 centred at the bottom):
+    #: the drum of engines that build walls from facets
+    facets: int = 0
+    #: the polygon's surface velocity at a contact point p: ``"rigid"``, omega z x (p - centre), the
+    #: turning drum's (YADE's facets carrying it); ``"along-face"``, omega R along each face, the
+    #: circle's surface speed (LIGGGHTS' ``surface_ang_vel`` on a standing mesh)
+    facet_velocity: str = "rigid"
+
+    @property
+    def kind(self) -> str:
+        """``"circle"``, ``"polygon/rigid"`` or ``"polygon/along-face"`` (:data:`DRUM_KINDS`)."""
+        return "circle" if self.facets == 0 else f"polygon/{self.facet_velocity}"
+
+    def vertices(self) -> np.ndarray:
+        """(N, 2) m: the polygon's vertices (empty for the circle)."""
+        n = int(self.facets)
+        a = -math.pi / 2 + (2 * np.arange(n) + 1) * math.pi / max(n, 1)
+        return np.asarray(self.center, float) + self.radius * np.stack([np.cos(a), np.sin(a)], 1)
+
+    def overlaps(self, x: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        """(..., n) m: each sphere's overlap with the wall (the largest over the faces of a polygon
+        whose foot lies on the face; negative: no contact). ``x`` (..., n, 2)."""
+        e = np.asarray(x, float) - np.asarray(self.center, float)
+        if self.facets == 0:
+            return np.linalg.norm(e, axis=-1) + radius - self.radius
+        n = int(self.facets)
+        psi = -math.pi / 2 + 2 * math.pi * np.arange(n) / n
+        u = np.stack([np.cos(psi), np.sin(psi)], 1)
+        t = np.stack([-np.sin(psi), np.cos(psi)], 1)
+        inner, half = self.radius * math.cos(math.pi / n), self.radius * math.sin(math.pi / n)
+        dn = e @ u.T + radius[..., None] - inner
+        on_face = np.abs(e @ t.T) <= half
+        return np.where(on_face, dn, -np.inf).max(-1)
 
     def omega_at(self, t: float) -> float:
         """omega(t) (rad/s): the ramp from rest, then constant."""
@@ -558,9 +596,10 @@ class Scene:
         self.walls.append(wall)
         return wall
 
-    def add_drum(self, center, radius, angular_velocity=0.0, ramp_time=0.0) -> Drum:
+    def add_drum(self, center, radius, angular_velocity=0.0, ramp_time=0.0, facets=0, facet_velocity="rigid") -> Drum:
         """Set the scene's rotating drum (:class:`Drum`; one per scene) and return it."""
-        self.drum = Drum(np.asarray(center, float), float(radius), float(angular_velocity), float(ramp_time))
+        self.drum = Drum(np.asarray(center, float), float(radius), float(angular_velocity), float(ramp_time),
+                         int(facets), str(facet_velocity))
         return self.drum
 
     # -- derived quantities -------------------------------------------------------------------
@@ -769,7 +808,7 @@ class Scene:
                 overlap = sp.radius[None, :] - (x - wall.point) @ wall.normal
                 e = e + 0.5 * self.contact.stiffness * (np.maximum(overlap, 0.0) ** 2).sum(1)
         if self.contact is not None and self.drum is not None:
-            overlap = np.linalg.norm(x - self.drum.center, axis=2) + sp.radius[None, :] - self.drum.radius
+            overlap = self.drum.overlaps(x, sp.radius)
             e = e + 0.5 * self.contact.stiffness * (np.maximum(overlap, 0.0) ** 2).sum(1)
         if self.gravity is not None:
             e = e - (sp.mass[None, free] * (x[:, free, :] @ np.asarray(self.gravity, float))).sum(1)
@@ -832,7 +871,9 @@ class Scene:
             "walls": [{"point": vec(w.point), "normal": vec(w.normal)} for w in self.walls],
             **({"drum": {"center": vec(self.drum.center), "radius": float(self.drum.radius),
                          "angular_velocity": float(self.drum.angular_velocity),
-                         "ramp_time": float(self.drum.ramp_time)}} if self.drum is not None else {}),
+                         "ramp_time": float(self.drum.ramp_time),
+                         **({"facets": int(self.drum.facets), "facet_velocity": str(self.drum.facet_velocity)}
+                            if self.drum.facets else {})}} if self.drum is not None else {}),
         }
         for k, row in enumerate(out["spheres"]):
             if sp.angle[k] != 0.0:
@@ -940,9 +981,10 @@ class Scene:
             walls.append(Wall(np.array(w["point"], float), np.array(w["normal"], float)))
         drum = data.get("drum")
         if drum is not None:
-            keys("drum.", drum, ("center", "radius", "angular_velocity", "ramp_time"))
+            keys("drum.", drum, ("center", "radius", "angular_velocity", "ramp_time", "facets", "facet_velocity"))
             drum = Drum(np.array(drum["center"], float), float(drum["radius"]),
-                        float(drum.get("angular_velocity", 0.0)), float(drum.get("ramp_time", 0.0)))
+                        float(drum.get("angular_velocity", 0.0)), float(drum.get("ramp_time", 0.0)),
+                        int(drum.get("facets", 0)), str(drum.get("facet_velocity", "rigid")))
         gravity = data.get("gravity")
         contact = data.get("contact")
         if contact is not None:
@@ -1043,12 +1085,19 @@ class Scene:
             raise SceneError("drum.angular_velocity", d.angular_velocity, "a number of rad/s within +-1e6")
         if not (math.isfinite(d.ramp_time) and 0 <= d.ramp_time <= 1e6):
             raise SceneError("drum.ramp_time", d.ramp_time, "a time >= 0 and <= 1e6 s (0: turning from the start)")
+        if not (isinstance(d.facets, (int, np.integer)) and (d.facets == 0 or 3 <= d.facets <= 100000)):
+            raise SceneError("drum.facets", d.facets, "0 (the exact circle) or an integer from 3 to 100000")
+        if d.facet_velocity not in ("rigid", "along-face"):
+            raise SceneError("drum.facet_velocity", d.facet_velocity, "'rigid' or 'along-face'")
         if self.contact is None:
             raise SceneError("drum", "a drum without a contact law", "a scene with a contact law ([contact])",
                              "set the contact law: the drum acts through it")
         if sp.n:
             # inside, or pressed into the wall by at most half its radius (a sphere resting on it)
-            over = (np.linalg.norm(sp.position - d.center, axis=1) + sp.radius - d.radius) / sp.radius
+            reach = np.linalg.norm(sp.position - d.center, axis=1) + sp.radius - d.radius
+            if d.facets:
+                reach = np.maximum(reach, d.overlaps(sp.position, sp.radius))
+            over = reach / sp.radius
             out = int(np.argmax(over))
             if over[out] > 0.5:
                 raise SceneError(f"spheres[{out}].position", sp.position[out].tolist(),

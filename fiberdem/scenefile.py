@@ -226,6 +226,10 @@ DRUM = (
        low=-1e6, high=1e6),
     _f("ramp_time", "s", 0.0, "omega reached from rest by a linear ramp over this time (0: turning from the start)",
        low=0.0, high=1e6),
+    _i("facets", 0, "0: the exact circle; N >= 3: a regular N-gon of flat faces, vertices on the circle, a face "
+       "centred at the bottom (the drum of facet engines)", low=0, high=100000),
+    _s("facet_velocity", "rigid", "the polygon's surface velocity: 'rigid' (omega x (p - centre) at the contact point, "
+       "YADE's facets) or 'along-face' (omega R along each face, LIGGGHTS' surface_ang_vel)", ("rigid", "along-face")),
 )
 
 RIGID_EXPLICIT = (
@@ -1163,6 +1167,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
     if drum is not None:
         c.table("drum.", drum, DRUM, "the drum")
         out["drum"] = {key.name: c.get(drum, "drum.", key) for key in DRUM}
+        if out["drum"]["facets"] in (1, 2):
+            raise c.error("drum.facets", out["drum"]["facets"], "0 (the exact circle) or an integer >= 3")
     if angles:
         out["angles"] = angles
     if beams:

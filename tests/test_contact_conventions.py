@@ -60,12 +60,13 @@ def test_lever_arms_of_each_convention():
     r, a = 0.005, 1e-5
     assert physics.lever_arm(r, a, 0.0) == r  # Eq. 5: exactly r
     arms = physics.LEVER_ARMS
-    assert arms["radius"] == (0.0, 0.0, 0.0, 0.0)
-    # LIGGGHTS: r - overlap/2 everywhere; YADE: the contact point (mid-overlap between spheres, on the
-    # wall's surface at a wall); LAMMPS: the torque only, between spheres only
-    assert arms["half-overlap"] == (0.5, 0.5, 0.5, 0.5)
-    assert arms["contact-point"] == (0.5, 0.5, 1.0, 1.0)
-    assert arms["radius-velocity"] == (0.0, 0.5, 0.0, 0.0)
+    assert arms["radius"] == (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    # (pair velocity, pair torque, wall velocity, wall torque, drum velocity, drum torque). LIGGGHTS:
+    # r - overlap/2 everywhere; YADE: the contact point (mid-overlap between spheres and on a facet, on
+    # the wall's plane at a Wall); LAMMPS: the torque only, between spheres only
+    assert arms["half-overlap"] == (0.5, 0.5, 0.5, 0.5, 0.5, 0.5)
+    assert arms["contact-point"] == (0.5, 0.5, 1.0, 1.0, 0.5, 0.5)
+    assert arms["radius-velocity"] == (0.0, 0.5, 0.0, 0.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize("tensile, limit", [("tail", "absolute"), ("tail", "compressive"), ("cutoff", "absolute")])

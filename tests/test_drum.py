@@ -106,3 +106,35 @@ def test_facet_engines_refuse_the_drum_in_one_line(engine):
     scene.contact = ContactLaw(stiffness=1e4, tensile="cutoff")  # nothing else for either to refuse
     line = get_engine(engine).unsupported(scene)
     assert line is not None and "`drum`" in line and "\n" not in line
+
+
+def _polygon_period(facets, facet_velocity="rigid"):
+    from fiberdem.benchmarks import get_benchmark
+
+    b = get_benchmark("drum-single")
+    p = b.resolve({"amplitude_deg": 20.0})
+    s = b.build(p)
+    s.add_drum((0.0, 0.0), s.drum.radius, s.drum.angular_velocity, facets=facets, facet_velocity=facet_velocity)
+    s.validate()
+    plan = b.plan(s, p)
+    res = get_engine("native").run(s, dt=plan["dt"], steps=plan["steps"], record_every=plan["record_every"])
+    return (b.measure(res, s, p)["period"] - b.period(p)) / b.period(p)
+
+
+def test_the_polygon_drum_approaches_the_circle():
+    # the rolling sphere (20 deg) on an N-gon of standing faces: measured against the circle's exact
+    # period -1.6e-2 (N = 24), -1.1e-3 (96), 4.7e-4 (384), 4.7e-5 (1536; the circle itself: 3.1e-5)
+    far, near = _polygon_period(96), _polygon_period(1536)
+    assert abs(near) < 1e-4 < abs(far) < 2e-3
+
+
+def test_a_polygon_drum_is_plain_data_and_its_kind_is_checked():
+    s = _drum_scene(position=(0.0, -0.085))
+    s.add_drum((0.0, 0.0), 0.1, 2.0, facets=24, facet_velocity="along-face")
+    s.validate()
+    back = Scene.from_dict(s.to_dict())
+    assert (back.drum.facets, back.drum.facet_velocity, back.drum.kind) == (24, "along-face", "polygon/along-face")
+    assert get_engine("lammps").unsupported(back) is not None  # LAMMPS builds the circle only
+    s.drum.facets = 2
+    with pytest.raises(SceneError, match="drum.facets"):
+        s.validate()

@@ -92,7 +92,8 @@ FORCE_EVALUATIONS = 0
 CONTACTS_EVALUATED = 1
 NEIGHBOUR_BUILDS = 2
 #: 0, or 1 + the index of a sphere whose tangential history slots were all taken when one more
-#: contact began (the run stops: a contact without its history would be silently frictionless)
+#: contact began (the run stops: a contact without its history would be silently frictionless);
+#: -(1 + the index) when the slots were those of its contacts with the drum's faces
 HISTORY_FULL = 3
 #: length of the counters array
 N_COUNTERS = 4
@@ -112,11 +113,15 @@ Walls = namedtuple("Walls", "point normal")
 #: is r - c alpha; :data:`fiberdem.physics.LEVER_ARMS`); history_turn int: how a sphere-sphere
 #: history follows its turning normal (:data:`fiberdem.physics.HISTORY_TURNS`).
 #: drum bool: the scene's rotating drum (:class:`fiberdem.scene.Drum`): its centre drum_x, drum_y m,
-#: drum_radius m, drum_omega rad/s reached by a linear ramp over drum_ramp s (0: from the start).
+#: drum_radius m, drum_omega rad/s reached by a linear ramp over drum_ramp s (0: from the start),
+#: drum_facets (0: the circle; N: the N-gon), drum_along_face (the polygon's surface moves at omega R
+#: along each face instead of omega x (p - centre)); arm_drum_velocity, arm_drum_torque: the lever-arm
+#: coefficients at the drum.
 Law = namedtuple("Law", "contacts gravity tangential sphere_sphere cutoff stiffness damping "
                         "tangential_stiffness friction gravity_x gravity_y history_slots "
                         "friction_compressive arm_pair_velocity arm_pair_torque arm_wall_velocity "
-                        "arm_wall_torque history_turn drum drum_x drum_y drum_radius drum_omega drum_ramp")
+                        "arm_wall_torque arm_drum_velocity arm_drum_torque history_turn drum drum_x drum_y "
+                        "drum_radius drum_omega drum_ramp drum_facets drum_along_face")
 Model = namedtuple("Model", "spheres bodies bonds walls law")
 #: excluded_ptr (n+1,), excluded (n_excluded,) int: CSR lists of the bonded partners of each sphere
 #: (they never touch); skin m of the neighbour list; wall_spring (n, nw) m: tangential spring
@@ -124,9 +129,10 @@ Model = namedtuple("Model", "spheres bodies bonds walls law")
 #: the partner (-1: free slot) and the spring extension of the sphere-sphere contacts, kept on the
 #: lower index of the pair; pair_normal (n, slots, 2): the unit normal of that contact at the last
 #: force evaluation, from the lower index towards the higher (a turning history reads it); drum_spring
-#: (n,) m: the tangential spring extension of each sphere's contact with the drum.
+#: (n, 2) m, drum_face (n, 2) int: the tangential spring extension of each sphere's contacts with the
+#: drum, and the face of each (0 for the circle; -1: a free slot; a sphere touches at most two faces).
 Contacts = namedtuple("Contacts", "excluded_ptr excluded skin wall_spring pair_partner pair_spring pair_normal "
-                                  "drum_spring")
+                                  "drum_spring drum_face")
 #: force (n,2) N, torque (n,) N m on the spheres; body_force (nr,2) N, body_torque (nr,) N m.
 Loads = namedtuple("Loads", "force torque body_force body_torque")
 #: dt s; steps; integrator (SYMPLECTIC_EULER, VELOCITY_VERLET); record_every (0: only the last
@@ -256,9 +262,21 @@ def energy(model):
                     e += 0.5 * law.stiffness * overlap * overlap
         if law.drum:
             for i in range(n):
-                overlap = np.sqrt((x[i, 0] - law.drum_x) ** 2 + (x[i, 1] - law.drum_y) ** 2) + sp.radius[i] - law.drum_radius
-                if overlap > 0.0:
-                    e += 0.5 * law.stiffness * overlap * overlap
+                ex = x[i, 0] - law.drum_x
+                ey = x[i, 1] - law.drum_y
+                if law.drum_facets == 0:
+                    overlap = np.sqrt(ex * ex + ey * ey) + sp.radius[i] - law.drum_radius
+                    if overlap > 0.0:
+                        e += 0.5 * law.stiffness * overlap * overlap
+                    continue
+                nf = law.drum_facets
+                inner = law.drum_radius * np.cos(np.pi / nf)
+                half = law.drum_radius * np.sin(np.pi / nf)
+                for k in range(nf):
+                    psi = -0.5 * np.pi + 2.0 * np.pi * k / nf
+                    overlap = ex * np.cos(psi) + ey * np.sin(psi) + sp.radius[i] - inner
+                    if overlap > 0.0 and abs(-ex * np.sin(psi) + ey * np.cos(psi)) <= half:
+                        e += 0.5 * law.stiffness * overlap * overlap
     return e
 
 
@@ -300,6 +318,107 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, arm_vj, v, w, arm_vi, arm_ti
 
 
 @njit(cache=True)
+def _drum_circle(x, v, w, r, law, omega, drum_spring, f, tq, dt, counters):
+    """The contacts of the spheres with the drum's exact circle: radial normal, the surface velocity
+    omega z x (R n) at the contact point, one tangential history per sphere (slot 0)."""
+    big_r = law.drum_radius
+    for i in range(x.shape[0]):
+        ex = x[i, 0] - law.drum_x
+        ey = x[i, 1] - law.drum_y
+        rho = np.sqrt(ex * ex + ey * ey)
+        overlap = rho + r[i] - big_r
+        if overlap > 0.0 and rho > 0.0:
+            counters[CONTACTS_EVALUATED] += 1
+            nx = ex / rho
+            ny = ey / rho
+            arm_v = _lever_arm(r[i], overlap, law.arm_drum_velocity)
+            arm_t = _lever_arm(r[i], overlap, law.arm_drum_torque)
+            _, _, _, spring = _contact_pair(i, nx, ny, overlap, -omega * big_r * ny, omega * big_r * nx, 0.0, 0.0,
+                                            v, w, arm_v, arm_t, f, tq, law, drum_spring[i, 0], dt)
+            drum_spring[i, 0] = spring
+        else:
+            drum_spring[i, 0] = 0.0
+
+
+@njit(cache=True)
+def _drum_polygon(x, v, w, r, law, omega, drum_spring, drum_face, f, tq, dt, counters):
+    """The contacts of the spheres with the faces of the drum's N-gon (:class:`fiberdem.scene.Drum`):
+    face k, centred at the angle psi_k = -pi/2 + 2 pi k / N, has the outward normal u_k, lies at the
+    distance R cos(pi/N) from the centre and is 2 R sin(pi/N) long; a sphere touches it where its
+    overlap e . u_k + r - R cos(pi/N) is positive and the foot of its centre lies on the face (a concave
+    vertex is touched only past an overlap of r (1 - cos 2 pi / N): not searched). The surface
+    velocity at the contact point p: omega z x (p - centre), or omega R along the face
+    (``drum_along_face``). One tangential history per face touched (two slots per sphere: at most two
+    faces at once); a face left, or touched anew, starts from zero. A third face at once stops the
+    run (counters[HISTORY_FULL])."""
+    n_faces = law.drum_facets
+    big_r = law.drum_radius
+    inner = big_r * np.cos(np.pi / n_faces)
+    half = big_r * np.sin(np.pi / n_faces)
+    sector = 2.0 * np.pi / n_faces
+    for i in range(x.shape[0]):
+        ex = x[i, 0] - law.drum_x
+        ey = x[i, 1] - law.drum_y
+        touched0 = -1
+        touched1 = -1
+        if np.sqrt(ex * ex + ey * ey) + r[i] > inner:
+            # the face whose sector holds the centre, and its two neighbours
+            k0 = int(np.floor((np.arctan2(ey, ex) + 0.5 * np.pi + 0.5 * sector) / sector))
+            for dk in range(-1, 2):
+                k = (k0 + dk) % n_faces
+                psi = -0.5 * np.pi + sector * k
+                ux = np.cos(psi)
+                uy = np.sin(psi)
+                overlap = ex * ux + ey * uy + r[i] - inner
+                along = -ex * uy + ey * ux
+                if overlap <= 0.0 or abs(along) > half:
+                    continue
+                counters[CONTACTS_EVALUATED] += 1
+                slot = -1
+                for q in range(2):
+                    if drum_face[i, q] == k:
+                        slot = q
+                if slot < 0:
+                    for q in range(2):
+                        if drum_face[i, q] < 0:
+                            slot = q
+                            drum_face[i, q] = k
+                            drum_spring[i, q] = 0.0
+                            break
+                hist = 0.0
+                if slot < 0:
+                    # a third face at once: its force without a history (frictionless: exact), and a
+                    # frictional run stops (the sphere's index, negative: a drum's slots)
+                    if counters[HISTORY_FULL] == 0:
+                        counters[HISTORY_FULL] = -(i + 1)
+                else:
+                    hist = drum_spring[i, slot]
+                if touched0 < 0:
+                    touched0 = k
+                else:
+                    touched1 = k
+                if law.drum_along_face:
+                    vwx = -omega * big_r * uy
+                    vwy = omega * big_r * ux
+                else:
+                    # the contact point on the face: p - centre = inner u + along t, t = (-uy, ux)
+                    px = inner * ux - along * uy
+                    py = inner * uy + along * ux
+                    vwx = -omega * py
+                    vwy = omega * px
+                arm_v = _lever_arm(r[i], overlap, law.arm_drum_velocity)
+                arm_t = _lever_arm(r[i], overlap, law.arm_drum_torque)
+                _, _, _, spring = _contact_pair(i, ux, uy, overlap, vwx, vwy, 0.0, 0.0, v, w, arm_v, arm_t, f, tq,
+                                                law, hist, dt)
+                if slot >= 0:
+                    drum_spring[i, slot] = spring
+        for q in range(2):
+            if drum_face[i, q] >= 0 and drum_face[i, q] != touched0 and drum_face[i, q] != touched1:
+                drum_face[i, q] = -1
+                drum_spring[i, q] = 0.0
+
+
+@njit(cache=True)
 def compute_forces(model, pairs, contacts, dt, loads, counters, t=0.0):
     """Fill loads.force (n,2) N and loads.torque (n,) N m with the forces on every sphere at the
     state of ``model``. Sphere-sphere contacts are looked for among the rows (i, j) of ``pairs``,
@@ -308,13 +427,15 @@ def compute_forces(model, pairs, contacts, dt, loads, counters, t=0.0):
     sp, _, bonds, walls, law = model
     _forces(sp.position, sp.velocity, sp.spin, sp.radius, sp.mass, bonds.i, bonds.j, bonds.stiffness,
             bonds.rest_length, bonds.damping, walls.point, walls.normal, law, pairs, contacts.wall_spring,
-            contacts.pair_partner, contacts.pair_spring, contacts.pair_normal, contacts.drum_spring, t, dt,
+            contacts.pair_partner, contacts.pair_spring, contacts.pair_normal, contacts.drum_spring,
+            contacts.drum_face, t, dt,
             loads.force, loads.torque, counters)
 
 
 @njit(cache=True)
 def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal, law,
-            pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, t, dt, f, tq, counters):
+            pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, drum_face, t, dt, f, tq,
+            counters):
     """:func:`compute_forces` on the arrays of :class:`Spheres`, :class:`Bonds`, :class:`Walls`,
     :class:`Contacts` and :class:`Loads` (a stepping loop calls this: numba counts a reference for
     every array taken out of a tuple, which per step would cost as much as a small scene's forces)."""
@@ -358,28 +479,15 @@ def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_dampi
                 wall_spring[i, k] = spring
             else:
                 wall_spring[i, k] = 0.0
-    # the rotating drum: the inside of a circle whose surface moves at omega(t) z x (p - centre)
+    # the rotating drum: the inside of a circle (or of its N-gon) whose surface moves at omega(t)
     if law.drum:
         omega = law.drum_omega
         if law.drum_ramp > 0.0 and t < law.drum_ramp:
             omega = law.drum_omega * t / law.drum_ramp
-        big_r = law.drum_radius
-        for i in range(n):
-            ex = x[i, 0] - law.drum_x
-            ey = x[i, 1] - law.drum_y
-            rho = np.sqrt(ex * ex + ey * ey)
-            overlap = rho + r[i] - big_r
-            if overlap > 0.0 and rho > 0.0:
-                counters[CONTACTS_EVALUATED] += 1
-                nx = ex / rho
-                ny = ey / rho
-                arm_v = _lever_arm(r[i], overlap, law.arm_wall_velocity)
-                arm_t = _lever_arm(r[i], overlap, law.arm_wall_torque)
-                _, _, _, spring = _contact_pair(i, nx, ny, overlap, -omega * big_r * ny, omega * big_r * nx, 0.0,
-                                                0.0, v, w, arm_v, arm_t, f, tq, law, drum_spring[i], dt)
-                drum_spring[i] = spring
-            else:
-                drum_spring[i] = 0.0
+        if law.drum_facets == 0:
+            _drum_circle(x, v, w, r, law, omega, drum_spring, f, tq, dt, counters)
+        else:
+            _drum_polygon(x, v, w, r, law, omega, drum_spring, drum_face, f, tq, dt, counters)
     # sphere-sphere contacts: the candidates of the neighbour list
     if law.sphere_sphere:
         n_slots = law.history_slots
@@ -642,7 +750,7 @@ def run_general(model, contacts, loads, stepping, records, counters):
     bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
     wall_point, wall_normal = walls.point, walls.normal
     wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
-    pair_normal, drum_spring = contacts.pair_normal, contacts.drum_spring
+    pair_normal, drum_spring, drum_face = contacts.pair_normal, contacts.drum_spring, contacts.drum_face
     f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
     out_position, out_velocity, out_spin = records.position, records.velocity, records.spin
     n = x.shape[0]
@@ -660,7 +768,7 @@ def run_general(model, contacts, loads, stepping, records, counters):
     n_recorded = _record_first(records, sp, stepping)
     if verlet:
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, 0.0, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, drum_face, 0.0, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, 0
         if n_bodies > 0:
@@ -680,7 +788,8 @@ def run_general(model, contacts, loads, stepping, records, counters):
         # the time of the forces: t_{n+1} after velocity Verlet's drift, t_n before symplectic Euler's kick
         t_force = (step if verlet else step - 1) * dt
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, t_force, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, drum_face, t_force, dt, f, tq,
+                counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, step
         if n_bodies > 0:
@@ -1419,7 +1528,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
     bond_i, bond_j, bond_stiffness, bond_rest, bond_damping = bonds
     wall_point, wall_normal = walls.point, walls.normal
     wall_spring, partner, pair_spring = contacts.wall_spring, contacts.pair_partner, contacts.pair_spring
-    pair_normal, drum_spring = contacts.pair_normal, contacts.drum_spring
+    pair_normal, drum_spring, drum_face = contacts.pair_normal, contacts.drum_spring, contacts.drum_face
     f, tq, FB, TB = loads.force, loads.torque, loads.body_force, loads.body_torque
     ai, aj, ak, a_stiffness, a_rest = bending.angles
     bi, bj, b_bending, b_shear, b_length, b_rest = bending.beams
@@ -1447,7 +1556,7 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
         angle_records[0] = phi
     if verlet:
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, 0.0, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, drum_face, 0.0, dt, f, tq, counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, 0
         _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,
@@ -1471,7 +1580,8 @@ def run_bending(model, bending, contacts, loads, stepping, records, counters):
         # the time of the forces: t_{n+1} after velocity Verlet's drift, t_n before symplectic Euler's kick
         t_force = (step if verlet else step - 1) * dt
         _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_damping, wall_point, wall_normal,
-                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, t_force, dt, f, tq, counters)
+                law, pairs, wall_spring, partner, pair_spring, pair_normal, drum_spring, drum_face, t_force, dt, f, tq,
+                counters)
         if law.tangential and counters[HISTORY_FULL] != 0:
             return STATUS_HISTORY_FULL, step
         _bending_extra_forces(x, v, w, m, inertia, phi, ai, aj, ak, a_stiffness, a_rest, bi, bj, b_bending, b_shear,

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError, SceneError
 from ..physics import LEVER_ARMS as _ARMS
-from ..scene import FRICTION_LIMITS, HISTORY_TURNS, LEVER_ARMS, MEMBER_INERTIA, check_dt
+from ..scene import DRUM_KINDS, FRICTION_LIMITS, HISTORY_TURNS, LEVER_ARMS, MEMBER_INERTIA, check_dt
 
 #: Integrator names. ``symplectic-euler`` is the paper's "Euler's method" (semi-implicit: v then x
 #: with the new v; YADE's leapfrog is the same scheme); ``velocity-verlet`` is LIGGGHTS' and LAMMPS'.
@@ -158,7 +158,8 @@ class Capabilities:
         same lever arms on the contacts the scene has (between spheres, at walls)
     history : the ways of :data:`fiberdem.scene.HISTORY_TURNS` a sphere-sphere history follows a
         turning normal in the engine (the first is its own); read only with sphere-sphere friction
-    drum : the rotating drum (:class:`fiberdem.scene.Drum`) as an exact circle
+    drum : the kinds of rotating drum (:data:`fiberdem.scene.DRUM_KINDS`, ``Drum.kind``) the engine builds:
+        the exact circle, or a polygon of facets with one of the two surface velocities
     free_inertia : what the inertia of a free sphere may be in a frictional scene (the only scene
         where it acts): ``("any",)`` or member kinds of :data:`fiberdem.scene.MEMBER_INERTIA`
     walls : one of :data:`WALL_KINDS`, or ``"none"``
@@ -179,7 +180,7 @@ class Capabilities:
     friction_limit: tuple = FRICTION_LIMITS
     lever_arm: tuple = LEVER_ARMS
     history: tuple = HISTORY_TURNS
-    drum: bool = True
+    drum: tuple = DRUM_KINDS
     free_inertia: tuple = ("any",)
     walls: str = "any"
     bonds_with_contacts: bool = True
@@ -195,20 +196,21 @@ class Capabilities:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items() if k != "why"}
 
 
-def _tangential_contacts(scene) -> tuple[bool, bool]:
+def _tangential_contacts(scene) -> tuple[bool, bool, bool]:
     """Whether a frictional scene can have tangential contacts between spheres (two spheres not of one
-    rigid fiber, with ``contact.sphere_sphere``) and at walls."""
+    rigid fiber, with ``contact.sphere_sphere``), at walls and at the drum."""
     body = scene.body_of()
     pairs = bool(scene.contact.sphere_sphere and scene.n_spheres > 1
                  and not (len(scene.rigid_fibers) == 1 and np.all(body >= 0)))
-    return pairs, bool(scene.walls)
+    return pairs, bool(scene.walls), getattr(scene, "drum", None) is not None
 
 
-def _same_arms(a: str, b: str, pairs: bool, walls: bool) -> bool:
+def _same_arms(a: str, b: str, pairs: bool, walls: bool, drum: bool = False) -> bool:
     """Whether the lever-arm conventions ``a`` and ``b`` give the same lever arms on a scene's
-    tangential contacts (between spheres: ``pairs``; at walls: ``walls``)."""
+    tangential contacts (between spheres: ``pairs``; at walls: ``walls``; at the drum: ``drum``)."""
     ca, cb = _ARMS[a], _ARMS[b]
-    return (not pairs or ca[:2] == cb[:2]) and (not walls or ca[2:] == cb[2:])
+    return ((not pairs or ca[:2] == cb[:2]) and (not walls or ca[2:4] == cb[2:4])
+            and (not drum or ca[4:6] == cb[4:6]))
 
 
 def _axis_aligned(normal) -> bool:
@@ -355,8 +357,8 @@ class Engine:
             if c.tensile == "tail" and c.friction_limit not in cap.friction_limit:
                 return ("friction_limit", "contact.friction_limit", c.friction_limit,
                         _or(cap.friction_limit) + " under tensile = 'tail' (any under 'cutoff')")
-            pairs, at_walls = _tangential_contacts(scene)
-            if not any(_same_arms(c.lever_arm, own, pairs, at_walls) for own in cap.lever_arm):
+            pairs, at_walls, at_drum = _tangential_contacts(scene)
+            if not any(_same_arms(c.lever_arm, own, pairs, at_walls, at_drum) for own in cap.lever_arm):
                 return "lever_arm", "contact.lever_arm", c.lever_arm, _or(cap.lever_arm)
             if pairs and c.history not in cap.history:
                 return "history", "contact.history", c.history, _or(cap.history)
@@ -367,8 +369,10 @@ class Engine:
                         kinds = " or ".join(f"{MEMBER_INERTIA[k]:g} m r^2" for k in cap.free_inertia)
                         return ("free_inertia", f"spheres.inertia[{i}]", float(sp.inertia[i]),
                                 f"{kinds} for a free sphere of a frictional scene")
-        if getattr(scene, "drum", None) is not None and not cap.drum:
-            return "drum", "drum", f"a drum of radius {scene.drum.radius:g} m", "no drum (walls only)"
+        drum = getattr(scene, "drum", None)
+        if drum is not None and drum.kind not in cap.drum:
+            return ("drum", "drum", f"a drum of radius {drum.radius:g} m ({drum.kind})",
+                    _or(cap.drum) if cap.drum else "no drum (walls only)")
         for k, w in enumerate(scene.walls):
             if cap.walls == "none":
                 return "walls", "walls", len(scene.walls), "no walls"

@@ -119,7 +119,7 @@ ANGLE_STYLE = "cosine"
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",),
-    drum=True, lever_arm=("radius-velocity",), history=("rotate",),
+    drum=("circle",), lever_arm=("radius-velocity",), history=("rotate",),
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=BENDING_MODELS, point_loads=True, drag=True,

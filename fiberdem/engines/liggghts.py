@@ -89,7 +89,7 @@ supported_integrators = ("velocity-verlet",)
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",),
-    drum=False, lever_arm=("half-overlap",), history=("project",),
+    drum=(), lever_arm=("half-overlap",), history=("project",),
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,

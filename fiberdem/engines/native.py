@@ -94,16 +94,18 @@ def _convention(c) -> dict:
     (:data:`fiberdem.physics.LEVER_ARMS`) and the history turn (:data:`~fiberdem.physics.HISTORY_TURNS`)."""
     arms = physics.LEVER_ARMS[c.lever_arm if c is not None else "radius"]
     return dict(arm_pair_velocity=float(arms[0]), arm_pair_torque=float(arms[1]), arm_wall_velocity=float(arms[2]),
-                arm_wall_torque=float(arms[3]),
+                arm_wall_torque=float(arms[3]), arm_drum_velocity=float(arms[4]), arm_drum_torque=float(arms[5]),
                 history_turn=int(physics.HISTORY_TURNS[c.history if c is not None else "rotate"]))
 
 
 def _drum(drum) -> dict:
     """The kernels' numbers of the scene's drum (:class:`fiberdem.scene.Drum`; none: drum = False)."""
     if drum is None:
-        return dict(drum=False, drum_x=0.0, drum_y=0.0, drum_radius=0.0, drum_omega=0.0, drum_ramp=0.0)
+        return dict(drum=False, drum_x=0.0, drum_y=0.0, drum_radius=0.0, drum_omega=0.0, drum_ramp=0.0,
+                    drum_facets=0, drum_along_face=False)
     return dict(drum=True, drum_x=float(drum.center[0]), drum_y=float(drum.center[1]), drum_radius=float(drum.radius),
-                drum_omega=float(drum.angular_velocity), drum_ramp=float(drum.ramp_time))
+                drum_omega=float(drum.angular_velocity), drum_ramp=float(drum.ramp_time),
+                drum_facets=int(drum.facets), drum_along_face=bool(drum.facet_velocity == "along-face"))
 
 
 class _State:
@@ -166,7 +168,7 @@ class _State:
             excluded_ptr=excluded_ptr, excluded=np.array([j for p in partners for j in p], np.int64), skin=skin,
             wall_spring=np.zeros((n, nw)), pair_partner=-np.ones((n, max(history_slots, 1)), np.int64),
             pair_spring=np.zeros((n, max(history_slots, 1))), pair_normal=np.zeros((n, max(history_slots, 1), 2)),
-            drum_spring=np.zeros(n))
+            drum_spring=np.zeros((n, 2)), drum_face=-np.ones((n, 2), np.int64))
         self.loads = K.Loads(force=np.zeros((n, 2)), torque=np.zeros(n), body_force=np.zeros((nr, 2)),
                              body_torque=np.zeros(nr))
         self.counters = np.zeros(K.N_COUNTERS, np.int64)
@@ -319,6 +321,10 @@ def _history_full(s: _State, scene: Scene, i: int, step: int) -> EngineError:
     """The error of a run stopped because sphere ``i`` had more frictional sphere-sphere contacts
     than its tangential history slots (the contacts touching it at that step, counted here)."""
     x, r = s.model.spheres.position, s.model.spheres.radius
+    if i < -1:  # the drum's slots (the kernel's -(1 + i) - 1)
+        return EngineError(NAME, f"sphere {-i - 2} touched three faces of the drum's {scene.drum.facets}-gon at step "
+                           f"{step} (a sphere keeps the tangential histories of two): its overlap is too large for "
+                           "faces this short; use fewer facets or a stiffer contact")
     d = np.hypot(*(x - x[i]).T)
     body = scene.body_of()
     bonded = set(scene.bonds.j[scene.bonds.i == i].tolist()) | set(scene.bonds.i[scene.bonds.j == i].tolist())

@@ -123,7 +123,7 @@ INSTALL = "apt-get install -y yade"
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
     friction=True, friction_limit=("compressive",),
-    drum=False, lever_arm=("contact-point",), history=("first-order",),
+    drum=(), lever_arm=("contact-point",), history=("first-order",),
     walls="axis-aligned", bonds_with_contacts=False,
     rigid_fibers=True,
     member_inertia=("sphere", "disk"), bending=("beam",), point_loads=True, drag=True,
