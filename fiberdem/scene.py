@@ -391,7 +391,8 @@ class Drum:
     #: the drum of engines that build walls from facets
     facets: int = 0
     #: the polygon's surface velocity at a contact point p: ``"rigid"``, omega z x (p - centre), the
-    #: turning drum's (YADE's facets carrying it); ``"along-face"``, omega R along each face, the
+    #: turning drum's (YADE's facets carrying it), p the sphere's contact point x + (r - c alpha) u of
+    #: the contact law's lever-arm convention (``contact.lever_arm``); ``"along-face"``, omega R along each face, the
     #: circle's surface speed (LIGGGHTS' ``surface_ang_vel`` on a standing mesh)
     facet_velocity: str = "rigid"
 

@@ -347,7 +347,8 @@ def _drum_polygon(x, v, w, r, law, omega, drum_spring, drum_face, f, tq, dt, cou
     distance R cos(pi/N) from the centre and is 2 R sin(pi/N) long; a sphere touches it where its
     overlap e . u_k + r - R cos(pi/N) is positive and the foot of its centre lies on the face (a concave
     vertex is touched only past an overlap of r (1 - cos 2 pi / N): not searched). The surface
-    velocity at the contact point p: omega z x (p - centre), or omega R along the face
+    velocity at the contact point p: omega z x (p - centre) with p = x + a_v u the sphere's contact point
+    of the lever-arm convention (a_v its velocity lever arm), or omega R along the face
     (``drum_along_face``). One tangential history per face touched (two slots per sphere: at most two
     faces at once); a face left, or touched anew, starts from zero. A third face at once stops the
     run (counters[HISTORY_FULL])."""
@@ -397,17 +398,18 @@ def _drum_polygon(x, v, w, r, law, omega, drum_spring, drum_face, f, tq, dt, cou
                     touched0 = k
                 else:
                     touched1 = k
+                arm_v = _lever_arm(r[i], overlap, law.arm_drum_velocity)
+                arm_t = _lever_arm(r[i], overlap, law.arm_drum_torque)
                 if law.drum_along_face:
                     vwx = -omega * big_r * uy
                     vwy = omega * big_r * ux
                 else:
-                    # the contact point on the face: p - centre = inner u + along t, t = (-uy, ux)
-                    px = inner * ux - along * uy
-                    py = inner * uy + along * ux
+                    # the sphere's contact point of the convention, p = x + arm_v u (the wall's point
+                    # there: YADE's facets take their velocity at the middle of the overlap)
+                    px = ex + arm_v * ux
+                    py = ey + arm_v * uy
                     vwx = -omega * py
                     vwy = omega * px
-                arm_v = _lever_arm(r[i], overlap, law.arm_drum_velocity)
-                arm_t = _lever_arm(r[i], overlap, law.arm_drum_torque)
                 _, _, _, spring = _contact_pair(i, ux, uy, overlap, vwx, vwy, 0.0, 0.0, v, w, arm_v, arm_t, f, tq,
                                                 law, hist, dt)
                 if slot >= 0:
