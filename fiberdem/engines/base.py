@@ -160,6 +160,8 @@ class Capabilities:
         turning normal in the engine (the first is its own); read only with sphere-sphere friction
     drum : the kinds of rotating drum (:data:`fiberdem.scene.DRUM_KINDS`, ``Drum.kind``) the engine builds:
         the exact circle, or a polygon of facets with one of the two surface velocities
+    drum_ramp : a drum that reaches its angular velocity through a ramp (``drum.ramp_time`` > 0);
+        False: a constant angular velocity from the start only
     free_inertia : what the inertia of a free sphere may be in a frictional scene (the only scene
         where it acts): ``("any",)`` or member kinds of :data:`fiberdem.scene.MEMBER_INERTIA`
     walls : one of :data:`WALL_KINDS`, or ``"none"``
@@ -181,6 +183,7 @@ class Capabilities:
     lever_arm: tuple = LEVER_ARMS
     history: tuple = HISTORY_TURNS
     drum: tuple = DRUM_KINDS
+    drum_ramp: bool = True
     free_inertia: tuple = ("any",)
     walls: str = "any"
     bonds_with_contacts: bool = True
@@ -373,6 +376,9 @@ class Engine:
         if drum is not None and drum.kind not in cap.drum:
             return ("drum", "drum", f"a drum of radius {drum.radius:g} m ({drum.kind})",
                     _or(cap.drum) if cap.drum else "no drum (walls only)")
+        if drum is not None and drum.ramp_time > 0 and not cap.drum_ramp:
+            return ("drum_ramp", "drum.ramp_time", float(drum.ramp_time),
+                    "0 (a constant angular velocity from the start)")
         for k, w in enumerate(scene.walls):
             if cap.walls == "none":
                 return "walls", "walls", len(scene.walls), "no walls"
