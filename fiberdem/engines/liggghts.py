@@ -3,7 +3,8 @@
 Write, execute, read (the shape of ASE's ``calculators/genericfileio.py``): :func:`build_deck`
 returns the input deck as an ordered list of ``(command, args)`` stages, :func:`write_inputs`
 turns it into ``in.fiberdem`` plus the data file ``data.fiberdem`` (and ``rigid.fiberdem``, the
-rigid bodies' mass, centre and inertia, when the scene has rigid fibers), :func:`run` (the engine
+rigid bodies' mass, centre and inertia, when the scene has rigid fibers; ``drum.stl``, the drum's
+prism, when it has a drum), :func:`run` (the engine
 contract's template, :class:`fiberdem.engines.base.ExternalEngine`) executes LIGGGHTS-PUBLIC 3.8.0
 in a run folder under a time limit and reads the dump back; the folder is deleted after a
 successful read unless kept. The executable is named in one place, :data:`EXECUTABLE`; what the
@@ -47,6 +48,16 @@ How the scene maps to LIGGGHTS (units ``si``: the scene is SI already, nothing i
   members of one rigid fiber by ``neigh_modify exclude molecule`` (``communicate single vel yes``:
   pair gran needs the ghosts' velocities). Without contacts the deck says
   ``pair_style none`` and holds no granular command.
+- **Drum** (``drum.kind`` ``"polygon/along-face"`` only). A standing N-gon prism written by the adapter
+  as :data:`STL` (each face a rectangle from z = -H to H, H = :data:`DRUM_HALF_HEIGHT` times the largest
+  radius, split into two coplanar triangles), loaded by ``fix mesh/surface ... surface_ang_vel origin
+  cx cy 0 axis 0 0 1 omega w`` and touched through ``fix wall/gran ... mesh n_meshes 1 meshes drum``
+  with the primitive walls' model line. ``FixMeshSurface::setAngVel`` gives every node the speed
+  omega |node - c| = omega R along its face, and ``fix_wall_gran.cpp`` interpolates the nodes'
+  velocities: omega R along each face, the scene's ``"along-face"`` surface velocity (the geometry
+  stands still). The contact is the primitive walls' (``surface_model_default.h``, lever arm
+  r - delta/2; the two triangles of a face share one contact and its history, the faces' own
+  histories start at zero). The box holds the whole prism. A ramp (``drum.ramp_time`` > 0) is refused.
 - **Integration.** ``fix nve/sphere`` (velocity Verlet; velocity-dependent forces see the half-step
   velocity, as in the native engine's velocity-verlet) on the free spheres, ``fix rigid`` on the
   members. Gravity ``fix gravity`` only when the scene has gravity.
@@ -89,12 +100,14 @@ supported_integrators = ("velocity-verlet",)
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
     friction=True, friction_limit=("absolute",),
-    drum=(), lever_arm=("half-overlap",), history=("project",),
+    drum=("polygon/along-face",), drum_ramp=False, lever_arm=("half-overlap",), history=("project",),
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
     why={"bond_damping": "bond_style harmonic has no dashpot",
-         "drum": "a drum in LIGGGHTS is a mesh wall (an STL cylinder turned by move/mesh), which the adapter does not write yet",
+         "drum": "the adapter writes the drum as a standing STL N-gon prism whose surface moves by fix mesh/surface "
+                 "surface_ang_vel, omega R along each face (drum.facets >= 3, drum.facet_velocity = 'along-face')",
+         "drum_ramp": "fix mesh/surface surface_ang_vel holds one constant angular velocity",
          "lever_arm": "its surface_model_default.h puts the contact point of the tangential contact at the "
                       "contact radius cri = radi - deltan/2 (velocity and torque, between spheres and at walls)",
          "history": "its tangential_model_history.h projects the shear history on the new tangent plane "
@@ -112,6 +125,11 @@ DUMP = "dump.fiberdem"
 MASSES = "mass.fiberdem"
 LOG = "log.fiberdem"
 SCREEN = "screen.fiberdem"
+STL = "drum.stl"
+
+#: The drum prism's half height (z) in units of the largest sphere radius: the spheres stay in
+#: z = 0, so any height above r works; the box's z range holds it.
+DRUM_HALF_HEIGHT = 5.0
 
 #: Columns of the recording dump, in order.
 DUMP_COLUMNS = ("id", "x", "y", "vx", "vy", "omegaz")
@@ -271,6 +289,8 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
         for k, wall in enumerate(scene.walls):
             style, pos = _wall_primitive(wall, k)
             deck.append(("fix", f"wall{k} all wall/gran {model} primitive type 1 {style} {_num(pos)} {keys}"))
+        if scene.drum is not None:
+            deck += _drum_stages(scene.drum, model, keys)
     if use_gravity:
         gv = np.asarray(g, float)
         mag = float(np.hypot(gv[0], gv[1]))
@@ -295,6 +315,39 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
     return deck
 
 
+def _drum_stages(drum, model: str, keys: str) -> list[tuple[str, str]]:
+    """The drum as LIGGGHTS stages: the standing prism of :data:`STL` whose surface moves at omega R
+    along each face (``surface_ang_vel``; none for omega = 0), touched with the walls' model line."""
+    cx, cy = (_num(float(v)) for v in drum.center)
+    w = float(drum.angular_velocity)
+    motion = f" surface_ang_vel origin {cx} {cy} 0 axis 0 0 1 omega {_num(w)}" if w != 0.0 else ""
+    return [("#", f"the rotating drum: a standing {int(drum.facets)}-gon prism whose surface moves as the turning drum's"),
+            ("fix", f"drum all mesh/surface file {STL} type 1{motion}"),
+            ("fix", f"drumwall all wall/gran {model} mesh n_meshes 1 meshes drum {keys}")]
+
+
+def _drum_half_height(scene: Scene) -> float:
+    return DRUM_HALF_HEIGHT * float(scene.spheres.radius.max())
+
+
+def stl_text(scene: Scene) -> str:
+    """The ASCII STL of the drum's prism: face j, from vertex j - 1 to vertex j of
+    :meth:`fiberdem.scene.Drum.vertices`, is the rectangle from z = -H to H as the triangles
+    (A-, B-, B+) and (A-, B+, A+) (the normals are LIGGGHTS' to compute)."""
+    h = _drum_half_height(scene)
+    vert = scene.drum.vertices()
+    out = ["solid drum"]
+    for j in range(len(vert)):
+        (ax, ay), (bx, by) = vert[j - 1], vert[j]
+        am, bm, bp, ap = (ax, ay, -h), (bx, by, -h), (bx, by, h), (ax, ay, h)
+        for tri in ((am, bm, bp), (am, bp, ap)):
+            out += ["  facet normal 0 0 0", "    outer loop"]
+            out += [f"      vertex {_num(p[0])} {_num(p[1])} {_num(p[2])}" for p in tri]
+            out += ["    endloop", "  endfacet"]
+    out.append("endsolid drum")
+    return "\n".join(out) + "\n"
+
+
 def _skin(scene: Scene) -> float:
     """The neighbor skin (m): the largest radius when spheres touch each other; without pair
     interactions it only sets the bin grid, and 2 % of the scene's extent keeps that grid small
@@ -313,9 +366,13 @@ def data_text(scene: Scene) -> str:
     n = sp.n
     lo = sp.position.min(0) - sp.radius.max()
     hi = sp.position.max(0) + sp.radius.max()
+    zr = max(2.0 * float(sp.radius.max()), _skin(scene))  # the z extent must not be << the cutoff
+    if scene.drum is not None:  # the box holds the drum's whole prism
+        vert = scene.drum.vertices()
+        lo, hi = np.minimum(lo, vert.min(0)), np.maximum(hi, vert.max(0))
+        zr = max(zr, _drum_half_height(scene) + 2.0 * float(sp.radius.max()))
     margin = 0.5 * float((hi - lo).max())
     lo, hi = lo - margin, hi + margin
-    zr = max(2.0 * float(sp.radius.max()), _skin(scene))  # the z extent must not be << the cutoff
     types, table = _deck.bond_types(scene)
     mol = _deck.molecules(scene)
     out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
@@ -351,9 +408,9 @@ def rigid_text(scene: Scene) -> str:
 
 
 def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int) -> dict:
-    """Write the deck (:data:`DECK`), the data file (:data:`DATA`) and, with rigid fibers, the
-    bodies' file (:data:`RIGID`) into ``folder``; return ``{"deck": path, "data": path[, "rigid":
-    path]}``."""
+    """Write the deck (:data:`DECK`), the data file (:data:`DATA`), with rigid fibers the bodies'
+    file (:data:`RIGID`) and with a drum its prism (:data:`STL`) into ``folder``; return ``{"deck":
+    path, "data": path[, "rigid": path][, "stl": path]}``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     deck = build_deck(scene, dt, steps, record_every)
@@ -363,6 +420,9 @@ def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int)
     if scene.rigid_fibers:
         paths["rigid"] = folder / RIGID
         paths["rigid"].write_text(rigid_text(scene))
+    if scene.drum is not None:
+        paths["stl"] = folder / STL
+        paths["stl"].write_text(stl_text(scene))
     return paths
 
 
