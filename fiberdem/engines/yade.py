@@ -42,6 +42,17 @@ How the scene maps to YADE (SI throughout, no unit conversion; the plane is z = 
   is the scene's allowed half-plane); a collider runs only when the scene needs contacts; sphere-sphere
   contacts are switched off through the collider's ``avoidSelfInteractionMask`` when the contact law
   has ``sphere_sphere = False``. Members of one clump never touch each other.
+- **Drum** (``drum.kind`` ``"polygon/rigid"`` only): one standing facet per face of the N-gon, the
+  triangle (2A - M, -H), (2B - M, -H), (M, H) (A, B the face's ends, M its middle, H =
+  :data:`DRUM_HALF_HEIGHT` times the largest radius) whose z = 0 section is exactly the face (two
+  coplanar triangles per face would both touch a sphere near their shared edge). Each facet carries the
+  turning drum's rigid-body velocity field, ``state.vel = omega z x (pos_f - c)`` and ``state.angVel =
+  omega z``, so that ``Law2_ScGeom_ViscElPhys_Basic`` sees ``vel + angVel x (cp - pos_f) = omega z x
+  (cp - c)`` at the contact point cp (the middle of the overlap: lever arm r - delta/2). NewtonIntegrator
+  moves every body that has a velocity, so a ``PyRunner`` after it (``initRun``: the first step too)
+  puts every facet back at its position and orientation. Contacts are ``Ig2_Facet_Sphere_ScGeom`` with
+  the walls' ViscElMat, one interaction (and shear history) per facet. A ramp (``drum.ramp_time`` > 0)
+  is refused.
 - **Bonds** (flexible fibers) are cohesive interactions created by hand
   (``utils.createInteraction``) with ``CohFrictMat(isCohesive=True, momentRotationLaw=False)``,
   huge cohesion, ``frictionAngle = 0``, ``Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True)``
@@ -123,15 +134,17 @@ INSTALL = "apt-get install -y yade"
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("cutoff",), bonds=True, bond_damping=False,
     friction=True, friction_limit=("compressive",),
-    drum=(), lever_arm=("contact-point",), history=("first-order",),
+    drum=("polygon/rigid",), drum_ramp=False, lever_arm=("contact-point",), history=("first-order",),
     walls="axis-aligned", bonds_with_contacts=False,
     rigid_fibers=True,
     member_inertia=("sphere", "disk"), bending=("beam",), point_loads=True, drag=True,
     why={"bending": "the beam formulation is CohFrictPhys with moments (stress-free at the run's start); YADE's "
                     "DEM laws have no three-body angle spring",
-         "drum": "a drum in YADE is facets turned by a RotationEngine, which the adapter does not write yet",
+         "drum": "the adapter writes the drum as standing facets, one per face, carrying the turning drum's "
+                 "velocity omega z x (p - c) (drum.facets >= 3, drum.facet_velocity = 'rigid')",
+         "drum_ramp": "the adapter gives the drum's facets one constant angular velocity",
          "lever_arm": "Law2_ScGeom_ViscElPhys_Basic takes velocity and torque at the contact point, "
-                      "c1x = contactPoint - pos (r - delta/2 between spheres, r - delta at a wall)",
+                      "c1x = contactPoint - pos (r - delta/2 between spheres and at the drum's facets, r - delta at a wall)",
          "history": "ScGeom::rotate turns the shear force to first order, F -= F x (n_old x n_new)",
          "tensile": "its viscoelastic law Law2_ScGeom_ViscElPhys_Basic clips the tensile contact force; "
                     "leave tensile unset or --set tensile=cutoff",
@@ -142,6 +155,9 @@ CAPABILITIES = Capabilities(
                                 "not interact",
          "walls": "YADE's Wall is a plane normal to a coordinate axis",
          "integrators": "YADE's NewtonIntegrator is the leapfrog (symplectic Euler)"})
+
+#: The drum facets' half height (z) in units of the largest sphere radius (the spheres stay in z = 0).
+DRUM_HALF_HEIGHT = 5.0
 
 #: Tolerance (rad) on a beam bond's direction at the run's start against its rest direction.
 BEAM_START_TOL = 1e-12
@@ -244,7 +260,21 @@ def scene_data(scene: Scene) -> dict:
         f = loads.setdefault(int(pl.sphere[q]), [0.0, 0.0])
         f[0] += float(pl.force[q, 0])
         f[1] += float(pl.force[q, 1])
-    return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "gravity": gravity,
+    drum = None
+    if scene.drum is not None and scene.needs_contacts:
+        dr = scene.drum
+        h = DRUM_HALF_HEIGHT * float(sp.radius.max())
+        vert = dr.vertices()
+        facets = []
+        for j in range(len(vert)):
+            a, b = vert[j - 1], vert[j]
+            mid = 0.5 * (a + b)
+            p0, p1 = 2.0 * a - mid, 2.0 * b - mid
+            facets.append(((float(p0[0]), float(p0[1]), -h), (float(p1[0]), float(p1[1]), -h),
+                           (float(mid[0]), float(mid[1]), h)))
+        drum = {"center": (float(dr.center[0]), float(dr.center[1])), "omega": float(dr.angular_velocity),
+                "facets": facets}
+    return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "drum": drum, "gravity": gravity,
             "contact": contact, "moments": bool(scene.bending.beams.n),
             "loads": [(i, f[0], f[1]) for i, f in loads.items()], "drag": float(scene.drag)}
 
@@ -281,6 +311,11 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
                                             f"{_f(f[3])}, {_f(f[4])}, {f[5]!r})")
     bond_text = _rows(d["bonds"], lambda b: f"({b[0]}, {b[1]}, {_f(b[2])}, {_f(b[3])}, {_f(b[4])}, {_f(b[5])})")
     wall_rows = _rows(d["walls"], lambda w: f"({w[0]}, {_f(w[1])}, {w[2]})")
+    dr = d["drum"]
+    drum = "None" if dr is None else (
+        f"{{'center': ({_f(dr['center'][0])}, {_f(dr['center'][1])}), 'omega': {_f(dr['omega'])}, 'facets': ["
+        + "".join("\n    (" + ", ".join("(" + ", ".join(_f(c) for c in p) + ")" for p in tri) + ")," for tri in dr["facets"])
+        + "\n]}")
     g = d["gravity"]
     gravity = "None" if g is None else f"({_f(g[0])}, {_f(g[1])})"
     c = d["contact"]
@@ -291,13 +326,14 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
         return f"{k} {what}" + ("" if k == 1 else "s")
 
     summary = (f"{count(n, 'sphere')}, {count(len(d['fibers']), 'rigid fiber')} (clumps), "
-               f"{count(len(d['bonds']), 'bond')}, {count(len(d['walls']), 'wall')}, gravity {'on' if g else 'off'}, contacts "
+               f"{count(len(d['bonds']), 'bond')}, {count(len(d['walls']), 'wall')}, "
+               f"{'a drum of ' + count(len(dr['facets']), 'facet') if dr else 'no drum'}, gravity {'on' if g else 'off'}, contacts "
                f"{'on (ViscElMat, normal force cut at zero)' if c else 'off (no collider)'}")
     return _TEMPLATE.format(
         version=__version__, summary=summary, python=PYTHON, yade_py=YADE_PY,
         dt=_f(dt), steps=int(steps), record_every=int(record_every), spheres=sp_rows, fibers=fib_rows,
         bonds=bond_text, moments=d["moments"], loads=_rows(d["loads"], lambda r: f"({r[0]}, {_f(r[1])}, {_f(r[2])})"),
-        drag=_f(d["drag"]), walls=wall_rows, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
+        drag=_f(d["drag"]), walls=wall_rows, drum=drum, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
         result=RESULT,
     )
 
@@ -459,7 +495,7 @@ import time  # noqa: E402  (imported after the star import, which must not shado
 import numpy as np  # noqa: E402
 import yade.config  # noqa: E402
 from yade import utils  # noqa: E402
-from yade.minieigenHP import Matrix3, Vector3  # noqa: E402
+from yade.minieigenHP import Matrix3, Quaternion, Vector3  # noqa: E402
 
 # -- run ----------------------------------------------------------------------------------------------
 DT = {dt}  # s
@@ -483,6 +519,9 @@ MOMENTS = {moments!r}  # whether the bonds carry shear forces and moments (the b
 # walls: axis (0: x, 1: y), position along the axis (m), sense (+1/-1: the side the spheres are on)
 WALLS = [{walls}
 ]
+# the rotating drum: centre (m), angular velocity omega (rad/s) and its standing facets, one triangle
+# (3 vertices x, y, z in m) per face of the polygon; or None
+DRUM = {drum}
 GRAVITY = {gravity}  # (gx, gy) m/s^2, or None
 # contact law of a contact: normal stiffness kn (N/m), normal dashpot cn (N s/m), tangential stiffness
 # ks (N/m, no tangential dashpot) and Coulomb coefficient mu (0, 0: frictionless)
@@ -571,6 +610,28 @@ for axis, position, sense in WALLS:
     w = utils.wall(position, axis, sense=sense, material=material())
     w.mask = WALL_MASK
     O.bodies.append(w)
+# the drum: standing facets carrying the turning drum's rigid-body velocity omega z x (p - c), put back
+# in place after every step (NewtonIntegrator moves every body that has a velocity)
+DRUM_FACETS = []
+if DRUM is not None:
+    cx, cy = DRUM["center"]
+    omega = DRUM["omega"]
+    for tri in DRUM["facets"]:
+        f = utils.facet([Vector3(*p) for p in tri], material=material(), fixed=True)
+        f.mask = WALL_MASK
+        fid = O.bodies.append(f)
+        st = O.bodies[fid].state
+        st.vel = Vector3(-omega * (st.pos[1] - cy), omega * (st.pos[0] - cx), 0.0)
+        st.angVel = Vector3(0.0, 0.0, omega)
+        DRUM_FACETS.append((st, Vector3(st.pos), Quaternion(st.ori)))
+
+
+def restore_drum():
+    """Put every drum facet back at its position and orientation (the drum stands; its surface moves)."""
+    for st, pos, ori in DRUM_FACETS:
+        st.pos = pos
+        st.ori = ori
+
 
 # -- engines ----------------------------------------------------------------------------------------------
 N = len(SPHERES)
@@ -597,9 +658,9 @@ def record():
 engines = [PyRunner(command="record()", iterPeriod=RECORD_EVERY)] if RECORD_EVERY > 0 else []
 engines.append(ForceResetter())
 if CONTACT is not None:
-    engines.append(InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()],
+    engines.append(InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb(), Bo1_Facet_Aabb()],
                                          avoidSelfInteractionMask=0 if CONTACT["sphere_sphere"] else SPHERE_MASK))
-    engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+    engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom()],
                                    [Ip2_ViscElMat_ViscElMat_ViscElPhys()],
                                    [Law2_ScGeom_ViscElPhys_Basic()]))
 elif BONDS:
@@ -612,6 +673,8 @@ newton = NewtonIntegrator(damping=0.0)  # no numerical damping
 if GRAVITY is not None:
     newton.gravity = Vector3(GRAVITY[0], GRAVITY[1], 0.0)
 engines.append(newton)
+if DRUM_FACETS:
+    engines.append(PyRunner(command="restore_drum()", iterPeriod=1, initRun=True))  # after the step; the first too
 O.engines = engines
 O.dt = DT
 for i, fx, fy in LOADS:
