@@ -327,7 +327,7 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
 
     summary = (f"{count(n, 'sphere')}, {count(len(d['fibers']), 'rigid fiber')} (clumps), "
                f"{count(len(d['bonds']), 'bond')}, {count(len(d['walls']), 'wall')}, "
-               f"{'a drum of ' + count(len(dr['facets']), 'facet') if dr else 'no drum'}, gravity {'on' if g else 'off'}, contacts "
+               f"{'a drum of ' + count(len(dr['facets']), 'facet') + ', ' if dr else ''}gravity {'on' if g else 'off'}, contacts "
                f"{'on (ViscElMat, normal force cut at zero)' if c else 'off (no collider)'}")
     return _TEMPLATE.format(
         version=__version__, summary=summary, python=PYTHON, yade_py=YADE_PY,

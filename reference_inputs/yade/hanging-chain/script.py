@@ -23,7 +23,7 @@ import time  # noqa: E402  (imported after the star import, which must not shado
 import numpy as np  # noqa: E402
 import yade.config  # noqa: E402
 from yade import utils  # noqa: E402
-from yade.minieigenHP import Matrix3, Vector3  # noqa: E402
+from yade.minieigenHP import Matrix3, Quaternion, Vector3  # noqa: E402
 
 # -- run ----------------------------------------------------------------------------------------------
 DT = 0.00018162553879041073  # s
@@ -96,6 +96,9 @@ MOMENTS = False  # whether the bonds carry shear forces and moments (the beam fo
 # walls: axis (0: x, 1: y), position along the axis (m), sense (+1/-1: the side the spheres are on)
 WALLS = [
 ]
+# the rotating drum: centre (m), angular velocity omega (rad/s) and its standing facets, one triangle
+# (3 vertices x, y, z in m) per face of the polygon; or None
+DRUM = None
 GRAVITY = (0.0, -9.81)  # (gx, gy) m/s^2, or None
 # contact law of a contact: normal stiffness kn (N/m), normal dashpot cn (N s/m), tangential stiffness
 # ks (N/m, no tangential dashpot) and Coulomb coefficient mu (0, 0: frictionless)
@@ -184,6 +187,28 @@ for axis, position, sense in WALLS:
     w = utils.wall(position, axis, sense=sense, material=material())
     w.mask = WALL_MASK
     O.bodies.append(w)
+# the drum: standing facets carrying the turning drum's rigid-body velocity omega z x (p - c), put back
+# in place after every step (NewtonIntegrator moves every body that has a velocity)
+DRUM_FACETS = []
+if DRUM is not None:
+    cx, cy = DRUM["center"]
+    omega = DRUM["omega"]
+    for tri in DRUM["facets"]:
+        f = utils.facet([Vector3(*p) for p in tri], material=material(), fixed=True)
+        f.mask = WALL_MASK
+        fid = O.bodies.append(f)
+        st = O.bodies[fid].state
+        st.vel = Vector3(-omega * (st.pos[1] - cy), omega * (st.pos[0] - cx), 0.0)
+        st.angVel = Vector3(0.0, 0.0, omega)
+        DRUM_FACETS.append((st, Vector3(st.pos), Quaternion(st.ori)))
+
+
+def restore_drum():
+    """Put every drum facet back at its position and orientation (the drum stands; its surface moves)."""
+    for st, pos, ori in DRUM_FACETS:
+        st.pos = pos
+        st.ori = ori
+
 
 # -- engines ----------------------------------------------------------------------------------------------
 N = len(SPHERES)
@@ -210,9 +235,9 @@ def record():
 engines = [PyRunner(command="record()", iterPeriod=RECORD_EVERY)] if RECORD_EVERY > 0 else []
 engines.append(ForceResetter())
 if CONTACT is not None:
-    engines.append(InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()],
+    engines.append(InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb(), Bo1_Facet_Aabb()],
                                          avoidSelfInteractionMask=0 if CONTACT["sphere_sphere"] else SPHERE_MASK))
-    engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+    engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom()],
                                    [Ip2_ViscElMat_ViscElMat_ViscElPhys()],
                                    [Law2_ScGeom_ViscElPhys_Basic()]))
 elif BONDS:
@@ -225,6 +250,8 @@ newton = NewtonIntegrator(damping=0.0)  # no numerical damping
 if GRAVITY is not None:
     newton.gravity = Vector3(GRAVITY[0], GRAVITY[1], 0.0)
 engines.append(newton)
+if DRUM_FACETS:
+    engines.append(PyRunner(command="restore_drum()", iterPeriod=1, initRun=True))  # after the step; the first too
 O.engines = engines
 O.dt = DT
 for i, fx, fy in LOADS:
