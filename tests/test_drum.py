@@ -5,9 +5,11 @@ rolling sphere against the exact period of its swing (:func:`fiberdem.analytic.d
 whatever omega), the rigid fiber against its exact rest angle on the sliding wall
 (:func:`fiberdem.analytic.drum_fiber_rest_angle`).
 
-Engine tier (marker ``lammps``; it runs in CI, never skips): LAMMPS' turning cylinder region against
-native velocity Verlet at its conventions (measured 1e-16 of the period, 2e-15 rad); LIGGGHTS and
-YADE refuse the drum in one line.
+Engine tier (markers ``lammps``, ``liggghts``, ``yade``; they run in CI, never skip): LAMMPS' turning
+cylinder region against native velocity Verlet at its conventions (measured 1e-16 of the period,
+2e-15 rad); LIGGGHTS' standing STL polygon (``polygon/along-face``) and YADE's standing facets
+(``polygon/rigid``) against native at the same drum kind and their conventions (one sphere, friction);
+both refuse the circle and a ramp in one line.
 """
 
 from __future__ import annotations
@@ -101,11 +103,17 @@ def test_lammps_drum_equals_native(body):
 @pytest.mark.liggghts
 @pytest.mark.yade
 @pytest.mark.parametrize("engine", ["liggghts", "yade"])
-def test_facet_engines_refuse_the_drum_in_one_line(engine):
+def test_facet_engines_refuse_the_circle_and_a_ramp_in_one_line(engine):
     scene = _drum_scene()
     scene.contact = ContactLaw(stiffness=1e4, tensile="cutoff")  # nothing else for either to refuse
     line = get_engine(engine).unsupported(scene)
-    assert line is not None and "`drum`" in line and "\n" not in line
+    assert line is not None and "`drum`" in line and "(circle)" in line and "\n" not in line
+    kind = get_engine(engine).capabilities.drum[0].split("/")[1]
+    scene.add_drum((0.0, 0.0), 0.1, 2.0, facets=24, facet_velocity=kind)
+    assert get_engine(engine).unsupported(scene) is None
+    scene.drum.ramp_time = 0.1
+    line = get_engine(engine).unsupported(scene)
+    assert line is not None and "`drum.ramp_time` = 0.1" in line and "\n" not in line
 
 
 def _polygon_period(facets, facet_velocity="rigid"):
@@ -123,7 +131,8 @@ def _polygon_period(facets, facet_velocity="rigid"):
 
 def test_the_polygon_drum_approaches_the_circle():
     # the rolling sphere (20 deg) on an N-gon of standing faces: measured against the circle's exact
-    # period -1.6e-2 (N = 24), -1.1e-3 (96), 4.7e-4 (384), 4.7e-5 (1536; the circle itself: 3.1e-5)
+    # period -6.9e-2 (N = 24, crossing vertices: sensitive), -1.2e-3 (96), 4.7e-4 (384), 4.7e-5 (1536;
+    # the circle itself: 3.1e-5)
     far, near = _polygon_period(96), _polygon_period(1536)
     assert abs(near) < 1e-4 < abs(far) < 2e-3
 
@@ -138,3 +147,39 @@ def test_a_polygon_drum_is_plain_data_and_its_kind_is_checked():
     s.drum.facets = 2
     with pytest.raises(SceneError, match="drum.facets"):
         s.validate()
+
+
+def _polygon_sphere(facets, facet_velocity, engine):
+    """One sphere (r = 1 cm, 10 g) released 1 um above the bottom face of an N-gon drum (R = 10 cm,
+    omega = 2 rad/s), friction 0.5, k_n = k_s = 1e6 N/m, at the engine's own tangential conventions.
+    Released above the face, not resting on it: LIGGGHTS' set-up force evaluation creates a contact
+    without advancing its shear history, native velocity Verlet's advances it (a contact slipping at
+    t = 0 then differs by k_s v_t dt in the first half kick: measured 2.9e-7 m)."""
+    from fiberdem.compare import with_convention
+
+    s = Scene(contact=ContactLaw(stiffness=1e6, damping=20.0, tangential_stiffness=1e6, friction=0.5, tensile="cutoff"),
+              gravity=np.array([0.0, -9.81]))
+    s.add_sphere((0.0, -(0.1 * math.cos(math.pi / facets) - 0.01) + 1e-6), 0.01, 0.01)
+    s.add_drum((0.0, 0.0), 0.1, 2.0, facets=facets, facet_velocity=facet_velocity)
+    caps = get_engine(engine).capabilities
+    return with_convention(s, caps.lever_arm[0], caps.history[0])
+
+
+@pytest.mark.parametrize("engine", [pytest.param("liggghts", marks=pytest.mark.liggghts),
+                                    pytest.param("yade", marks=pytest.mark.yade)])
+@pytest.mark.parametrize("facets", [24, 96])
+def test_facet_engine_polygon_drum_equals_native(engine, facets):
+    # 0.05 s (1000 steps of 5e-5 s): the sphere slides, then rolls and is carried up to 1.61 deg,
+    # short of the first vertex (7.5 deg at N = 24, 1.875 deg at N = 96): one face contact throughout
+    # (in a corner, two stiff frictional contacts amplify round-off ~1e9-fold in 0.1 s).
+    # Measured max |x - x_native| = 6.9e-17 m (LIGGGHTS), 6.8e-17 m (YADE) at N = 24 and 96, i.e.
+    # 7e-16 R; |w - w_native| <= 5.4e-11 rad/s
+    eng = get_engine(engine)
+    scene = _polygon_sphere(facets, eng.capabilities.drum[0].split("/")[1], engine)
+    assert scene.drum.kind in eng.capabilities.drum
+    a = eng.run(scene, dt=5e-5, steps=1000, record_every=10)
+    b = get_engine("native").run(scene, dt=5e-5, steps=1000, record_every=10, integrator=eng.default_integrator)
+    angle = np.degrees(np.arctan2(b.x[:, 0, 0], -b.x[:, 0, 1]))
+    assert 1.5 < angle.max() < 180.0 / facets  # carried up the bottom face, never into a corner
+    assert np.abs(a.x - b.x).max() < 1e-9 * scene.drum.radius
+    assert np.abs(a.w - b.w).max() < 1e-9
