@@ -106,8 +106,12 @@ BOUNDS = {
     ("chain-over-pegs", "lammps"): 1e-9, ("chain-over-pegs", "liggghts"): 1e-9, ("chain-over-pegs", "yade"): None,
     # the rotating drum (a turning cylinder region in LAMMPS) with fibers in frictional contact, each
     # engine at its own conventions: measured 1.1e-11 L up to the divergence time (0.074 s); LIGGGHTS and
-    # YADE build a drum from facets, which their adapters do not write
+    # YADE build polygon drums from facets, not the circle
     ("drum-fibers", "lammps"): 1e-9, ("drum-fibers", "liggghts"): None, ("drum-fibers", "yade"): None,
+    # three spheres carried up the faces of a 48-gon drum (facet_velocity 'along-face'), short of the
+    # corners, at each engine's own conventions: LIGGGHTS' standing STL prism with surface_ang_vel measured
+    # 4.1e-15 L; LAMMPS builds the circle only, YADE the 'rigid' polygon
+    ("drum-polygon", "liggghts"): 1e-9, ("drum-polygon", "lammps"): None, ("drum-polygon", "yade"): None,
     # the beam formulation: LIGGGHTS refuses bending; LAMMPS' bond_style bpm/rotational measured
     # 4.7e-7 L from native velocity-verlet (its shear force acts on the current bond length, the scene's
     # on l0: a difference of the order of the bonds' strain; 4.8e-8 L with EA ten times larger); YADE's
