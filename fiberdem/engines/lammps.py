@@ -126,7 +126,8 @@ CAPABILITIES = Capabilities(
     why={"bending": "angle_style cosine maps the angle formulation (straight at rest), bond_style bpm/rotational "
                     "the beam formulation (stress-free at the run's start, spheres of inertia 2/5 or 1/2 m r^2, "
                     "no three-body terms beside it)",
-         "drum": "the adapter does not write LAMMPS' rotating cylinder region (fix wall/gran/region) yet",
+         "drum": "the adapter builds the exact circle (a turning cylinder region, fix wall/gran/region); a "
+                 "polygon of facets is the drum of LIGGGHTS (along-face) and YADE (rigid)",
          "lever_arm": "its GranularModel::calculate_forces takes the contact-point velocity at the radii and "
                       "the torque at dist_to_contact = radi - delta/2 between spheres (at radi at a wall)",
          "history": "its linear_history rotates the history with the normal and rescales it to its length",
