@@ -150,6 +150,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     restore = _stop_on_sigterm()
     try:
+        import os
+
+        from . import paths
+
+        if os.environ.get(paths.RESULTS_ENV):  # refused up front, whether or not this run writes there
+            paths.results()
         return args.func(args)
     except FiberdemError as exc:
         print(f"fiberdem: error: {one_line(exc)}", file=sys.stderr)
