@@ -70,7 +70,9 @@ def main():
     if child == 0:
         try:
             os.close(fd)
-            signal.signal(signal.SIGINT, signal.SIG_DFL)
+            for name in ("SIGINT", "SIGPIPE", "SIGXFSZ"):  # as subprocess restores them: Python ignores these
+                if hasattr(signal, name):
+                    signal.signal(getattr(signal, name), signal.SIG_DFL)
             libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
             if os.getppid() != me:  # the guard died before the line above
                 os._exit(137)
