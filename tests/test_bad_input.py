@@ -191,6 +191,8 @@ SWEEPS = [
     ("[analytic.grid]", "[quick.grid]\nmode = [1]\n[analytic.grid]", "quick.grid.mode"),
     ("[analytic.grid]", '[figure]\nx = "mode"\n[analytic.grid]', "figure.x"),
     ("[analytic.grid]", '[figure]\ny = "mode"\n[analytic.grid]', "figure"),
+    ('title = "bad"', 'title = "bad"\na = ' + "[" * 100000 + "]" * 100000, "sweep file"),  # was a RecursionError
+    ("cycles = 3", "cycles = 1" + "0" * 5000, "sweep file"),  # was a ValueError traceback
 ]
 
 #: scene files for ``fiberdem simulate``: (a change of examples/two-spheres.toml, the name in the message)
@@ -338,7 +340,11 @@ def test_command_line(argv, name, results, capsys):
     assert not (results / "results" / "runs").exists()  # nothing was run
 
 
-@pytest.mark.parametrize("old, new, name", SWEEPS, ids=[n for _, n, _ in SWEEPS])
+def _short_label(text: str, limit: int = 150) -> str:
+    return text if len(text) <= limit else text[:40] + f"... ({len(text)} characters)"
+
+
+@pytest.mark.parametrize("old, new, name", SWEEPS, ids=[_short_label(n) for _, n, _ in SWEEPS])
 def test_sweep_file(old, new, name, results, monkeypatch, capsys):
     folder = results / "sweeps"
     folder.mkdir()
@@ -533,7 +539,7 @@ if __name__ == "__main__":  # the README's table: input -> message
     for argv, _ in CLI:
         print(f"| `fiberdem {cell(argv)}` | {cell(message(argv.split(' ')))} |")
     for old, new, _ in SWEEPS:
-        print(f"| sweep file: `{cell(new)}` | {cell(message(['study', 'run', 'bad'], sweep=_sweep_text(old, new)))} |")
+        print(f"| sweep file: `{cell(_short_label(new))}` | {cell(message(['study', 'run', 'bad'], sweep=_sweep_text(old, new)))} |")
     for change, _ in SCENES:
         print(f"| scene file: `{cell(_scene_label(change))}` | "
               f"{cell(message(['simulate'], scene=_scene_text(*change)))} |")
