@@ -396,10 +396,11 @@ def load(benchmark: str) -> dict:
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError("stability file", str(path), "valid TOML", str(exc)) from None
         except RecursionError:
-            raise ParameterError("stability file", str(path), "valid TOML", "nested too deeply to read (beyond Python's "
-                                 "recursion limit)") from None
+            raise ParameterError("stability file", str(path), "valid TOML",
+                                 "nested too deeply to read (beyond Python's recursion limit)") from None
         except ValueError:  # an integer of more than 4300 digits
-            raise ParameterError("stability file", str(path), "valid TOML", "an integer of more than 4300 digits") from None
+            raise ParameterError("stability file", str(path), "valid TOML",
+                                 "an integer of more than 4300 digits") from None
     _check_keys(f"stability file {path}", data, _FILE_KEYS)
     if data.get("benchmark") != benchmark:
         raise ParameterError("benchmark", data.get("benchmark"), f"{benchmark!r} (the file's name)", f"in {path}")

@@ -217,8 +217,9 @@ SCENES = [
       "[[walls]]"), "rows[0].n_particles"),
     (("[[walls]]", "[[rows]]\nstart = [1.0, 1.0]\nend = [2.0, 1.0]\nn_particles = 10000000000\nradius = 1e-3\n"
       "mass = 1e-3\n\n[[walls]]"), "rows[0].n_particles"),  # counted against the memory budget before it is built
-    (("[[walls]]", "[[fibers]]\nkind = \"flexible\"\nstart = [1.0, 1.0]\nend = [2.0, 1.0]\nn_particles = 1000000000000\n"
-      "linear_density = 0.01\naxial_rigidity = 200.0\n\n[[walls]]"), "fibers[0].n_particles"),
+    (("[[walls]]", "[[fibers]]\nkind = \"flexible\"\nstart = [1.0, 1.0]\nend = [2.0, 1.0]\n"
+      "n_particles = 1000000000000\nlinear_density = 0.01\naxial_rigidity = 200.0\n\n[[walls]]"),
+     "fibers[0].n_particles"),
     (("title = \"two spheres dropped onto a plate\"", "\"a\\nb\" = 1"), "'a\\nb'"),  # a key is quoted
     (("title = \"two spheres dropped onto a plate\"", "\"a\\u001b[31mb\" = 1"), "'a\\x1b[31mb'"),
     (("a = 1", "a = 1"), "nested too deeply"),
@@ -539,7 +540,8 @@ if __name__ == "__main__":  # the README's table: input -> message
     for argv, _ in CLI:
         print(f"| `fiberdem {cell(argv)}` | {cell(message(argv.split(' ')))} |")
     for old, new, _ in SWEEPS:
-        print(f"| sweep file: `{cell(_short_label(new))}` | {cell(message(['study', 'run', 'bad'], sweep=_sweep_text(old, new)))} |")
+        text = message(["study", "run", "bad"], sweep=_sweep_text(old, new))
+        print(f"| sweep file: `{cell(_short_label(new))}` | {cell(text)} |")
     for change, _ in SCENES:
         print(f"| scene file: `{cell(_scene_label(change))}` | "
               f"{cell(message(['simulate'], scene=_scene_text(*change)))} |")

@@ -10,8 +10,8 @@ from fiberdem import scenefile
 from fiberdem.engines import native
 
 #: scene files at rest: a flexible fiber of 13 beads (EA = 2000 N, one end fixed, no gravity, no
-#: prestress: it stopped at step 12 as "unstable"), the same fiber turned, a beam fiber, an angle-spring fiber beside a sphere with contacts, a rigid fiber
-#: above a wall
+#: prestress: it stopped at step 12 as "unstable"), the same fiber turned, a beam fiber, an
+#: angle-spring fiber beside a sphere with contacts, a rigid fiber above a wall
 AT_REST = {
     "flexible fiber": """
 [[fibers]]

@@ -20,7 +20,8 @@ order in a run folder. The command always runs under a time limit (:meth:`Engine
 the step count and the scene size, or the ``time_limit`` argument, or ``$FIBERDEM_TIME_LIMIT``) under
 a guard (:mod:`fiberdem.engines._guard`) that leads a process group of its own, and the whole group
 is killed when the limit passes or the run ends, and by the guard when the process that started the
-run dies, by SIGKILL too (nothing the engine started outlives it or fiberdem). After a successful read the run folder is deleted unless
+run dies, by SIGKILL too (nothing the engine started outlives it or fiberdem). After a successful
+read the run folder is deleted unless
 it is kept (``keep_run=True``, ``$FIBERDEM_KEEP_RUNS=1``, or a ``run_dir`` given by the caller); a
 failed run keeps it and the error names it.
 """

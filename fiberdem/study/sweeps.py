@@ -347,10 +347,11 @@ def load(name: str) -> Sweep:
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError("sweep file", str(path), "valid TOML", str(exc)) from None
         except RecursionError:
-            raise ParameterError("sweep file", str(path), "valid TOML", "nested too deeply to read (beyond Python's "
-                                 "recursion limit)") from None
+            raise ParameterError("sweep file", str(path), "valid TOML",
+                                 "nested too deeply to read (beyond Python's recursion limit)") from None
         except ValueError:  # an integer of more than 4300 digits
-            raise ParameterError("sweep file", str(path), "valid TOML", "an integer of more than 4300 digits") from None
+            raise ParameterError("sweep file", str(path), "valid TOML",
+                                 "an integer of more than 4300 digits") from None
     try:
         return _load(name, data, path)
     except (ParameterError, UnknownNameError) as exc:
