@@ -241,8 +241,14 @@ class Benchmark:
             for name in ("lever_arm", "history"):
                 if name in out and out[name] is None and caps is not None:
                     out[name] = getattr(caps, name)[0]
+            if caps is not None:
+                self.engine_defaults(out, caps)
         self.check(out)
         return out
+
+    def engine_defaults(self, p: dict, capabilities) -> None:
+        """Fill, in place, the parameters of ``p`` left unset that take an engine's own choice from its
+        ``capabilities`` (:class:`fiberdem.engines.base.Capabilities`) beyond the common ones."""
 
     def check(self, p: dict) -> None:
         """Cross-parameter checks (after each parameter's own range)."""

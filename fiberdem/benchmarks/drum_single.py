@@ -12,8 +12,15 @@ moves towards +x and drags a body up the right side).
   spheres' centres L = (n - 1) d, both ends on the circle of radius R - r) at rest at its exact rest
   angle (or ``angle_deg`` when given), while the wall slides beneath both ends.
 
+The drum's wall (``facets``): the exact circle where the engine builds it (native, LAMMPS), else its
+regular N-gon of standing faces (LIGGGHTS: the surface moving at omega R along each face; YADE:
+standing facets carrying the turning drum's velocity omega x (p - c); ``facet_velocity``), N =
+:data:`POLYGON` by default, at a static overlap (:data:`POLYGON_OVERLAP`) that keeps the sphere off the
+polygon's vertices; the references are the circle's, so a polygon's own error (below 1e-3 at N = 384)
+is part of the error. Native runs the same polygon beside each facet engine.
+
 Contact law (Eq. 2-8, the drum's wall through the scene's law). k_n = m_p g / (``max_overlap`` r):
-the static overlap under one sphere's weight is ``max_overlap`` r; the normal dashpot from Eq. 6 with
+the static overlap under one sphere's weight is ``max_overlap`` r (1e-3 on the circle); the normal dashpot from Eq. 6 with
 ``restitution`` and m_p (it damps the ringing of the start); k_s = ``tangential_ratio`` k_n, Coulomb
 ``friction`` mu, ``tensile``, ``friction_limit`` and the conventions ``lever_arm``, ``history``
 (unset: the engine's own).
@@ -47,6 +54,14 @@ from ._signal import period_from_zero_crossings
 #: the inertia factor of a solid sphere, I = 2/5 m r^2
 SPHERE = 0.4
 
+#: the drum's polygon in an engine that builds no circle (LIGGGHTS, YADE): its period error against the
+#: circle is below 1e-3 (native, the rolling sphere at 20 deg: 1.2e-3 at N = 96, 4.7e-4 at 384)
+POLYGON = 384
+#: the static overlap (of r) on a polygon by default: a concave vertex of the N-gon is touched past an
+#: overlap of r (1 - cos 2 pi / N) (1.3e-4 r at N = 384), which the native engine does not search (its
+#: polygon has faces only, as the facet engines' contacts are there); the check keeps twice that margin
+POLYGON_OVERLAP = 5e-5
+
 
 class DrumSingle(Benchmark):
     name = "drum-single"
@@ -69,8 +84,8 @@ class DrumSingle(Benchmark):
               high=85.0, low_open=True),
         Param("angle_deg", None, "deg", "body = fiber: the starting angle; unset: its exact rest angle", low=-89.0,
               high=89.0, optional=True),
-        Param("max_overlap", 0.001, "r", "static overlap under one sphere's weight, a fraction of r", low=1e-7,
-              high=0.1),
+        Param("max_overlap", None, "r", "static overlap under one sphere's weight, a fraction of r; unset: 1e-3 on "
+              f"the circle, {POLYGON_OVERLAP:g} on a polygon", low=1e-7, high=0.1, optional=True),
         Param("restitution", 0.5, "", "coefficient of restitution e (Eq. 6, particle mass)", low=0.0, high=1.0,
               low_open=True),
         Param("tangential_ratio", 1.0, "", "k_s / k_n (the paper: 1)", low=0.0, high=10.0, low_open=True),
@@ -79,7 +94,19 @@ class DrumSingle(Benchmark):
         Param("friction_limit", "absolute", "", "Coulomb limit: absolute (mu |F_n|) or compressive (mu max(F_n, 0))",
               str, choices=("absolute", "compressive")),
         Param("cycles", 3.0, "", "sphere: the run in periods; fiber: in periods of its swing", low=2.0, high=1e4),
+        Param("facets", None, "", "the drum's wall: 0 the exact circle, N >= 3 its N-gon (Drum.facets); unset: the "
+              f"circle where the engine builds it, else a {POLYGON}-gon", int, low=0, high=100000, optional=True),
+        Param("facet_velocity", None, "", "a polygon's surface velocity: rigid (omega x (p - c)) or along-face "
+              "(omega R); unset: the engine's own", str, choices=("rigid", "along-face"), optional=True),
     ) + CONVENTIONS
+
+    def engine_defaults(self, p, capabilities):
+        kinds = tuple(capabilities.drum)
+        if p["facets"] is None:
+            p["facets"] = 0 if ("circle" in kinds or not kinds) else POLYGON
+        if p["facet_velocity"] is None and p["facets"]:
+            own = [k.split("/")[1] for k in kinds if k.startswith("polygon/")]
+            p["facet_velocity"] = own[0] if own else "rigid"
 
     def all_params(self):
         return tuple(self.params) + tuple(
@@ -96,6 +123,14 @@ class DrumSingle(Benchmark):
 
     def check(self, p):
         R, r = p["drum_radius"], self._radius(p)
+        if p["facets"]:
+            load = p["n_particles"] / 2 if p["body"] == "fiber" else 1.0
+            vertex = 1 - math.cos(2 * math.pi / p["facets"])
+            if 2 * load * self.overlap(p) > vertex:
+                raise ParameterError("max_overlap", self.overlap(p), f"a static overlap below half the "
+                                     f"{p['facets']}-gon's vertex depth r (1 - cos(2 pi / N)) = {vertex:.3g} r over "
+                                     f"the load {load:g} (its vertices are not searched)",
+                                     "use a smaller max_overlap or fewer facets")
         if R <= 2 * r:
             raise ParameterError("drum_radius", R, f"a radius > d = {2 * r:g} m (the body inside the drum)")
         if p["body"] == "fiber":
@@ -111,16 +146,22 @@ class DrumSingle(Benchmark):
 
     def contact_law(self, p) -> ContactLaw:
         r, m = self._radius(p), p["particle_mass"]
-        kn = m * p["gravity"] / (p["max_overlap"] * r)
+        kn = m * p["gravity"] / (self.overlap(p) * r)
         cn = physics.damping_coefficient(kn, p["restitution"], m)
         return ContactLaw(stiffness=kn, damping=cn, tangential_stiffness=p["tangential_ratio"] * kn,
                           friction=p["friction"], tensile=p["tensile"] or "tail", sphere_sphere=False,
                           friction_limit=p["friction_limit"], lever_arm=p["lever_arm"] or "radius",
                           history=p["history"] or "rotate")
 
+    def overlap(self, p) -> float:
+        """The static overlap under one sphere's weight as a fraction of r (``max_overlap`` or its default)."""
+        if p["max_overlap"] is not None:
+            return p["max_overlap"]
+        return POLYGON_OVERLAP if p["facets"] else 1e-3
+
     def _static_overlap(self, p, load=1.0) -> float:
         """The overlap (m) under ``load`` times one sphere's weight."""
-        return load * p["max_overlap"] * self._radius(p)
+        return load * self.overlap(p) * self._radius(p)
 
     def _arm(self, p, overlap) -> float:
         """The lever arm a = r - c alpha (m) at the drum's wall under the law's convention."""
@@ -134,23 +175,36 @@ class DrumSingle(Benchmark):
     def build(self, p):
         R, r, m = p["drum_radius"], self._radius(p), p["particle_mass"]
         scene = Scene(contact=self.contact_law(p), gravity=np.array([0.0, -p["gravity"]]))
+        facets = p["facets"] or 0
+        # a polygon: the wall at the angle a lies at R cos(pi/N) / cos(a - psi_k) from the axis, psi_k the
+        # angle of the face's middle (face 0 at the bottom)
+        inner = R * math.cos(math.pi / facets) if facets else R
+
+        def wall_at(angle):
+            if not facets:
+                return R
+            k = round(angle / (2 * math.pi / facets))
+            return inner / math.cos(angle - 2 * math.pi * k / facets)
+
         if p["body"] == "sphere":
             th = math.radians(p["amplitude_deg"])
-            rho = R - r + self._static_overlap(p, math.cos(th))
+            rho = wall_at(th) - r + self._static_overlap(p, math.cos(th))
             scene.add_sphere((rho * math.sin(th), -rho * math.cos(th)), r, m)
             # rolling: the contact point moves with the wall, w a = omega R
             scene.spheres.angular_velocity[0] = p["angular_velocity"] * R / self._arm(p, self._static_overlap(p))
         else:
             n, L = p["n_particles"], self.chord(p)
             phi = math.radians(p["angle_deg"]) if p["angle_deg"] is not None else self.rest_angle(p)
-            half = math.asin(L / (2 * (R - r)))
-            rcm = (R - r) * math.cos(half)
+            # a polygon: both ends on the inscribed circle (a gap of at most R (1 - cos(pi/N)) to a face)
+            half = math.asin(L / (2 * (inner - r)))
+            rcm = (inner - r) * math.cos(half)
             center = (rcm * math.sin(phi), -rcm * math.cos(phi))
             # the chord is perpendicular to the radius through its middle; the fiber's axis angle from +y
             # towards +x (Scene.add_rigid_fiber): the direction (cos phi, sin phi) is sin(a) = cos phi
             axis = math.atan2(math.cos(phi), math.sin(phi))
             scene.add_rigid_fiber(center, axis, n, p["diameter"], m)
-        scene.add_drum((0.0, 0.0), R, p["angular_velocity"])
+        scene.add_drum((0.0, 0.0), R, p["angular_velocity"], facets=facets,
+                       facet_velocity=p["facet_velocity"] or "rigid")
         return scene
 
     def period(self, p, arm=None) -> float:
