@@ -311,7 +311,7 @@ def test_reference_inputs_run_by_hand(name, tmp_path):
     assert proc.returncode == 0 and "ERROR" not in log, log[-2000:]
     assert "Loop time" in log
     b = get_benchmark(name)
-    p = b.resolve({})
+    p = b.resolve({}, engine="liggghts")  # the engine's own choices (conventions, the drum's polygon)
     plan = b.plan(b.build(p), p)
     steps, _ = liggghts.read_dump(folder / liggghts.DUMP, b.build(p).n_spheres)
     assert steps[-1] == plan["steps"] - plan["steps"] % plan["record_every"]
