@@ -208,8 +208,17 @@ class Benchmark:
     #: ``make bench``: a series of ``n_particles`` for the loop timing (empty: the bench case's own)
     bench_sizes: tuple = ()
 
+    #: the benchmark's own default of ``dt_fraction`` (None: the paper's 1/10 of COMMON), for contacts
+    #: that need finer steps
+    DT_FRACTION: float | None = None
+
     def all_params(self):
-        return tuple(self.params) + COMMON
+        if self.DT_FRACTION is None:
+            return tuple(self.params) + COMMON
+        own = self.DT_FRACTION
+        return tuple(self.params) + tuple(
+            Param("dt_fraction", own, q.unit, q.doc.replace("paper: 1/10", f"here {own:g}"), q.kind, low=q.low,
+                  low_open=q.low_open) if q.name == "dt_fraction" else q for q in COMMON)
 
     def resolve(self, overrides: dict, engine=None) -> dict:
         """Every parameter resolved: defaults, then ``overrides`` (parsed and range-checked). With

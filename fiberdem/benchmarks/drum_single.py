@@ -48,7 +48,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import OutputError, ParameterError
 from ..scene import ContactLaw, Scene
-from . import COMMON, CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, steps_for
 from ._signal import period_from_zero_crossings
 
 #: the inertia factor of a solid sphere, I = 2/5 m r^2
@@ -108,10 +108,6 @@ class DrumSingle(Benchmark):
             own = [k.split("/")[1] for k in kinds if k.startswith("polygon/")]
             p["facet_velocity"] = own[0] if own else "rigid"
 
-    def all_params(self):
-        return tuple(self.params) + tuple(
-            Param("dt_fraction", self.DT_FRACTION, q.unit, q.doc.replace("paper: 1/10", f"here {self.DT_FRACTION:g}"),
-                  q.kind, low=q.low, low_open=q.low_open) if q.name == "dt_fraction" else q for q in COMMON)
 
     # -- geometry and the law -------------------------------------------------------------------------
     def _radius(self, p) -> float:

@@ -55,7 +55,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import OutputError
 from ..scene import ContactLaw, Scene
-from . import COMMON, CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, steps_for
 
 #: the inertia factor of a solid sphere, I = 2/5 m r^2
 SPHERE = 0.4
@@ -66,6 +66,8 @@ class ObliqueImpact(Benchmark):
     title = "Two free spheres colliding obliquely with friction vs impulse-momentum with Coulomb friction"
     order = 12
     bench_case = None
+    #: dt_fraction: a hundredth of the smallest period (about 190 steps per contact, so that the end of
+    #: the contact and the onset of friction are resolved)
     DT_FRACTION = 0.01
     params = (
         Param("incidence_deg", 60.0, "deg", "angle a between sphere 1's velocity and the line of centres at the "
@@ -90,11 +92,6 @@ class ObliqueImpact(Benchmark):
               low=0.0, high=1e3, low_open=True, optional=True),
     ) + CONVENTIONS
 
-    def all_params(self):
-        # dt_fraction: its own default, a hundredth of the smallest period (as sliding-impact's)
-        return tuple(self.params) + tuple(
-            Param("dt_fraction", self.DT_FRACTION, q.unit, q.doc.replace("paper: 1/10", f"here {self.DT_FRACTION:g}"),
-                  q.kind, low=q.low, low_open=q.low_open) if q.name == "dt_fraction" else q for q in COMMON)
 
     # -- the two bodies ------------------------------------------------------------------------------
     def spheres(self, p):

@@ -49,7 +49,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import OutputError, ParameterError
 from ..scene import ContactLaw, Scene
-from . import COMMON, CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, steps_for
 
 
 class SlidingImpact(Benchmark):
@@ -57,6 +57,8 @@ class SlidingImpact(Benchmark):
     title = "Sphere or rigid fiber hitting a frictional plate obliquely vs impulse-momentum with Coulomb friction"
     order = 11
     bench_case = None
+    #: dt_fraction: a hundredth of the smallest period (about 190 steps per contact, so that the end of
+    #: the contact and the onset of friction are resolved)
     DT_FRACTION = 0.01
     params = (
         Param("body", "sphere", "", "sphere or fiber (a rigid fiber at angle_deg)", str, choices=("sphere", "fiber")),
@@ -94,12 +96,6 @@ class SlidingImpact(Benchmark):
         n = p["n_particles"]
         return n * mp, analytic.rigid_fiber_inertia(n, d, mp), analytic.fiber_contact_arm(n, d, p["angle_deg"])
 
-    def all_params(self):
-        # dt_fraction: its own default, a hundredth of the smallest period (about 190 steps per contact,
-        # so that the end of the contact and the onset of friction are resolved)
-        return tuple(self.params) + tuple(
-            Param("dt_fraction", self.DT_FRACTION, q.unit, q.doc.replace("paper: 1/10", f"here {self.DT_FRACTION:g}"),
-                  q.kind, low=q.low, low_open=q.low_open) if q.name == "dt_fraction" else q for q in COMMON)
 
     def _slip_sign(self, p):
         return 1.0 if p["tangential_velocity"] >= 0 else -1.0
