@@ -740,30 +740,9 @@ class Scene:
         return math.inf if w == 0 else 2 * math.pi / w
 
     def stable_dt(self) -> float:
-        """The stability limit of the explicit integrators (s): omega_max dt = 2 (T_min / pi), and
-        for a contact law the tighter of its own limits (:meth:`contact_stable_dt`)."""
+        """The stability limit of the explicit integrators, omega_max dt = 2 (s), i.e. T_min / pi."""
         w = self.max_frequency()
-        return min(math.inf if w == 0 else 2.0 / w, self.contact_stable_dt())
-
-    def contact_stable_dt(self) -> float:
-        """The limit (s; inf without a damped contact law) of the contact's normal mode with its
-        dashpot: omega_n dt <= 2 (sqrt(1 + zeta^2) - zeta), omega_n^2 = k_n / m_eff and zeta =
-        c_n / (2 sqrt(k_n m_eff)), the characteristic polynomial of symplectic Euler and of velocity
-        Verlet with a velocity force (the dashpot lowers the limit below omega_n dt = 2: e = 0.5
-        gives 0.807 of it, e = 0.1 0.569), with :meth:`max_frequency`'s mass (the smallest moving
-        sphere, halved between spheres). Measured by the stability bisection on the incline (native,
-        a sphere and a rigid fiber, k_s / k_n = 0.1, e = 0.1, 0.5, 0.99): 1.0001-1.074 of it."""
-        if not self.needs_contacts:
-            return math.inf
-        c, sp = self.contact, self.spheres
-        if not (c.stiffness > 0 and c.damping > 0):
-            return math.inf
-        movable = ~sp.fixed
-        m = float(sp.mass[movable].min()) if movable.any() else float(sp.mass.min())
-        m_eff = m / 2 if (c.sphere_sphere and self.n_spheres > 1) else m
-        wn = math.sqrt(c.stiffness / m_eff)
-        zeta = c.damping / (2 * math.sqrt(c.stiffness * m_eff))
-        return 2 * (math.sqrt(1 + zeta**2) - zeta) / wn
+        return math.inf if w == 0 else 2.0 / w
 
     def energy(self, x, v, w=None, angle=None) -> np.ndarray:
         """Mechanical energy (J) of recorded states of this scene, whichever engine recorded them.

@@ -330,14 +330,9 @@ def test_the_incline_stable_dt_with_the_tangential_spring(variant):
     # limit, and the scene's estimate has it (measured 0.98-1.00; the runaway, ten times the creep, is
     # reached by the discrete overshoot just below the limit)
     assert fraction(body="sphere") == pytest.approx(1.0, abs=0.015)
-    # k_s = 0.1 k_n: the normal mode sets it, with its dashpot (e = 0.5), and the estimate has the
-    # dashpot (Scene.contact_stable_dt, omega_n dt = 2 (sqrt(1 + zeta^2) - zeta), 0.8075 of the undamped
-    # limit): measured 1.0007 of it (it was 0.8080 of the undamped estimate; the 5000-step trials miss
-    # the slowest growth just beyond it)
-    soft = get_benchmark("incline").build(get_benchmark("incline").resolve(
-        {"body": "sphere", "angle_deg": 20.0, "tangential_ratio": 0.1}))
-    assert soft.stable_dt() * soft.max_frequency() / 2 == pytest.approx(_damped_limit(0.5) / 2, rel=1e-12)
-    assert fraction(body="sphere", tangential_ratio=0.1) == pytest.approx(1.0, rel=2e-3)
+    # k_s = 0.1 k_n: the normal mode sets it, with its dashpot (e = 0.5), which the estimate ignores:
+    # measured 0.8080 against 0.8075 (the 5000-step trials miss the slowest growth just beyond it)
+    assert fraction(body="sphere", tangential_ratio=0.1) == pytest.approx(_damped_limit(0.5) / 2, rel=2e-3)
     # the sticking fiber, k_s = 10 k_n: the whole body's tangential-tilt mode, the largest eigenfrequency
     # of its contact springs over its mass and inertia (below), not the one sphere's of the estimate:
     # measured 1.746 against 1.760
