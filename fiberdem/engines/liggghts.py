@@ -44,10 +44,20 @@ How the scene maps to LIGGGHTS (units ``si``: the scene is SI already, nothing i
   primitive type 1 xplane|yplane POS``: only walls whose normal is +-x or +-y can be represented
   (LIGGGHTS' primitive planes act from both sides; a sphere stays on the scene's side). Sphere-sphere
   contacts (``pair_style gran``) only when ``contact.sphere_sphere`` and there are spheres of
-  different bodies; bonded neighbours are excluded by ``special_bonds lj/coul 0.0 1.0 1.0`` and the
-  members of one rigid fiber by ``neigh_modify exclude molecule`` (``communicate single vel yes``:
-  pair gran needs the ghosts' velocities). Without contacts the deck says
-  ``pair_style none`` and holds no granular command.
+  different bodies; the members of one rigid fiber are excluded by ``neigh_modify exclude molecule``
+  (``communicate single vel yes``: pair gran needs the ghosts' velocities). Without contacts the deck
+  says ``pair_style none`` and holds no granular command.
+- **Bonds with contacts** (:func:`sphere_types`). The native law keeps exactly the bonded pairs out of
+  the contacts (a fiber's other spheres touch each other). LIGGGHTS 3.8 builds the neighbour list of
+  ``pair gran`` without the special list (``neigh_gran.cpp``, ``Neighbor::granular_bin_no_newton``:
+  no ``find_special``), so ``special_bonds`` keeps nothing out; the only exclusions it applies are
+  ``Neighbor::exclusion``'s by atom type pair, by group pair and by molecule (whole fibers). So
+  every sphere of a bond gets an atom type of its own (the others share one more), the contact
+  properties are the same for every type pair, and ``neigh_modify exclude type i j`` names each
+  bond's pair of types: exactly the bonded pairs are excluded. Up to :data:`MAX_TYPES` types;
+  beyond, a scene whose bonded neighbours touch (rest or start length <= (r_i + r_j)(1 +
+  :data:`TOUCH_GAP`)) is refused in one line, and one whose beads are spaced apart keeps one type
+  (``pair gran`` then acts on a bond compressed until its spheres overlap).
 - **Drum** (``drum.kind`` ``"polygon/along-face"`` only). A standing N-gon prism written by the adapter
   as :data:`STL` (each face a rectangle from z = -H to H, H = :data:`DRUM_HALF_HEIGHT` times the largest
   radius, split into two coplanar triangles), loaded by ``fix mesh/surface ... surface_ang_vel origin
@@ -105,6 +115,9 @@ CAPABILITIES = Capabilities(
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=False,
     why={"bond_damping": "bond_style harmonic has no dashpot",
+         "bonds_with_contacts": "LIGGGHTS 3.8 keeps bonded pairs out of pair gran only by atom type pair "
+                                "(neigh_gran.cpp ignores special_bonds), and the adapter gives each sphere of a "
+                                "bond its own type, at most MAX_TYPES",
          "drum": "the adapter writes the drum as a standing STL N-gon prism whose surface moves by fix mesh/surface "
                  "surface_ang_vel, omega R along each face (drum.facets >= 3, drum.facet_velocity = 'along-face')",
          "drum_ramp": "fix mesh/surface surface_ang_vel holds one constant angular velocity",
@@ -130,6 +143,14 @@ STL = "drum.stl"
 #: The drum prism's half height (z) in units of the largest sphere radius: the spheres stay in
 #: z = 0, so any height above r works; the box's z range holds it.
 DRUM_HALF_HEIGHT = 5.0
+
+#: The most atom types the adapter writes (one per sphere of a bond, see :func:`sphere_types`): each
+#: contact property is a MAX_TYPES x MAX_TYPES matrix in the deck.
+MAX_TYPES = 200
+
+#: Bonded neighbours whose rest or start length is at most (r_i + r_j)(1 + TOUCH_GAP) touch (beyond
+#: :data:`MAX_TYPES` such a scene is refused).
+TOUCH_GAP = 0.05
 
 #: Columns of the recording dump, in order.
 DUMP_COLUMNS = ("id", "x", "y", "vx", "vy", "omegaz")
@@ -213,6 +234,41 @@ def _rigid_bodies(scene: Scene):
     return rows
 
 
+def touching_bond(scene: Scene) -> int | None:
+    """The first bond whose spheres touch at rest or at the start (length <= (r_i + r_j)(1 +
+    :data:`TOUCH_GAP`)), or None."""
+    b, sp = scene.bonds, scene.spheres
+    if not b.n:
+        return None
+    start = np.linalg.norm(sp.position[b.j] - sp.position[b.i], axis=1)
+    reach = (sp.radius[b.i] + sp.radius[b.j]) * (1.0 + TOUCH_GAP)
+    hit = np.flatnonzero(np.minimum(start, b.rest_length) <= reach)
+    return int(hit[0]) if hit.size else None
+
+
+def sphere_types(scene: Scene) -> np.ndarray:
+    """(n,) atom types: with bonds and sphere-sphere contacts (at most :data:`MAX_TYPES` types) each
+    sphere of a bond its own type 1, 2, ... and every other sphere the next one (LIGGGHTS' types must
+    start from 1 and leave none out), so that ``neigh_modify exclude type`` of each bond's two types
+    keeps exactly the bonded pairs out of ``pair gran``; otherwise every sphere type 1."""
+    n = scene.n_spheres
+    types = np.ones(n, np.int64)
+    b = scene.bonds
+    if not (b.n and _deck.uses_sphere_contacts(scene)):
+        return types
+    bonded = np.unique(np.concatenate([b.i, b.j]))
+    if bonded.size + (bonded.size < n) > MAX_TYPES:
+        return types
+    types[:] = bonded.size + 1
+    types[bonded] = 1 + np.arange(bonded.size)
+    return types
+
+
+def _type_pair_matrix(ntypes: int, value: float) -> str:
+    """A ``peratomtypepair`` property of one value for every pair of ``ntypes`` types."""
+    return " ".join([_num(value)] * (ntypes * ntypes))
+
+
 # -- the deck as data -------------------------------------------------------------------------
 def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[tuple[str, str]]:
     """The LIGGGHTS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
@@ -242,10 +298,10 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
         ("newton", "off"),
         ("processors", "1 1 1"),
     ]
+    types = sphere_types(scene)
+    ntypes = int(types.max())
     if scene.bonds.n:
         deck.append(("bond_style", "harmonic"))
-        if pair:
-            deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
     if not pair:
         deck.append(("pair_style", "none"))
     if pair:
@@ -270,12 +326,15 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
         kt = 0.0 if frictionless else c.tangential_stiffness
         mu = 0.0 if frictionless else c.friction
         deck += [
-            ("#", "contact law: k_n and the absolute damping gamma_n of the scene (hooke/stiffness, absolute_damping on)"),
-            ("fix", f"kn all property/global kn peratomtypepair 1 {_num(c.stiffness)}"),
-            ("fix", f"kt all property/global kt peratomtypepair 1 {_num(kt)}"),
-            ("fix", f"gn all property/global gamman_abs peratomtypepair 1 {_num(c.damping)}"),
-            ("fix", "gt all property/global gammat_abs peratomtypepair 1 0"),
-            ("fix", f"mu all property/global coefficientFriction peratomtypepair 1 {_num(mu)}"),
+            ("#", "contact law: k_n and the absolute damping gamma_n of the scene (hooke/stiffness, absolute_damping on)"
+                  + (f", the same for all {ntypes} atom types" if ntypes > 1 else "")),
+            ("fix", f"kn all property/global kn peratomtypepair {ntypes} {_type_pair_matrix(ntypes, c.stiffness)}"),
+            ("fix", f"kt all property/global kt peratomtypepair {ntypes} {_type_pair_matrix(ntypes, kt)}"),
+            ("fix", f"gn all property/global gamman_abs peratomtypepair {ntypes} "
+                    f"{_type_pair_matrix(ntypes, c.damping)}"),
+            ("fix", f"gt all property/global gammat_abs peratomtypepair {ntypes} {_type_pair_matrix(ntypes, 0.0)}"),
+            ("fix", f"mu all property/global coefficientFriction peratomtypepair {ntypes} "
+                    f"{_type_pair_matrix(ntypes, mu)}"),
         ]
         tangential = "no_history" if frictionless else "history"
         model = (f"model hooke/stiffness tangential {tangential}")
@@ -286,6 +345,12 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[t
             deck.append(("pair_coeff", "* *"))
             if members.any():
                 deck.append(("neigh_modify", "exclude molecule rigid"))
+            if ntypes > 1:
+                b = scene.bonds
+                pairs = sorted({tuple(sorted((int(types[i]), int(types[j])))) for i, j in zip(b.i, b.j)})
+                deck.append(("#", "bonded pairs out of pair gran: one atom type per sphere of a bond, each bond's "
+                                  "two types excluded (LIGGGHTS' granular neighbour list ignores special_bonds)"))
+                deck.append(("neigh_modify", " ".join(f"exclude type {p} {q}" for p, q in pairs)))
         for k, wall in enumerate(scene.walls):
             style, pos = _wall_primitive(wall, k)
             deck.append(("fix", f"wall{k} all wall/gran {model} primitive type 1 {style} {_num(pos)} {keys}"))
@@ -375,14 +440,15 @@ def data_text(scene: Scene) -> str:
     lo, hi = lo - margin, hi + margin
     types, table = _deck.bond_types(scene)
     mol = _deck.molecules(scene)
-    out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms", "1 atom types"]
+    atom_type = sphere_types(scene)
+    out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms", f"{int(atom_type.max())} atom types"]
     if scene.bonds.n:
         out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
     out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi", f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
             f"{_num(-zr)} {_num(zr)} zlo zhi", "", "Atoms", ""]
     for i in range(n):
         r = float(sp.radius[i])
-        out.append(f"{i + 1} 1 {_num(sp.position[i, 0])} {_num(sp.position[i, 1])} 0 {_num(2 * r)} "
+        out.append(f"{i + 1} {int(atom_type[i])} {_num(sp.position[i, 0])} {_num(sp.position[i, 1])} 0 {_num(2 * r)} "
                    f"{_num(density_for(float(sp.mass[i]), r))} {int(mol[i])}")
     out += ["", "Velocities", ""]
     for i in range(n):
@@ -547,6 +613,24 @@ class Liggghts(ExternalEngine):
     style = {"color": "C3", "marker": "D", "label": "LIGGGHTS"}
     #: measured about 1 us per sphere and step (1000-sphere string); start-up and dumps above
     cost = (2e-5, 5e-6)
+
+    def _missing(self, scene, integrator=None):
+        """The contract's checks, then the bonded pairs': beyond :data:`MAX_TYPES` atom types the
+        deck cannot keep them out of ``pair gran``, which a scene whose bonded neighbours touch
+        (:func:`touching_bond`) would feel at once."""
+        miss = super()._missing(scene, integrator)
+        if miss is not None:
+            return miss
+        b = scene.bonds
+        if b.n and _deck.uses_sphere_contacts(scene) and int(sphere_types(scene).max()) == 1:
+            q = touching_bond(scene)
+            if q is not None:
+                n_bonded = int(np.unique(np.concatenate([b.i, b.j])).size)
+                return ("bonds_with_contacts", f"bonds[{q}] (spheres {int(b.i[q])}, {int(b.j[q])} touching)",
+                        f"{n_bonded} spheres in bonds",
+                        f"at most {MAX_TYPES - 1} spheres in bonds when bonded neighbours touch, or beads spaced "
+                        f"more than (r_i + r_j)(1 + {TOUCH_GAP:g}) apart")
+        return None
 
     def available(self) -> bool:
         return shutil.which(EXECUTABLE) is not None
