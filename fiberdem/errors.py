@@ -144,7 +144,7 @@ class OutputError(FiberdemError, RuntimeError):
     run_dir = None
 
 
-#: The exit statuses of ``fiberdem`` (``fiberdem --help`` and the README list them).
+#: The exit statuses of ``fiberdem`` (``fiberdem --help`` and docs/bad-input.md list them).
 EXIT_CODES = (
     (0, "success"),
     (1, "`compare`: an engine deviates or failed; `study run`, `stability`: a case raised an unexpected exception"),

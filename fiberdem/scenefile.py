@@ -1,8 +1,8 @@
 """Scene files: a scene of one's own and its run settings, as TOML or JSON (one schema), checked key by
 key; ``fiberdem simulate`` runs one in an engine and writes its trajectory.
 
-A scene file holds (SI units; the README's "Your own scene" lists every key, unit, default and range,
-from :data:`SCHEMA`):
+A scene file holds (SI units; docs/scene-files.md, "Scene file reference", lists every key, unit,
+default and range, from :data:`SCHEMA`):
 
 - ``spheres``, ``bonds``, ``rigid_fibers``, ``flexible_fibers``, ``angles``, ``beams``, ``walls``,
   ``point_loads``, ``gravity``, ``contact``: the scene itself, explicitly, in the shape of
@@ -54,7 +54,7 @@ TRAJECTORY_FORMATS = (".csv", ".npz", ".parquet")
 DEFAULT_RECORDS = 1000
 
 #: Spheres closer than this fraction of r_i + r_j beyond touching count as touching at the start:
-#: engines differ on whether a contact at exactly zero overlap acts (README, LIGGGHTS and YADE).
+#: engines differ on whether a contact at exactly zero overlap acts (docs/engines.md, LIGGGHTS and YADE).
 TOUCH_RTOL = 1e-12
 
 #: The largest magnitude of a number in a scene file (and the smallest of a positive one): beyond it
@@ -394,7 +394,7 @@ _ARC_ONLY = ("center", "arc_radius", "start_angle_deg", "end_angle_deg")
 
 
 def schema_table() -> str:
-    """The schema as Markdown tables (the README's reference is this text)."""
+    """The schema as Markdown tables (the reference of docs/scene-files.md is this text)."""
     out = []
     for heading, _prefix, keys in SCHEMA:
         out.append(f"`{heading}`\n")

@@ -1,7 +1,8 @@
 """The bad-input corpus: every value a user can get wrong on the command line, in a sweep file or in a
 scene file is refused with one line on stderr that names it, exit status 2, no traceback, and
-nothing is run. Each entry is (input, the name the message must hold); the README's "Bad input and
-faults" table lists the same corpus with its messages (``python tests/test_bad_input.py`` prints it).
+nothing is run. Each entry is (input, the name the message must hold); the "Bad input and faults"
+table of docs/bad-input.md lists the same corpus with its messages (``python tests/test_bad_input.py``
+prints it).
 
 Fast: the refusals come before any run, so the command line is called in this process
 (:func:`fiberdem.cli.main`); a few entries also go through the installed ``fiberdem`` script.
@@ -493,7 +494,7 @@ def test_through_the_installed_script(argv, name, tmp_path):
     assert len(lines) == 1 and name in lines[0] and "Traceback" not in out.stderr
 
 
-if __name__ == "__main__":  # the README's table: input -> message
+if __name__ == "__main__":  # the table of docs/bad-input.md: input -> message
     import contextlib
     import io
     import tempfile

@@ -1,8 +1,8 @@
-"""The acceptance figures of the README: the three paper benchmarks in the native engine.
+"""The acceptance figures of docs/benchmarks.md: the three paper benchmarks in the native engine.
 
 Two tiers (as LAMMPS' unit tests have them):
 
-- ``physics``: every figure of the README's benchmark tables against the exact references
+- ``physics``: every figure of the benchmark tables of docs/benchmarks.md against the exact references
   (Eq. 14-15, 17, 21 and the discrete models' exact solutions). Each bound is the figure measured
   here on this repository's code (``fiberdem run``, native engine, written beside it) with a stated
   margin, either side: MARGIN = 10 % of the figure for a table cell, 1.5 x the measured value for the
@@ -23,7 +23,7 @@ from fiberdem.benchmarks import get_benchmark, run_case
 from fiberdem.errors import ParameterError, UnknownNameError
 
 ANGLES = list(range(0, 90, 5))
-#: a README table cell is held to within this fraction of its measured figure, either side
+#: a table cell of docs/benchmarks.md is held to within this fraction of its measured figure, either side
 MARGIN = 0.10
 #: errors against the exact discrete solution: bound = DISCRETE_MARGIN x the measured value
 DISCRETE_MARGIN = 1.5
@@ -36,18 +36,18 @@ def near(figure):
     return pytest.approx(figure, rel=MARGIN)
 
 
-# --- rigid-impact: the README's table (max over beta = 0..85 deg in 5 deg steps) -------------------
+# --- rigid-impact: the table of docs/benchmarks.md (max over beta = 0..85 deg in 5 deg steps) -------
 # (settings, run_case keywords, max |dV+|/|V-|, max |domega+|/|omega+| measured vs Eq. 14-15,
 #  max of the same two against the exact discrete solution at the case's overlap)
 RIGID_ROWS = [
-    # README 5.2 %, 3.6 %: the paper's reading
+    # docs/benchmarks.md: 5.2 %, 3.6 %: the paper's reading
     ("particle-mass damping, 1 % overlap, T/10", {}, 5.210e-2, 3.633e-2, 1.19e-2, 1.20e-2),
-    # README 1.4 %, 1.6 %
+    # docs/benchmarks.md: 1.4 %, 1.6 %
     ("effective mass, 1 % overlap, T/10", {"damping_mass": "effective"}, 1.448e-2, 1.609e-2, 1.30e-2, 1.58e-2),
-    # README 0.39 %, 0.79 %
+    # docs/benchmarks.md: 0.39 %, 0.79 %
     ("effective mass, 1 % overlap, T/1000", {"damping_mass": "effective", "dt_fraction": 0.001},
      3.917e-3, 7.906e-3, 7.10e-5, 8.95e-5),
-    # README 0.039 %, 0.075 %
+    # docs/benchmarks.md: 0.039 %, 0.075 %
     ("effective mass, 0.1 % overlap, T/1000",
      {"damping_mass": "effective", "dt_fraction": 0.001, "max_overlap": 0.001},
      3.931e-4, 7.458e-4, 7.63e-5, 6.93e-5),
@@ -71,13 +71,13 @@ def test_rigid_impact_table_row(row):
 @pytest.mark.physics
 def test_rigid_impact_particle_damping_mass_gives_restitution_0954():
     # NOTES.md: with Eq. 6 on the particle mass the bar's restitution is 0.954, not 0.9, at every dt;
-    # measured 0.954006 at dt = T/2000; bound: the README's three digits (half a unit of the last)
+    # measured 0.954006 at dt = T/2000; bound: the three digits of docs/benchmarks.md (half a unit of the last)
     c = run_case("rigid-impact", angle_deg=0, dt_fraction=0.0005)
     assert c["measured"]["velocity_after"] / 2.0 == pytest.approx(0.954, abs=5e-4)
 
 
-# --- taut-string: the README's table ------------------------------------------------------------
-# period error vs Eq. 17 (Duffing, closed form), measured; README prints it in %
+# --- taut-string: the table of docs/benchmarks.md ---------------------------------------------------
+# period error vs Eq. 17 (Duffing, closed form), measured; docs/benchmarks.md prints it in %
 TAUT = {
     (13, 0.001): 2.8477e-3, (13, 0.003): 2.8462e-3, (13, 0.01): 2.8299e-3, (13, 0.03): 2.7320e-3,
     (13, 0.1): 5.5877e-3,
@@ -86,7 +86,8 @@ TAUT = {
     (49, 0.001): 1.7739e-4, (49, 0.003): 1.7509e-4, (49, 0.01): 1.4969e-4, (49, 0.03): -2.5319e-5,
     (49, 0.1): 2.2061e-3,
 }
-# vs the beaded string's exact linear period at A = 0.001 L (README column: -3.2e-5, -2.2e-5, -2.0e-5)
+# vs the beaded string's exact linear period at A = 0.001 L (docs/benchmarks.md's column: -3.2e-5,
+# -2.2e-5, -2.0e-5)
 TAUT_LINEAR = {13: -3.228e-5, 25: -2.213e-5, 49: -1.962e-5}
 # vs the exact discrete solution at the case's amplitude: the time-step error, max over A (~ N^-2)
 TAUT_DISCRETE = {13: 3.372e-5, 25: 8.365e-6, 49: 2.093e-6}
@@ -111,8 +112,8 @@ def test_taut_string_converges_monotonically_in_n():
     assert all(a > b for a, b in zip(errs, errs[1:])), errs
 
 
-# --- hanging-chain: the README's table ----------------------------------------------------------
-# period error vs Eq. 21, measured, modes 1-4; README prints it in %
+# --- hanging-chain: the table of docs/benchmarks.md -------------------------------------------------
+# period error vs Eq. 21, measured, modes 1-4; docs/benchmarks.md prints it in %
 CHAIN = {
     (13, "edge"): (-2.5245e-4, -1.9053e-3, -4.9132e-3, -9.3526e-3),
     (25, "edge"): (-6.5652e-5, -4.9173e-4, -1.2522e-3, -2.3441e-3),
@@ -126,7 +127,7 @@ CHAIN = {
 # vs the exact discrete solution at the case's amplitude: the time-step error, max over modes and
 # conventions (falls as N^-2)
 CHAIN_DISCRETE = {13: 2.010e-6, 25: 4.874e-7, 49: 1.201e-7, 97: 4.334e-8}
-# vs the discrete eigenproblem (linear): README "every case is within 7e-5" (measured max 6.90e-5,
+# vs the discrete eigenproblem (linear): docs/benchmarks.md "every case is within 7e-5" (measured max 6.90e-5,
 # N = 25 span mode 4)
 CHAIN_LINEAR = 7e-5
 CHAIN_CASES = [pytest.param(n, conv, m, id=f"N{n}-{conv}-mode{m}",

@@ -60,20 +60,20 @@ def test_bad_input_one_line_no_traceback(args, name):
     assert "Traceback" not in out.stderr and f"`{name}`" in lines[0]
 
 
-def test_exit_statuses_are_documented_in_the_help_and_the_readme():
+def test_exit_statuses_are_documented_in_the_help_and_the_bad_input_page():
     from pathlib import Path
 
     from fiberdem import errors
 
     out = run("--help")
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    page = (Path(__file__).resolve().parent.parent / "docs" / "bad-input.md").read_text()
     # every status an error class exits with is listed, with the class named beside it
     for cls in (errors.ParameterError, errors.InstabilityError, errors.EngineNotFoundError, errors.EngineError,
                 errors.OutputError):
         line = next(ln for ln in out.stdout.splitlines() if ln.strip().startswith(str(cls.exit_code) + " "))
         assert cls.__name__ in line, line
     assert "143" in out.stdout and "130" in out.stdout
-    assert errors.exit_codes_text() in readme  # the README's list is the help's
+    assert errors.exit_codes_text() in page  # docs/bad-input.md's list is the help's
 
 
 def test_a_title_and_a_file_name_are_printed_quoted(tmp_path, monkeypatch, capsys):

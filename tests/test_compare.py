@@ -79,7 +79,7 @@ def test_a_deviation_beyond_the_tolerance_exits_1():
 # -- every example in every engine that can represent it ----------------------------------------------------
 #: (example, engine) -> the largest position difference from native (same integrator) allowed, relative
 #: to the length scale, over the whole run (non-chaotic) or up to the divergence time (chaotic); measured
-#: with `fiberdem compare examples/X.toml --tolerance 1e-9` (figures in the README). None: the engine
+#: with `fiberdem compare examples/X.toml --tolerance 1e-9` (figures in docs/scene-files.md). None: the engine
 #: could not represent the example when it was measured. Whether an engine runs an example is not read
 #: from here but from its declared capabilities (``Engine.unsupported``): an engine that refuses is
 #: expected to be reported as unsupported, in its one line; one that runs it needs a bound here.

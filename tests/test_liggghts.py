@@ -4,7 +4,7 @@ Every test needs the LIGGGHTS executable and carries the ``liggghts`` marker; no
 LIGGGHTS they fail (install with ``apt-get install -y liggghts``).
 
 Measured agreement (LIGGGHTS-PUBLIC 3.8.0 vs the native engine, velocity-verlet, same dt; see the
-README's "LIGGGHTS engine" section for the sweep): the taut-string and hanging-chain periods and
+"LIGGGHTS engine" section of docs/engines.md for the sweep): the taut-string and hanging-chain periods and
 trajectories agree to the last printed digit (relative period difference 0 to 1e-15: both engines
 run the same velocity-Verlet on the same springs); the rigid-impact post-impact velocity agrees to
 about 6e-8 |V-| (0 at beta = 0), the residue of LAMMPS' Richardson-iterated quaternion update versus

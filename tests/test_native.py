@@ -31,7 +31,7 @@ def string_energy(scene, r):
 @pytest.mark.parametrize("integrator, bound", [
     # measured here (N = 13, A = 0.03 L, dt = T_min/10, 1e6 steps): secular drift -2.3e-7
     # (symplectic Euler; its bounded oscillation is 1.6e-3) and -1.6e-10 (velocity Verlet; 7e-6);
-    # the bound 1e-6: the acceptance bound on the secular drift (README, native engine)
+    # the bound 1e-6: the acceptance bound on the secular drift (docs/benchmarks.md, Energy)
     ("symplectic-euler", 1e-6),
     ("velocity-verlet", 1e-6),
 ])

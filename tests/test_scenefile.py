@@ -1,6 +1,6 @@
 """Scene files: exact round trips of every benchmark's scene, the generators against the scene's own
 builders and the parameter rules, ``--set``, ``fiberdem simulate``'s outputs, the schema reference
-in the README, and the corpus of bad files (one line naming file and key, exit 2, nothing written)."""
+in docs/scene-files.md, and the corpus of bad files (one line naming file and key, exit 2, nothing written)."""
 
 import json
 import math
@@ -363,9 +363,9 @@ def test_progress_line_for_a_long_run():
     assert p.printed >= 2 and stream.getvalue().startswith("fiberdem: native, 10 steps: running for")
 
 
-def test_schema_reference_in_the_readme_is_the_schema():
-    readme = (ROOT / "README.md").read_text()
-    assert scenefile.schema_table() in readme
+def test_schema_reference_in_the_docs_is_the_schema():
+    page = (ROOT / "docs" / "scene-files.md").read_text()
+    assert scenefile.schema_table() in page
 
 
 # -- bad scene files ------------------------------------------------------------------------------------

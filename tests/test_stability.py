@@ -125,7 +125,7 @@ def test_tables_hold_no_nan(tmp_path, monkeypatch):
 
 @pytest.mark.liggghts
 def test_liggghts_stable_dt_and_extremes():
-    # velocity Verlet in LIGGGHTS: the same limit omega_max dt = 2 (measured: see README)
+    # velocity Verlet in LIGGGHTS: the same limit omega_max dt = 2 (measured: see docs/speed.md)
     # (measured in the study: 1.00005 +- 5e-5, the same as native velocity Verlet)
     r = stability.stable_fraction("taut-string", STRING, "liggghts", lo=0.9, hi=1.1, iterations=5)
     assert r["fraction"] == pytest.approx(1.0, abs=0.05)
