@@ -342,6 +342,41 @@ RIGID = (
        MEMBER_INERTIA),
 )
 
+GENERATE = (
+    _FIBER_KIND,
+    _i("n_fibers", REQUIRED, "number of fibers K", low=1),
+    _i("n_particles", REQUIRED, "spheres per fiber M (>= 2 flexible); with n_particles_max the smallest", low=1),
+    _i("n_particles_max", None, "unset: every fiber has n_particles; else each fiber's count drawn uniformly "
+       "from n_particles .. n_particles_max", low=1),
+    _f("diameter", "m", REQUIRED, "sphere diameter d", **_POSITIVE),
+    _f("spacing", "m", "diameter", "centre distance a of neighbours: d (touching) or less (overlapping); a rigid "
+       "fiber's spheres touch", **_POSITIVE),
+    _f("angle_deg", "deg", None, "axis angle from +y towards +x; unset: drawn uniformly in [0, 180)"),
+    _i("seed", 0, "seed of the draws (numpy.random.default_rng): the same seed gives the same scene", low=0),
+    _v("box_min", "m", None, "lower-left corner of the region; unset (with box_max): the inside of the drum"),
+    _v("box_max", "m", None, "upper-right corner of the region"),
+    _f("clearance", "m", 0.0, "the smallest gap between different fibers' spheres and to walls, the box and the "
+       "drum", low=0.0),
+    _i("max_attempts", 1000, "draws a fiber may take (random sequential placement) before the file is refused",
+       low=1),
+    _f("particle_mass", "kg", None, "mass of each sphere; give particle_mass or linear_density", **_POSITIVE),
+    _f("linear_density", "kg/m", None, "mass per length: each sphere rho x spacing", **_POSITIVE),
+    _f("axial_rigidity", "N", None, "flexible: EA, k = EA / a and l0 = a; give axial_rigidity or stiffness",
+       **_POSITIVE),
+    _f("stiffness", "N/m", None, "flexible: spring constant of every bond; instead of axial_rigidity", **_POSITIVE),
+    _f("rest_length", "m", "spacing", "flexible: rest length of every bond (with stiffness)", **_POSITIVE),
+    _f("damping", "N s/m", 0.0, "flexible: dashpot of every bond", low=0.0),
+    _f("bending_stiffness", "N m^2", 0.0, "flexible: EI in the formulation bending_model (0: completely flexible)",
+       low=0.0),
+    _s("bending_model", "angle", "flexible: 'angle' (k_b = EI / a, at rest straight) or 'beam' (k_r = EI / a, "
+       "k_s = 12 EI / a^3)", BENDING_MODELS),
+    _s("member", "sphere", "rigid: member inertia 'sphere' (2/5 m r^2) or 'disk' (1/2 m r^2)", MEMBER_INERTIA),
+    _VEL,
+)
+_GENERATE_FLEXIBLE_ONLY = ("axial_rigidity", "stiffness", "rest_length", "damping", "bending_stiffness",
+                           "bending_model")
+_GENERATE_RIGID_ONLY = ("member",)
+
 TOP = (
     Key("title", "str", "", None, "a name for the scene"),
     Key("description", "str", "", None, "what the scene is"),
@@ -361,6 +396,8 @@ TOP = (
     Key("beams", "tables", "", [], "bonds that carry a moment, the beam formulation (as written by "
         "`Scene.to_dict`)"),
     Key("point_loads", "tables", "", [], "constant forces of fixed direction on spheres"),
+    Key("generate", "tables", "", [], "many fibers placed without overlap from a seed, in a box or the drum "
+        "(docs/many-fibers.md); their spheres are numbered after every other sphere"),
     _f("drag", "1/s", 0.0, "viscous drag rate gamma: a force -gamma m v on every moving sphere (a settling aid; "
        "the equilibria are those without it)", low=0.0),
 )
@@ -387,6 +424,7 @@ SCHEMA = (
     ("[[angles]]", "angles[k].", ANGLE),
     ("[[beams]]", "beams[k].", BEAM),
     ("[[point_loads]]", "point_loads[k].", POINT_LOAD),
+    ("[[generate]]", "generate[k].", GENERATE),
 )
 
 _LINE_ONLY = ("start", "end", "pluck_position", "pluck_amplitude")
@@ -951,6 +989,83 @@ def _rigid(c: _Checker, f: dict, p: str):
     return spheres, {"velocity": [float(v[0]), float(v[1])], "angular_velocity": float(w), "member": member}
 
 
+#: :func:`fiberdem.generate.add_fibers`' parameter names that are another key in a ``[[generate]]`` table.
+_GENERATE_NAMES = {"angle": "angle_deg", "box": "box_min"}
+
+
+def _generated(c: _Checker, tables: list, spheres: list, walls: list, drum: dict | None, n_bonds: int) -> dict:
+    """The ``[[generate]]`` entries as :meth:`Scene.to_dict` rows numbered after ``spheres`` and ``n_bonds``
+    bonds: each entry's fibers placed by :func:`fiberdem.generate.add_fibers` (built by the scene's
+    builders) in a scene holding the file's spheres, walls and drum, and the entries before it."""
+    from . import physics
+    from .generate import GenerateError, add_fibers
+
+    scratch = Scene()
+    for row in spheres:
+        scratch.add_sphere(row["position"], row["radius"], row["mass"])
+    for w in walls:
+        scratch.add_wall(w["point"], w["normal"])
+    if drum is not None:
+        scratch.add_drum(drum["center"], drum["radius"], facets=drum["facets"])
+    keys = {k.name: k for k in GENERATE}
+    origins = []
+    for k, g in enumerate(tables):
+        p = f"generate[{k}]."
+        if "kind" not in g:
+            raise c.error(f"{p}kind", "missing", "'flexible' or 'rigid'", "every generator says its kind")
+        kind = c.value(f"{p}kind", g["kind"], _FIBER_KIND)
+        c.table(p, g, GENERATE, f"a generator of {kind} fibers",
+                exclude=_GENERATE_RIGID_ONLY if kind == "flexible" else _GENERATE_FLEXIBLE_ONLY)
+        got = {name: c.get(g, p, key) for name, key in keys.items()}
+        d = got["diameter"]
+        a = d if got["spacing"] is None else got["spacing"]
+        which = c.one_of(g, p, "particle_mass", "linear_density", True, "kg per sphere or kg/m")
+        mass = got[which] * (1.0 if which == "particle_mass" else a)
+        extra = {}
+        if kind == "flexible":
+            which = c.one_of(g, p, "axial_rigidity", "stiffness", True, "EA in N, or a spring constant in N/m")
+            if which == "axial_rigidity":
+                if "rest_length" in g:
+                    raise c.error(f"{p}rest_length", g["rest_length"], f"not together with `{p}axial_rigidity` (the "
+                                  "rest length is the spacing; or give stiffness and rest_length)")
+                k_bond, l0 = physics.bond_for_tension(got["axial_rigidity"], a, 0.0)
+            else:
+                k_bond, l0 = got["stiffness"], got["rest_length"]
+            extra = dict(stiffness=k_bond, rest_length=l0, damping=got["damping"],
+                         bending_stiffness=got["bending_stiffness"], bending_model=got["bending_model"])
+        else:
+            extra = dict(member=got["member"])
+        if (got["box_min"] is None) != (got["box_max"] is None):
+            name = "box_max" if got["box_max"] is None else "box_min"
+            raise c.error(f"{p}{name}", "missing", f"`{p}box_min` and `{p}box_max` together (or neither: the drum)")
+        box = None if got["box_min"] is None else (got["box_min"], got["box_max"])
+        try:
+            placed = add_fibers(scratch, got["n_fibers"], got["n_particles"], d, mass, kind=kind, spacing=got["spacing"],
+                                n_particles_max=got["n_particles_max"],
+                                angle=None if got["angle_deg"] is None else math.radians(got["angle_deg"]),
+                                seed=got["seed"], box=box, velocity=got["velocity"], clearance=got["clearance"],
+                                max_attempts=got["max_attempts"], **extra)
+        except GenerateError as exc:
+            name = _GENERATE_NAMES.get(exc.name, exc.name)
+            value = g.get(name, exc.value) if name != exc.name else exc.value
+            if exc.name == "box":
+                value = "missing" if box is None else [got["box_min"], got["box_max"]]
+            raise c.error(f"{p}{name}", value, exc.allowed, exc.hint) from None
+        for f, m in enumerate(placed.n_particles):
+            origins += [f"generate[{k}] fiber {f} sphere {i}" for i in range(int(m))]
+    data = scratch.to_dict()
+    n0 = len(spheres)
+    new = data["spheres"][n0:]
+    for row in new:
+        row.setdefault("angle", 0.0)
+        row.setdefault("pinned", False)
+    for row in data["flexible_fibers"]:
+        row["bonds"] = [b + n_bonds for b in row["bonds"]]
+    return {"spheres": new, "origins": origins, "bonds": data["bonds"], "rigid_fibers": data["rigid_fibers"],
+            "flexible_fibers": data["flexible_fibers"], "angles": data.get("angles", []),
+            "beams": data.get("beams", [])}
+
+
 def _contact(c: _Checker, table: dict, spheres: list) -> dict:
     from . import physics
 
@@ -1049,8 +1164,9 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         spheres += rows
         origins += [f"fibers[{k}] sphere {i}" for i in range(len(rows))]
     n = len(spheres)
-    if n == 0:
-        raise c.error("spheres", "none", "at least one sphere: a [[spheres]], [[rows]] or [[fibers]] entry")
+    if n == 0 and not data.get("generate"):
+        raise c.error("spheres", "none", "at least one sphere: a [[spheres]], [[rows]], [[fibers]] or [[generate]] "
+                      "entry")
 
     def index(path, i, upto=n, what="a sphere"):
         if not 0 <= i < upto:
@@ -1169,6 +1285,16 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         out["drum"] = {key.name: c.get(drum, "drum.", key) for key in DRUM}
         if out["drum"]["facets"] in (1, 2):
             raise c.error("drum.facets", out["drum"]["facets"], "0 (the exact circle) or an integer >= 3")
+    generated = c.get(data, "", top["generate"])
+    if generated:
+        more = _generated(c, generated, spheres, walls, out.get("drum"), len(bonds))
+        spheres += more["spheres"]
+        origins += more["origins"]
+        bonds += more["bonds"]
+        rigid += more["rigid_fibers"]
+        flexible += more["flexible_fibers"]
+        angles += more["angles"]
+        beams += more["beams"]
     if angles:
         out["angles"] = angles
     if beams:
@@ -1200,11 +1326,18 @@ def _check_count(c: _Checker, data: dict) -> int:
     with ``$FIBERDEM_ALLOW_LARGE=1``)."""
     import os
 
-    from .benchmarks import ALLOW_LARGE_ENV, MAX_MEMORY_ENV, _size, memory_budget
+    from .run import ALLOW_LARGE_ENV, MAX_MEMORY_ENV, _size, memory_budget
 
     n, where = 0, []
     top = {k.name: k for k in TOP}
     n += len(c.get(data, "", top["spheres"]))
+    for k, entry in enumerate(c.get(data, "", top["generate"])):
+        if isinstance(entry, dict) and "n_fibers" in entry and "n_particles" in entry:
+            count = c.value(f"generate[{k}].n_fibers", entry["n_fibers"], GENERATE[1]) * c.value(
+                f"generate[{k}].n_particles_max" if "n_particles_max" in entry else f"generate[{k}].n_particles",
+                entry.get("n_particles_max", entry["n_particles"]), GENERATE[2])
+            n += count
+            where.append((count, f"generate[{k}].n_fibers"))
     for kind, keys in (("rows", ROW), ("fibers", None)):
         for k, entry in enumerate(c.get(data, "", top[kind])):
             key = next(key for key in (keys or (RIGID if entry.get("kind") == "rigid" else FLEXIBLE))
