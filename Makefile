@@ -195,4 +195,4 @@ study: study-tradeoff
 BENCH_ENV := OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 
 bench: setup  ## time per step and per case, the native engine against every external engine (results/bench.csv)
-	$(BENCH_ENV) $(VENV)/bin/fiberdem bench
+	$(BENCH_ENV) $(VENV)/bin/fiberdem bench $(BENCH_ARGS)

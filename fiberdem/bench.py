@@ -10,6 +10,10 @@ Three measurements, all on one thread (``OMP_NUM_THREADS=1``, ``NUMBA_NUM_THREAD
   then the next), so that a drift of the machine cancels in the ratios. The native engine runs with
   both integrators: native/LIGGGHTS compares velocity Verlet with LIGGGHTS' velocity Verlet,
   native/YADE compares symplectic Euler with YADE's leapfrog (the same scheme).
+- **contact path**: the loop on :func:`pile` (flexible fibers in a box, friction, walls: the
+  contact search and the pair forces of many bodies) at 1e3, 1e4 and 1e5 beads, velocity Verlet in
+  the native engine, LAMMPS (one rank) and LIGGGHTS, the same steps in every engine; microseconds per
+  step, ns per particle-step and per contact (the native engine's count of contacts per step).
 - **case**: the whole ``fiberdem run <benchmark>`` of the three default cases in a fresh process
   (Python start-up, imports, scene, run, measurement), for the native engine with its on-disk
   numba cache warm and with an empty cache (``NUMBA_CACHE_DIR`` pointing to a new folder: every
@@ -18,7 +22,10 @@ Three measurements, all on one thread (``OMP_NUM_THREADS=1``, ``NUMBA_NUM_THREAD
   arrays the run holds, the peak of the allocations made while building and running the scene
   (tracemalloc; numpy's arrays included) and the growth of the resident memory.
 
-Targets: native per step <= 1/3 of LIGGGHTS and <= 1/30 of YADE on every scene; <= 3 ns
+``--scene LABEL[:N]`` keeps only some loop scenes (``make bench BENCH_ARGS="--scene fiber-pile --no-cases"``).
+
+Targets: native per step <= 1/3 of LIGGGHTS and <= 1/30 of YADE on every scene, <= 1/3 of LAMMPS
+on the pile; <= 3 ns
 per particle-step at N >= 1000 and linear in N up to 1e5; a whole native case no longer than
 LIGGGHTS'. The figures are written to ``results/bench.csv`` and ``results/bench_memory.csv``.
 """
@@ -36,9 +43,13 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 
+from .run import make_plan, run
+
 #: Targets: native per step against LIGGGHTS and YADE, and ns per particle-step at N >= 1000.
 TARGET_LIGGGHTS = 1 / 3
 TARGET_YADE = 1 / 30
+#: Target of the contact path (the fiber pile): native per step against LAMMPS on one rank.
+TARGET_LAMMPS = 1 / 3
 TARGET_NS = 3.0
 
 #: Seconds each loop timing aims at, per engine (step counts follow from a rough cost model).
@@ -59,6 +70,8 @@ class Spec:
     n: int | None = None
     contacts: bool = False
     overrides: dict = field(default_factory=dict)
+    #: the contact-path scene (:func:`pile`) instead of a benchmark's case
+    pile: bool = False
 
 
 def scenes() -> tuple:
@@ -82,7 +95,81 @@ def scenes() -> tuple:
             out.extend(Spec(name if model == default else f"{name} ({model})", name, n, overrides={**over, **extra})
                        for n in sizes)
     out.append(Spec("string+contacts", "taut-string", 49, contacts=True))
+    out.extend(Spec("fiber-pile", "", n, contacts=True, pile=True) for n in PILE_SIZES)
     return tuple(out)
+
+
+# -- the contact path: a pile of flexible fibers in a box ----------------------------------------------
+#: Sizes (beads) of the pile scene, and its fibers' beads; every engine steps a pile for
+#: PILE_STEP_BEADS / N steps (4000 steps at N = 1000), the same steps in every engine.
+PILE_SIZES = (1000, 10_000, 100_000)
+PILE_BEADS = 25
+PILE_STEP_BEADS = 4_000_000
+
+
+def pile(n_beads: int, beads: int = PILE_BEADS, radius: float = 5e-4, density: float = 1000.0,
+         stiffness: float = 100.0, restitution: float = 0.5, friction: float = 0.3):
+    """(scene, dt): ``n_beads // beads`` flexible fibers of ``beads`` beads (radius ``radius`` m, mass of a
+    sphere of ``density`` kg/m^3; bonds of ``stiffness`` N/m, at rest at one diameter d, no bending)
+    lying horizontally in rows in a box of three walls (floor y = 0, sides x = 0 and x = W), under
+    gravity 9.81 m/s^2, with the damped linear spring contact law of Eq. 2-8 (k_n = ``stiffness``,
+    the dashpot of Eq. 6 for restitution ``restitution`` at half the bead's mass, k_s = 2/7 k_n,
+    mu_s = ``friction``). The rows are stacked in hexagonal packing (row spacing sqrt(3)/2 d, every
+    other row shifted by d/2, the lowest row on the floor, a gap of d between fibers in a row), the
+    number of fibers per row chosen so that the bed is about as high as it is wide: every bead
+    touches its neighbours from the first step and the bed settles under gravity, so that every
+    engine steps the same contact workload (about two sphere-sphere contacts per bead) from the same
+    start. dt: 1/20 of the scene's smallest period. Built with the scene's own builders."""
+    import numpy as np
+
+    from .physics import damping_coefficient
+    from .scene import ContactLaw, Scene
+
+    d = 2.0 * radius
+    mass = density * 4.0 / 3.0 * math.pi * radius**3
+    n_fibers = max(1, n_beads // beads)
+    length = beads * d
+    dy = 0.5 * math.sqrt(3.0) * d
+    cols = max(1, round(math.sqrt(n_fibers * dy / (length + d))))
+    rows = -(-n_fibers // cols)
+    width = cols * (length + d) + 1.5 * d
+    scene = Scene()
+    scene.gravity = np.array([0.0, -9.81])
+    scene.contact = ContactLaw(stiffness=stiffness, damping=damping_coefficient(stiffness, restitution, 0.5 * mass),
+                               tangential_stiffness=2.0 / 7.0 * stiffness, friction=friction)
+    k = 0
+    for row in range(rows):
+        for c in range(cols):
+            if k == n_fibers:
+                break
+            x0 = d + c * (length + d) + radius + (0.5 * d if row % 2 else 0.0)
+            pos = np.stack([x0 + d * np.arange(beads), np.full(beads, radius + row * dy)], 1)
+            scene.add_flexible_fiber(pos, radius, mass, stiffness, d)
+            k += 1
+    scene.add_wall((0.0, 0.0), (0.0, 1.0))
+    scene.add_wall((0.0, 0.0), (1.0, 0.0))
+    scene.add_wall((width, 0.0), (-1.0, 0.0))
+    return scene, scene.resolve_dt(dt_fraction=0.05)
+
+
+def for_engine(scene, engine):
+    """``scene`` with its contact law's conventions (lever arm, history turn, friction limit) set to the
+    first ones ``engine`` has where it lacks the scene's (a convention moves a few multiplications,
+    not the cost of a step), so that one scene is timed in every engine."""
+    import copy
+    import dataclasses
+
+    caps = getattr(engine, "capabilities", None)
+    c = scene.contact
+    if caps is None or c is None:
+        return scene
+    change = {k: getattr(caps, k)[0] for k in ("lever_arm", "history", "friction_limit")
+              if getattr(c, k) not in getattr(caps, k)}
+    if not change:
+        return scene
+    out = copy.copy(scene)
+    out.contact = dataclasses.replace(c, **change)
+    return out
 
 
 def engine_runs(engines=None) -> tuple:
@@ -116,6 +203,8 @@ def build(spec: Spec):
     from .benchmarks import get_benchmark
     from .scene import ContactLaw
 
+    if spec.pile:
+        return pile(spec.n)
     b = get_benchmark(spec.benchmark)
     over = dict(spec.overrides)
     if spec.n is not None:
@@ -178,6 +267,21 @@ def _median(xs):
 
 
 # -- loop timings ---------------------------------------------------------------------------------
+def select(specs, only=None) -> tuple:
+    """The specs whose label is one of ``only`` (``"fiber-pile"``; ``"fiber-pile:10000"`` for one size);
+    all of them when ``only`` is empty. An unknown name is a :class:`~fiberdem.errors.ParameterError`."""
+    if not only:
+        return tuple(specs)
+    keys = {s.label for s in specs} | {f"{s.label}:{s.n}" for s in specs}
+    for name in only:
+        if name not in keys:
+            from .errors import ParameterError
+
+            raise ParameterError("--scene", name, "one of " + ", ".join(sorted({s.label for s in specs})) +
+                                 " (LABEL:N for one size)")
+    return tuple(s for s in specs if s.label in only or f"{s.label}:{s.n}" in only)
+
+
 def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, log=print) -> list[dict]:
     """The loop rows: one per (scene, engine, integrator); see the module docstring."""
     specs = scenes() if specs is None else specs
@@ -192,10 +296,13 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
         runs = []
         for eng_name, integ in runs_of:
             mod, version = mods[eng_name]
+            if spec.pile and integ != "velocity-verlet":
+                continue  # the pile: LAMMPS' and LIGGGHTS' integrator, in every engine
             row = {"timing": "loop", "scene": spec.label, "n_particles": n, "engine": eng_name,
                    "integrator": integ, "engine_version": version if mod else "", "dt": dt,
                    "steps": 0, "repeats": 0, "note": ""}
-            why = getattr(mod, "unsupported", None) and mod.unsupported(scene, integ)
+            row["_scene"] = for_engine(scene, mod) if (mod is not None and spec.pile) else scene
+            why = getattr(mod, "unsupported", None) and mod.unsupported(row["_scene"], integ)
             if mod is None:
                 row["note"] = version
             elif why:  # an engine that cannot represent the scene says so before anything is written
@@ -203,13 +310,16 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
             elif n > MAX_N.get(eng_name, math.inf):
                 row["note"] = f"skipped: N > {MAX_N[eng_name]} in {eng_name} ({MAX_N_WHY[eng_name]})"
             else:
-                row["steps"] = _steps(eng_name, n, spec.contacts, rigid, scale)
+                # the pile: the same steps in every engine (its cost per step follows the bed's contacts)
+                row["steps"] = (max(20, int(scale * PILE_STEP_BEADS / n)) if spec.pile
+                                else _steps(eng_name, n, spec.contacts, rigid, scale))
                 runs.append((row, mod))
             rows.append(row)
         # native: compile (and check) once before timing
         for row, mod in runs:
             if row["engine"] == "native":
-                mod.run(scene, dt=dt, steps=10, integrator=row["integrator"], record_every=0)
+                run(row["_scene"], mod, make_plan(row["_scene"], mod, dt=dt, steps=10, record_every=0,
+                                                  integrator=row["integrator"]))
         loops = {id(r): [] for r, _ in runs}
         walls = {id(r): [] for r, _ in runs}
         with tempfile.TemporaryDirectory(prefix="fiberdem-bench-") as tmp:
@@ -219,14 +329,18 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
                     if row["note"]:
                         continue
                     try:
-                        res = mod.run(scene, dt=dt, steps=row["steps"], integrator=row["integrator"],
-                                      record_every=0, run_dir=os.path.join(tmp, f"{row['engine']}-{rep}-{j}"),
-                                      check_stability=False)
+                        plan = make_plan(row["_scene"], mod, dt=dt, steps=row["steps"], record_every=0,
+                                         integrator=row["integrator"], check_stability=False)
+                        res = run(row["_scene"], mod, plan, run_dir=os.path.join(tmp, f"{row['engine']}-{rep}-{j}"))
                     except Exception as exc:  # noqa: BLE001 - an engine failing is a row, not a crash
                         row["note"] = f"failed: {type(exc).__name__}: {str(exc).splitlines()[0][:160]}"
                         continue
                     loops[id(row)].append(res.loop_s / row["steps"])
                     walls[id(row)].append(res.wall_s)
+                    if "contact_evaluations" in res.counters:
+                        row["contacts_per_step"] = res.counters["contact_evaluations"] / max(res.counters.get(
+                            "contact_searches", row["steps"]), 1)
+                        row["neighbor_builds"] = res.counters.get("neighbor_builds", 0)
         for row, _ in runs:
             ls = loops[id(row)]
             row["repeats"] = len(ls)
@@ -236,7 +350,15 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
             row["ns_per_particle_step"] = 1e3 * row["us_per_step"] / n
             row["loop_s"] = _median(ls) * row["steps"] if ls else math.nan
             row["run_s"] = _median(walls[id(row)])
-        _ratios([r for r in rows if r["scene"] == spec.label and r["n_particles"] == n])
+        mine = [r for r in rows if r["scene"] == spec.label and r["n_particles"] == n]
+        for r in mine:
+            r.pop("_scene", None)
+        # ns per contact: every engine's time per step over the native engine's count of the contacts
+        # evaluated per step (sphere-sphere and sphere-wall) on the same scene
+        per_step = next((r["contacts_per_step"] for r in mine if r.get("contacts_per_step")), math.nan)
+        for r in mine:
+            r["ns_per_contact"] = 1e3 * r.get("us_per_step", math.nan) / per_step if spec.contacts else math.nan
+        _ratios(mine)
         log(f"  {spec.label} N={n}: {time.perf_counter() - t0:.1f} s")
     return rows
 
@@ -356,14 +478,14 @@ def _memory_probe(n: int) -> None:
     from .engines import native
 
     small, dt = build(Spec("taut-string", "taut-string", 13))
-    native.run(small, dt=dt, steps=10, record_every=0)
+    run(small, native.ENGINE, make_plan(small, native.ENGINE, dt=dt, steps=10, record_every=0))
     rss0 = _rss_bytes()
     tracemalloc.start()
     scene, dt = build(Spec("taut-string", "taut-string", n))
     state = native._State(scene)
     arrays = sum(a.nbytes for a in vars(state).values() if isinstance(a, np.ndarray))
     arrays += 2 * 5 * n * 8 + 2 * 8 * scene.bonds.n  # out_x, out_v, out_w (2 records) and F buffer
-    native.run(scene, dt=dt, steps=10, record_every=0, check_stability=False)
+    run(scene, native.ENGINE, make_plan(scene, native.ENGINE, dt=dt, steps=10, record_every=0, check_stability=False))
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     print(json.dumps({"n_particles": n, "array_bytes": int(arrays), "alloc_peak_bytes": int(peak),
@@ -393,12 +515,15 @@ def _f(x, fmt):
 
 def loop_table(rows) -> str:
     head = (f"{'scene':<16} {'N':>7} {'engine':<9} {'integrator':<17} {'steps':>8} {'us/step':>10} "
-            f"{'ns/p-step':>9} {'run s':>7} {'nat/LIG':>8} {'nat/YADE':>8}  note")
+            f"{'ns/p-step':>9} {'ns/cont':>8} {'run s':>7} {'nat/LIG':>8} {'nat/LMP':>8} {'nat/YADE':>8}  note")
     lines = [head, "-" * len(head)]
     for r in rows:
         note = r["note"]
         if r["engine"] == "liggghts" and math.isfinite(r.get("ratio_native_liggghts", math.nan)):
             note = ("target met" if r["ratio_native_liggghts"] <= TARGET_LIGGGHTS else "target MISSED") + \
+                   (f"; {note}" if note else "")
+        if r["engine"] == "lammps" and math.isfinite(r.get("ratio_native_lammps", math.nan)):
+            note = ("target met" if r["ratio_native_lammps"] <= TARGET_LAMMPS else "target MISSED") + \
                    (f"; {note}" if note else "")
         if r["engine"] == "yade" and math.isfinite(r.get("ratio_native_yade", math.nan)):
             note = ("target met" if r["ratio_native_yade"] <= TARGET_YADE else "target MISSED") + \
@@ -406,8 +531,9 @@ def loop_table(rows) -> str:
         lines.append(
             f"{r['scene']:<16} {r['n_particles']:>7} {r['engine']:<9} {r['integrator']:<17} "
             f"{r['steps'] or '-':>8} {_f(r.get('us_per_step'), '.4g'):>10} "
-            f"{_f(r.get('ns_per_particle_step'), '.3g'):>9} {_f(r.get('run_s'), '.3g'):>7} "
-            f"{_f(r.get('ratio_native_liggghts'), '.3f'):>8} {_f(r.get('ratio_native_yade'), '.4f'):>8}  {note}")
+            f"{_f(r.get('ns_per_particle_step'), '.3g'):>9} {_f(r.get('ns_per_contact'), '.3g'):>8} "
+            f"{_f(r.get('run_s'), '.3g'):>7} {_f(r.get('ratio_native_liggghts'), '.3f'):>8} "
+            f"{_f(r.get('ratio_native_lammps'), '.3f'):>8} {_f(r.get('ratio_native_yade'), '.4f'):>8}  {note}")
     return "\n".join(lines)
 
 
@@ -435,15 +561,17 @@ def memory_table(rows) -> str:
 
 
 def linearity(rows) -> str:
-    """Native ns per particle-step from N = 1000 to the largest N (ratio to N = 1000)."""
+    """Native ns per particle-step from N = 1000 to the largest N (ratio to N = 1000), on the string
+    and on the fiber pile."""
     out = []
-    for integ in ("symplectic-euler", "velocity-verlet"):
+    for scene, integ in (("taut-string", "symplectic-euler"), ("taut-string", "velocity-verlet"),
+                         ("fiber-pile", "velocity-verlet")):
         pts = {r["n_particles"]: r["ns_per_particle_step"] for r in rows
-               if r["scene"] == "taut-string" and r["engine"] == "native" and r["integrator"] == integ
-               and r.get("repeats")}
+               if r["scene"] == scene and r["engine"] == "native" and r["integrator"] == integ
+               and r.get("repeats") and r.get("threads", 1) == 1}
         if 1000 in pts:
             big = sorted(k for k in pts if k >= 1000)
-            out.append(f"native {integ}: ns per particle-step " + ", ".join(
+            out.append(f"native {scene} {integ}: ns per particle-step " + ", ".join(
                 f"N={k}: {pts[k]:.2f}" for k in big) + f" (N={big[-1]} / N=1000: {pts[big[-1]] / pts[1000]:.2f})")
     return "\n".join(out)
 
@@ -459,7 +587,7 @@ def write_csv(rows, path) -> None:
 
 
 def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = False,
-         skip_memory: bool = False, out=None) -> int:
+         skip_memory: bool = False, out=None, only=None) -> int:
     from . import __version__, paths
     from .engines import get_engine
     from .provenance import git_commit
@@ -475,7 +603,7 @@ def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = 
     print(f"fiberdem bench: {info['cpu_model']}, {info['cores']} cores, one thread per engine; "
           f"load average at start {load:.2f}; fiberdem {__version__} {git_commit()}", flush=True)
     log = lambda msg: print(msg, flush=True)  # noqa: E731
-    rows = time_loops(repeats=repeats, scale=scale, engines=engines, log=log)
+    rows = time_loops(select(scenes(), only), repeats=repeats, scale=scale, engines=engines, log=log)
     if not skip_cases:
         rows += time_cases(repeats=repeats, engines=engines, log=log)
     mem = [] if skip_memory else measure_memory()
@@ -514,5 +642,8 @@ def add_cli(subparsers) -> None:
     p.add_argument("--no-cases", action="store_true", help="skip the whole-case timings")
     p.add_argument("--no-memory", action="store_true", help="skip the memory probe")
     p.add_argument("--out", default=None, help="folder for bench.csv (default results/)")
+    p.add_argument("--scene", action="append", metavar="LABEL[:N]",
+                   help="only these loop scenes (repeatable; e.g. fiber-pile or fiber-pile:10000; default all)")
     p.set_defaults(func=lambda a: main(repeats=a.repeats, scale=a.scale, engines=a.engine,
-                                       skip_cases=a.no_cases, skip_memory=a.no_memory, out=a.out))
+                                       skip_cases=a.no_cases, skip_memory=a.no_memory, out=a.out,
+                                       only=a.scene))
