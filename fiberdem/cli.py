@@ -140,9 +140,9 @@ def main(argv=None) -> int:
         _bench = None
     if _bench is not None and hasattr(_bench, "add_cli"):
         _bench.add_cli(sub)
-    from . import compare, scenefile, stability, tradeoff, warmup
+    from . import compare, simulate, stability, tradeoff, warmup
 
-    scenefile.add_cli(sub)
+    simulate.add_cli(sub)
     compare.add_cli(sub)
     tradeoff.add_cli(sub)
     stability.add_cli(sub)

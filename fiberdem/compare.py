@@ -30,7 +30,12 @@ import time
 
 import numpy as np
 
-from .errors import FiberdemError, ParameterError
+from . import scenefile
+from .engines import ENGINES, get_engine
+from .errors import FiberdemError, ParameterError, engine_list, shown
+from .run import make_plan, options_for, parse_options, recorded_energy
+from .run import run as run_plan
+from .scene import Scene
 
 #: Default tolerance: position difference relative to the length scale.
 TOLERANCE = 1e-6
@@ -55,8 +60,6 @@ def kinetic_energy(scene, result) -> np.ndarray:
 def perturbed(scene, eps: float):
     """A copy of ``scene`` with each rigid fiber and each moving single sphere shifted by ``eps`` (m)
     in a direction of its own (fixed spheres stay)."""
-    from .scene import Scene
-
     out = Scene.from_dict(scene.to_dict())
     body = out.body_of()
     nb = len(out.rigid_fibers)
@@ -84,24 +87,21 @@ def differences(ref, res) -> dict:
 def with_convention(scene, lever_arm: str, history: str):
     """A copy of ``scene`` whose contact law has the tangential conventions ``lever_arm`` and
     ``history`` (:class:`fiberdem.scene.ContactLaw`)."""
-    from .scene import Scene
-
     out = Scene.from_dict(scene.to_dict())
     out.contact.lever_arm, out.contact.history = lever_arm, history
     return out
 
 
-def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, conventions: str = "scene") -> list[dict]:
+def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, conventions: str = "scene",
+            options: dict | None = None) -> list[dict]:
     """Rows (dicts) of the comparison of the loaded scene file ``sf`` in ``engines`` (names; None:
     every engine); see the module docstring. The native reference runs always.
 
     ``conventions``: ``"scene"`` runs every engine on the scene as it is (an engine that cannot follow
     its tangential conventions, ``contact.lever_arm`` and ``contact.history``, refuses it);
     ``"engine"`` runs each engine at its own conventions and compares it with a native run at the same
-    ones (the row's ``convention`` names them)."""
-    from . import scenefile
-    from .engines import ENGINES, get_engine
-
+    ones (the row's ``convention`` names them). ``options``: engine options (``Engine.options``), each
+    engine taking those it has (:func:`fiberdem.run.options_for`)."""
     if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
         raise ParameterError("--tolerance", tolerance, "a number > 0 (relative to the length scale)")
     names = list(ENGINES) if engines is None else list(engines)
@@ -126,8 +126,8 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
         key = (integrator, _convention(scn))
         if key not in refs:
             say(f"native reference, {integrator}" + (f", {_convention_words(scn)}" if scn is not scene else ""))
-            res = refs[key] = _run(native, scn, plan, integrator)
-            twin = _run(native, perturbed(scn, PERTURBATION * length), plan, integrator)
+            res = refs[key] = _run(native, scn, plan, integrator, options)
+            twin = _run(native, perturbed(scn, PERTURBATION * length), plan, integrator, options)
             sep = np.linalg.norm(twin.x - res.x, axis=2).max(1)
             over = np.nonzero(sep > tolerance * length)[0]
             horizons[key] = (float(res.t[over[0]]) if len(over) else None, float(sep.max()))
@@ -151,7 +151,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
         except ImportError as exc:
             row.update(status="failed", reason=f"adapter not importable: {exc}")
             continue
-        integrator = wanted if wanted in eng.supported_integrators else eng.default_integrator
+        integrator = eng.choose_integrator(wanted, strict=False)[0]
         row["integrator"] = integrator
         if integrator != wanted:
             row["integrator_note"] = f"{name} has no {wanted}: compared with native {integrator}"
@@ -178,7 +178,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
                 res = ref
             else:
                 say(f"{name}, {integrator}")
-                res = _run(eng, scn, plan, integrator)
+                res = _run(eng, scn, plan, integrator, options)
         except FiberdemError as exc:
             if name == "native":
                 raise
@@ -186,7 +186,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
             continue
         d = differences(ref, res)
         speed = float(np.linalg.norm(ref.v, axis=2).max()) if ref.v.size else 0.0
-        energy = scenefile.recorded_energy(scene, res)  # None: beam orientations not recorded
+        energy = recorded_energy(scene, res)  # None: beam orientations not recorded
         ke = float(kinetic_energy(scene, res).max())
         window = ref.t < t_div if t_div is not None else np.ones(len(ref.t), bool)
         dx_win = float(d["dx_t"][window].max()) if window.any() else 0.0
@@ -235,12 +235,12 @@ def _convention_words(scene) -> str:
     return "" if c is None else f"lever_arm = {c.lever_arm!r}, history = {c.history!r}"
 
 
-def _run(eng, scene, plan, integrator):
-    from .scenefile import Progress
-
-    with Progress(f"{eng.name}, {plan['steps']} steps of {plan['dt']:.4g} s, {scene.n_spheres} spheres"):
-        return eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=integrator,
-                       record_every=plan["record_every"])
+def _run(eng, scene, steps, integrator, options=None):
+    """One run of the comparison: ``steps`` (the file's dt, steps and records) with ``integrator`` and
+    the engine's own ``options``."""
+    plan = make_plan(scene, eng, dt=steps["dt"], steps=steps["steps"], record_every=steps["record_every"],
+                     integrator=integrator, options=options_for(eng, options))
+    return run_plan(scene, eng, plan, progress=True)
 
 
 def _g(v, fmt=".2e"):
@@ -250,8 +250,6 @@ def _g(v, fmt=".2e"):
 def format_table(sf, rows) -> str:
     """The comparison as text: one row per engine, then the reasons."""
     length = rows[0]["length_scale"] if rows else 0.0
-    from .errors import shown
-
     head = (f"{shown(sf.title)} ({shown(sf.path)}): {sf.scene.n_spheres} spheres, dt = {rows[0]['dt']:.4g} s, "
             f"{rows[0]['steps']} steps, length scale L = {length:.4g} m, tolerance {rows[0]['tolerance']:g}")
     cols = ("engine", "status", "integrator", "max |dx| m", "|dx|/L", "max |dv| m/s", "|dv|/v_max",
@@ -283,24 +281,19 @@ def exit_code(rows, named: bool = True) -> int:
 
 
 def cmd_compare(args) -> int:
-    from . import scenefile
     from .study.runner import jsonable
 
     if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
         raise ParameterError("--tolerance", args.tolerance, "a number > 0 (relative to the length scale)")
-    from .errors import engine_list
-
     engines = engine_list(args.engines)
-    if engines is not None:
-        from .engines import get_engine
-
-        for e in engines:
-            get_engine(e)
+    for e in engines or ():
+        get_engine(e)
+    options = parse_options(args.option, engines or ENGINES)
     sf = scenefile.load(args.scene, args.set)
     t0 = time.perf_counter()
     rows = compare(sf, engines, args.tolerance or TOLERANCE,
                    log=None if args.json else (lambda s: print(f"fiberdem compare: {s}", file=sys.stderr)),
-                   conventions=args.conventions)
+                   conventions=args.conventions, options=options)
     if args.json:
         print(json.dumps(jsonable(rows)))
     else:
@@ -322,5 +315,7 @@ def add_cli(sub) -> None:
                    help="the tangential contact's conventions (contact.lever_arm, contact.history): the scene's "
                    "for every engine (one that cannot follow them refuses), or each engine's own, with native "
                    "run at the same (default: scene)")
+    p.add_argument("--option", action="append", metavar="NAME=VALUE",
+                   help="an engine option, e.g. ranks=2 (LAMMPS' MPI ranks): each engine takes the options it has")
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per engine")
     p.set_defaults(func=cmd_compare)

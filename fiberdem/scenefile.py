@@ -1,5 +1,6 @@
 """Scene files: a scene of one's own and its run settings, as TOML or JSON (one schema), checked key by
-key; ``fiberdem simulate`` runs one in an engine and writes its trajectory.
+key: the file format only (schema, check, expand into a :class:`~fiberdem.scene.Scene`, write);
+``fiberdem simulate`` (:mod:`fiberdem.simulate`) runs one.
 
 A scene file holds (SI units; docs/scene-files.md, "Scene file reference", lists every key, unit,
 default and range, from :data:`SCHEMA`):
@@ -33,9 +34,6 @@ from __future__ import annotations
 import difflib
 import json
 import math
-import sys
-import threading
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,10 +66,6 @@ INT_MAX = 2**53
 #: their origins and bonds as Python objects): the sphere count is checked against the memory budget
 #: before any of them is built.
 BUILD_BYTES_PER_SPHERE = 4096
-
-#: Seconds after which a run prints a progress line, and the interval of the next ones.
-PROGRESS_AFTER_S = 3.0
-PROGRESS_EVERY_S = 10.0
 
 
 class SceneFileError(SceneError):
@@ -1503,205 +1497,5 @@ def write(path, scene: Scene, run: dict, title: str | None = None) -> Path:
     return path
 
 
-# -- running ----------------------------------------------------------------------------------------------
-def choose_integrator(engine, wanted: str | None) -> tuple[str, str]:
-    """(integrator, note): ``wanted`` if the engine has it, else the engine's own and a note saying so
-    (only for an unset integrator; a requested one the engine lacks is refused by the engine)."""
-    if wanted is None:
-        return engine.default_integrator, f"{engine.default_integrator} (the {engine.name} engine's own; " \
-            "run.integrator unset)"
-    if wanted in engine.supported_integrators:
-        return wanted, wanted
-    return engine.default_integrator, f"{engine.default_integrator} ({engine.name} has no {wanted})"
-
-
-class Progress:
-    """A line on stderr for a run that lasts longer than :data:`PROGRESS_AFTER_S` seconds, every
-    :data:`PROGRESS_EVERY_S` seconds after that (the engines report no fraction done: it says the
-    elapsed time and what is running)."""
-
-    def __init__(self, what: str, stream=None, after=PROGRESS_AFTER_S, every=PROGRESS_EVERY_S):
-        self.what, self.stream, self.after, self.every = what, stream or sys.stderr, after, every
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, daemon=True)
-        self.printed = 0
-
-    def _loop(self):
-        t0 = time.perf_counter()
-        wait = self.after
-        while not self._stop.wait(wait):
-            print(f"fiberdem: {self.what}: running for {time.perf_counter() - t0:.0f} s", file=self.stream,
-                  flush=True)
-            self.printed += 1
-            wait = self.every
-
-    def __enter__(self):
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self._stop.set()
-        self._thread.join()
-        return False
-
-
-def run_file(sf: SceneFile, engine, integrator: str | None = None, keep_run=None, plan=None):
-    """Run a loaded scene file in ``engine`` (a name or an Engine): ``(result, plan, note)``. The
-    integrator is the file's, else ``integrator``, else the engine's own. Everything is checked before
-    the run (the engine's :meth:`unsupported`)."""
-    from .engines import get_engine
-
-    eng = get_engine(engine)
-    plan = dict(plan or sf.plan())
-    wanted = sf.run.get("integrator") or integrator
-    chosen, note = choose_integrator(eng, wanted)
-    if sf.run.get("integrator") and chosen != sf.run["integrator"]:
-        raise SceneFileError(sf.path, "run.integrator", sf.run["integrator"],
-                             " or ".join(repr(i) for i in eng.supported_integrators) + f" for {eng.name}",
-                             "leave run.integrator unset to use the engine's own, or use another engine")
-    line = eng.unsupported(sf.scene, chosen)
-    if line:
-        raise SceneFileError(sf.path, None, text=line)
-    from .benchmarks import check_cost
-
-    check_cost(sf.scene, plan, {f"run.{k}": v for k, v in sf.run.items() if k in ("duration", "steps", "dt",
-                                                                                  "dt_fraction", "record_every")})
-    eng.require()
-    plan["integrator"] = chosen
-    what = f"{eng.name}, {plan['steps']} steps of {plan['dt']:.4g} s, {sf.scene.n_spheres} spheres"
-    with Progress(what):
-        result = eng.run(sf.scene, dt=plan["dt"], steps=plan["steps"], integrator=chosen,
-                         record_every=plan["record_every"], keep_run=keep_run)
-    return result, plan, note
-
-
-def trajectory_table(result):
-    """The tidy table ``t, sphere, x, y, vx, vy, w`` of a run (one row per record and sphere)."""
-    import pandas as pd
-
-    n_rec, n = result.x.shape[:2]
-    return pd.DataFrame({
-        "t": np.repeat(result.t, n), "sphere": np.tile(np.arange(n), n_rec),
-        "x": result.x[:, :, 0].ravel(), "y": result.x[:, :, 1].ravel(),
-        "vx": result.v[:, :, 0].ravel(), "vy": result.v[:, :, 1].ravel(), "w": result.w.ravel()})
-
-
-def check_out(out) -> Path:
-    out = Path(out)
-    suffix = out.suffix.lower()
-    if suffix not in TRAJECTORY_FORMATS:
-        raise ParameterError("--out", str(out), "a file name ending in " + ", ".join(TRAJECTORY_FORMATS))
-    if suffix == ".parquet":
-        import importlib.util
-
-        if not any(importlib.util.find_spec(m) for m in ("pyarrow", "fastparquet")):
-            raise ParameterError("--out", str(out), "a .csv or .npz file (Parquet needs pyarrow: pip install "
-                                 "pyarrow)")
-    return out
-
-
-def check_outputs(out, sf: SceneFile, engine: str) -> tuple[Path, Path]:
-    """(trajectory, summary) paths of ``fiberdem simulate``, checked before the run: the trajectory
-    (``--out``, or :func:`default_out`) and the summary beside it (its ``.json``) are neither the
-    scene file, nor an existing folder, nor under a file, and can be written
-    (:func:`fiberdem.paths.check_output`)."""
-    from .paths import check_output
-
-    path = check_out(out) if out else default_out(sf, engine)
-    name = "--out" if out else "the default trajectory file"
-    traj = check_output(path, name, inputs=[sf.path])
-    info = check_output(path.with_suffix(".json"), f"{name} (its summary .json)", inputs=[sf.path])
-    return traj, info
-
-
-def write_trajectory(result, out: Path) -> Path:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    table = trajectory_table(result)
-    suffix = out.suffix.lower()
-    if suffix == ".csv":
-        table.to_csv(out, index=False, float_format="%.17g")
-    elif suffix == ".npz":
-        np.savez(out, **{c: table[c].to_numpy() for c in table.columns})
-    else:
-        table.to_parquet(out, index=False)
-    return out
-
-
-def recorded_energy(scene: Scene, result):
-    """(n_rec,) J: :meth:`Scene.energy` of every record of ``result``; None for a scene with beam bonds
-    whose result holds no orientations (``result.angle``, (n_rec, n) rad): their energy needs them."""
-    angle = getattr(result, "angle", None)
-    if scene.bending.beams.n and angle is None:
-        return None
-    return scene.energy(result.x, result.v, result.w, angle)
-
-
-def summary(sf: SceneFile, result, plan: dict, note: str, sets=(), trajectory=None) -> dict:
-    """The summary of a run: engine and version, integrator, dt, steps, energy at the start and the
-    end, wall and loop time, the fiberdem commit."""
-    from . import __version__
-    from .provenance import git_commit
-
-    sc = sf.scene
-    angle = getattr(result, "angle", None)
-    if sc.bending.beams.n and angle is None:  # the start's orientations are the scene's; the end's unrecorded
-        start = sc.energy(result.x[:1], result.v[:1], result.w[:1], sc.spheres.angle[None])
-        energy = [start[0], None]
-    else:
-        energy = sc.energy(result.x[[0, -1]], result.v[[0, -1]], result.w[[0, -1]],
-                           None if angle is None else angle[[0, -1]])
-    return {
-        "scene": str(sf.path), "title": sf.title, "overrides": list(sets or ()),
-        "engine": result.engine, "engine_version": result.engine_version, "integrator": result.integrator,
-        "integrator_note": note, "dt": result.dt, "steps": result.steps, "record_every": plan["record_every"],
-        "records": int(len(result.t)), "duration": float(result.steps * result.dt),
-        "n_spheres": sf.scene.n_spheres, "energy_start": float(energy[0]),
-        "energy_end": None if energy[-1] is None else float(energy[-1]),
-        "wall_s": result.wall_s, "loop_s": result.loop_s, "us_per_step": result.us_per_step,
-        "fiberdem_version": __version__, "git_commit": git_commit(),
-        "trajectory": None if trajectory is None else str(trajectory), "run_dir": result.run_dir,
-    }
-
-
-def default_out(sf: SceneFile, engine: str) -> Path:
-    from .paths import results
-
-    return results() / "simulate" / f"{sf.path.stem}-{engine}.csv"
-
-
-def cmd_simulate(args) -> int:
-    from .study.runner import jsonable
-
-    sf = load(args.scene, args.set)
-    out, info_path = check_outputs(args.out, sf, args.engine)
-    result, plan, note = run_file(sf, args.engine, keep_run=True if args.keep_run else None)
-    write_trajectory(result, out)
-    info = summary(sf, result, plan, note, args.set, out)
-    info_path.write_text(json.dumps(jsonable(info), indent=1) + "\n")
-    if args.json:
-        print(json.dumps(jsonable(info)))
-    else:
-        print(f"{shown(sf.title)} in {result.engine} ({result.engine_version}), {note}, dt = {result.dt:.4g} s, "
-              f"{result.steps} steps, {sf.scene.n_spheres} spheres, {result.wall_s:.2f} s (loop {result.loop_s:.2f} s)")
-        end = "not recorded (the beam spheres' orientations are not in the records)" \
-            if info["energy_end"] is None else f"{info['energy_end']:.6g} J"
-        print(f"  energy {info['energy_start']:.6g} J -> {end}")
-        print(f"  trajectory {shown(out)} ({len(result.t)} records), summary {shown(info_path)}")
-    return 0
-
-
-def add_cli(sub) -> None:
-    p = sub.add_parser("simulate", help="run a scene file (examples/*.toml) in one engine; write its trajectory")
-    p.add_argument("scene", help="a scene file, .toml or .json")
-    p.add_argument("--engine", default="native")
-    p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
-                   help="override a key of the file, e.g. contact.friction=0.3 or fibers[0].n_particles=25")
-    p.add_argument("--out", default=None, help="trajectory file: .csv, .npz or .parquet (default "
-                   "results/simulate/<scene>-<engine>.csv); the summary goes beside it as .json")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--keep-run", action="store_true", help="keep an external engine's run folder")
-    p.set_defaults(func=cmd_simulate)
-
-
 __all__ = ["SCHEMA", "SceneFile", "SceneFileError", "apply_sets", "dumps_toml", "expand", "length_scale", "load",
-           "read", "run_file", "schema_table", "write"]
+           "read", "schema_table", "write"]

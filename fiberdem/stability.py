@@ -106,6 +106,7 @@ import numpy as np
 
 from . import paths
 from .errors import EngineError, FiberdemError, InstabilityError, OutputError, ParameterError, UnknownNameError
+from .run import make_plan, run
 
 #: the sweep-data folder of this study, under fiberdem/sweeps/
 SWEEP_DIR = "stability"
@@ -216,7 +217,8 @@ def trial(engine: str, integrator: str, scene, dt: float, steps: int, runaway=No
     eng = _engine(engine)
     every = 1 if runaway is not None else max(1, steps // 200)
     try:
-        r = eng.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=every, check_stability=False)
+        r = run(scene, eng, make_plan(scene, eng, dt=dt, steps=steps, record_every=every, integrator=integrator,
+                                      check_stability=False))
     except InstabilityError as exc:
         return False, f"InstabilityError at step {exc.step}: {exc.reason}"
     except (EngineError, OutputError) as exc:
@@ -474,7 +476,8 @@ def _converged_reference(spec) -> float:
 def _long_run(spec, engine, integrator, steps):
     p, scene = build(spec["benchmark"], spec["params"])
     dt = scene.resolve_dt(dt_fraction=p["dt_fraction"])
-    r = _engine(engine).run(scene, dt=dt, steps=steps, integrator=integrator, record_every=steps // 1000)
+    eng = _engine(engine)
+    r = run(scene, eng, make_plan(scene, eng, dt=dt, steps=steps, record_every=steps // 1000, integrator=integrator))
     e = scene.energy(r.x, r.v, r.w, r.angle)
     t = np.asarray(r.t, float)
     trend = float(np.polyfit(t, e, 1)[0] * t[-1] / e[0]) if np.all(np.isfinite(e)) else math.nan

@@ -22,6 +22,8 @@ import io
 import sys
 import time
 
+from .run import make_plan, run
+
 #: Integrators of the native engine (velocity Verlet and symplectic Euler share one compiled function
 #: per path; both are run so that each is known to work).
 INTEGRATORS = ("symplectic-euler", "velocity-verlet")
@@ -71,7 +73,8 @@ def warm(log=print) -> dict:
         kernel = path.split()[0]
         with _numba_cache.announce_compilation(kernel, stream=io.StringIO()) as listener:
             for integrator in INTEGRATORS:
-                res = native.run(scene, dt=scene.resolve_dt(dt_fraction=0.1), steps=3, integrator=integrator)
+                res = run(scene, native.ENGINE, make_plan(scene, native.ENGINE, dt=scene.resolve_dt(dt_fraction=0.1),
+                                                          steps=3, integrator=integrator))
                 if res.counters["kernel"] != kernel:
                     raise RuntimeError(f"warm-up scene of the {path} path ran on the {res.counters['kernel']} "
                                        "path; fix fiberdem.warmup.scenes")

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fiberdem import physics, scenefile
+from fiberdem import physics, run, scenefile, simulate
 from fiberdem.benchmarks import benchmark_names, get_benchmark
 from fiberdem.cli import main
 from fiberdem.engines import get_engine
@@ -343,12 +343,11 @@ def test_the_energy_of_a_beam_scene_needs_the_recorded_orientations(tmp_path, ca
     x, v, w = sc.spheres.position[None], sc.spheres.velocity[None], sc.spheres.angular_velocity[None]
     start = float(sc.energy(x, v, w, sc.spheres.angle[None])[0])
     assert info["energy_start"] == start and info["energy_end"] is not None
-    plan = sf.plan()
-    res = get_engine("native").run(sc, dt=plan["dt"], steps=plan["steps"], record_every=plan["record_every"])
-    assert res.angle is not None and scenefile.recorded_energy(sc, res)[-1] == info["energy_end"]
+    res, plan = simulate.run_file(sf, "native")
+    assert res.angle is not None and run.recorded_energy(sc, res)[-1] == info["energy_end"]
     bare = dataclasses.replace(res, angle=None)
-    assert scenefile.recorded_energy(sc, bare) is None
-    got = scenefile.summary(sf, bare, plan, "")
+    assert run.recorded_energy(sc, bare) is None
+    got = simulate.summary(sf, bare, plan)
     assert got["energy_start"] == start and got["energy_end"] is None
 
 
@@ -356,7 +355,7 @@ def test_progress_line_for_a_long_run():
     import io
 
     stream = io.StringIO()
-    with scenefile.Progress("native, 10 steps", stream=stream, after=0.05, every=0.05) as p:
+    with run.Progress("native, 10 steps", stream=stream, after=0.05, every=0.05) as p:
         import time
 
         time.sleep(0.18)

@@ -195,15 +195,21 @@ def test_an_external_engine_runs_the_subset_of_the_tradeoff_grid_its_variant_dec
 @pytest.mark.parametrize("keep", ["", "1"])
 def test_a_failed_trial_leaves_no_run_folder_unless_asked(keep, tmp_path, monkeypatch):
     from fiberdem import stability
+    from fiberdem.engines.base import Engine
     from fiberdem.errors import EngineError, OutputError
+    from fiberdem.scene import Scene
 
     folders = []
+    scene = Scene()
+    scene.add_sphere([0.0, 0.0], radius=0.01, mass=0.01)
 
-    class Failing:  # an engine that loses its atoms beyond the stable dt, as LIGGGHTS and LAMMPS do
+    class Failing(Engine):  # an engine that loses its atoms beyond the stable dt, as LIGGGHTS and LAMMPS do
+        name = "failing"
+
         def __init__(self, error):
             self.error = error
 
-        def run(self, scene, **kw):
+        def run_checked(self, scene, **kw):
             folder = tmp_path / f"run-{len(folders)}"
             folder.mkdir()
             folders.append(folder)
@@ -216,7 +222,7 @@ def test_a_failed_trial_leaves_no_run_folder_unless_asked(keep, tmp_path, monkey
     monkeypatch.setenv("FIBERDEM_KEEP_RUNS", keep)
     for error in (EngineError, OutputError):
         monkeypatch.setattr(stability, "_engine", lambda name, e=error: Failing(e))
-        ok, why = stability.trial("liggghts", "velocity-verlet", None, 1e-3, 10)
+        ok, why = stability.trial("liggghts", "velocity-verlet", scene, 1e-3, 10)
         assert not ok and error.__name__ in why  # the reason stays in the table
     # a deliberately unstable trial's folder went (17 MB of the full study's 44 MB), unless kept on request
     assert [f.exists() for f in folders] == [bool(keep)] * 2

@@ -27,13 +27,16 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 import re
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ParameterError, UnknownNameError
+from ..run import (  # noqa: F401 - the cost budget, importable from here as before
+    ALLOW_LARGE_ENV, BYTES_PER_RECORD, MAX_MEMORY_ENV, MAX_STEPS, MAX_STEPS_ENV, check_cost, estimate_cost,
+    make_plan, memory_budget, steps_for)
+from ..run import run as run_plan
 
 
 @dataclass(frozen=True)
@@ -122,75 +125,8 @@ COMMON = (
           low_open=True),
 )
 
-#: The budget of one case, checked by :func:`check_cost` before anything is allocated: at most this
-#: many steps (a native chain of 25 spheres steps about 2e7 times a second: 1e9 steps is about a
-#: minute there and hours in an external engine), raised with ``$FIBERDEM_MAX_STEPS``.
-MAX_STEPS = 10**9
-#: Bytes a run holds per sphere and record: position and velocity (2 floats each) and the angular
-#: velocity, 8 bytes each, four times over (the engine's records, the result, and an external
-#: engine's dump as text and parsed). The budget is half the machine's RAM (``$FIBERDEM_MAX_MEMORY``,
-#: bytes).
-BYTES_PER_RECORD = 5 * 8 * 4
-MAX_STEPS_ENV = "FIBERDEM_MAX_STEPS"
-MAX_MEMORY_ENV = "FIBERDEM_MAX_MEMORY"
-#: ``1``: lift both budgets (also ``fiberdem run --allow-large`` and ``run_case(allow_large=True)``)
-ALLOW_LARGE_ENV = "FIBERDEM_ALLOW_LARGE"
-
-
-def _env_budget(env: str, default: float) -> float:
-    text = os.environ.get(env, "").strip()
-    if not text:
-        return float(default)
-    if not _FLOAT_TEXT.fullmatch(text) or not float(text) > 0:
-        raise ParameterError(env, text, "a positive number")
-    return float(text)
-
-
-def memory_budget() -> float:
-    """Half of this machine's physical memory (bytes), or ``$FIBERDEM_MAX_MEMORY``."""
-    try:
-        ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        ram = 8 * 2**30
-    return _env_budget(MAX_MEMORY_ENV, ram / 2)
-
-
-def _size(nbytes: float) -> str:
-    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
-        if nbytes >= scale:
-            return f"{nbytes / scale:.3g} {unit}"
-    return f"{nbytes / 2**10:.3g} KiB"
-
-
-def estimate_cost(scene, plan: dict) -> dict:
-    """``{"steps", "records", "bytes"}`` of a run of ``scene`` by ``plan`` (see :data:`BYTES_PER_RECORD`)."""
-    steps, every = int(plan["steps"]), int(plan["record_every"])
-    records = steps // every + 1 if every > 0 else 2
-    return {"steps": steps, "records": records, "bytes": float(records) * scene.n_spheres * BYTES_PER_RECORD}
-
-
-def check_cost(scene, plan: dict, overrides: dict, allow_large: bool | None = None) -> dict:
-    """:func:`estimate_cost`, refused (:class:`ParameterError`, one line naming the estimate, the
-    budget and the parameters set) beyond :data:`MAX_STEPS` steps or :func:`memory_budget` bytes,
-    unless ``allow_large`` (default ``$FIBERDEM_ALLOW_LARGE`` = 1)."""
-    cost = estimate_cost(scene, plan)
-    if allow_large is None:
-        allow_large = os.environ.get(ALLOW_LARGE_ENV, "").strip().lower() in ("1", "yes", "true", "on")
-    if allow_large:
-        return cost
-    given = ", ".join(f"{k} = {v}" for k, v in overrides.items()) or "the defaults"
-    opt_in = f"or opt in with --allow-large (${ALLOW_LARGE_ENV}=1)"
-    max_steps = _env_budget(MAX_STEPS_ENV, MAX_STEPS)
-    if cost["steps"] > max_steps:
-        raise ParameterError("steps", float(f"{cost['steps']:.4g}"), f"at most {max_steps:.3g} steps per case (${MAX_STEPS_ENV})",
-                             f"this case ({given}) needs {cost['steps']:.3g} steps of dt = {plan['dt']:.3g} s: "
-                             f"shorten the run or raise dt, {opt_in}")
-    budget = memory_budget()
-    if cost["bytes"] > budget:
-        raise ParameterError("memory", _size(cost["bytes"]), f"at most {_size(budget)} (half this machine's RAM; "
-                             f"${MAX_MEMORY_ENV})", f"this case ({given}) records {cost['records']:.3g} states of "
-                             f"{scene.n_spheres} spheres: fewer spheres or a shorter run, {opt_in}")
-    return cost
+# the cost budget of a run (check_cost, estimate_cost, memory_budget, MAX_STEPS, ...) is the run's:
+# :mod:`fiberdem.run`; its names stay importable from here
 
 
 class Benchmark:
@@ -243,7 +179,7 @@ class Benchmark:
         if engine is not None:
             out.update(engine.check_options({k: v for k, v in overrides.items() if k in options and k not in known}))
             if out.get("integrator") is None:
-                out["integrator"] = engine.default_integrator
+                out["integrator"] = engine.choose_integrator(None)[0]
             if "tensile" in out and out["tensile"] is None:
                 out["tensile"] = getattr(engine, "default_tensile", "tail")
             caps = getattr(engine, "capabilities", None)
@@ -348,10 +284,6 @@ def get_benchmark(name: str) -> Benchmark:
     return reg[name]
 
 
-def steps_for(duration: float, dt: float) -> int:
-    return max(1, int(math.ceil(duration / dt - 1e-9)))
-
-
 def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stability: bool = True,
              keep_run: bool | None = None, allow_large: bool | None = None, **overrides) -> dict:
     """Build, run and measure one case of ``benchmark`` in ``engine``; see the module docstring.
@@ -364,12 +296,12 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     eng = get_engine(engine)
     p = bench.resolve(overrides, engine=eng)
     scene = bench.build(p)
-    plan = bench.plan(scene, p)
-    check_cost(scene, plan, overrides, allow_large)
-    options = {k: p[k] for k in (getattr(eng, "options", None) or {}) if k in p}
-    result = eng.run(scene, dt=plan["dt"], steps=plan["steps"], integrator=p["integrator"],
-                     record_every=plan["record_every"], run_dir=run_dir, check_stability=check_stability,
-                     keep_run=keep_run, **options)
+    steps = bench.plan(scene, p)
+    options = {k: p[k] for k in eng.options if k in p}
+    plan = make_plan(scene, eng, dt=steps["dt"], steps=steps["steps"], record_every=steps["record_every"],
+                     integrator=p["integrator"], check_stability=check_stability, options=options)
+    result = run_plan(scene, eng, plan, run_dir=run_dir, keep_run=keep_run, given=overrides,
+                      allow_large=allow_large)
     measured = bench.measure(result, scene, p)
     import time
 

@@ -117,12 +117,12 @@ class RunResult:
         return 1e6 * self.loop_s / max(self.steps, 1)
 
 
-def check_run(scene, integrator, steps, record_every, default, supported=INTEGRATORS) -> str:
-    """The checks every engine's ``run`` makes before it starts: a valid scene, a supported
-    integrator (``None``: the engine's ``default``), ``steps`` and ``record_every`` integers >= 0.
-    Returns the integrator's name."""
+def check_run(scene, integrator, steps, record_every, supported=INTEGRATORS) -> str:
+    """The checks every run makes before it starts (:meth:`Engine.prepare`): a valid scene, a
+    supported ``integrator`` (already chosen: :meth:`Engine.choose_integrator`), ``steps`` and
+    ``record_every`` integers >= 0. Returns the integrator's name."""
     scene.validate()
-    integrator = check_integrator(integrator or default, supported)
+    integrator = check_integrator(integrator, supported)
     if not (isinstance(steps, (int, np.integer)) and steps >= 0):
         raise SceneError("steps", steps, "an integer >= 0")
     if not (isinstance(record_every, (int, np.integer)) and record_every >= 0):
@@ -450,9 +450,47 @@ class Engine:
         step_s, sphere_step_s = self.cost
         return START_S + SAFETY * max(int(steps), 1) * (step_s + scene.n_spheres * sphere_step_s)
 
+    # -- a run: the checks once, then the engine -----------------------------------------------------
+    def choose_integrator(self, wanted: str | None = None, strict: bool = True) -> tuple[str, str]:
+        """``(integrator, note)`` of a run asked for ``wanted``: ``wanted`` itself when given and
+        ``strict`` (refused at :meth:`prepare` when the engine lacks it); unset, the engine's own
+        (:attr:`default_integrator`); with ``strict`` False, one the engine lacks is replaced by its
+        own (the note says so). The one place where a run's default integrator is chosen."""
+        if wanted is None:
+            return self.default_integrator, f"{self.default_integrator} (the {self.name} engine's own; " \
+                "run.integrator unset)"
+        if strict or wanted in self.supported_integrators:
+            return wanted, wanted
+        return self.default_integrator, f"{self.default_integrator} ({self.name} has no {wanted})"
+
+    def prepare(self, scene, *, dt, steps, integrator: str | None = None, record_every: int = 1,
+                check_stability: bool = True, options: dict | None = None) -> tuple[str, float, dict]:
+        """The checks of a run, made once and before anything is written or started: the scene
+        (:meth:`~fiberdem.scene.Scene.validate`), the integrator (unset: the engine's own), ``steps`` and
+        ``record_every``, ``dt`` (refused beyond ``scene.stable_dt()`` unless ``check_stability`` is
+        False), :meth:`unsupported` and the engine ``options``. Returns ``(integrator, dt, options)``."""
+        integrator = check_run(scene, self.choose_integrator(integrator)[0], steps, record_every,
+                               self.supported_integrators)
+        dt = check_dt(dt, scene.stable_dt() if check_stability else math.inf)
+        self.refuse_unsupported(scene)
+        return integrator, dt, self.check_options(options or {})
+
     def run(self, scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
             run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
             time_limit: float | None = None, **options) -> RunResult:
+        """Run ``scene`` for ``steps`` steps of ``dt`` seconds: :meth:`prepare`, then
+        :meth:`run_checked`. Front ends go through :func:`fiberdem.run.run`, which plans the run
+        once; this is the engine's own entry for a caller that holds the arguments."""
+        integrator, dt, options = self.prepare(scene, dt=dt, steps=steps, integrator=integrator,
+                                               record_every=record_every, check_stability=check_stability,
+                                               options=options)
+        return self.run_checked(scene, dt=dt, steps=int(steps), integrator=integrator,
+                                record_every=int(record_every), run_dir=run_dir, keep_run=keep_run,
+                                time_limit=time_limit, **options)
+
+    def run_checked(self, scene, *, dt: float, steps: int, integrator: str, record_every: int, run_dir=None,
+                    keep_run: bool | None = None, time_limit: float | None = None, **options) -> RunResult:
+        """The run itself, its arguments already checked by :meth:`prepare`."""
         raise NotImplementedError
 
     def write_inputs(self, scene, folder, dt: float, steps: int, record_every: int, **options) -> dict:
@@ -751,28 +789,21 @@ class ExternalEngine(Engine):
             raise EngineError(self.name, quote, str(folder))
         return proc
 
-    def run(self, scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
-            run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
-            time_limit: float | None = None, **options) -> RunResult:
-        """Run ``scene`` for ``steps`` steps of ``dt`` seconds: the state of every sphere, in scene
-        order, at :func:`recorded_steps` (``record_every`` = 0: the first and the last state).
+    def run_checked(self, scene, *, dt: float, steps: int, integrator: str, record_every: int, run_dir=None,
+                    keep_run: bool | None = None, time_limit: float | None = None, **options) -> RunResult:
+        """Run ``scene`` (checked by :meth:`prepare`) for ``steps`` steps of ``dt`` seconds: the state
+        of every sphere, in scene order, at :func:`recorded_steps` (``record_every`` = 0: the first
+        and the last state).
 
-        Before anything is written: the scene, the integrator, ``dt`` (refused beyond
-        ``scene.stable_dt()`` unless ``check_stability`` is False), :meth:`unsupported`, the
-        engine ``options`` and the engine's presence (:class:`EngineNotFoundError`). Then the inputs
-        go to ``run_dir`` (default a new folder under ``results/runs/<engine>/``), the command runs
-        under :meth:`time_limit` (``time_limit`` s if given) and the output is read. The folder is
-        deleted after a successful read (``RunResult.run_dir`` is then None) unless
-        :func:`keep_run_dir`; :class:`EngineError` and :class:`~fiberdem.errors.OutputError` keep it
-        and name it. A non-finite state (:class:`InstabilityError`) is a result of the physics, read
-        completely: its folder is treated as a success's.
+        The engine's presence first (:class:`EngineNotFoundError`). Then the inputs go to ``run_dir``
+        (default a new folder under ``results/runs/<engine>/``), the command runs under
+        :meth:`time_limit` (``time_limit`` s if given) and the output is read. The folder is deleted
+        after a successful read (``RunResult.run_dir`` is then None) unless :func:`keep_run_dir`;
+        :class:`EngineError` and :class:`~fiberdem.errors.OutputError` keep it and name it. A
+        non-finite state (:class:`InstabilityError`) is a result of the physics, read completely: its
+        folder is treated as a success's.
         """
         t_start = time.perf_counter()
-        integrator = check_run(scene, integrator, steps, record_every, self.default_integrator,
-                               self.supported_integrators)
-        dt = check_dt(dt, scene.stable_dt() if check_stability else math.inf)
-        self.refuse_unsupported(scene)
-        options = self.check_options(options)
         limit = self.time_limit(scene, int(steps), time_limit)
         self.require()
         eng_version = self.version()

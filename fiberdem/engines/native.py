@@ -18,10 +18,10 @@ import numpy as np
 
 from .. import __version__, physics
 from ..errors import EngineError, InstabilityError
-from ..scene import Scene, check_dt
+from ..scene import Scene
 from . import _kernels as K
 from . import _numba_cache
-from .base import INTEGRATORS, Capabilities, Engine, RunResult, check_run
+from .base import INTEGRATORS, Capabilities, Engine, RunResult
 
 NAME = "native"
 default_integrator = "symplectic-euler"
@@ -76,14 +76,11 @@ class Native(Engine):
     def version(self) -> str:
         return version()
 
-    def run(self, scene, *, dt, steps, integrator=None, record_every=1, run_dir=None, check_stability=True,
-            keep_run=None, time_limit=None, **options) -> RunResult:
-        """:func:`run` (``run_dir``, ``keep_run`` and ``time_limit`` do not apply: no files, no child)."""
-        self.check_options(options)
-        scene.validate()
-        self.refuse_unsupported(scene)
-        return run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
-                   check_stability=check_stability)
+    def run_checked(self, scene, *, dt, steps, integrator, record_every, run_dir=None, keep_run=None,
+                    time_limit=None, **options) -> RunResult:
+        """:func:`run`'s stepping (``run_dir``, ``keep_run`` and ``time_limit`` do not apply: no files,
+        no child)."""
+        return _run_checked(scene, dt, steps, integrator, record_every)
 
 
 ENGINE = Native()
@@ -272,7 +269,8 @@ def _chain_runs(bi: np.ndarray, bj: np.ndarray) -> np.ndarray:
 
 def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
         run_dir=None, check_stability: bool = True) -> RunResult:
-    """Run ``scene`` for ``steps`` steps of ``dt`` seconds; see the module docstring.
+    """Run ``scene`` for ``steps`` steps of ``dt`` seconds; see the module docstring (the engine's
+    :meth:`~fiberdem.engines.base.Engine.run`: its checks, then the stepping).
 
     Parameters
     ----------
@@ -283,10 +281,13 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     record_every : int, record every this many steps (0: only the initial and the final state)
     run_dir : ignored (the native engine writes no files)
     """
+    return ENGINE.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
+                      check_stability=check_stability)
+
+
+def _run_checked(scene: Scene, dt: float, steps: int, integrator: str, record_every: int) -> RunResult:
+    """The stepping of a run whose arguments :meth:`Engine.prepare` checked."""
     t_start = time.perf_counter()
-    integrator = check_run(scene, integrator, steps, record_every, default_integrator, supported_integrators)
-    limit = scene.stable_dt()
-    dt = check_dt(dt, limit if check_stability else math.inf)
     s = _State(scene)
     kernel, runs = s.kernel(scene)
     with _numba_cache.announce_compilation(kernel):
@@ -297,6 +298,7 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
     if status != K.STATUS_OK:
         reason = "non-finite state" if status == K.STATUS_NONFINITE else (
             f"energy grew by more than {ENERGY_GROWTH:g} times its scale")
+        limit = scene.stable_dt()
         stable = limit if dt > limit else 0.5 * dt
         raise InstabilityError(float(dt), 0.9 * stable if dt > limit else stable, int(step), reason)
     if record_every > 0:

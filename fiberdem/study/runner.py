@@ -43,6 +43,7 @@ from pathlib import Path
 
 from .. import paths
 from ..errors import FiberdemError, ParameterError
+from ..run import make_plan, run
 from .sweeps import Case, load
 
 #: case-file statuses: ``ok`` measured; ``failed`` the physics or an engine failed (message says
@@ -154,8 +155,9 @@ def _warm_up(spec: dict) -> None:
         if key in _WARM:
             return
         scene = bench.build(p)
-        plan = bench.plan(scene, p)
-        get_engine(spec["engine"]).run(scene, dt=plan["dt"], steps=10, integrator=p["integrator"], record_every=1)
+        eng = get_engine(spec["engine"])
+        steps = bench.plan(scene, p)
+        run(scene, eng, make_plan(scene, eng, dt=steps["dt"], steps=10, integrator=p["integrator"]))
         _WARM.add(key)
     except Exception:  # noqa: BLE001 - the timed run reports the failure
         return
