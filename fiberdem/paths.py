@@ -130,6 +130,16 @@ def study_root(quick: bool = False) -> Path:
     return results() / "quick" if quick else results()
 
 
+def results_relative(path) -> str:
+    """``path`` as reports name it: relative to the results folder (``quick/tables/taut-string.csv``),
+    not the machine's absolute path; a path outside it as given."""
+    path = Path(path).resolve()
+    try:
+        return path.relative_to(results()).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def sweep_file(sweep: str) -> Path:
     return SWEEPS / f"{sweep}.toml"
 

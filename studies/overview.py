@@ -56,14 +56,17 @@ display(Image(filename=str(paths.figure("cross-engine-agreement", QUICK))))
 
 # %% [markdown]
 # **Each external engine against the native engine** with the same integrator and parameters: the
-# difference of the two relative errors per case, in the benchmark's own error scale, on a log axis
+# difference of one observable per case over the scale of the motion it measures (the table's
+# *scale* column says what that is: |V-| for the rigid impact's V+, the distance travelled or the
+# body's length for the incline's slip, the reference period for a period), on a log axis
 # (dotted: double-precision epsilon; exact zeros are drawn at the bottom). What to look at: points
 # near or below the dotted line are round-off, which means the two engines run the same model; a point
 # far above it would be a real difference between engines.
 
 # %%
 P.table(P.agreement_summary(ag), formats={"median |difference|": lambda x: P.sig(x, 2),
-                                          "max |difference|": lambda x: P.sig(x, 2)})
+                                          "max |difference|": lambda x: P.sig(x, 2),
+                                          "worst, in its unit": lambda x: P.sig(x, 2)})
 
 # %% [markdown]
 # ## Engines and cases

@@ -215,6 +215,15 @@ class Benchmark:
     def rel_error(self, measured: dict, reference: dict, p: dict) -> dict:
         return {k: (measured[k] - reference[k]) / abs(reference[k]) for k in measured}
 
+    def motion_scale(self, quantity: str, p: dict, reference: float) -> tuple[float, str]:
+        """``(scale, what)``: the scale of the motion that the observable ``quantity`` measures, in its
+        unit, and what that scale is (a phrase that follows a number: "of |V-|"). Two engines'
+        values of one case are compared on it (the study's agreement table: the difference over the
+        scale). Default: the magnitude of the ``reference`` value, the scale of :meth:`rel_error`; a
+        benchmark whose reference can be far smaller than the motion (a creep of nanometres of a body
+        that travels a metre) names a scale of the motion instead."""
+        return abs(reference), f"of the reference {quantity}"
+
     def claims(self, df):
         """The paper's claims checked on a sweep table of this benchmark: a DataFrame with the
         columns of :data:`fiberdem.benchmarks._claims.COLUMNS`, one row per claim and variant, or

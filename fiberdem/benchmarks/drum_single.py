@@ -247,6 +247,12 @@ class DrumSingle(Benchmark):
             return {"period": (measured["period"] - reference["period"]) / reference["period"]}
         return {"rest_angle": measured["rest_angle"] - reference["rest_angle"]}
 
+    def motion_scale(self, quantity, p, reference):
+        """As :meth:`rel_error`: the period on its reference, the rest angle in rad."""
+        if quantity == "rest_angle":
+            return 1.0, "rad"
+        return abs(reference), "of the reference period"
+
     # -- claims ------------------------------------------------------------------------------------------
     #: acceptance: the rolling period within 1e-3 of the exact one, the rest angle within 1e-3 rad (at
     #: 0.1 % static overlap; measured 6e-5 and 6.3e-5 rad), and the period the same at every omega

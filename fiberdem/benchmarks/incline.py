@@ -188,6 +188,25 @@ class Incline(Benchmark):
         return {"acceleration": (measured["acceleration"] - a_ref) / scale,
                 "slip": (measured["slip"] - s_ref) / s_ref if s_ref else measured["slip"]}
 
+    def motion_scale(self, quantity, p, reference):
+        """The acceleration on the scale of :meth:`rel_error` (|a| of Coulomb's law, or g sin a where
+        the body sticks); the slip on the distance the body travels in the exact motion
+        (1/2 |a| t^2 over the run), at least the body's length (a fiber's span (N - 1) d, a sphere's
+        diameter d): a sticking contact creeps by nanometres, and its slip is compared on the body."""
+        rad = math.radians(p["angle_deg"])
+        a_ref = analytic.incline_acceleration(p["angle_deg"], p["friction"], p["body"], p["gravity"])
+        if quantity == "acceleration":
+            if a_ref != 0:
+                return abs(a_ref), "of |a| of Coulomb's law"
+            pull = p["gravity"] * math.sin(rad)
+            return (pull, "of g sin a") if pull else (p["gravity"], "of g")
+        travelled = 0.5 * abs(a_ref) * self._run_end(p) ** 2
+        fiber = p["body"] == "fiber"
+        length = (p["n_particles"] - 1) * p["diameter"] if fiber else p["diameter"]
+        if travelled >= length:
+            return travelled, "of the distance travelled (1/2 a t^2 of Coulomb's law)"
+        return length, "of the fiber's span (N - 1) d" if fiber else "of the sphere's diameter d"
+
     # -- stability and claims -----------------------------------------------------------------------
     #: a run whose contact point slips more than this many times the spring-block's creep has left the
     #: stick (or roll) regime (the energy growth of fiberdem.stability uses the same factor)

@@ -209,6 +209,17 @@ class ObliqueImpact(Benchmark):
         out["rebound_angle_deg"] = math.radians(out["rebound_angle_deg"])
         return out
 
+    def motion_scale(self, quantity, p, reference):
+        """As :meth:`rel_error`: the restitutions and spins (ratios to the impact speed) absolute, the
+        friction ratio on mu, the rebound angle in rad."""
+        if quantity == "friction_ratio":
+            return p["friction"], "of mu"
+        if quantity == "rebound_angle_deg":
+            return math.degrees(1.0), "rad"
+        return 1.0, {"normal_restitution": "of the normal impact speed V cos a",
+                     "tangential_restitution": "of the contact point's tangential impact speed"}.get(
+                         quantity, "of the impact speed V")
+
     # -- claims ------------------------------------------------------------------------------------------
     #: acceptance in gross sliding at 0.1 % overlap: the friction ratio within 1e-4 of mu (measured with
     #: the cutoff: 4.5e-8 at lever r, 1.4e-6 at r - c alpha)

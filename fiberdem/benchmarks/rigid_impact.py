@@ -208,14 +208,18 @@ class RigidImpact(Benchmark):
         return _budget.budget(total, step, {q: 0.0 for q in total}, model)
 
     def rel_error(self, measured, reference, p):
-        L = (p["n_particles"] - 1) * p["diameter"]
+        return {q: (measured[q] - reference[q]) / self.motion_scale(q, p, reference[q])[0] for q in measured}
+
+    def motion_scale(self, quantity, p, reference):
+        """V+ on the impact speed |V-| (V+ changes sign near 43 deg); omega+ on its reference
+        |omega+|, or on 2 |V-| / L where that vanishes (beta = 0)."""
         v0 = abs(p["velocity"])
-        w_ref = reference["angular_velocity_after"]
-        w_scale = abs(w_ref) if abs(w_ref) > 1e-9 * v0 / L else v0 / (L / 2)
-        return {
-            "velocity_after": (measured["velocity_after"] - reference["velocity_after"]) / v0,
-            "angular_velocity_after": (measured["angular_velocity_after"] - w_ref) / w_scale,
-        }
+        if quantity == "velocity_after":
+            return v0, "of |V-|"
+        L = (p["n_particles"] - 1) * p["diameter"]
+        if abs(reference) > 1e-9 * v0 / L:
+            return abs(reference), "of the reference |omega+|"
+        return v0 / (L / 2), "of 2 |V-| / L"
 
     def claims(self, df):
         """The paper's claims checked on this benchmark's sweep table ``df`` (one row per claim and

@@ -220,13 +220,14 @@ class SlidingImpact(Benchmark):
         return self._reference(p, p["restitution"], None), self._reference(p, e, ratio)
 
     def rel_error(self, measured, reference, p):
+        return {q: (measured[q] - reference[q]) / self.motion_scale(q, p, reference[q])[0] for q in measured}
+
+    def motion_scale(self, quantity, p, reference):
+        """Velocities on the normal impact speed |v_n-|, the spin on 2 |v_n-| / d."""
         v0 = abs(p["velocity"])
-        w0 = v0 / (p["diameter"] / 2)
-        return {"velocity_after": (measured["velocity_after"] - reference["velocity_after"]) / v0,
-                "tangential_velocity_after": (measured["tangential_velocity_after"]
-                                              - reference["tangential_velocity_after"]) / v0,
-                "angular_velocity_after": (measured["angular_velocity_after"]
-                                           - reference["angular_velocity_after"]) / w0}
+        if quantity == "angular_velocity_after":
+            return v0 / (p["diameter"] / 2), "of 2 |v_n-| / d"
+        return v0, "of |v_n-|"
 
     # -- exact relations and claims -------------------------------------------------------------------
     @staticmethod

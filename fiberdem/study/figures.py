@@ -262,7 +262,7 @@ def cross_engine_agreement(t: Tables):
             st = style(variant, engine)
             if quantity == "angular_velocity_after":
                 st["markerfacecolor"] = "none"
-            d = g["difference"].abs().to_numpy()
+            d = (g["scaled_difference"] if "scaled_difference" in g else g["difference"]).abs().to_numpy()
             x = np.arange(len(g))
             ax.plot(x, np.maximum(d, FLOOR), ls="none", ms=4, label=f"{variant} vs {native_variant}: {quantity}",
                     **st)
@@ -272,9 +272,10 @@ def cross_engine_agreement(t: Tables):
         ax.set_xlabel("case (sweep order)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=6)
-    axes[0].set_ylabel("|error of engine - error of native| (relative)")
+    axes[0].set_ylabel("|engine - native| / the motion's scale")
     fig.suptitle("Cross-engine agreement: each external engine vs native with the same integrator and "
-                 f"parameters (dotted: double epsilon; exact zeros drawn at {FLOOR:g})", fontsize=10)
+                 f"parameters, on the scale of the motion each observable measures (tables/agreement.csv "
+                 f"scale_of; dotted: double epsilon; exact zeros drawn at {FLOOR:g})", fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -164,8 +164,13 @@ def build_html(quick: bool = False) -> str:
     out.append(P.table_html(counts))
     if len(ag):
         out.append("<p>Cross-engine agreement: each external engine against the native engine with the same "
-                   "integrator and parameters, the difference of their relative errors.</p>")
-        fmt = {"median |difference|": lambda x: P.sig(x, 2), "max |difference|": lambda x: P.sig(x, 2)}
+                   "integrator, parameters and conventions: the difference of one observable in one case over "
+                   "the scale of the motion it measures (column <i>scale</i>: what that is; several where it "
+                   "changes along the sweep), and the worst case's difference in the observable's own unit "
+                   "(table <code>tables/agreement.csv</code>: <code>scaled_difference</code>, "
+                   "<code>abs_difference</code>, <code>scale_of</code>).</p>")
+        fmt = {"median |difference|": lambda x: P.sig(x, 2), "max |difference|": lambda x: P.sig(x, 2),
+               "worst, in its unit": lambda x: P.sig(x, 2)}
         out.append(P.table_html(P.agreement_summary(ag), formats=fmt))
 
     out.append("<h2>Tables</h2><ul>")
@@ -173,8 +178,9 @@ def build_html(quick: bool = False) -> str:
         out.append(_li_link(f"../tables/{name}.csv", f"{name}.csv", True, f' <span class="fd-note">({rows} rows)'
                             "</span>"))
     out.append("</ul>")
-    out.append(f'<p class="fd-note">Study root {html.escape(str(paths.study_root(quick)))}; every number on this '
-               "page is read from its tables.</p></body></html>")
+    out.append(f'<p class="fd-note">Tables under {html.escape(paths.results_relative(paths.tables(quick)))}/ and '
+               f"figures under {html.escape(paths.results_relative(paths.figures(quick)))}/ of the results folder; "
+               "every number on this page is read from its tables.</p></body></html>")
     return "\n".join(out)
 
 

@@ -432,18 +432,27 @@ def findings(c: pd.DataFrame, notes: dict | None = None, headline: bool = True, 
 
 
 def agreement_sentence(ag: pd.DataFrame) -> str:
-    """One sentence on how closely the external engines agree with their native twins."""
+    """One sentence on how closely the external engines agree with their native twins: the largest
+    difference of one observable in one case, on the scale of the motion it measures (named), overall
+    and per engine variant (:func:`agreement_summary`)."""
     s = agreement_summary(ag)
     if s.empty:
         return "No external-engine result to compare with the native engine yet."
-    worst = s.loc[s["max |difference|"].idxmax()]
-    per = s.groupby("variant", sort=False)["max |difference|"].max()
-    parts = ", ".join(f"{html.escape(v)} {sig(d, 2)}" for v, d in per.items())
-    return (f"Each external engine against the native engine with the same integrator and parameters, "
-            f"{int(s['cases'].sum())} comparisons: the largest difference of their relative errors is "
-            f"{sig(worst['max |difference|'], 2)} ({html.escape(worst['variant'])} vs "
-            f"{html.escape(worst['native twin'])}, {html.escape(worst['benchmark'])}, "
-            f"{html.escape(worst['quantity'])}); per engine variant: {parts}.")
+
+    def worst(d):
+        r = d.loc[d["max |difference|"].idxmax()]
+        return (f"{sig(r['max |difference|'], 2)} {html.escape(str(r['worst scale']))} "
+                f"({html.escape(r['benchmark'])}, {html.escape(r['quantity'])})")
+
+    top = s.loc[s["max |difference|"].idxmax()]
+    per = "; ".join(f"{html.escape(v)} {worst(d)}" for v, d in s.groupby("variant", sort=False))
+    return (f"Each external engine against the native engine with the same integrator, parameters and "
+            f"conventions, {int(s['cases'].sum())} comparisons of one observable in one case, each difference "
+            f"stated on the scale of the motion the observable measures: the largest is "
+            f"{sig(top['max |difference|'], 2)} {html.escape(str(top['worst scale']))} "
+            f"({html.escape(top['variant'])} vs {html.escape(top['native twin'])}, {html.escape(top['benchmark'])}, "
+            f"{html.escape(top['quantity'])}: {sig(top['worst, in its unit'], 2)} in the observable's unit); "
+            f"per engine variant: {per}.")
 
 
 def claims_matrix(c: pd.DataFrame) -> pd.DataFrame:
@@ -528,16 +537,29 @@ def case_counts(sweeps: dict) -> pd.DataFrame:
 
 
 def agreement_summary(ag: pd.DataFrame) -> pd.DataFrame:
-    """Per benchmark, external variant, its native twin and quantity: cases compared, median and
-    worst |difference| of the two engines' relative errors (in the benchmark's error scale)."""
-    cols = ["benchmark", "variant", "native twin", "quantity", "cases", "median |difference|", "max |difference|"]
+    """Per benchmark, external variant, its native twin and quantity: cases compared, the scale the
+    differences are stated on (:meth:`fiberdem.benchmarks.Benchmark.motion_scale`; several where it
+    changes along the sweep), the median and the worst |difference| on it, the scale of the worst
+    case, and that case's |difference| in the observable's own unit. An agreement table written before
+    the scales were (no ``scaled_difference``) is stated in the benchmark's error scale."""
+    cols = ["benchmark", "variant", "native twin", "quantity", "cases", "scale", "median |difference|",
+            "max |difference|", "worst scale", "worst, in its unit"]
     if ag.empty:
         return pd.DataFrame(columns=cols)
-    a = ag.assign(d=ag["difference"].abs())
-    g = a.groupby(["benchmark", "variant", "native_variant", "quantity"], sort=False)["d"]
-    out = g.agg(["count", "median", "max"]).reset_index()
-    out.columns = cols
-    return out
+    if "scaled_difference" in ag:
+        a = ag.assign(d=ag["scaled_difference"].abs(), da=ag["abs_difference"].abs(),
+                      what=ag["scale_of"].astype(str))
+    else:
+        a = ag.assign(d=ag["difference"].abs(), da=(ag["measured"] - ag["measured_native"]).abs(),
+                      what="of the error scale")
+    rows = []
+    for (b, v, nv, q), g in a.groupby(["benchmark", "variant", "native_variant", "quantity"], sort=False):
+        w = g.loc[g["d"].idxmax()]
+        rows.append({"benchmark": b, "variant": v, "native twin": nv, "quantity": q, "cases": len(g),
+                     "scale": "; ".join(dict.fromkeys(g["what"])), "median |difference|": float(g["d"].median()),
+                     "max |difference|": float(w["d"]), "worst scale": w["what"],
+                     "worst, in its unit": float(w["da"])})
+    return pd.DataFrame(rows, columns=cols)
 
 
 def provenance(sweeps: dict) -> str:
@@ -573,8 +595,8 @@ def source_note(names, quick: bool = False, sweeps: dict | None = None):
     which = "the QUICK=1 subset of the study" if quick else "the full study"
     prov = f"; cases run with {html.escape(provenance(sweeps))}" if sweeps else ""
     return HTML(f'<p class="fd-note">Numbers from {which}, tables {", ".join(links)} under '
-                f"{html.escape(str(paths.study_root(quick)))}{prov}. This report reads the tables; it runs no "
-                "case.</p>")
+                f"{html.escape(paths.results_relative(paths.tables(quick)))}/ of the results folder{prov}. This "
+                "report reads the tables; it runs no case.</p>")
 
 
 def heading(text: str, level: int = 2):

@@ -118,36 +118,81 @@ def analytic_table(sweep: str) -> pd.DataFrame:
                                        "discrete_vs_reference"])
 
 
+def row_params(bench, row) -> dict:
+    """The resolved parameters of a case from its table row (empty cells: unset; integers as integers)."""
+    out = {}
+    for q in bench.all_params():
+        v = row.get(param_column(q.name)) if q.name != "integrator" else row.get("integrator")
+        if v is None or (isinstance(v, float) and v != v):
+            v = None
+        elif q.kind is int and not isinstance(v, str):
+            v = int(v)
+        elif q.kind is float and not isinstance(v, str):
+            v = float(v)
+        out[q.name] = v
+    return out
+
+
+def _motion_scales(bench, m: pd.DataFrame) -> tuple[list, list]:
+    """(scale, what) of every row of ``m``: :meth:`fiberdem.benchmarks.Benchmark.motion_scale` of its
+    case's parameters and the reference of its quantity."""
+    scales, whats = [], []
+    for _, row in m.iterrows():
+        scale, what = bench.motion_scale(row["quantity"], row_params(bench, row), float(row["reference"]))
+        scales.append(float(scale))
+        whats.append(what)
+    return scales, whats
+
+
 def agreement_table(quick: bool = False) -> pd.DataFrame:
     """External-engine rows beside the native row with identical parameters (integrator and the
     variant's overrides included), from the sweep tables. ``difference`` = rel_error - rel_error of
-    native: the two engines' difference in the benchmark's own error scale."""
+    native: the two engines' difference in the benchmark's own error scale. ``abs_difference`` =
+    measured - measured of native, in the observable's unit; ``motion_scale`` and ``scale_of``: the
+    scale of the motion the observable measures and what it is
+    (:meth:`~fiberdem.benchmarks.Benchmark.motion_scale`); ``scaled_difference`` = abs_difference /
+    motion_scale, the difference stated on that scale."""
     out = []
     for sweep in sweep_names():
         path = paths.table(sweep, quick)
         if not path.exists():
             continue
         df = pd.read_csv(path, keep_default_na=False, na_values=[""])
-        df = df[df["status"] == "ok"]
-        if df.empty:
-            continue
-        bench = df["benchmark"].iloc[0]
-        keys = [*map(param_column, param_names(bench)), "integrator", "quantity"]
-        native = df[df["engine"] == "native"]
-        other = df[df["engine"] != "native"]
-        if native.empty or other.empty:
-            continue
-        nat = native[[*keys, "variant", "measured", "rel_error"]].rename(
-            columns={"variant": "native_variant", "measured": "measured_native", "rel_error": "rel_error_native"})
-        m = other.merge(nat, on=keys, how="inner")
-        m["difference"] = m["rel_error"] - m["rel_error_native"]
-        m["case"] = m["case_id"].str.rsplit("__", n=1).str[0]
-        out.append(m[["sweep", "benchmark", "engine", "variant", "native_variant", "integrator", "case",
-                      "quantity", "measured", "measured_native", "reference", "rel_error", "rel_error_native",
-                      "difference"]])
-    cols = ["sweep", "benchmark", "engine", "variant", "native_variant", "integrator", "case", "quantity",
-            "measured", "measured_native", "reference", "rel_error", "rel_error_native", "difference"]
+        m = agreement_rows(df)
+        if not m.empty:
+            out.append(m)
+    cols = AGREEMENT_COLUMNS
     return pd.concat(out, ignore_index=True)[cols] if out else pd.DataFrame(columns=cols)
+
+
+def agreement_rows(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows of :func:`agreement_table` from one sweep table ``df``: each finished external-engine
+    row beside the native row with identical parameters, integrator and quantity."""
+    df = df[df["status"] == "ok"]
+    if df.empty:
+        return pd.DataFrame(columns=AGREEMENT_COLUMNS)
+    bench = df["benchmark"].iloc[0]
+    keys = [*map(param_column, param_names(bench)), "integrator", "quantity"]
+    native = df[df["engine"] == "native"]
+    other = df[df["engine"] != "native"]
+    if native.empty or other.empty:
+        return pd.DataFrame(columns=AGREEMENT_COLUMNS)
+    nat = native[[*keys, "variant", "measured", "rel_error"]].rename(
+        columns={"variant": "native_variant", "measured": "measured_native", "rel_error": "rel_error_native"})
+    m = other.merge(nat, on=keys, how="inner")
+    if m.empty:
+        return pd.DataFrame(columns=AGREEMENT_COLUMNS)
+    m["difference"] = m["rel_error"] - m["rel_error_native"]
+    m["abs_difference"] = m["measured"] - m["measured_native"]
+    m["motion_scale"], m["scale_of"] = _motion_scales(get_benchmark(bench), m)
+    m["scaled_difference"] = m["abs_difference"] / m["motion_scale"]
+    m["case"] = m["case_id"].str.rsplit("__", n=1).str[0]
+    return m[AGREEMENT_COLUMNS]
+
+
+AGREEMENT_COLUMNS = ["sweep", "benchmark", "engine", "variant", "native_variant", "integrator", "case", "quantity",
+                     "measured", "measured_native", "reference", "rel_error", "rel_error_native", "difference",
+                     "abs_difference", "motion_scale", "scale_of", "scaled_difference"]
 
 
 def engines_table(quick: bool = False) -> pd.DataFrame:
