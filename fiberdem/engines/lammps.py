@@ -23,8 +23,16 @@ How the scene maps to LAMMPS (units ``si``: nothing is converted):
   each sphere's mass to the scene's value and :meth:`Lammps.read` refuses a run whose dumped masses
   differ from the scene's in any bit. Fixed spheres are in no integrating fix.
 - **Bonds.** ``bond_style harmonic``, energy K (r - r0)^2, so **K = k/2** for the scene's spring of
-  stiffness k (force k (r - r0)), one bond type per distinct (k, rest length); no dashpot (a scene
-  with bond damping is refused). ``comm_modify cutoff`` covers the longest bond (for MPI ranks).
+  stiffness k (force k (r - r0)), one bond type per distinct (k, rest length). ``comm_modify cutoff``
+  covers the longest bond (for MPI ranks).
+- **Bond dashpots** (``bonds.damping`` > 0, :func:`damped_bonds`). Every bond is one ``bond_style
+  bpm/spring break no smooth no`` bond (BPM styles cannot be mixed with others) with **K = k,
+  gamma = c**: ``bond_bpm_spring.cpp`` (BondBPMSpring::compute) applies f_1 = d [k (r0 - r) - gamma
+  (d . dv) / r] / r with d = x_1 - x_2, dv = v_1 - v_2, i.e. the tension k (l - l0) + c dl/dt of
+  :func:`fiberdem.physics.bond_force` along the bond (``normalize no``; ecrit only breaks and
+  smooths, both off). r0 is the length at the bond's first evaluation: as for beams, a prestressed
+  fiber's bonds get their rest lengths from a ``run 0`` at :func:`rest_positions`. Dashpots with the
+  beam formulation (``bpm/rotational``'s own dampers are another law) are refused.
 - **Bending** (the ``angle`` formulation). ``atom_style hybrid sphere angle``, ``angle_style
   cosine`` with **K = k_b** (:func:`angle_coeffs`: E = K (1 - cos theta), 1/2 k_b theta^2 near
   straight). Not ``harmonic``, whose force divides by max(sin theta_L, 0.001): measured on the
@@ -117,7 +125,7 @@ BENDING_MODELS = ("angle", "beam")
 ANGLE_STYLE = "cosine"
 
 CAPABILITIES = Capabilities(
-    integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=False,
+    integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=True,
     friction=True, friction_limit=("absolute",),
     drum=("circle",), lever_arm=("radius-velocity",), history=("rotate",),
     free_inertia=("sphere",), walls="axis-aligned",
@@ -131,7 +139,8 @@ CAPABILITIES = Capabilities(
          "lever_arm": "its GranularModel::calculate_forces takes the contact-point velocity at the radii and "
                       "the torque at dist_to_contact = radi - delta/2 between spheres (at radi at a wall)",
          "history": "its linear_history rotates the history with the normal and rescales it to its length",
-         "bond_damping": "bond_style harmonic has no dashpot",
+         "bond_damping": "the adapter maps bond dashpots to bond_style bpm/spring (its gamma: c dl/dt along the "
+                         "bond) without the beam formulation (bpm/rotational's dampers are another law)",
          "friction_limit": "its granular model limits linear_history by mu |Fntot| "
                            "(GranSubModNormal::set_fncrit: Fncrit = fabs(Fntot)); a tensile normal force "
                            "carries friction",
@@ -142,6 +151,10 @@ CAPABILITIES = Capabilities(
 #: The BPM bond of the beam formulation (``bond_style hybrid harmonic bpm/rotational ...``):
 #: unbreakable, forces not smoothed towards breaking.
 BEAM_STYLE = "bpm/rotational break no smooth no"
+#: The bond of a scene with bond dashpots (:func:`damped_bonds`): unbreakable, not smoothed.
+SPRING_STYLE = "bpm/spring break no smooth no"
+#: ecrit of a ``bpm/spring`` bond: its critical strain, read only to break and to smooth (both off).
+SPRING_ECRIT = 1.0
 #: Fcr Fcs Tct Tcb of a beam bond: breaking limits far beyond any force (``break no`` never breaks).
 BEAM_LIMITS = "1e300 1e300 1e300 1e300"
 #: Tolerance (rad) on a beam bond's direction at the run's start against its rest direction.
@@ -310,6 +323,22 @@ def beam_bonds(scene: Scene):
     table: dict = {}
     rows = [(i, j, table.setdefault(tuple(v), len(table) + 1)) for (i, j), v in pairs.items()]
     return rows, list(table)
+
+
+def damped_bonds(scene: Scene) -> bool:
+    """Whether the bonds are ``bpm/spring`` bonds (a dashpot in some bond, no beams): then bond type t
+    of :func:`spring_bond_types` has ``bond_coeff t k ecrit c`` (K = k, gamma = c)."""
+    return bool(scene.bonds.n and np.any(scene.bonds.damping != 0) and not scene.bending.beams.n)
+
+
+def spring_bond_types(scene: Scene):
+    """(types (nb,) int from 1, list of (k, c)): one ``bpm/spring`` type per distinct (stiffness,
+    damping); the rest length is the bond's reference state (:func:`rest_positions`)."""
+    b = scene.bonds
+    table, types = {}, np.zeros(b.n, np.int64)
+    for q in range(b.n):
+        types[q] = table.setdefault((float(b.stiffness[q]), float(b.damping[q])), len(table) + 1)
+    return types, list(table)
 
 
 def rest_positions(scene: Scene):
@@ -484,16 +513,18 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         ("processors", "1 1 1" if ranks == 1 else "* * 1"),
     ]
     beams = scene.bending.beams.n > 0
+    springs = damped_bonds(scene)
+    bpm = beams or springs
     if scene.bonds.n:
-        if not beams:  # a BPM bond style needs the box: after read_data, with its coefficients
+        if not bpm:  # a BPM bond style needs the box: after read_data, with its coefficients
             deck.append(("bond_style", "harmonic"))
         if scene.bending.angles.n:
             deck.append(("angle_style", ANGLE_STYLE))
-        if pair or beams:  # BPM bonds require these weights (1-2 pairs excluded, 1-3 and 1-4 kept)
+        if pair or bpm:  # BPM bonds require these weights (1-2 pairs excluded, 1-3 and 1-4 kept)
             deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
     deck.append(("pair_style", "granular" if pair else "none"))
     comm = []
-    if pair or beams:
+    if pair or bpm:
         comm.append("vel yes")  # granular pairs and BPM bonds need the ghosts' velocities
     if scene.bonds.n:
         comm.append(f"cutoff {_num(_comm_cutoff(scene))}")
@@ -505,6 +536,11 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         deck.append(("bond_style", BEAM_STYLE))
         deck += [("bond_coeff", f"{t} {_num(kr)} {_num(ks)} 0 {_num(kb)} {BEAM_LIMITS} 0 0 0 0")
                  for t, (kr, ks, kb) in enumerate(table, start=1)]
+    if springs:
+        _, table = spring_bond_types(scene)
+        deck.append(("#", "bonds with dashpots: bpm/spring, force k (r - r0) + gamma dr/dt along the bond"))
+        deck.append(("bond_style", SPRING_STYLE))
+        deck += [("bond_coeff", f"{t} {_num(k)} {_num(SPRING_ECRIT)} {_num(c)}") for t, (k, c) in enumerate(table, start=1)]
     masses = {}
     for i, m in enumerate(sp.mass):
         masses.setdefault(float(m), []).append(i)
@@ -543,7 +579,7 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         deck.append(("fix", f"bodies rigid rigid molecule infile {RIGID}"))
     deck.append(("#", "planar motion: after fix rigid, as LAMMPS requires"))
     deck.append(("fix", "planar all enforce2d"))
-    if beams and rest_positions(scene) is not None:
+    if bpm and rest_positions(scene) is not None:
         moved = rest_positions(scene)
         deck.append(("#", "BPM bonds: the reference state (rest lengths) is stored at the first force "
                           "evaluation; then the spheres go to the scene's positions"))
@@ -586,6 +622,8 @@ def data_text(scene: Scene) -> str:
     if bm.n:
         beam_rows, beam_table = beam_bonds(scene)
         out += [f"{len(beam_rows)} bonds", f"{len(beam_table)} bond types"]
+    elif damped_bonds(scene):
+        out += [f"{scene.bonds.n} bonds", f"{len(spring_bond_types(scene)[1])} bond types"]
     elif scene.bonds.n:
         out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
     elif molecular:
@@ -597,8 +635,8 @@ def data_text(scene: Scene) -> str:
     out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi", f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
             f"{_num(-zr)} {_num(zr)} zlo zhi", "",
             "Atoms # " + ("bpm/sphere" if bm.n else "hybrid" if molecular else "sphere"), ""]
-    start = rest_positions(scene) if bm.n else None
-    pos = sp.position if start is None else start  # beams: the bonds' reference state, moved after `run 0`
+    start = rest_positions(scene) if bm.n or damped_bonds(scene) else None
+    pos = sp.position if start is None else start  # BPM bonds: their reference state, moved after `run 0`
     for i in range(n):
         r = float(sp.radius[i])
         x, y = _num(pos[i, 0]), _num(pos[i, 1])
@@ -617,6 +655,11 @@ def data_text(scene: Scene) -> str:
     if bm.n:  # the coefficients are in the deck (bond_coeff after read_data: a BPM style needs the box)
         out += ["", "Bonds", ""]
         out += [f"{q + 1} {t} {i + 1} {j + 1}" for q, (i, j, t) in enumerate(beam_rows)]
+    elif damped_bonds(scene):  # bpm/spring: the coefficients are in the deck, after read_data
+        spring_types, _ = spring_bond_types(scene)
+        b = scene.bonds
+        out += ["", "Bonds", ""]
+        out += [f"{q + 1} {int(spring_types[q])} {int(b.i[q]) + 1} {int(b.j[q]) + 1}" for q in range(b.n)]
     elif scene.bonds.n:
         out += ["", "Bond Coeffs", ""]
         for t, (k, rest) in enumerate(table, start=1):
@@ -792,6 +835,9 @@ class Lammps(ExternalEngine):
         bm, sp = scene.bending.beams, scene.spheres
         if miss is not None or not bm.n:
             return miss
+        if np.any(scene.bonds.damping != 0):
+            return ("bond_damping", "bonds.damping", float(np.max(scene.bonds.damping)),
+                    "0 with the beam formulation (bonds without a dashpot)")
         if scene.bending.angles.n:
             return ("bending", "bending_model", "angle and beam in one scene",
                     "one formulation per scene (BPM bond styles cannot be used with three-body terms)")
