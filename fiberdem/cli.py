@@ -147,6 +147,9 @@ def main(argv=None) -> int:
     tradeoff.add_cli(sub)
     stability.add_cli(sub)
     warmup.add_cli(sub)
+    from .draw import add_cli as add_draw_cli
+
+    add_draw_cli(sub)
     args = parser.parse_args(argv)
     restore = _stop_on_sigterm()
     try:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, trajectory
 from .engines import get_engine
 from .engines.base import UnsupportedSceneError
 from .errors import ParameterError, shown
@@ -137,9 +137,11 @@ def default_out(sf: SceneFile, engine: str) -> Path:
 def cmd_simulate(args) -> int:
     sf = load(args.scene, args.set)
     out, info_path = check_outputs(args.out, sf, args.engine)
+    viewable = trajectory.check_beside(out, inputs=[sf.path])  # OVITO/ParaView files: docs/many-fibers.md
     options = parse_options(args.option, [args.engine])
     result, plan = run_file(sf, args.engine, keep_run=True if args.keep_run else None, options=options)
     write_trajectory(result, out)
+    trajectory.write_viewable(sf.scene, result, out, sf.title)
     info = summary(sf, result, plan, args.set, out)
     info_path.write_text(json.dumps(jsonable(info), indent=1) + "\n")
     if args.json:
@@ -151,6 +153,8 @@ def cmd_simulate(args) -> int:
             if info["energy_end"] is None else f"{info['energy_end']:.6g} J"
         print(f"  energy {info['energy_start']:.6g} J -> {end}")
         print(f"  trajectory {shown(out)} ({len(result.t)} records), summary {shown(info_path)}")
+        print(f"  for OVITO: {shown(viewable['.data'])} with {shown(viewable['.dump'])}; "
+              f"scene {shown(viewable['.scene.json'])}")
     return 0
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fiberdem import generate, scenefile
+from fiberdem import scenefile
 from fiberdem.generate import GenerateError, add_fibers
 from fiberdem.scene import Scene
 
