@@ -12,6 +12,10 @@ For a trajectory ``NAME.csv`` (or ``.npz``, ``.parquet``) three files go beside 
   and fiber id (per-type ``Masses`` too, which the hybrid style asks for and does not use), and a
   ``Bonds`` section: type 1 the scene's springs, type 2 the consecutive members
   of a rigid fiber (drawn as a chain, not springs). Its first line says what made it (provenance);
+- ``NAME-vtk/NAME_00000.vtk`` ...: for ParaView, one legacy VTK file per record (ASCII ``POLYDATA``,
+  https://vtk.org/wp-content/uploads/2015/04/file-formats.pdf): the spheres as ``POINTS`` (z = 0) and
+  ``VERTICES``, the topology's bonds as ``LINES``, and ``POINT_DATA``: ``radius``, ``fiber`` (the
+  fiber id), ``type`` and the ``velocity`` vector; ParaView opens the numbered files as one time series;
 - ``NAME.scene.json``: the scene itself as an explicit scene file (:func:`fiberdem.scenefile.write`,
   with the run's dt and steps): walls, drum and all, for ``fiberdem draw`` and to run it again.
 
@@ -35,8 +39,8 @@ TYPES = {1: "free sphere", 2: "flexible fiber", 3: "rigid fiber", 4: "fixed sphe
 #: The dump's per-atom columns (LAMMPS ``dump custom`` names).
 COLUMNS = ("id", "mol", "type", "x", "y", "z", "radius", "vx", "vy", "vz", "omegaz")
 
-#: Suffixes of the files written beside a trajectory.
-SUFFIXES = (".dump", ".data", ".scene.json")
+#: Suffixes of the files written beside a trajectory (``-vtk``: a folder).
+SUFFIXES = (".dump", ".data", ".scene.json", "-vtk")
 
 
 def fiber_ids(scene: Scene) -> np.ndarray:
@@ -131,6 +135,35 @@ def write_data(path, scene: Scene, x=None, title: str = "fiberdem scene") -> Pat
     return path
 
 
+def write_vtk(folder, scene: Scene, result, title: str = "fiberdem scene") -> list:
+    """Write every record of ``result`` as a legacy VTK polydata file ``folder/NAME_KKKKK.vtk`` (NAME
+    the folder's name less ``-vtk``); return the paths (module docstring)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = folder.name[:-4] if folder.name.endswith("-vtk") else folder.name
+    x, v = np.asarray(result.x), np.asarray(result.v)
+    n = scene.n_spheres
+    bonds = chain_bonds(scene)[:, 1:]
+    r, mol, kind = scene.spheres.radius, fiber_ids(scene), sphere_types(scene)
+    head = " ".join(str(title).split())[:200]
+    static = ["VERTICES %d %d" % (n, 2 * n), *(f"1 {i}" for i in range(n))]
+    if len(bonds):
+        static += ["LINES %d %d" % (len(bonds), 3 * len(bonds)), *(f"2 {i} {j}" for i, j in bonds.tolist())]
+    data = ["SCALARS radius double 1", "LOOKUP_TABLE default", *(repr(float(a)) for a in r),
+            "SCALARS fiber int 1", "LOOKUP_TABLE default", *map(str, mol.tolist()),
+            "SCALARS type int 1", "LOOKUP_TABLE default", *map(str, kind.tolist())]
+    paths = []
+    for k, t in enumerate(np.asarray(result.t)):
+        path = folder / f"{stem}_{k:05d}.vtk"
+        pts = "\n".join(f"{a!r} {b!r} 0.0" for a, b in x[k].tolist())
+        vel = "\n".join(f"{a!r} {b!r} 0.0" for a, b in v[k].tolist())
+        path.write_text("\n".join(["# vtk DataFile Version 3.0", f"{head}, t = {float(t)!r} s", "ASCII",
+                                   "DATASET POLYDATA", f"POINTS {n} double", pts, *static, f"POINT_DATA {n}", *data,
+                                   "VECTORS velocity double", vel]) + "\n")
+        paths.append(path)
+    return paths
+
+
 def provenance_line(scene: Scene, result, title: str) -> str:
     """What made a trajectory: the title, the engine and its version, dt, steps, the fiberdem commit."""
     from . import __version__
@@ -151,11 +184,12 @@ def check_beside(out, inputs=()) -> dict:
     input, not a folder, writable), or :class:`~fiberdem.errors.ParameterError` naming it."""
     from .paths import check_output
 
-    return {s: check_output(p, f"--out (its {s} beside it)", inputs=inputs) for s, p in beside(out).items()}
+    return {s: check_output(p, f"--out (its {s} beside it)", inputs=inputs, folder=s == "-vtk")
+            for s, p in beside(out).items()}
 
 
 def write_viewable(scene: Scene, result, out, title: str = "fiberdem scene") -> dict:
-    """Write the dump, the data file and the scene file beside the trajectory ``out`` (module
+    """Write the dump, the data file, the VTK series and the scene file beside the trajectory ``out`` (module
     docstring); return their paths (:func:`beside`)."""
     from .scenefile import write
 
@@ -163,6 +197,7 @@ def write_viewable(scene: Scene, result, out, title: str = "fiberdem scene") -> 
     write_dump(paths[".dump"], scene, result)
     write_data(paths[".data"], scene, np.asarray(result.x)[0], provenance_line(scene, result, title))
     write(paths[".scene.json"], scene, {"dt": float(result.dt), "steps": int(result.steps)}, title)
+    write_vtk(paths["-vtk"], scene, result, provenance_line(scene, result, title))
     return paths
 
 
@@ -196,4 +231,4 @@ def read_dump(path) -> dict:
 
 
 __all__ = ["COLUMNS", "SUFFIXES", "TYPES", "beside", "bounds", "check_beside", "chain_bonds", "fiber_ids", "read_dump",
-           "sphere_types", "write_data", "write_dump", "write_viewable"]
+           "sphere_types", "write_data", "write_dump", "write_viewable", "write_vtk"]

@@ -119,6 +119,10 @@ BOUNDS = {
     # force turned with the contact against the native total law: geometric, quadratic in the rotations)
     ("clamped-and-pinned-beam", "lammps"): 1e-5, ("clamped-and-pinned-beam", "liggghts"): None,
     ("clamped-and-pinned-beam", "yade"): 1e-5,
+    # 40 flexible fibers from [[generate]] settling in a box with friction, each engine at its own
+    # conventions: LAMMPS measured 3.0e-12 L up to the divergence time (0.080 s); LIGGGHTS refuses
+    # 597 spheres in bonds with touching neighbours (beyond its atom types), YADE bonds with contacts
+    ("fiber-pile", "lammps"): 1e-9, ("fiber-pile", "liggghts"): None, ("fiber-pile", "yade"): None,
 }
 
 MARKS = {"liggghts": pytest.mark.liggghts, "yade": pytest.mark.yade, "lammps": pytest.mark.lammps}

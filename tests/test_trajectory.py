@@ -132,6 +132,44 @@ def test_the_scene_beside_the_trajectory_is_the_scene(run):
     assert again.scene.to_dict() == sf.scene.to_dict()
 
 
+def test_the_vtk_series_follows_the_legacy_vtk_format_line_by_line(run):
+    """The legacy format (VTK User's Guide, "Simple Legacy Formats"): a version line, a title line, ASCII,
+    DATASET POLYDATA, POINTS n double and n triples, VERTICES and LINES (count, size, then per cell
+    its point count and indices), POINT_DATA n with SCALARS name type 1 + LOOKUP_TABLE default + n
+    values, and VECTORS name type + n triples."""
+    sf, result, paths = run
+    sc = sf.scene
+    n = sc.n_spheres
+    files = sorted(paths["-vtk"].glob("six_*.vtk"))
+    assert [p.name for p in files] == [f"six_{k:05d}.vtk" for k in range(len(result.t))]
+    bonds = trajectory.chain_bonds(sc)[:, 1:]
+    for k, path in enumerate(files):
+        lines = path.read_text().splitlines()
+        assert lines[0] == "# vtk DataFile Version 3.0" and len(lines[1]) < 256
+        assert lines[2] == "ASCII" and lines[3] == "DATASET POLYDATA" and lines[4] == f"POINTS {n} double"
+        pts = np.array([[float(v) for v in line.split()] for line in lines[5:5 + n]])
+        np.testing.assert_array_equal(pts[:, :2], result.x[k])
+        i = 5 + n
+        assert lines[i] == f"VERTICES {n} {2 * n}"
+        assert lines[i + 1:i + 1 + n] == [f"1 {q}" for q in range(n)]
+        i += 1 + n
+        assert lines[i] == f"LINES {len(bonds)} {3 * len(bonds)}"
+        cells = np.array([[int(v) for v in line.split()] for line in lines[i + 1:i + 1 + len(bonds)]])
+        np.testing.assert_array_equal(cells, np.column_stack([np.full(len(bonds), 2), bonds]))
+        i += 1 + len(bonds)
+        assert lines[i] == f"POINT_DATA {n}"
+        i += 1
+        for name, kind, expect in (("radius", "double", sc.spheres.radius), ("fiber", "int", trajectory.fiber_ids(sc)),
+                                   ("type", "int", trajectory.sphere_types(sc))):
+            assert lines[i] == f"SCALARS {name} {kind} 1" and lines[i + 1] == "LOOKUP_TABLE default"
+            np.testing.assert_array_equal([float(v) for v in lines[i + 2:i + 2 + n]], expect)
+            i += 2 + n
+        assert lines[i] == "VECTORS velocity double"
+        vel = np.array([[float(v) for v in line.split()] for line in lines[i + 1:i + 1 + n]])
+        np.testing.assert_array_equal(vel[:, :2], result.v[k])
+        assert len(lines) == i + 1 + n
+
+
 def _lmp():
     from fiberdem.engines import lammps
 
@@ -200,7 +238,8 @@ def simulated(tmp_path_factory):
 
 def test_simulate_writes_the_dump_the_data_file_and_the_scene_beside_the_trajectory(simulated):
     for suffix in trajectory.SUFFIXES:
-        assert (simulated / f"six{suffix}").stat().st_size > 0
+        assert (simulated / f"six{suffix}").exists()
+    assert len(list((simulated / "six-vtk").glob("six_*.vtk"))) == 5
     d = trajectory.read_dump(simulated / "six.dump")
     assert d["x"].shape == (5, 27)  # steps 400, a record every 100: 5 records of 1 + 4 x 5 + 2 x 3 spheres
     info = json.loads((simulated / "six.json").read_text())
