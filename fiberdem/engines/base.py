@@ -809,7 +809,7 @@ class ExternalEngine(Engine):
         eng_version = self.version()
         folder = Path(run_dir) if run_dir is not None else self.new_run_dir(scene)
         keep = keep_run_dir(keep_run, run_dir)
-        self.write_inputs(scene, folder, dt, int(steps), int(record_every), **options)
+        self.write_inputs(scene, folder, dt, int(steps), int(record_every), checked=True, **options)
         self.execute(folder, limit, **options)
         try:
             result = self.read(folder, scene, dt=dt, steps=int(steps), record_every=int(record_every),

@@ -485,12 +485,14 @@ def _load_fixes(scene: Scene, free) -> list[tuple[str, str]]:
 
 
 # -- the deck as data ----------------------------------------------------------------------------
-def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: int = 1) -> list[tuple[str, str]]:
+def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: int = 1,
+               checked: bool = False) -> list[tuple[str, str]]:
     """The LAMMPS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
     ``("#", text)``). ``dt`` (s), ``steps``, ``record_every`` (0: first and last state only),
     ``ranks`` (MPI ranks: only the processor grid depends on it)."""
-    scene.validate()
-    ENGINE.refuse_unsupported(scene)
+    if not checked:  # a run's Engine.prepare has checked both
+        scene.validate()
+        ENGINE.refuse_unsupported(scene)
     sp = scene.spheres
     n = sp.n
     body = scene.body_of()
@@ -708,12 +710,13 @@ def rigid_text(scene: Scene) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, ranks: int = 1) -> dict:
+def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, ranks: int = 1,
+                 checked: bool = False) -> dict:
     """Write the deck (:data:`DECK`), the data file (:data:`DATA`) and, with rigid fibers, the
     bodies' file (:data:`RIGID`) into ``folder``; return their paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    deck = build_deck(scene, dt, steps, record_every, ranks)
+    deck = build_deck(scene, dt, steps, record_every, ranks, checked)
     paths = {"deck": folder / DECK, "data": folder / DATA}
     paths["deck"].write_text(deck_text(deck))
     paths["data"].write_text(data_text(scene))
@@ -875,9 +878,10 @@ class Lammps(ExternalEngine):
     def child_env(self, ranks: int = 1, **options) -> dict:
         return child_env(ranks)
 
-    def write_inputs(self, scene, folder, dt, steps, record_every, ranks: int = 1, **options) -> dict:
+    def write_inputs(self, scene, folder, dt, steps, record_every, ranks: int = 1, checked: bool = False,
+                     **options) -> dict:
         folder = Path(folder)
-        paths = write_inputs(scene, folder, dt, steps, record_every, ranks)
+        paths = write_inputs(scene, folder, dt, steps, record_every, ranks, checked)
         for name in (DUMP, MASSES, LOG, SCREEN):
             (folder / name).unlink(missing_ok=True)
         return paths

@@ -270,13 +270,14 @@ def _type_pair_matrix(ntypes: int, value: float) -> str:
 
 
 # -- the deck as data -------------------------------------------------------------------------
-def build_deck(scene: Scene, dt: float, steps: int, record_every: int) -> list[tuple[str, str]]:
+def build_deck(scene: Scene, dt: float, steps: int, record_every: int, checked: bool = False) -> list[tuple[str, str]]:
     """The LIGGGHTS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
     ``("#", text)``). ``dt`` (s), ``steps``, ``record_every`` (0: first and last state only).
     The deck reads :data:`DATA` (and :data:`RIGID`) from its own folder and writes :data:`DUMP` and
     :data:`MASSES` there."""
-    scene.validate()
-    ENGINE.refuse_unsupported(scene)
+    if not checked:  # a run's Engine.prepare has checked both
+        scene.validate()
+        ENGINE.refuse_unsupported(scene)
     sp = scene.spheres
     n = sp.n
     body = scene.body_of()
@@ -473,13 +474,13 @@ def rigid_text(scene: Scene) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int) -> dict:
+def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, checked: bool = False) -> dict:
     """Write the deck (:data:`DECK`), the data file (:data:`DATA`), with rigid fibers the bodies'
     file (:data:`RIGID`) and with a drum its prism (:data:`STL`) into ``folder``; return ``{"deck":
     path, "data": path[, "rigid": path][, "stl": path]}``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    deck = build_deck(scene, dt, steps, record_every)
+    deck = build_deck(scene, dt, steps, record_every, checked)
     paths = {"deck": folder / DECK, "data": folder / DATA}
     paths["deck"].write_text(deck_text(deck))
     paths["data"].write_text(data_text(scene))
@@ -642,9 +643,9 @@ class Liggghts(ExternalEngine):
         return EngineNotFoundError(
             f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL} (as root)")
 
-    def write_inputs(self, scene, folder, dt, steps, record_every, **options) -> dict:
+    def write_inputs(self, scene, folder, dt, steps, record_every, checked: bool = False, **options) -> dict:
         folder = Path(folder)
-        paths = write_inputs(scene, folder, dt, steps, record_every)
+        paths = write_inputs(scene, folder, dt, steps, record_every, checked)
         for name in (DUMP, MASSES, LOG, SCREEN):
             (folder / name).unlink(missing_ok=True)
         return paths

@@ -300,11 +300,12 @@ def _rows(rows, fmt) -> str:
     return "".join(f"\n    {fmt(r)}," for r in rows)
 
 
-def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
+def build_script(scene: Scene, dt: float, steps: int, record_every: int, checked: bool = False) -> str:
     """The YADE script (text) that runs ``scene`` for ``steps`` steps of ``dt`` seconds, recording every
     ``record_every`` steps (0: the initial and the final state) into ``result.npz`` beside itself."""
-    scene.validate()
-    ENGINE.refuse_unsupported(scene)
+    if not checked:  # a run's Engine.prepare has checked both
+        scene.validate()
+        ENGINE.refuse_unsupported(scene)
     d = scene_data(scene)
     sp_rows = _rows(d["spheres"], lambda r: "(" + ", ".join(_f(x) for x in r[:8]) + f", {r[8]!r}, {r[9]!r})")
     fib_rows = _rows(d["fibers"], lambda f: f"({list(f[0])!r}, ({_f(f[1][0])}, {_f(f[1][1])}), {_f(f[2])}, "
@@ -338,12 +339,12 @@ def build_script(scene: Scene, dt: float, steps: int, record_every: int) -> str:
     )
 
 
-def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int) -> dict:
+def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, checked: bool = False) -> dict:
     """Write the script into ``folder``; return the paths ``{"script", "log", "result"}`` (the last
     two are written by the run)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    text = build_script(scene, dt, steps, record_every)
+    text = build_script(scene, dt, steps, record_every, checked)
     script = folder / SCRIPT
     script.write_text(text)
     return {"script": script, "log": folder / LOG, "result": folder / RESULT}
@@ -435,8 +436,8 @@ class Yade(ExternalEngine):
     def child_env(self, **options) -> dict:
         return _child_env()
 
-    def write_inputs(self, scene, folder, dt, steps, record_every, **options) -> dict:
-        paths = write_inputs(scene, folder, dt, steps, record_every)
+    def write_inputs(self, scene, folder, dt, steps, record_every, checked: bool = False, **options) -> dict:
+        paths = write_inputs(scene, folder, dt, steps, record_every, checked)
         for p in (paths["log"], paths["result"]):
             Path(p).unlink(missing_ok=True)
         return paths
