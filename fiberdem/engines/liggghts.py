@@ -317,7 +317,10 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, checked: 
     else:
         for k, (m, idx) in enumerate(masses.items()):
             deck += [("group", f"mass{k} id {_deck.ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
-    deck += [("neighbor", f"{_num(_skin(scene))} bin"), ("neigh_modify", "delay 0 every 1 check yes")]
+    # a frictional pair's history is cleared only by a rebuild that finds it apart (neigh_gran.cpp): a
+    # rebuild at every step clears it at the first step apart, as the native engine does
+    check = "no" if pair and not c.frictionless else "yes"
+    deck += [("neighbor", f"{_num(_skin(scene))} bin"), ("neigh_modify", f"delay 0 every 1 check {check}")]
     if free.any():
         deck.append(("group", f"free id {_deck.ids(np.nonzero(free)[0])}"))
     if members.any():
