@@ -71,12 +71,14 @@ DRAG = 0.0  # 1/s: a force -DRAG m v and a torque -DRAG I w on every moving sphe
 MATERIALS = {}
 
 
-def material(density=1000.0):
+def material(density=1000.0, cohesive=False):
     """The scene's material at a density (kg/m^3). Free spheres get their mass written directly;
     clump members need the density that gives their mass, since YADE computes a clump's mass,
-    centre and inertia from its members' volumes and densities."""
-    if density not in MATERIALS:
-        if CONTACT is not None:
+    centre and inertia from its members' volumes and densities. ``cohesive``: the bonds' material
+    (with contacts too, a sphere of a bond is made of it until its bonds are made, see below)."""
+    cohesive = cohesive or CONTACT is None
+    if (density, cohesive) not in MATERIALS:
+        if not cohesive:
             # ViscElMat combines two materials in series, 1/(1/a + 1/b): each carries twice the contact value
             # friction: tan(frictionAngle) = mu (the smaller angle of the two materials: the same)
             mat = ViscElMat(kn=2 * CONTACT["kn"], cn=2 * CONTACT["cn"], ks=2 * CONTACT["ks"], cs=0.0,
@@ -85,17 +87,20 @@ def material(density=1000.0):
             # bonds: cohesive, unbreakable, moments only for beams; kn, ks, kr and unp are set per bond below
             mat = CohFrictMat(isCohesive=True, momentRotationLaw=MOMENTS, normalCohesion=1e100,
                               shearCohesion=1e100, frictionAngle=0.0, poisson=0.0, density=density)
-        MATERIALS[density] = O.materials.append(mat)
-    return MATERIALS[density]
+        MATERIALS[density, cohesive] = O.materials.append(mat)
+    return MATERIALS[density, cohesive]
 
 
 SPHERE_MASK, WALL_MASK = 2, 3  # with avoidSelfInteractionMask = 2: spheres touch walls only
 
 
-def sphere_body(row, member=False):
+BONDED = {i for bond in BONDS for i in bond[:2]}  # spheres of a bond
+
+
+def sphere_body(row, member=False, bonded=False):
     x, y, vx, vy, wz, radius, mass, inertia, fixed, pinned = row
     density = mass / (4.0 / 3.0 * math.pi * radius**3) if member else 1000.0
-    b = utils.sphere((x, y, 0.0), radius, material=material(density))
+    b = utils.sphere((x, y, 0.0), radius, material=material(density, cohesive=bonded))
     b.state.mass = mass
     b.state.inertia = Vector3(inertia, inertia, inertia)
     b.state.vel = Vector3(vx, vy, 0.0)  # leapfrog: read as v(-dt/2), i.e. the symplectic Euler v_0
@@ -115,10 +120,10 @@ for i, row in enumerate(SPHERES):
     if IDS[i] is not None:
         continue
     if i not in fiber_of:
-        IDS[i] = O.bodies.append(sphere_body(row))
+        IDS[i] = O.bodies.append(sphere_body(row, bonded=i in BONDED))
         continue
     members, vel, wz, mass, inertia_z, kind = RIGID_FIBERS[fiber_of[i]]
-    cid, mids = O.bodies.appendClumped([sphere_body(SPHERES[m], member=True) for m in members])
+    cid, mids = O.bodies.appendClumped([sphere_body(SPHERES[m], member=True, bonded=m in BONDED) for m in members])
     for m, mid in zip(members, mids):
         IDS[m] = mid
     c = O.bodies[cid].state
@@ -192,7 +197,19 @@ def record():
 
 engines = [PyRunner(command="record()", iterPeriod=RECORD_EVERY)] if RECORD_EVERY > 0 else []
 engines.append(ForceResetter())
-if CONTACT is not None:
+if CONTACT is not None and BONDS:
+    # bonds and contacts: every sphere-sphere geometry is ScGeom6D (the cohesive law needs it; the
+    # viscoelastic law reads its ScGeom part, the same as Ig2_Sphere_Sphere_ScGeom's). A bond is the
+    # one interaction of its pair, made below with the cohesive materials (CohFrictPhys) and kept by
+    # the cohesive law, so the collider never makes a contact of a bonded pair; every other pair,
+    # spheres of one fiber too, gets a ViscElPhys contact (the materials are ViscElMat by then)
+    engines.append(InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb(), Bo1_Facet_Aabb()],
+                                         avoidSelfInteractionMask=0 if CONTACT["sphere_sphere"] else SPHERE_MASK))
+    engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(), Ig2_Wall_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom()],
+                                   [Ip2_ViscElMat_ViscElMat_ViscElPhys(),
+                                    Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True)],
+                                   [Law2_ScGeom_ViscElPhys_Basic(), Law2_ScGeom6D_CohFrictPhys_CohesionMoment()]))
+elif CONTACT is not None:
     engines.append(InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb(), Bo1_Facet_Aabb()],
                                          avoidSelfInteractionMask=0 if CONTACT["sphere_sphere"] else SPHERE_MASK))
     engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom()],
@@ -243,6 +260,13 @@ for i, j, k, rest, ks, kr in BONDS:
         inter.phys.shearForce = ks * DT * (v_rel - geom.normal.dot(v_rel) * geom.normal)
         inter.iterMadeReal = -1
     inter.phys.unp = SPHERES[i][5] + SPHERES[j][5] - rest
+if CONTACT is not None:
+    # the bonds are made: a sphere of a bond takes the contact material, so that its contacts (with
+    # every sphere it has no bond with, and with the walls) are ViscElPhys
+    for i in BONDED:
+        row = SPHERES[i]
+        density = row[6] / (4.0 / 3.0 * math.pi * row[5]**3) if i in fiber_of else 1000.0
+        O.bodies[IDS[i]].material = O.materials[material(density)]
 
 # -- run --------------------------------------------------------------------------------------------------
 record()
