@@ -188,6 +188,8 @@ def draw(trajectory, out, scene: Scene | None = None, snapshots: int = 3, frames
             raise ParameterError(name, v, f"an integer {low} .. 10000")
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= 100):
         raise ParameterError("--fps", fps, "0 < fps <= 100")
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or not 20 <= dpi <= 600:
+        raise ParameterError("--dpi", dpi, "an integer 20 .. 600")
     if animation not in ("gif", "mp4", "none"):
         raise ParameterError("--animation", animation, "'gif', 'mp4' or 'none'")
     inputs = [trajectory] + ([Path(scene_file)] if scene_file else [])
@@ -238,7 +240,7 @@ def cmd_draw(args) -> int:
     trajectory = Path(args.trajectory)
     out = args.out if args.out is not None else str(trajectory.with_name(trajectory.stem + "-draw"))
     res = draw(trajectory, out, snapshots=args.snapshots, frames=args.frames, fps=args.fps,
-               animation=args.animation, scene_file=args.scene)
+               animation=args.animation, scene_file=args.scene, dpi=args.dpi)
     print(f"{len(res['snapshots'])} snapshots in {shown(out)}" + (
         f", animation {shown(res['animation'])} ({res['writer']})" if res["animation"] else ""))
     return 0
@@ -254,6 +256,8 @@ def add_cli(sub) -> None:
     p.add_argument("--frames", type=int, default=60, help="frames of the animation at most (default 60)")
     p.add_argument("--fps", type=float, default=12.0, help="frames per second of the animation (default 12)")
     p.add_argument("--animation", default="gif", help="'gif' (Pillow), 'mp4' (ffmpeg) or 'none' (default gif)")
+    p.add_argument("--dpi", type=int, default=120, help="dots per inch of the pictures (default 120; the figure "
+                   "is 6 inches wide)")
     p.set_defaults(func=cmd_draw)
 
 
