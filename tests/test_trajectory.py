@@ -286,3 +286,35 @@ def test_bad_draw_input_is_one_line_naming_it(simulated, argv, name, capsys):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and f"`{name}`" in lines[0], err
     assert not (simulated / "six-draw").exists()  # nothing drawn
+
+
+def test_the_drum_s_tick_turns_by_the_integral_of_its_ramp():
+    from fiberdem.draw import drum_angle
+    from fiberdem.scene import Drum
+
+    d = Drum(np.zeros(2), 0.1, angular_velocity=4.0, ramp_time=0.5)
+    # omega(t) = omega t / T on the ramp: its integral omega t^2 / (2 T), then omega (t - T / 2)
+    assert drum_angle(d, 0.25) == pytest.approx(4.0 * 0.25**2 / 1.0, rel=1e-15)
+    assert drum_angle(d, 0.5) == pytest.approx(1.0, rel=1e-15)
+    assert drum_angle(d, 1.5) == pytest.approx(4.0 * 1.25, rel=1e-15)
+    assert drum_angle(Drum(np.zeros(2), 0.1, angular_velocity=-2.0), 3.0) == -6.0
+
+
+def test_a_drum_scene_is_drawn_with_its_polygon_and_a_turning_tick(tmp_path):
+    from fiberdem.draw import Drawing
+    from fiberdem.generate import add_fibers
+    from fiberdem.scene import Scene
+
+    s = Scene()
+    s.add_drum([0.0, 0.0], 0.1, angular_velocity=2.0, facets=12)
+    add_fibers(s, 5, 4, 0.01, 1e-3, kind="rigid", seed=1)
+    x = s.spheres.position[None]
+    fig = Drawing(s, x, "drum")
+    drawn = fig.show(x[0], np.pi / 4)  # the tick at -pi/2 + omega t = 0: along +x
+    tick = np.asarray(fig.tick.get_data())
+    np.testing.assert_allclose(tick[1], 0.0, atol=1e-15)
+    np.testing.assert_allclose(tick[0], [0.09, 0.105], rtol=1e-12)
+    np.testing.assert_array_equal(fig.spheres.get_offsets(), x[0])
+    assert len(drawn) == 4 and fig.ax.patches[0].get_xy().shape == (13, 2)  # the closed 12-gon
+    fig.fig.savefig(tmp_path / "drum.png")
+    assert (tmp_path / "drum.png").stat().st_size > 1000
