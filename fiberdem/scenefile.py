@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import physics
 from .errors import ParameterError, SceneError, shown
 from .scene import BENDING_MODELS, MEMBER_INERTIA, Scene
 
@@ -851,38 +852,6 @@ def _fiber_positions(c: _Checker, f: dict, p: str):
     return pos, float(2 * radius * math.sin(abs(math.radians(a1 - a0)) / (n - 1) / 2))
 
 
-def _fiber_bending(c: _Checker, f: dict, p: str, first: int, n: int):
-    """None for a completely flexible fiber generator, else (its flexible_fibers entries
-    ``bending_stiffness`` and ``bending_model``, its angle rows, its beam rows), as
-    :meth:`Scene.add_flexible_fiber` builds them with a the nominal spacing: ``angle``, k_b = EI / a at
-    every interior sphere, at rest straight; ``beam``, k_r = EI / a and k_s = 12 EI / a^3 on every bond,
-    l0 = a and psi0 the direction of the bond in the generated shape (stress-free at the start)."""
-    from . import physics
-
-    keys = {k.name: k for k in FLEXIBLE}
-    ei = c.get(f, p, keys["bending_stiffness"])
-    model = c.get(f, p, keys["bending_model"])
-    if not ei:
-        return None
-    entry = {"bending_stiffness": float(ei), "bending_model": model}
-    pos, a = _fiber_positions(c, f, p)
-    a = float(a)
-    if model == "beam":
-        k_r, k_s = physics.beam_stiffness(ei, a)
-        d = np.diff(pos, axis=0)
-        psi = np.arctan2(d[:, 1], d[:, 0])
-        beams = [{"i": first + q, "j": first + q + 1, "bending": float(k_r), "shear": float(k_s), "length": a,
-                  "rest_direction": float(psi[q])} for q in range(n - 1)]
-        return entry, [], beams
-    if n < 3:
-        raise c.error(f"{p}bending_stiffness", ei, f"0 for a fiber of {n} spheres (angle bending needs at least 3; "
-                      "bending_model = 'beam' needs 2)")
-    kb = physics.angle_stiffness(ei, a)
-    rows = [{"i": first + q, "j": first + q + 1, "k": first + q + 2, "stiffness": float(kb), "rest_angle": 0.0}
-            for q in range(n - 2)]
-    return entry, rows, []
-
-
 def _spheres_of(c: _Checker, f: dict, p: str, key: Key, n: int) -> np.ndarray:
     """(n,) bool: the spheres a ``fixed``-like key of a fiber generator names ('none', 'start', 'end',
     'both' or a list of indices within the fiber)."""
@@ -902,9 +871,10 @@ def _spheres_of(c: _Checker, f: dict, p: str, key: Key, n: int) -> np.ndarray:
 
 
 def _flexible(c: _Checker, f: dict, p: str, first: int):
-    """(sphere rows, bond rows with indices from ``first``) of a flexible fiber generator."""
-    from . import physics
-
+    """(sphere rows, bond rows with indices from ``first``, bending) of a flexible fiber generator, built
+    by :meth:`Scene.add_flexible_fiber` at the nominal spacing a (the line's, or the arc's chord):
+    bending None for a completely flexible fiber, else (its ``flexible_fibers`` entry's
+    ``bending_stiffness`` and ``bending_model``, its angle rows, its beam rows)."""
     keys = {k.name: k for k in FLEXIBLE}
     c.table(p, f, FLEXIBLE, "a flexible fiber")
     pos, spacing = _fiber_positions(c, f, p)
@@ -947,40 +917,42 @@ def _flexible(c: _Checker, f: dict, p: str, first: int):
                           f"`{p}fixed` = {f.get('fixed', 'none')!r} does not fix sphere {int(loose[0])})",
                           f"add sphere {int(loose[0])} to `{p}fixed`")
     vel = c.get(f, p, keys["velocity"])
-    inertia = MEMBER_INERTIA["sphere"] * mass * radius**2
-    spheres = [{"position": [float(x), float(y)], "velocity": [0.0, 0.0] if is_fixed[k] else list(vel),
-                "angular_velocity": 0.0, "radius": float(radius), "mass": float(mass), "inertia": float(inertia),
-                "fixed": bool(is_fixed[k]), "angle": 0.0, "pinned": bool(is_pinned[k])}
-               for k, (x, y) in enumerate(pos)]
-    bonds = [{"i": first + k, "j": first + k + 1, "stiffness": float(k_), "rest_length": float(l_),
-              "damping": float(damping)} for k, (k_, l_) in enumerate(zip(k, l0))]
-    return spheres, bonds
+    ei = c.get(f, p, keys["bending_stiffness"])
+    model = c.get(f, p, keys["bending_model"])
+    if ei and model == "angle" and n < 3:
+        raise c.error(f"{p}bending_stiffness", ei, f"0 for a fiber of {n} spheres (angle bending needs at least 3; "
+                      "bending_model = 'beam' needs 2)")
+    built = Scene()
+    built.add_flexible_fiber(pos, radius, mass, np.asarray(k, float), np.asarray(l0, float), damping, fixed=is_fixed,
+                             velocities=np.where(is_fixed[:, None], 0.0, np.asarray(vel, float)[None, :]),
+                             bending_stiffness=float(ei or 0.0), bending_model=model, spacing=float(spacing),
+                             pinned=is_pinned)
+    rows = built.to_dict()
+    spheres = [{"angle": 0.0, "pinned": False, **row} for row in rows["spheres"]]
+    bonds = [{**row, "i": first + row["i"], "j": first + row["j"]} for row in rows["bonds"]]
+    if not ei:
+        return spheres, bonds, None
+    fiber = rows["flexible_fibers"][0]
+    entry = {"bending_stiffness": fiber["bending_stiffness"], "bending_model": fiber["bending_model"]}
+    angles = [{**row, **{q: first + row[q] for q in "ijk"}} for row in rows.get("angles", [])]
+    beams = [{**row, "i": first + row["i"], "j": first + row["j"]} for row in rows.get("beams", [])]
+    return spheres, bonds, (entry, angles, beams)
 
 
 def _rigid(c: _Checker, f: dict, p: str):
-    """(sphere rows, rigid fiber row without members) of a rigid fiber generator; the arithmetic is
-    :meth:`Scene.add_rigid_fiber`'s."""
+    """(sphere rows, rigid fiber row without members) of a rigid fiber generator, built by
+    :meth:`Scene.add_rigid_fiber`."""
     keys = {k.name: k for k in RIGID}
     c.table(p, f, RIGID, "a rigid fiber")
-    center = np.asarray(c.get(f, p, keys["center"]), float)
-    angle = math.radians(c.get(f, p, keys["angle_deg"]))
-    n = c.get(f, p, keys["n_particles"])
-    d = c.get(f, p, keys["diameter"])
-    m = c.get(f, p, keys["particle_mass"])
-    v = np.asarray(c.get(f, p, keys["velocity"]), float)
-    w = c.get(f, p, keys["angular_velocity"])
-    member = c.get(f, p, keys["member"])
-    e = np.array([math.sin(angle), math.cos(angle)])
-    s = d * (np.arange(n) - 0.5 * (n - 1))
-    pos = center + s[:, None] * e
-    rel = pos - center
-    vel = v + w * np.stack([-rel[:, 1], rel[:, 0]], axis=1)
-    r = d / 2
-    inertia = MEMBER_INERTIA[member] * m * r**2
-    spheres = [{"position": [float(pos[k, 0]), float(pos[k, 1])], "velocity": [float(vel[k, 0]), float(vel[k, 1])],
-                "angular_velocity": float(w), "radius": float(r), "mass": float(m), "inertia": float(inertia),
-                "fixed": False} for k in range(n)]
-    return spheres, {"velocity": [float(v[0]), float(v[1])], "angular_velocity": float(w), "member": member}
+    got = {name: c.get(f, p, key) for name, key in keys.items() if name != "kind"}
+    built = Scene()
+    built.add_rigid_fiber(np.asarray(got["center"], float), math.radians(got["angle_deg"]), got["n_particles"],
+                          got["diameter"], got["particle_mass"], velocity=np.asarray(got["velocity"], float),
+                          angular_velocity=got["angular_velocity"], member=got["member"])
+    rows = built.to_dict()
+    fiber = rows["rigid_fibers"][0]
+    del fiber["members"]
+    return rows["spheres"], fiber
 
 
 #: :func:`fiberdem.generate.add_fibers`' parameter names that are another key in a ``[[generate]]`` table.
@@ -991,7 +963,6 @@ def _generated(c: _Checker, tables: list, spheres: list, walls: list, drum: dict
     """The ``[[generate]]`` entries as :meth:`Scene.to_dict` rows numbered after ``spheres`` and ``n_bonds``
     bonds: each entry's fibers placed by :func:`fiberdem.generate.add_fibers` (built by the scene's
     builders) in a scene holding the file's spheres, walls and drum, and the entries before it."""
-    from . import physics
     from .generate import GenerateError, add_fibers
 
     scratch = Scene()
@@ -1034,7 +1005,8 @@ def _generated(c: _Checker, tables: list, spheres: list, walls: list, drum: dict
             raise c.error(f"{p}{name}", "missing", f"`{p}box_min` and `{p}box_max` together (or neither: the drum)")
         box = None if got["box_min"] is None else (got["box_min"], got["box_max"])
         try:
-            placed = add_fibers(scratch, got["n_fibers"], got["n_particles"], d, mass, kind=kind, spacing=got["spacing"],
+            placed = add_fibers(scratch, got["n_fibers"], got["n_particles"], d, mass, kind=kind,
+                                spacing=got["spacing"],
                                 n_particles_max=got["n_particles_max"],
                                 angle=None if got["angle_deg"] is None else math.radians(got["angle_deg"]),
                                 seed=got["seed"], box=box, velocity=got["velocity"], clearance=got["clearance"],
@@ -1061,8 +1033,6 @@ def _generated(c: _Checker, tables: list, spheres: list, walls: list, drum: dict
 
 
 def _contact(c: _Checker, table: dict, spheres: list) -> dict:
-    from . import physics
-
     p = "contact."
     keys = {k.name: k for k in CONTACT}
     c.table(p, table, CONTACT, "[contact]")
@@ -1147,9 +1117,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
         kind = c.value(f"{p}kind", f["kind"], _FIBER_KIND)
         first = len(spheres)
         if kind == "flexible":
-            rows, bonds = _flexible(c, f, p, first)
-            flexible_gen.append((list(range(first, first + len(rows))), len(gen_bonds), len(bonds),
-                                 _fiber_bending(c, f, p, first, len(rows))))
+            rows, bonds, bending = _flexible(c, f, p, first)
+            flexible_gen.append((list(range(first, first + len(rows))), len(gen_bonds), len(bonds), bending))
             gen_bonds += bonds
         else:
             rows, fib = _rigid(c, f, p)
