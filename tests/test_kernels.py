@@ -241,9 +241,40 @@ def test_neighbour_list_equals_sort_and_sweep_every_step(monkeypatch, friction, 
     assert a.counters["contact_evaluations"] > 100  # they did touch, many pairs over many steps
     assert 1 < a.counters["neighbor_builds"] < steps / 10 < b.counters["neighbor_builds"]
     assert a.counters["contact_evaluations"] == b.counters["contact_evaluations"]
-    # the same pairs in another order: sums differ by rounding only
+    # the rows of the list are sorted by (i, j) and a listed pair that does not touch adds nothing:
+    # the touching pairs are summed in one order whatever the skin, so the bits are equal
     for got, want in ((a.x, b.x), (a.v, b.v), (a.w, b.w)):
-        np.testing.assert_allclose(got, want, rtol=RTOL, atol=RTOL * max(np.abs(want).max(), 1e-300))
+        np.testing.assert_array_equal(got, want)
+
+
+def _pairs_set(pairs):
+    return {(int(i), int(j)) for i, j in pairs}
+
+
+@pytest.mark.parametrize("layout", ["pile", "spread"])
+def test_binned_pairs_are_those_of_sort_and_sweep(layout):
+    # exact: both list every pair closer than r_i + r_j + skin that is not bonded (the definition of
+    # the list); binning in sorted rows i < j, the sweep in its own order. "spread": a sphere far
+    # away makes the cells larger than the contact distance (CELLS_PER_SPHERE), radii differ
+    from fiberdem.bench import pile
+    from fiberdem.scene import ContactLaw, Scene
+
+    if layout == "pile":
+        scene, _ = pile(1000)
+    else:
+        rng = np.random.default_rng(7)
+        scene = Scene(contact=ContactLaw(stiffness=1e3))
+        for p, r in zip(rng.uniform(0.0, 0.3, (300, 2)), rng.uniform(0.004, 0.012, 300)):
+            scene.add_sphere(p, r, 1e-3)
+        scene.add_sphere((1e3, -5e2), 0.01, 1e-3)
+    s = native._State(scene)
+    got = native.K.build_pairs(s.model.spheres, s.contacts)
+    want = native.K.build_pairs_sweep(s.model.spheres, s.contacts)
+    assert len(got) == len(want) > (1900 if layout == "pile" else 50)
+    assert _pairs_set(got) == {(min(i, j), max(i, j)) for i, j in _pairs_set(want)}
+    assert np.all(got[:, 0] < got[:, 1])
+    key = got[:, 0] * len(scene.spheres.radius) + got[:, 1]
+    assert np.all(np.diff(key) > 0)  # sorted by (i, j)
 
 
 def test_chain_path_with_contacts_equals_the_general_path(monkeypatch):
@@ -336,7 +367,8 @@ def trajectory_hashes() -> dict:
             h = hashlib.sha256()
             for a in (r.t, r.x, r.v, r.w):
                 h.update(np.ascontiguousarray(a).tobytes())
-            h.update(json.dumps(r.counters, sort_keys=True).encode())
+            # the counters fadcc89 had (the thread count came later)
+            h.update(json.dumps({k: v for k, v in r.counters.items() if k != "threads"}, sort_keys=True).encode())
             out[f"{name}/{integrator}"] = (r.counters["kernel"], h.hexdigest()[:16])
     return out
 
@@ -365,6 +397,47 @@ TRAJECTORIES_AT_FADCC89 = {
 }
 
 
+#: The frictional fibers since the binned neighbour list (:func:`~fiberdem.engines._kernels.build_pairs`:
+#: rows i < j sorted by (i, j), where the sort and sweep listed a pair in sweep order, either sphere
+#: first): the same contacts, their forces computed from the lower index and summed in another order.
+#: Measured against the sort-and-sweep kernels (commit 70ada2d) on the development machine, after
+#: 1500 steps: positions bitwise equal, velocities within 1.1e-16 m/s (of 0.81 m/s), spins within
+#: 7.1e-15 rad/s (of 51 rad/s), in both integrators. The other scenes' bits did not change.
+TRAJECTORIES_BINNED = {
+    "fibers-friction-0.25/symplectic-euler": ("general", "30b1dd073b76cdc7"),
+    "fibers-friction-0.25/velocity-verlet": ("general", "b7b080f6730ced1d"),
+}
+
+
 def test_trajectories_are_bitwise_those_of_the_positional_argument_kernels():
     got = trajectory_hashes()
-    assert got == TRAJECTORIES_AT_FADCC89
+    assert got == {**TRAJECTORIES_AT_FADCC89, **TRAJECTORIES_BINNED}
+
+
+@pytest.mark.skipif(native.MAX_THREADS < 2, reason="NUMBA_NUM_THREADS = 1 in this process: one thread only")
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_threads_give_the_bits_of_one_thread(integrator):
+    # exact: the threads' pair loop keeps each pair's force in its own row and adds the rows in the
+    # list's order, as one thread does; the tangential histories are split by the lower index
+    from fiberdem.bench import pile
+    from fiberdem.engines import get_engine
+
+    scene, dt = pile(1000)
+    eng = get_engine("native")
+    a = eng.run(scene, dt=dt, steps=300, integrator=integrator, record_every=100, threads=1)
+    b = eng.run(scene, dt=dt, steps=300, integrator=integrator, record_every=100, threads=2)
+    assert (a.counters["threads"], b.counters["threads"]) == (1, 2)
+    assert a.counters["contact_evaluations"] == b.counters["contact_evaluations"] > 300 * 1000
+    for got, want in ((b.x, a.x), (b.v, a.v), (b.w, a.w)):
+        np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "1.5", "two", str(native.MAX_THREADS + 1)])
+def test_threads_out_of_range_is_one_line_naming_it(value):
+    from fiberdem.engines import get_engine
+    from fiberdem.errors import ParameterError
+
+    with pytest.raises(ParameterError) as err:
+        get_engine("native").check_options({"threads": value})
+    msg = str(err.value)
+    assert "threads" in msg and value in msg and f"1 to {native.MAX_THREADS}" in msg and "\n" not in msg

@@ -51,8 +51,8 @@ All three record and check the state through one tail (:func:`_record_first`,
 and kick coefficients (h / m), so a scene that two of them can step gives bitwise-equal results when
 no contact acts (tests/test_native.py), and results equal to rounding otherwise
 (tests/test_kernels.py). Sphere-sphere contacts come from a Verlet neighbour list
-(:func:`build_pairs`: sort and sweep with a skin) rebuilt when a sphere has moved more than half the
-skin. Per-step fixed costs are kept out of the loops: inverse masses are precomputed, record and
+(:func:`build_pairs`: binning with a skin, rows sorted by (i, j)) rebuilt when a sphere has moved more
+than half the skin. Per-step fixed costs are kept out of the loops: inverse masses are precomputed, record and
 check intervals are countdowns (no integer division per step).
 """
 
@@ -61,7 +61,7 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numba.core.dispatcher import Dispatcher
 
 from .. import physics
@@ -116,12 +116,13 @@ Walls = namedtuple("Walls", "point normal")
 #: drum_radius m, drum_omega rad/s reached by a linear ramp over drum_ramp s (0: from the start),
 #: drum_facets (0: the circle; N: the N-gon), drum_along_face (the polygon's surface moves at omega R
 #: along each face instead of omega x (p - centre)); arm_drum_velocity, arm_drum_torque: the lever-arm
-#: coefficients at the drum.
+#: coefficients at the drum. threads int: the threads of the sphere-sphere pair loop (1: one; more:
+#: :func:`_sphere_pairs_threads`, in numba's threads, which the caller sets: the same bits).
 Law = namedtuple("Law", "contacts gravity tangential sphere_sphere cutoff stiffness damping "
                         "tangential_stiffness friction gravity_x gravity_y history_slots "
                         "friction_compressive arm_pair_velocity arm_pair_torque arm_wall_velocity "
                         "arm_wall_torque arm_drum_velocity arm_drum_torque history_turn drum drum_x drum_y "
-                        "drum_radius drum_omega drum_ramp drum_facets drum_along_face")
+                        "drum_radius drum_omega drum_ramp drum_facets drum_along_face threads")
 Model = namedtuple("Model", "spheres bodies bonds walls law")
 #: excluded_ptr (n+1,), excluded (n_excluded,) int: CSR lists of the bonded partners of each sphere
 #: (they never touch); skin m of the neighbour list; wall_spring (n, nw) m: tangential spring
@@ -288,7 +289,21 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, arm_vj, v, w, arm_vi, arm_ti
     tangential history), so that the caller can apply the reaction on j. n = (nx, ny) points from i
     to j; j moves at (vjx, vjy) and spins at wj (all 0 for a wall). The lever arms of the contact
     law's convention (:data:`fiberdem.physics.LEVER_ARMS`): arm_vi, arm_vj of the contact-point
-    velocities, arm_ti of the torque on i (r_i, r_j, r_i under Eq. 5); read only with friction."""
+    velocities, arm_ti of the torque on i (r_i, r_j, r_i under Eq. 5); read only with friction.
+    The force is :func:`_contact_force`'s."""
+    fx, fy, ft, new_hist = _contact_force(i, nx, ny, overlap, vjx, vjy, wj, arm_vj, v, w, arm_vi, law, hist, dt)
+    if law.tangential:
+        # torque on i: (a_i n) x (ft s) = a_i ft
+        tq[i] += arm_ti * ft
+    f[i, 0] += fx
+    f[i, 1] += fy
+    return fx, fy, ft, new_hist
+
+
+@njit(cache=True)
+def _contact_force(i, nx, ny, overlap, vjx, vjy, wj, arm_vj, v, w, arm_vi, law, hist, dt):
+    """(fx, fy, ft, new history): the force on sphere i of a contact (Eq. 2-8) of :func:`_contact_pair`,
+    which adds it; nothing is written here (the threads' pair loop keeps it per pair)."""
     # contact point velocities, Eq. 5 corrected: v_i + w_i x (a_i n), v_j + w_j x (-a_j n)
     vci_x = v[i, 0] - w[i] * arm_vi * ny
     vci_y = v[i, 1] + w[i] * arm_vi * nx
@@ -310,10 +325,6 @@ def _contact_pair(i, nx, ny, overlap, vjx, vjy, wj, arm_vj, v, w, arm_vi, arm_ti
                                          law.friction_compressive)
         fx += ft * sx
         fy += ft * sy
-        # torque on i: (a_i n) x (ft s) = a_i ft
-        tq[i] += arm_ti * ft
-    f[i, 0] += fx
-    f[i, 1] += fy
     return fx, fy, ft, new_hist
 
 
@@ -490,90 +501,275 @@ def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_dampi
             _drum_circle(x, v, w, r, law, omega, drum_spring, f, tq, dt, counters)
         else:
             _drum_polygon(x, v, w, r, law, omega, drum_spring, drum_face, f, tq, dt, counters)
-    # sphere-sphere contacts: the candidates of the neighbour list
+    # sphere-sphere contacts: the candidates of the neighbour list (threads: _sphere_pairs_threads)
     if law.sphere_sphere:
-        n_slots = law.history_slots
+        if law.threads > 1 and pairs.shape[0] >= THREADS_MIN_PAIRS:
+            _sphere_pairs_threads(pairs, x, v, w, r, law, partner, pair_spring, pair_normal, dt, f, tq, counters)
+            return
         for p in range(pairs.shape[0]):
             i = pairs[p, 0]
             j = pairs[p, 1]
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            d2 = dx * dx + dy * dy
-            rs = r[i] + r[j]
-            # tangential history slot of the pair, kept on the lower index
-            lo = min(i, j)
-            hi = max(i, j)
-            slot = -1
-            if law.tangential:
-                for s in range(n_slots):
-                    if partner[lo, s] == hi:
-                        slot = s
-            if d2 >= rs * rs:
-                if slot >= 0:
-                    partner[lo, slot] = -1
-                    pair_spring[lo, slot] = 0.0
-                continue
-            counters[CONTACTS_EVALUATED] += 1
-            dist = np.sqrt(d2)
-            nx = dx / dist
-            ny = dy / dist
-            overlap = rs - dist
-            hist = 0.0
-            arm_vi = r[i]
-            arm_vj = r[j]
-            arm_ti = r[i]
-            arm_tj = r[j]
-            if law.tangential:
-                # the normal from the lower index towards the higher
-                lnx = nx if lo == i else -nx
-                lny = ny if lo == i else -ny
-                if slot < 0:
-                    for s in range(n_slots):
-                        if partner[lo, s] < 0:
-                            slot = s
-                            partner[lo, s] = hi
-                            pair_spring[lo, s] = 0.0
-                            pair_normal[lo, s, 0] = lnx
-                            pair_normal[lo, s, 1] = lny
-                            break
-                if slot >= 0:
-                    hist = pair_spring[lo, slot] if lo == i else -pair_spring[lo, slot]
-                    if law.history_turn != 0:
-                        ox = pair_normal[lo, slot, 0]
-                        oy = pair_normal[lo, slot, 1]
-                        hist = _turn_history(hist, ox * lnx + oy * lny, ox * lny - oy * lnx, law.history_turn)
-                    pair_normal[lo, slot, 0] = lnx
-                    pair_normal[lo, slot, 1] = lny
-                elif counters[HISTORY_FULL] == 0:
-                    counters[HISTORY_FULL] = lo + 1
-                arm_vi = _lever_arm(r[i], overlap, law.arm_pair_velocity)
-                arm_vj = _lever_arm(r[j], overlap, law.arm_pair_velocity)
-                arm_ti = _lever_arm(r[i], overlap, law.arm_pair_torque)
-                arm_tj = _lever_arm(r[j], overlap, law.arm_pair_torque)
-            fx, fy, ft, spring = _contact_pair(i, nx, ny, overlap, v[j, 0], v[j, 1], w[j], arm_vj,
-                                               v, w, arm_vi, arm_ti, f, tq, law, hist, dt)
-            if law.tangential and slot >= 0:
-                pair_spring[lo, slot] = spring if lo == i else -spring
-            # reaction on j: equal and opposite force; the tangential force acts at j's contact
-            # point (-a_j n), so its torque on j is (-a_j n) x (-F_t) = a_j ft (same sign as on i)
-            f[j, 0] -= fx
-            f[j, 1] -= fy
-            if law.arm_pair_torque == 0.0:
-                # lever arms r_i, r_j: j's torque scaled from i's (the rounding of the trajectories
-                # held by tests/test_kernels.py)
-                if r[i] > 0.0:
-                    tq[j] += arm_ti * ft * r[j] / r[i]
-            else:
-                tq[j] += arm_tj * ft
+            touching, fx, fy, ti, tj = _sphere_pair(i, j, x, v, w, r, law, partner, pair_spring, pair_normal, dt,
+                                                    counters)
+            if touching:
+                _add_pair(i, j, fx, fy, ti, tj, r, law, f, tq)
+
+
+@njit(cache=True)
+def _sphere_pair(i, j, x, v, w, r, law, partner, pair_spring, pair_normal, dt, counters):
+    """The contact of spheres i and j, a pair of the neighbour list: (touching, fx, fy, ti, tj), the force
+    (fx, fy) N on i (-(fx, fy) on j) and the torques ti, tj N m on i and j (added by :func:`_add_pair`).
+    Reads and writes the pair's tangential history, kept on the lower index's row of ``partner``,
+    ``pair_spring`` and ``pair_normal`` (nothing else is written but ``counters``: a loop over pairs whose
+    lower indices are in disjoint sets may run in threads)."""
+    n_slots = law.history_slots
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    d2 = dx * dx + dy * dy
+    rs = r[i] + r[j]
+    # tangential history slot of the pair, kept on the lower index
+    lo = min(i, j)
+    hi = max(i, j)
+    slot = -1
+    if law.tangential:
+        for s in range(n_slots):
+            if partner[lo, s] == hi:
+                slot = s
+    if d2 >= rs * rs:
+        if slot >= 0:
+            partner[lo, slot] = -1
+            pair_spring[lo, slot] = 0.0
+        return False, 0.0, 0.0, 0.0, 0.0
+    counters[CONTACTS_EVALUATED] += 1
+    dist = np.sqrt(d2)
+    nx = dx / dist
+    ny = dy / dist
+    overlap = rs - dist
+    hist = 0.0
+    arm_vi = r[i]
+    arm_vj = r[j]
+    arm_ti = r[i]
+    arm_tj = r[j]
+    if law.tangential:
+        # the normal from the lower index towards the higher
+        lnx = nx if lo == i else -nx
+        lny = ny if lo == i else -ny
+        if slot < 0:
+            for s in range(n_slots):
+                if partner[lo, s] < 0:
+                    slot = s
+                    partner[lo, s] = hi
+                    pair_spring[lo, s] = 0.0
+                    pair_normal[lo, s, 0] = lnx
+                    pair_normal[lo, s, 1] = lny
+                    break
+        if slot >= 0:
+            hist = pair_spring[lo, slot] if lo == i else -pair_spring[lo, slot]
+            if law.history_turn != 0:
+                ox = pair_normal[lo, slot, 0]
+                oy = pair_normal[lo, slot, 1]
+                hist = _turn_history(hist, ox * lnx + oy * lny, ox * lny - oy * lnx, law.history_turn)
+            pair_normal[lo, slot, 0] = lnx
+            pair_normal[lo, slot, 1] = lny
+        elif counters[HISTORY_FULL] == 0:
+            counters[HISTORY_FULL] = lo + 1
+        arm_vi = _lever_arm(r[i], overlap, law.arm_pair_velocity)
+        arm_vj = _lever_arm(r[j], overlap, law.arm_pair_velocity)
+        arm_ti = _lever_arm(r[i], overlap, law.arm_pair_torque)
+        arm_tj = _lever_arm(r[j], overlap, law.arm_pair_torque)
+    fx, fy, ft, spring = _contact_force(i, nx, ny, overlap, v[j, 0], v[j, 1], w[j], arm_vj, v, w, arm_vi, law,
+                                        hist, dt)
+    if law.tangential and slot >= 0:
+        pair_spring[lo, slot] = spring if lo == i else -spring
+    # torque on i: (a_i n) x (ft s) = a_i ft; the reaction on j: equal and opposite force, the
+    # tangential force acting at j's contact point (-a_j n), so its torque on j is
+    # (-a_j n) x (-F_t) = a_j ft (same sign as on i)
+    ti = arm_ti * ft
+    if law.arm_pair_torque == 0.0:
+        # lever arms r_i, r_j: j's torque scaled from i's (the rounding of the trajectories
+        # held by tests/test_kernels.py)
+        tj = arm_ti * ft * r[j] / r[i] if r[i] > 0.0 else 0.0
+    else:
+        tj = arm_tj * ft
+    return True, fx, fy, ti, tj
+
+
+@njit(cache=True)
+def _add_pair(i, j, fx, fy, ti, tj, r, law, f, tq):
+    """Add a touching pair's forces and torques (:func:`_sphere_pair`) to f, tq."""
+    if law.tangential:
+        tq[i] += ti
+    f[i, 0] += fx
+    f[i, 1] += fy
+    f[j, 0] -= fx
+    f[j, 1] -= fy
+    if law.arm_pair_torque != 0.0 or r[i] > 0.0:
+        tq[j] += tj
+
+
+#: Pairs below which the threads' pair loop is not worth starting (one thread's loop instead; the
+#: bits are the same).
+THREADS_MIN_PAIRS = 256
+#: Blocks of pairs per thread in the threads' pair loop (numba's workers take them in turn).
+THREADS_BLOCKS = 4
+
+
+@njit(cache=True, parallel=True)
+def _sphere_pairs_threads(pairs, x, v, w, r, law, partner, pair_spring, pair_normal, dt, f, tq, counters):
+    """The sphere-sphere loop of :func:`_forces` in numba's threads (``prange``), bit for bit the
+    one-thread loop's result whatever the number of threads: the rows of ``pairs`` (sorted by the lower
+    index i, :func:`build_pairs`) are cut into blocks at changes of i, so that every tangential history
+    (kept on i's row) is read and written by one thread; each pair's force and torques go to their own
+    row of a buffer (5 float64 per pair of the list), and are then added in the order of the list, by
+    one thread, as the one-thread loop adds them. Per-block counters are summed in block order (the
+    first sphere whose history slots overflowed is the one-thread loop's)."""
+    n_pairs = pairs.shape[0]
+    n_blocks = min(n_pairs, THREADS_BLOCKS * law.threads)
+    bounds = np.empty(n_blocks + 1, np.int64)
+    bounds[0] = 0
+    for b in range(1, n_blocks):
+        q = max((b * n_pairs) // n_blocks, bounds[b - 1])
+        while 0 < q < n_pairs and pairs[q, 0] == pairs[q - 1, 0]:
+            q += 1
+        bounds[b] = q
+    bounds[n_blocks] = n_pairs
+    buf = np.empty((n_pairs, 5))
+    local = np.zeros((n_blocks, N_COUNTERS), np.int64)
+    for b in prange(n_blocks):
+        mine = local[b]
+        for p in range(bounds[b], bounds[b + 1]):
+            touching, fx, fy, ti, tj = _sphere_pair(pairs[p, 0], pairs[p, 1], x, v, w, r, law, partner, pair_spring,
+                                                    pair_normal, dt, mine)
+            buf[p, 0] = 1.0 if touching else 0.0
+            buf[p, 1] = fx
+            buf[p, 2] = fy
+            buf[p, 3] = ti
+            buf[p, 4] = tj
+    for p in range(n_pairs):
+        if buf[p, 0] != 0.0:
+            _add_pair(pairs[p, 0], pairs[p, 1], buf[p, 1], buf[p, 2], buf[p, 3], buf[p, 4], r, law, f, tq)
+    for b in range(n_blocks):
+        counters[CONTACTS_EVALUATED] += local[b, CONTACTS_EVALUATED]
+        if counters[HISTORY_FULL] == 0 and local[b, HISTORY_FULL] != 0:
+            counters[HISTORY_FULL] = local[b, HISTORY_FULL]
+
+
+#: Cells of the neighbour search at most per sphere (+ 16): a bed spread over a larger box (a sphere
+#: thrown far away) takes larger cells rather than more memory.
+CELLS_PER_SPHERE = 4
 
 
 @njit(cache=True)
 def build_pairs(spheres, contacts):
     """Verlet neighbour list: the pairs (i, j) of spheres closer than r_i + r_j + skin (centre
-    distance), found by sort and sweep along x, without bonded partners (contacts.excluded_ptr,
-    contacts.excluded) and pairs of one rigid fiber, which never touch. Rows in sweep order (i
-    before j in the sort by x - r). While no sphere has moved more than skin / 2 since the build,
-    every touching pair is in the list. Returns an (n_pairs, 2) int array."""
+    distance), without bonded partners (contacts.excluded_ptr, contacts.excluded) and pairs of one
+    rigid fiber, which never touch. While no sphere has moved more than skin / 2 since the build,
+    every touching pair is in the list. Returns an (n_pairs, 2) int array, i < j in every row, rows
+    sorted by (i, j): the order is that of the set of pairs alone, so that the contact forces are
+    summed in one order whatever the skin or the cells (a pair in the list that does not touch adds
+    nothing).
+
+    Binning (cell lists, as LAMMPS' ``nbin_standard``): square cells of side
+    h >= 2 max(r) + skin (the largest centre distance that is listed) over the spheres' bounding box,
+    enlarged so that there are at most CELLS_PER_SPHERE n + 16 cells; the spheres are counting-sorted
+    into the cells (O(n)); each sphere i tests the spheres j > i of its own cell and of the 8
+    around it. O(n) for a bed of bounded density. Memory of the build: 3 int64 per sphere and
+    1 per cell (at most 4 per sphere), and the 2 int64 of each row of the list."""
+    x, r, body = spheres.position, spheres.radius, spheres.body
+    excluded_ptr, excluded, skin = contacts.excluded_ptr, contacts.excluded, contacts.skin
+    n = x.shape[0]
+    if n < 2:
+        return np.zeros((0, 2), np.int64)
+    x_lo = x[0, 0]
+    x_hi = x[0, 0]
+    y_lo = x[0, 1]
+    y_hi = x[0, 1]
+    r_max = r[0]
+    for i in range(1, n):
+        x_lo = min(x_lo, x[i, 0])
+        x_hi = max(x_hi, x[i, 0])
+        y_lo = min(y_lo, x[i, 1])
+        y_hi = max(y_hi, x[i, 1])
+        r_max = max(r_max, r[i])
+    if not (np.isfinite(x_hi - x_lo) and np.isfinite(y_hi - y_lo)):
+        return np.zeros((0, 2), np.int64)  # a non-finite state: the run's next check stops it
+    h = 2.0 * r_max + skin
+    max_cells = CELLS_PER_SPHERE * n + 16
+    area = (x_hi - x_lo + h) * (y_hi - y_lo + h)
+    if area > max_cells * h * h:
+        h = np.sqrt(area / max_cells) * 1.0001
+    nx = int((x_hi - x_lo) / h) + 1
+    ny = int((y_hi - y_lo) / h) + 1
+    while nx * ny > max_cells:  # rounding of the enlarged h
+        h *= 1.01
+        nx = int((x_hi - x_lo) / h) + 1
+        ny = int((y_hi - y_lo) / h) + 1
+    # counting sort of the spheres into the cells, in index order within a cell
+    cell_x = np.empty(n, np.int64)
+    cell_y = np.empty(n, np.int64)
+    start = np.zeros(nx * ny + 1, np.int64)
+    for i in range(n):
+        cx = min(int((x[i, 0] - x_lo) / h), nx - 1)
+        cy = min(int((x[i, 1] - y_lo) / h), ny - 1)
+        cell_x[i] = cx
+        cell_y[i] = cy
+        start[cx + nx * cy + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    members = np.empty(n, np.int64)
+    for i in range(n):
+        c = cell_x[i] + nx * cell_y[i]
+        members[fill[c]] = i
+        fill[c] += 1
+    cap = 4 * n + 16
+    out = np.empty((cap, 2), np.int64)
+    count = 0
+    for i in range(n):
+        row = count
+        cx = cell_x[i]
+        cy = cell_y[i]
+        for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                c = gx + nx * gy
+                for q in range(start[c], start[c + 1]):
+                    j = members[q]
+                    if j <= i:
+                        continue
+                    if body[i] >= 0 and body[i] == body[j]:
+                        continue
+                    dx = x[j, 0] - x[i, 0]
+                    dy = x[j, 1] - x[i, 1]
+                    rs = r[i] + r[j] + skin
+                    if dx * dx + dy * dy >= rs * rs:
+                        continue
+                    is_excluded = False
+                    for e in range(excluded_ptr[i], excluded_ptr[i + 1]):
+                        if excluded[e] == j:
+                            is_excluded = True
+                    if is_excluded:
+                        continue
+                    if count == cap:
+                        grown = np.empty((2 * cap, 2), np.int64)
+                        grown[:cap] = out
+                        out = grown
+                        cap *= 2
+                    # insertion into the row (every entry of which has i first), kept sorted by j
+                    out[count, 0] = i
+                    k = count
+                    while k > row and out[k - 1, 1] > j:
+                        out[k, 1] = out[k - 1, 1]
+                        k -= 1
+                    out[k, 1] = j
+                    count += 1
+    return out[:count]
+
+
+@njit(cache=True)
+def build_pairs_sweep(spheres, contacts):
+    """The pairs of :func:`build_pairs` found by sort and sweep along x (O(N^1.5) in a 2D bed; the
+    search the native engine used before binning, kept as its reference in the tests), rows in sweep
+    order (i before j in the sort by x - r)."""
     x, r, body = spheres.position, spheres.radius, spheres.body
     excluded_ptr, excluded, skin = contacts.excluded_ptr, contacts.excluded, contacts.skin
     n = x.shape[0]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import time
 
+import numba
 import numpy as np
 
 from .. import __version__, physics
@@ -46,6 +47,19 @@ HISTORY_SLOTS = 8
 NEIGHBOR_SKIN = K.NEIGHBOR_SKIN
 
 
+#: The most threads a run may take: numba's NUMBA_NUM_THREADS, read when numba starts (the cores of
+#: the machine unless the environment sets it).
+MAX_THREADS = int(numba.config.NUMBA_NUM_THREADS)
+
+
+def _threads(value) -> int:
+    """The engine option ``threads``: an integer from 1 to :data:`MAX_THREADS`."""
+    threads = int(float(value))
+    if threads != float(value) or not 1 <= threads <= MAX_THREADS:
+        raise ValueError(value)
+    return threads
+
+
 def available() -> bool:
     return True
 
@@ -69,6 +83,10 @@ class Native(Engine):
     default_integrator = default_integrator
     default_tensile = default_tensile
     style = {"color": "C0", "marker": "o", "label": "native"}
+    #: threads of the sphere-sphere contact loop (``--option threads=2``; 1 by default and in the
+    #: study): the same bits whatever the number (:func:`~fiberdem.engines._kernels._sphere_pairs_threads`)
+    options = {"threads": (_threads, f"an integer from 1 to {MAX_THREADS} (numba threads; NUMBA_NUM_THREADS "
+                                     f"= {MAX_THREADS} in this process)")}
 
     def available(self) -> bool:
         return available()
@@ -80,7 +98,7 @@ class Native(Engine):
                     time_limit=None, **options) -> RunResult:
         """:func:`run`'s stepping (``run_dir``, ``keep_run`` and ``time_limit`` do not apply: no files,
         no child)."""
-        return _run_checked(scene, dt, steps, integrator, record_every)
+        return _run_checked(scene, dt, steps, integrator, record_every, int(options.get("threads", 1)))
 
 
 ENGINE = Native()
@@ -109,7 +127,7 @@ class _State:
     """The scene as the structured values the kernels take (:mod:`fiberdem.engines._kernels`:
     copies, the scene is never modified)."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, threads: int = 1):
         sp = scene.spheres
         n = sp.n
         body = scene.body_of()
@@ -151,7 +169,7 @@ class _State:
                     gravity_x=float(g[0]) if use_gravity else 0.0, gravity_y=float(g[1]) if use_gravity else 0.0,
                     history_slots=int(history_slots),
                     friction_compressive=bool(c is not None and c.friction_limit == "compressive"),
-                    **_convention(c), **_drum(scene.drum))
+                    **_convention(c), **_drum(scene.drum), threads=int(threads))
         self.model = K.Model(spheres, bodies, bonds, walls, law)
         # bonded partners never touch: CSR exclusion lists
         partners = [[] for _ in range(n)]
@@ -285,14 +303,23 @@ def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, r
                       check_stability=check_stability)
 
 
-def _run_checked(scene: Scene, dt: float, steps: int, integrator: str, record_every: int) -> RunResult:
-    """The stepping of a run whose arguments :meth:`Engine.prepare` checked."""
+def _run_checked(scene: Scene, dt: float, steps: int, integrator: str, record_every: int,
+                 threads: int = 1) -> RunResult:
+    """The stepping of a run whose arguments :meth:`Engine.prepare` checked; ``threads`` numba threads
+    in the sphere-sphere contact loop (numba's thread count is put back after the run)."""
     t_start = time.perf_counter()
-    s = _State(scene)
+    s = _State(scene, threads)
     kernel, runs = s.kernel(scene)
-    with _numba_cache.announce_compilation(kernel):
-        status, step, records, loop_s = _step(s, kernel, runs, float(dt), int(steps), integrator,
-                                                 int(record_every))
+    before = numba.get_num_threads() if threads > 1 else 0  # one thread starts no threading layer
+    if threads > 1:
+        numba.set_num_threads(threads)
+    try:
+        with _numba_cache.announce_compilation(kernel):
+            status, step, records, loop_s = _step(s, kernel, runs, float(dt), int(steps), integrator,
+                                                  int(record_every))
+    finally:
+        if threads > 1:
+            numba.set_num_threads(before)
     if status == K.STATUS_HISTORY_FULL:
         raise _history_full(s, scene, int(s.counters[K.HISTORY_FULL]) - 1, int(step))
     if status != K.STATUS_OK:
@@ -312,7 +339,7 @@ def _run_checked(scene: Scene, dt: float, steps: int, integrator: str, record_ev
         loop_s=loop_s,
         counters={"contact_searches": int(s.counters[K.FORCE_EVALUATIONS]),
                   "contact_evaluations": int(s.counters[K.CONTACTS_EVALUATED]),
-                  "neighbor_builds": int(s.counters[K.NEIGHBOUR_BUILDS]), "kernel": kernel,
+                  "neighbor_builds": int(s.counters[K.NEIGHBOUR_BUILDS]), "kernel": kernel, "threads": int(threads),
                   "contacts_enabled": bool(law.contacts), "gravity_enabled": bool(law.gravity),
                   "rigid_bodies": len(scene.rigid_fibers)},
         angle=None if s.bending is None else s.bending.angle_records,
