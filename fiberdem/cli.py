@@ -53,9 +53,12 @@ def cmd_list(args) -> int:
         try:
             eng = get_engine(name)
             state = "available" if eng.available() else "not installed"
+            options = "; ".join(f"{k}: {allowed}" for k, (_, allowed) in eng.options.items())
         except ImportError:
-            state = "adapter not installed"
-        print(f"  {name:<10} {state}")
+            state, options = "adapter not installed", ""
+        print(f"  {name:<10} {state}" + (f"  options: {options}" if options else ""))
+    print("  (an engine's options: `fiberdem run ... --set NAME=VALUE`, `fiberdem simulate|compare ... --option "
+          "NAME=VALUE`)")
     return 0
 
 
