@@ -446,9 +446,11 @@ def agreement_sentence(ag: pd.DataFrame) -> str:
 
     top = s.loc[s["max |difference|"].idxmax()]
     per = "; ".join(f"{html.escape(v)} {worst(d)}" for v, d in s.groupby("variant", sort=False))
+    on = ("the scale of the motion the observable measures" if "scaled_difference" in ag
+          else "the benchmark's error scale (the agreement table predates the motion's scales)")
     return (f"Each external engine against the native engine with the same integrator, parameters and "
             f"conventions, {int(s['cases'].sum())} comparisons of one observable in one case, each difference "
-            f"stated on the scale of the motion the observable measures: the largest is "
+            f"stated on {on}: the largest is "
             f"{sig(top['max |difference|'], 2)} {html.escape(str(top['worst scale']))} "
             f"({html.escape(top['variant'])} vs {html.escape(top['native twin'])}, {html.escape(top['benchmark'])}, "
             f"{html.escape(top['quantity'])}: {sig(top['worst, in its unit'], 2)} in the observable's unit); "
