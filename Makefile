@@ -24,13 +24,8 @@ setup: $(STAMP) engines  ## virtual environment, package, engines; the native ke
 engines:  ## install LIGGGHTS and YADE from Debian when missing (as root)
 	@bash scripts/install_engines.sh
 
-# the suite in one pytest-xdist worker per core (tests/conftest.py keeps a module's tests, and the
-# tests of the shared quick study, in one worker); PYTEST_JOBS=1: in one process
-PYTEST_JOBS ?= $(NPROC)
-PYTEST_N = $(if $(filter-out 0 1,$(PYTEST_JOBS)),-n $(PYTEST_JOBS) --dist loadgroup)
-
-test: setup  ## run the whole test suite (engine tests included; PYTEST_JOBS=N workers, default one per core)
-	$(PY) -m pytest -q $(PYTEST_N)
+test: setup  ## run the whole test suite (engine tests included)
+	$(PY) -m pytest -q
 
 test-fast: $(STAMP)  ## the native-engine tests only
 	$(PY) -m pytest -q -m "not liggghts and not yade and not lammps and not slow"
@@ -197,7 +192,7 @@ study: study-tradeoff
 # fiberdem/bench.py: the native engine against every external engine, one thread each; prints the
 # tables and writes results/bench.csv and results/bench_memory.csv. About 5-10 min on a 2-core
 # machine; run it when the machine is quiet (the load average at start and end is in the CSV).
-BENCH_ENV := OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+BENCH_ENV := OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 
 bench: setup  ## time per step and per case, the native engine against every external engine (results/bench.csv)
 	$(BENCH_ENV) $(VENV)/bin/fiberdem bench $(BENCH_ARGS)
