@@ -192,7 +192,7 @@ study: study-tradeoff
 # fiberdem/bench.py: the native engine against every external engine, one thread each; prints the
 # tables and writes results/bench.csv and results/bench_memory.csv. About 5-10 min on a 2-core
 # machine; run it when the machine is quiet (the load average at start and end is in the CSV).
-BENCH_ENV := OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+BENCH_ENV := OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 
 bench: setup  ## time per step and per case, the native engine against every external engine (results/bench.csv)
 	$(BENCH_ENV) $(VENV)/bin/fiberdem bench $(BENCH_ARGS)

@@ -1,6 +1,7 @@
 """``fiberdem bench`` (``make bench``): the native engine against every external engine, side by side.
 
-Three measurements, all on one thread (``OMP_NUM_THREADS=1``, ``NUMBA_NUM_THREADS=1``):
+Three measurements, all on one thread (``OMP_NUM_THREADS=1``; the native engine's option ``threads`` = 1)
+but the native pile's second row (``threads`` = :data:`PILE_THREADS`, its speed-up over one thread):
 
 - **loop**: the stepping loop alone, in microseconds per step, for every scene of :func:`scenes` in
   every engine: LIGGGHTS' own "Loop time", YADE's time around ``O.run(n, True)``, the native
@@ -105,6 +106,8 @@ def scenes() -> tuple:
 PILE_SIZES = (1000, 10_000, 100_000)
 PILE_BEADS = 25
 PILE_STEP_BEADS = 4_000_000
+#: Threads of the native engine's second pile row (its speed-up over one thread is in the table).
+PILE_THREADS = 2
 
 
 def pile(n_beads: int, beads: int = PILE_BEADS, radius: float = 5e-4, density: float = 1000.0,
@@ -300,7 +303,7 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
                 continue  # the pile: LAMMPS' and LIGGGHTS' integrator, in every engine
             row = {"timing": "loop", "scene": spec.label, "n_particles": n, "engine": eng_name,
                    "integrator": integ, "engine_version": version if mod else "", "dt": dt,
-                   "steps": 0, "repeats": 0, "note": ""}
+                   "steps": 0, "repeats": 0, "note": "", "engine_threads": 1}
             row["_scene"] = for_engine(scene, mod) if (mod is not None and spec.pile) else scene
             why = getattr(mod, "unsupported", None) and mod.unsupported(row["_scene"], integ)
             if mod is None:
@@ -315,11 +318,22 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
                                 else _steps(eng_name, n, spec.contacts, rigid, scale))
                 runs.append((row, mod))
             rows.append(row)
+            if eng_name == "native" and spec.pile and row["steps"]:
+                # the native engine's pair loop in PILE_THREADS threads beside its one thread
+                from .engines.native import MAX_THREADS
+
+                more = dict(row, engine_threads=PILE_THREADS)
+                if PILE_THREADS > MAX_THREADS:
+                    more.update(steps=0, note=f"skipped: {PILE_THREADS} threads need NUMBA_NUM_THREADS >= "
+                                              f"{PILE_THREADS} (it is {MAX_THREADS} in this process)")
+                else:
+                    runs.append((more, mod))
+                rows.append(more)
         # native: compile (and check) once before timing
         for row, mod in runs:
             if row["engine"] == "native":
                 run(row["_scene"], mod, make_plan(row["_scene"], mod, dt=dt, steps=10, record_every=0,
-                                                  integrator=row["integrator"]))
+                                                  integrator=row["integrator"], options=_options(row)))
         loops = {id(r): [] for r, _ in runs}
         walls = {id(r): [] for r, _ in runs}
         with tempfile.TemporaryDirectory(prefix="fiberdem-bench-") as tmp:
@@ -330,7 +344,8 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
                         continue
                     try:
                         plan = make_plan(row["_scene"], mod, dt=dt, steps=row["steps"], record_every=0,
-                                         integrator=row["integrator"], check_stability=False)
+                                         integrator=row["integrator"], check_stability=False,
+                                         options=_options(row))
                         res = run(row["_scene"], mod, plan, run_dir=os.path.join(tmp, f"{row['engine']}-{rep}-{j}"))
                     except Exception as exc:  # noqa: BLE001 - an engine failing is a row, not a crash
                         row["note"] = f"failed: {type(exc).__name__}: {str(exc).splitlines()[0][:160]}"
@@ -359,8 +374,17 @@ def time_loops(specs=None, repeats: int = 3, scale: float = 1.0, engines=None, l
         for r in mine:
             r["ns_per_contact"] = 1e3 * r.get("us_per_step", math.nan) / per_step if spec.contacts else math.nan
         _ratios(mine)
+        one = [r for r in mine if r["engine"] == "native" and r["engine_threads"] == 1 and r.get("repeats")]
+        for r in mine:
+            if r["engine"] == "native" and r["engine_threads"] > 1 and r.get("repeats") and one:
+                r["speedup_threads"] = one[0]["us_per_step"] / r["us_per_step"]
         log(f"  {spec.label} N={n}: {time.perf_counter() - t0:.1f} s")
     return rows
+
+
+def _options(row) -> dict:
+    """The engine options of a loop row: the native engine's threads beyond one."""
+    return {"threads": row["engine_threads"]} if row.get("engine_threads", 1) > 1 else {}
 
 
 def _ratios(rows) -> None:
@@ -369,7 +393,8 @@ def _ratios(rows) -> None:
     symplectic Euler, YADE's leapfrog)."""
     def us(engine, integ):
         for r in rows:
-            if r["engine"] == engine and r["integrator"] == integ and r.get("repeats"):
+            if (r["engine"] == engine and r["integrator"] == integ and r.get("repeats")
+                    and r.get("engine_threads", 1) == 1):
                 return r["us_per_step"]
         return math.nan
 
@@ -528,8 +553,12 @@ def loop_table(rows) -> str:
         if r["engine"] == "yade" and math.isfinite(r.get("ratio_native_yade", math.nan)):
             note = ("target met" if r["ratio_native_yade"] <= TARGET_YADE else "target MISSED") + \
                    (f"; {note}" if note else "")
+        if r.get("engine_threads", 1) > 1 and math.isfinite(r.get("speedup_threads", math.nan)):
+            note = (f"{r['engine_threads']} threads: {r['speedup_threads']:.2f}x one thread"
+                    + (f"; {note}" if note else ""))
+        engine = r["engine"] if r.get("engine_threads", 1) == 1 else f"{r['engine']}x{r['engine_threads']}"
         lines.append(
-            f"{r['scene']:<16} {r['n_particles']:>7} {r['engine']:<9} {r['integrator']:<17} "
+            f"{r['scene']:<16} {r['n_particles']:>7} {engine:<9} {r['integrator']:<17} "
             f"{r['steps'] or '-':>8} {_f(r.get('us_per_step'), '.4g'):>10} "
             f"{_f(r.get('ns_per_particle_step'), '.3g'):>9} {_f(r.get('ns_per_contact'), '.3g'):>8} "
             f"{_f(r.get('run_s'), '.3g'):>7} {_f(r.get('ratio_native_liggghts'), '.3f'):>8} "
@@ -568,7 +597,7 @@ def linearity(rows) -> str:
                          ("fiber-pile", "velocity-verlet")):
         pts = {r["n_particles"]: r["ns_per_particle_step"] for r in rows
                if r["scene"] == scene and r["engine"] == "native" and r["integrator"] == integ
-               and r.get("repeats") and r.get("threads", 1) == 1}
+               and r.get("repeats") and r.get("engine_threads", 1) == 1}
         if 1000 in pts:
             big = sorted(k for k in pts if k >= 1000)
             out.append(f"native {scene} {integ}: ns per particle-step " + ", ".join(
@@ -594,9 +623,9 @@ def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = 
 
     for name in engines or ():
         get_engine(name)  # an unknown engine is a clear error before anything runs
-    # one thread per engine (the Makefile sets these too; they must be set before numba starts)
+    # one thread per engine (the Makefile sets it too); the native engine runs one thread unless a row
+    # asks for more (its option threads, up to NUMBA_NUM_THREADS: left as numba sets it)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     t0 = time.perf_counter()
     info = machine()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
