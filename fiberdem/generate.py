@@ -195,7 +195,8 @@ def add_fibers(scene: Scene, n_fibers: int, n_particles: int, diameter: float, p
     if longest > reach:
         name = "n_particles_max" if m_hi > m_lo else "n_particles"
         raise GenerateError(name, int(counts.max()), f"a fiber that fits the region: its length {longest:.4g} m "
-                            f"((M - 1) spacing + diameter) exceeds {reach:.4g} m", "use shorter fibers or a larger region")
+                            f"((M - 1) spacing + diameter) exceeds {reach:.4g} m",
+                            "use shorter fibers or a larger region")
     capsule = float(((counts - 1) * a * d + math.pi * r * r).sum())
     area = _region_area(scene, lo, hi, the_box)
     if capsule > area:
