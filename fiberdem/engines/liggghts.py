@@ -145,8 +145,9 @@ STL = "drum.stl"
 DRUM_HALF_HEIGHT = 5.0
 
 #: The most atom types the adapter writes (one per sphere of a bond, see :func:`sphere_types`): each
-#: contact property is a MAX_TYPES x MAX_TYPES matrix in the deck.
-MAX_TYPES = 200
+#: contact property is a MAX_TYPES x MAX_TYPES matrix in the deck (measured: examples/fiber-pile.toml,
+#: 597 types, a deck of 18 MB, runs its 44326 steps in 127 s).
+MAX_TYPES = 600
 
 #: Bonded neighbours whose rest or start length is at most (r_i + r_j)(1 + TOUCH_GAP) touch (beyond
 #: :data:`MAX_TYPES` such a scene is refused).
