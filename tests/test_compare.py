@@ -86,24 +86,27 @@ def test_a_deviation_beyond_the_tolerance_exits_1():
 BOUNDS = {
     # springs and gravity: the same arithmetic in every engine (measured 1.1e-14 L)
     ("chain-pendulum", "liggghts"): 1e-9, ("chain-pendulum", "lammps"): 1e-9, ("chain-pendulum", "yade"): 1e-9,
-    # springs and frictionless sphere-sphere contacts (measured 6.3e-14 L; YADE: bonds with contacts refused)
+    # springs and frictionless sphere-sphere contacts (measured 6.3e-14 L; YADE: the tail refused)
     ("colliding-fibers", "liggghts"): 1e-9, ("colliding-fibers", "lammps"): 1e-9, ("colliding-fibers", "yade"): None,
     # sphere-wall and sphere-sphere contacts of two spheres (measured 5e-16 L)
     ("two-spheres", "liggghts"): 1e-9, ("two-spheres", "lammps"): 1e-9, ("two-spheres", "yade"): 1e-9,
-    # bond dashpots: no external engine has them
-    ("damped-string", "liggghts"): None, ("damped-string", "lammps"): None, ("damped-string", "yade"): None,
+    # bond dashpots: LAMMPS' bond_style bpm/spring measured 1.6e-14 L from native velocity-verlet
+    # (docs/bonds-and-contacts.md); LIGGGHTS' harmonic bonds and YADE's cohesive law have no dashpot
+    ("damped-string", "liggghts"): None, ("damped-string", "lammps"): 1e-9, ("damped-string", "yade"): None,
     # chaotic; YADE's clump update agrees to round-off before the divergence (measured 3e-10 L); the
     # LAMMPS-family fix rigid rotates by its Richardson-iterated quaternion, not by exactly W dt, a
     # difference the collisions magnify (measured 8.3e-5 L before the divergence time)
     ("rigid-staircase", "yade"): 1e-8, ("rigid-staircase", "liggghts"): 1e-3, ("rigid-staircase", "lammps"): 1e-3,
     # friction, each engine at its own tangential conventions and native at the same (at Eq. 5's lever
     # arm r they differed by 2.3e-5 L, LAMMPS, and 0.099 L, LIGGGHTS); measured up to the divergence
-    # time: 8.2e-11 L (LAMMPS), 9.0e-12 L (LIGGGHTS); YADE: bonds with contacts refused
+    # time: 8.2e-11 L (LAMMPS), 9.0e-12 L (LIGGGHTS); YADE: the tail refused
     ("frictional-drop", "lammps"): 1e-9, ("frictional-drop", "liggghts"): 1e-9, ("frictional-drop", "yade"): None,
     # sphere-sphere friction (beads on fixed pegs), each engine at its own conventions: measured up to
     # the divergence time 2.2e-11 L (LAMMPS), 2.9e-12 L (LIGGGHTS), both under the cutoff (under the tail
-    # LIGGGHTS measured 4.3e-3 L, a pair-contact difference not yet found); YADE: bonds with contacts refused
-    ("chain-over-pegs", "lammps"): 1e-9, ("chain-over-pegs", "liggghts"): 1e-9, ("chain-over-pegs", "yade"): None,
+    # LIGGGHTS measured 4.3e-3 L while it carried a pair's history across a separation, 5.9e-12 L with its
+    # neighbour list rebuilt at every step); YADE 4.3e-9 L (0.098 s): its first-order turn of the shear
+    # force leaves a part along the normal (docs/bonds-and-contacts.md), which the chaos magnifies
+    ("chain-over-pegs", "lammps"): 1e-9, ("chain-over-pegs", "liggghts"): 1e-9, ("chain-over-pegs", "yade"): 1e-8,
     # the rotating drum (a turning cylinder region in LAMMPS) with fibers in frictional contact, each
     # engine at its own conventions: measured 1.1e-11 L up to the divergence time (0.074 s); LIGGGHTS and
     # YADE build polygon drums from facets, not the circle
@@ -120,9 +123,14 @@ BOUNDS = {
     ("clamped-and-pinned-beam", "lammps"): 1e-5, ("clamped-and-pinned-beam", "liggghts"): None,
     ("clamped-and-pinned-beam", "yade"): 1e-5,
     # 40 flexible fibers from [[generate]] settling in a box with friction, each engine at its own
-    # conventions: LAMMPS measured 3.0e-12 L up to the divergence time (0.080 s); LIGGGHTS refuses
-    # 597 spheres in bonds with touching neighbours (beyond its atom types), YADE bonds with contacts
-    ("fiber-pile", "lammps"): 1e-9, ("fiber-pile", "liggghts"): None, ("fiber-pile", "yade"): None,
+    # conventions: LAMMPS measured 3.0e-12 L up to the divergence time (0.080 s); LIGGGHTS (597 atom
+    # types, bonded pairs excluded by type) 4.4e-12 L; YADE 3.8e-10 L (0.085 s)
+    ("fiber-pile", "lammps"): 1e-9, ("fiber-pile", "liggghts"): 1e-9, ("fiber-pile", "yade"): 1e-9,
+    # beads touching their bonded neighbours, every bond compressed into an overlap, friction, at each
+    # engine's own conventions (docs/bonds-and-contacts.md): measured 3.8e-14 L (LAMMPS), 1.2e-13 L
+    # (LIGGGHTS; 4.5e-2 L while pair gran acted on the bonded pairs), 1.5e-10 L (YADE: its first-order
+    # turn of the shear force leaves a part along the normal)
+    ("touching-fibers", "lammps"): 1e-9, ("touching-fibers", "liggghts"): 1e-9, ("touching-fibers", "yade"): 1e-9,
 }
 
 MARKS = {"liggghts": pytest.mark.liggghts, "yade": pytest.mark.yade, "lammps": pytest.mark.lammps}

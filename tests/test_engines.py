@@ -125,7 +125,7 @@ def _rigid(member="disk"):
 # (scene, {engine: a phrase of the line, or None: supported})
 CASES = {
     "damped bonds": (lambda: _taut(damping=0.5),
-                     {"native": None, "liggghts": "harmonic has no dashpot", "yade": "bonds.damping"}),
+                     {"native": None, "liggghts": "harmonic has no dashpot", "yade": "bonds.damping", "lammps": None}),
     "tilted wall": (lambda: _ball(normal=(0.6, 0.8), tensile="cutoff"),
                     {"native": None, "liggghts": "walls[0].normal", "yade": "walls[0].normal"}),
     "tensile tail": (lambda: _ball(tensile="tail"), {"native": None, "liggghts": None, "yade": "`tensile` = 'tail'"}),
@@ -146,7 +146,7 @@ CASES = {
     "friction, disk inertia": (lambda: _ball(friction=0.5, inertia=0.5 * 0.01 * 0.01**2, lever_arm="half-overlap"),
                                {"native": None, "liggghts": "spheres.inertia[0]", "yade": "`tensile`",
                                 "lammps": "contact.lever_arm"}),
-    "bonds with contacts": (_bonds_and_contacts, {"native": None, "liggghts": None, "yade": "bonds or contacts"}),
+    "bonds with contacts": (_bonds_and_contacts, {"native": None, "liggghts": None, "yade": None}),
     "rigid disk members": (_rigid, {"native": None, "liggghts": None, "yade": None}),
     "string": (_taut, {"native": None, "liggghts": None, "yade": None}),
 }

@@ -356,10 +356,11 @@ def test_lammps_error_is_quoted_and_the_run_folder_kept(monkeypatch, tmp_path):
 
 
 def test_refused_scenes_and_options(tmp_path):
-    s = _small()
-    s.bonds.damping[:] = 0.1
-    with pytest.raises(ParameterError, match="harmonic has no dashpot"):
-        lammps.run(s, dt=1e-5, steps=10, run_dir=tmp_path / "x")
+    s = Scene()  # bond dashpots with the beam formulation (bpm/rotational's dampers are another law)
+    s.add_flexible_fiber([(0.0, 0.0), (0.01, 0.0), (0.02, 0.0)], 0.004, 0.002, 1e4, 0.01, damping=0.1,
+                         bending_stiffness=1e-4, bending_model="beam")
+    with pytest.raises(ParameterError, match="with the beam formulation"):
+        lammps.run(s, dt=1e-6, steps=10, run_dir=tmp_path / "x")
     assert not (tmp_path / "x").exists()
     with pytest.raises(ParameterError, match="ranks"):
         lammps.run(_small(), dt=1e-5, steps=10, ranks=0)
