@@ -8,8 +8,8 @@ engine's own tangential conventions, against the native engine with the same int
 - ``examples/touching-fibers.toml`` (beads touching their bonded neighbours, every bond compressed
   into an overlap, a fiber falling onto another on a frictional plate), its first 0.06 s (the fibers
   meet at 0.033 s). Measured with ``fiberdem compare examples/touching-fibers.toml --tolerance 1e-9
-  --conventions engine`` over the whole 0.1 s: LAMMPS 3.8e-14 L, LIGGGHTS 1.2e-13 L (8.7e-2 L on the
-  first draft of the example and 1.7e-2 L on this one while pair gran acted on the bonded pairs),
+  --conventions engine`` over the whole 0.1 s: LAMMPS 3.8e-14 L, LIGGGHTS 1.2e-13 L (4.5e-2 L while
+  pair gran acted on the bonded pairs, 4.2e-4 L while it carried a pair's history across a separation),
   YADE 1.5e-10 L (its first-order rotation of the shear force leaves a part along the new normal,
   third order in the normal's turn, which the native scalar history has not: measured on two free
   spheres, the difference of the velocities after the contact's second step lies along the normal,
