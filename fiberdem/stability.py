@@ -105,8 +105,15 @@ import warnings
 import numpy as np
 
 from . import paths
-from .errors import EngineError, FiberdemError, InstabilityError, OutputError, ParameterError, UnknownNameError
+from .benchmarks import benchmark_names, get_benchmark, run_case
+from .engines import ENGINES, get_engine
+from .engines.base import KEEP_RUNS_ENV
+from .errors import (
+    EngineError, FiberdemError, InstabilityError, OutputError, ParameterError, UnknownNameError, engine_list)
 from .run import make_plan, run
+from .study.runner import engine_status, missing_line, read_record, run_specs
+from .study.style import style
+from .study.sweeps import grid_points, resolve
 
 #: the sweep-data folder of this study, under fiberdem/sweeps/
 SWEEP_DIR = "stability"
@@ -127,8 +134,6 @@ OUTCOMES = ("correct", "clear error", "engine error", "wrong", "crash", "not run
 
 
 def _engine(name):
-    from .engines import get_engine
-
     return get_engine(name)
 
 
@@ -144,8 +149,6 @@ def variants(engines=None) -> dict:
     """``{label: (engine, integrator)}``: every engine (of ``engines``, default all) with each
     integrator it declares, in :data:`fiberdem.engines.ENGINES` order, the default integrator first.
     An engine whose module does not import is left out (the runner says why)."""
-    from .engines import ENGINES
-
     out = {}
     for name in ENGINES:
         if engines is not None and name not in engines:
@@ -202,9 +205,6 @@ def bounded(scene, result, growth: float = GROWTH) -> tuple[bool, str]:
 def build(benchmark: str, params: dict, engine: str | None = None):
     """(resolved params, scene) of a benchmark case; with ``engine``, resolved for it (its own
     choices filled in, such as the end of a contact it has: YADE's cutoff)."""
-    from .benchmarks import get_benchmark
-    from .study.sweeps import resolve
-
     bench = get_benchmark(benchmark)
     p = bench.resolve(params) if engine is None else resolve(bench, params, engine)
     return p, bench.build(p)
@@ -238,8 +238,6 @@ def _drop_run_dir(exc) -> None:
     import os
     import shutil
 
-    from .engines.base import KEEP_RUNS_ENV
-
     run_dir = getattr(exc, "run_dir", None)
     if run_dir and os.environ.get(KEEP_RUNS_ENV, "").strip().lower() not in ("1", "yes", "true", "on"):
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -247,8 +245,6 @@ def _drop_run_dir(exc) -> None:
 
 def _runaway(benchmark: str, p: dict, scene):
     """The benchmark's ``runaway`` test bound to this case, or None when it has none."""
-    from .benchmarks import get_benchmark
-
     test = getattr(get_benchmark(benchmark), "runaway", None)
     return None if test is None else (lambda result: test(result, scene, p))
 
@@ -291,7 +287,6 @@ def stiffness_ratio(benchmark: str, params: dict):
     taut string's stiffness ratio, the map's axis); ``""`` otherwise."""
     if "axial_stiffness" not in params:
         return ""
-    from .benchmarks import get_benchmark
 
     p = get_benchmark(benchmark).resolve(params)
     return p["axial_stiffness"] / p["tension"] if p.get("tension") else ""
@@ -341,8 +336,6 @@ _BLOCK_VARIANT_KEYS = {"grid", "quick", "bisect", "skip"}
 
 def stability_names() -> list[str]:
     """The benchmarks with a stability file, in the benchmarks' listing order."""
-    from .benchmarks import benchmark_names
-
     present = {p.stem for p in (paths.SWEEPS / SWEEP_DIR).glob("*.toml")}
     listed = [b for b in benchmark_names() if b in present]
     return listed + sorted(present - set(listed))
@@ -387,8 +380,6 @@ def _block(path, name: str, data: dict) -> dict | None:
 def load(benchmark: str) -> dict:
     """The stability file ``fiberdem/sweeps/stability/<benchmark>.toml``, checked:
     ``{"benchmark", "extremes": [...], "stable": block or None, "map": block or None}``."""
-    from .benchmarks import get_benchmark
-
     path = paths.sweep_file(f"{SWEEP_DIR}/{benchmark}")
     if not path.exists():
         raise UnknownNameError("stability file", benchmark, stability_names())
@@ -438,8 +429,6 @@ def extremes() -> list[dict]:
 def block_points(block: dict, variant: str, quick: bool = False) -> list[dict]:
     """The grid points of a [stable] or [map] block that ``variant`` runs (none: skipped, or not in
     QUICK mode)."""
-    from .study.sweeps import grid_points
-
     if quick and not block["in_quick"]:
         return []
     var = block["variants"].get(variant, {"grid": {}, "quick_grid": {}, "skip": ""})
@@ -464,8 +453,6 @@ def _first_line(exc) -> str:
 
 
 def _converged_reference(spec) -> float:
-    from .benchmarks import get_benchmark, run_case
-
     p = get_benchmark(spec["benchmark"]).resolve(spec["params"])
     c = run_case(spec["benchmark"], engine="native", integrator="symplectic-euler",
                  **{**spec["params"], "dt_fraction": p["dt_fraction"] / 10})
@@ -488,8 +475,6 @@ def _long_run(spec, engine, integrator, steps):
 
 def run_extreme(spec: dict, variant: str) -> dict:
     """Run one extreme in one engine variant and classify its outcome (never raises)."""
-    from .benchmarks import run_case
-
     engine, integrator = _variant(variant)
     row = {"id": spec["id"], "what": spec["what"], "benchmark": spec["benchmark"], "variant": variant,
            "engine": engine, "integrator": integrator, "params": spec["params"], "ref": spec["ref"],
@@ -660,8 +645,6 @@ def run_all(variant_labels, quick: bool = False, jobs: int = 1, executor: str = 
             stream=None) -> dict:
     """Run every item without a file of status ``ok`` (``jobs`` worker processes, or a dask
     scheduler); returns the runner's counts."""
-    from .study.runner import read_record, run_specs
-
     stream = stream or sys.stderr
     all_items = items(variant_labels, quick)
     todo = [it for it in all_items if (read_record(_file(it, quick)) or {}).get("status") != "ok"]
@@ -674,8 +657,6 @@ def run_all(variant_labels, quick: bool = False, jobs: int = 1, executor: str = 
 
 def records(variant_labels, quick: bool = False) -> list[dict]:
     """The records of these variants' items that have a file."""
-    from .study.runner import read_record
-
     out = []
     for it in items(variant_labels, quick):
         rec = read_record(_file(it, quick))
@@ -747,7 +728,6 @@ def figure(quick: bool = False):
     mp = pd.read_csv(paths.table("stability_map", quick))
     st = pd.read_csv(paths.table("stable_dt", quick))
     st = st[st["benchmark"] == "taut-string"]
-    from .study.style import style
 
     table = variants()
     color = {v: style(v, engine)["color"] for v, (engine, _) in table.items()}
@@ -782,9 +762,6 @@ def figure(quick: bool = False):
 def available_variants(requested=None, stream=None) -> list[str]:
     """The variants whose engine (among the ``requested`` engine names) is available; prints one
     line per missing engine, saying how to install it."""
-    from .engines import ENGINES
-    from .study.runner import engine_status, missing_line
-
     stream = stream or sys.stderr
     table = variants(requested)
     for name in ENGINES:
@@ -803,8 +780,6 @@ def available_variants(requested=None, stream=None) -> list[str]:
 
 
 def main(args) -> int:
-    from .errors import engine_list
-
     engines = engine_list(args.engines)
     labels = available_variants(engines)
     summary = run_all(labels, args.quick, args.jobs, args.executor, args.scheduler)

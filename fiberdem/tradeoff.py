@@ -39,6 +39,11 @@ import math
 import sys
 
 from . import paths
+from .benchmarks import benchmark_names
+from .errors import engine_list
+from .study.runner import read_record, run_sweep
+from .study.style import style
+from .study.sweeps import load
 
 TARGETS = (1e-2, 1e-3, 1e-4)
 SWEEP_DIR = "tradeoff"
@@ -48,8 +53,6 @@ KNOBS = ("n_particles", "dt_fraction", "max_overlap")
 
 def benchmarks() -> list[str]:
     """The benchmarks with a tradeoff sweep file, in the benchmarks' listing order."""
-    from .benchmarks import benchmark_names
-
     present = {p.stem for p in (paths.SWEEPS / SWEEP_DIR).glob("*.toml")}
     listed = [b for b in benchmark_names() if b in present]
     return listed + sorted(present - set(listed))
@@ -62,8 +65,6 @@ def sweep_name(benchmark: str) -> str:
 
 def cases(benchmark: str, variants=None, quick: bool = False):
     """The cases of one benchmark's sweep (each variant within its grid restriction)."""
-    from .study.sweeps import load
-
     return load(sweep_name(benchmark)).cases(quick=quick, variants=variants)
 
 
@@ -71,9 +72,6 @@ def run(variants=None, engines=None, quick: bool = False, jobs: int = 1, executo
         scheduler=None, retry_failed: bool = False, stream=None) -> dict:
     """Run every case without a file yet, one sweep after the other; returns the runner's counts,
     summed."""
-    from .study.runner import run_sweep
-    from .study.sweeps import load
-
     summary = {"ran": 0, "skipped": 0, "failed": 0, "errors": 0, "missing": {}}
     for b in benchmarks():
         sw = load(sweep_name(b))
@@ -103,8 +101,6 @@ def _finite(v) -> bool:
 def table(quick: bool = False, variants=None):
     """tables/tradeoff.csv from the case files (cases without a file are left out)."""
     import pandas as pd
-
-    from .study.runner import read_record
 
     rows = []
     for b in benchmarks():
@@ -176,8 +172,6 @@ def cheapest(df=None, quick: bool = False):
 
 def marker_knob(benchmark: str) -> str:
     """The knob that sets a point's marker shape: the sweep's first grid axis other than dt."""
-    from .study.sweeps import load
-
     grid = load(sweep_name(benchmark)).grid
     return next((k for k in grid if k != "dt_fraction"), "dt_fraction")
 
@@ -199,8 +193,6 @@ def figures(quick: bool = False) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import pandas as pd
-
-    from .study.style import style
 
     df = pd.read_csv(paths.table("tradeoff", quick), keep_default_na=False)
     ok = df[df["status"] == "ok"].copy()
@@ -246,8 +238,6 @@ def figures(quick: bool = False) -> list:
 
 
 def main(args) -> int:
-    from .errors import engine_list
-
     engines = engine_list(args.engines)
     rc = 0
     if args.what in ("all", "run"):
