@@ -82,9 +82,9 @@ def test_touching_fibers_agree_with_native(engine):
 
 
 def _fold(contact=True):
-    """Three beads touching their bonded neighbours (radius = spacing/2) in a V of 70 degrees (ends 1.5 mm apart) whose ends
-    move towards each other: the ends (one fiber, not bonded) touch; ``contact=False``: the same V with
-    only walls in the contact law (no sphere-sphere contacts)."""
+    """Three beads touching their bonded neighbours (radius = spacing/2) in a V of 70 degrees (ends
+    1.5 mm apart) whose ends move towards each other: the ends (one fiber, not bonded) touch;
+    ``contact=False``: the same V with only walls in the contact law (no sphere-sphere contacts)."""
     r, a = 0.005, 0.01
     half = math.radians(35.0)
     pos = [(-a * math.sin(half), a * math.cos(half)), (0.0, 0.0), (a * math.sin(half), a * math.cos(half))]

@@ -542,7 +542,8 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: in
         _, table = spring_bond_types(scene)
         deck.append(("#", "bonds with dashpots: bpm/spring, force k (r - r0) + gamma dr/dt along the bond"))
         deck.append(("bond_style", SPRING_STYLE))
-        deck += [("bond_coeff", f"{t} {_num(k)} {_num(SPRING_ECRIT)} {_num(c)}") for t, (k, c) in enumerate(table, start=1)]
+        deck += [("bond_coeff", f"{t} {_num(k)} {_num(SPRING_ECRIT)} {_num(c)}")
+                 for t, (k, c) in enumerate(table, start=1)]
     masses = {}
     for i, m in enumerate(sp.mass):
         masses.setdefault(float(m), []).append(i)

@@ -331,8 +331,8 @@ def build_deck(scene: Scene, dt: float, steps: int, record_every: int, checked: 
         kt = 0.0 if frictionless else c.tangential_stiffness
         mu = 0.0 if frictionless else c.friction
         deck += [
-            ("#", "contact law: k_n and the absolute damping gamma_n of the scene (hooke/stiffness, absolute_damping on)"
-                  + (f", the same for all {ntypes} atom types" if ntypes > 1 else "")),
+            ("#", "contact law: k_n and the absolute damping gamma_n of the scene (hooke/stiffness, "
+                  "absolute_damping on)" + (f", the same for all {ntypes} atom types" if ntypes > 1 else "")),
             ("fix", f"kn all property/global kn peratomtypepair {ntypes} {_type_pair_matrix(ntypes, c.stiffness)}"),
             ("fix", f"kt all property/global kt peratomtypepair {ntypes} {_type_pair_matrix(ntypes, kt)}"),
             ("fix", f"gn all property/global gamman_abs peratomtypepair {ntypes} "
