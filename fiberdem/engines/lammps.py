@@ -95,12 +95,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError, EngineNotFoundError, OutputError
+from ..errors import EngineError, EngineNotFoundError
 from ..scene import Scene
 from . import _deck
-from ._deck import deck_text  # the deck's text: part of this adapter's write step
-from .base import (Capabilities, ExternalEngine, RunResult, _inertia_kind, beam_start_miss, check_dump_size,
-                   check_finite_records, first_error_line, loop_seconds, probe, recorded_steps)
+from ._deck import (  # noqa: F401 - the run folder's files, the deck's text and the dump reader: the family's
+    DATA, DECK, DUMP, DUMP_COLUMNS, LOG, MASSES, RIGID, SCREEN, deck_text, read_dump, rigid_bodies)
+from .base import Capabilities, ExternalEngine, RunResult, _inertia_kind, beam_start_miss, probe
 
 NAME = "lammps"
 #: The exact install command (``make setup`` installs the project's ``engines`` extra).
@@ -159,18 +159,6 @@ SPRING_ECRIT = 1.0
 BEAM_LIMITS = "1e300 1e300 1e300 1e300"
 #: Tolerance (rad) on a beam bond's direction at the run's start against its rest direction.
 BEAM_START_RTOL = 1e-12
-
-DECK = "in.fiberdem"
-DATA = "data.fiberdem"
-RIGID = "rigid.fiberdem"
-DUMP = "dump.fiberdem"
-MASSES = "mass.fiberdem"
-LOG = "log.fiberdem"
-SCREEN = "screen.fiberdem"
-
-#: Columns of the recording dump, in order.
-DUMP_COLUMNS = ("id", "x", "y", "vx", "vy", "omegaz")
-
 
 def _num(x) -> str:
     """A float as the shortest text that reads back to the same double."""
@@ -680,33 +668,10 @@ def data_text(scene: Scene) -> str:
     return "\n".join(out) + "\n"
 
 
-def rigid_bodies(scene: Scene):
-    """Rows (id, mass, xcm, ycm, zcm, ixx, iyy, izz, ixy, ixz, iyz, vxcm, vycm, vzcm, lx, ly, lz) of
-    the rigid fibers: the inertia tensor about the centre of mass in the box axes (each member a
-    point mass plus its own inertia, so izz = RigidFiber.inertia exactly), the fiber's velocity and
-    its angular momentum I W about z."""
-    sp = scene.spheres
-    rows = []
-    for b, fib in enumerate(scene.rigid_fibers):
-        idx = fib.members
-        m = sp.mass[idx]
-        c = fib.center(sp)
-        r = sp.position[idx] - c
-        own = sp.inertia[idx]
-        ixx = float((own + m * r[:, 1] ** 2).sum())
-        iyy = float((own + m * r[:, 0] ** 2).sum())
-        izz = fib.inertia(sp)
-        ixy = float(-(m * r[:, 0] * r[:, 1]).sum())
-        vx, vy = (float(v) for v in fib.velocity)
-        rows.append((b + 1, fib.mass(sp), float(c[0]), float(c[1]), 0.0, ixx, iyy, izz, ixy, 0.0, 0.0,
-                     vx, vy, 0.0, 0.0, 0.0, izz * float(fib.angular_velocity)))
-    return rows
-
-
 def rigid_text(scene: Scene) -> str:
     out = ["# fix rigid infile: id mass xcm ycm zcm ixx iyy izz ixy ixz iyz vxcm vycm vzcm lx ly lz "
            "ixcm iycm izcm (SI; from the scene)", str(len(scene.rigid_fibers))]
-    for row in rigid_bodies(scene):
+    for row in _deck.rigid_bodies(scene):
         out.append(" ".join([str(row[0])] + [_num(v) for v in row[1:]] + ["0", "0", "0"]))
     return "\n".join(out) + "\n"
 
@@ -715,100 +680,17 @@ def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int,
                  checked: bool = False) -> dict:
     """Write the deck (:data:`DECK`), the data file (:data:`DATA`) and, with rigid fibers, the
     bodies' file (:data:`RIGID`) into ``folder``; return their paths."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    deck = build_deck(scene, dt, steps, record_every, ranks, checked)
-    paths = {"deck": folder / DECK, "data": folder / DATA}
-    paths["deck"].write_text(deck_text(deck))
-    paths["data"].write_text(data_text(scene))
-    if scene.rigid_fibers:
-        paths["rigid"] = folder / RIGID
-        paths["rigid"].write_text(rigid_text(scene))
-    return paths
+    return _deck.write_files(folder, build_deck(scene, dt, steps, record_every, ranks, checked), data_text(scene),
+                             rigid_text(scene) if scene.rigid_fibers else None)
 
 
 # -- reading the output --------------------------------------------------------------------------
-def read_dump(path, n: int, columns=DUMP_COLUMNS):
-    """Read a ``dump custom`` file of ``n`` atoms sorted by id: ``(steps (n_rec,) int, values
-    (n_rec, n, len(columns)) float)``; :class:`OutputError` on a missing, truncated or
-    inconsistent file."""
-    path = Path(path)
-    if not path.exists():
-        raise OutputError(f"LAMMPS wrote no dump file {path}")
-    blocks = path.read_text(errors="replace").split("ITEM: TIMESTEP\n")
-    if blocks[0].strip():
-        raise OutputError(f"{path}: does not start with 'ITEM: TIMESTEP'")
-    steps, values = [], []
-    header = "ITEM: ATOMS " + " ".join(columns)
-    for k, block in enumerate(blocks[1:]):
-        lines = block.split("\n")
-        try:
-            step, count = int(lines[0]), int(lines[2])
-        except (IndexError, ValueError):
-            raise OutputError(f"{path}: record {k} is truncated or unreadable") from None
-        if count != n:
-            raise OutputError(f"{path}: record {k} (step {step}) holds {count} atoms, expected {n}")
-        if len(lines) < 8 + n or lines[7].strip() != header:
-            raise OutputError(f"{path}: record {k} (step {step}) is truncated or has columns "
-                              f"{lines[7].strip() if len(lines) > 7 else '?'!r}, expected {header!r}")
-        try:
-            a = np.array(" ".join(lines[8:8 + n]).split(), dtype=float).reshape(n, len(columns))
-        except ValueError:
-            raise OutputError(f"{path}: record {k} (step {step}) is truncated") from None
-        if not np.array_equal(a[:, 0], np.arange(1, n + 1)):
-            raise OutputError(f"{path}: record {k} (step {step}) is not sorted by atom id")
-        steps.append(step)
-        values.append(a)
-    if not steps:
-        raise OutputError(f"{path}: no record")
-    return np.array(steps), np.array(values)
-
-
-def _error_line(folder: Path, *texts) -> str | None:
-    for text in texts:
-        for line in (text or "").splitlines():
-            if line.lstrip().startswith("ERROR"):
-                return line.strip()
-    return first_error_line([folder / SCREEN, folder / LOG])  # streaming: a log of any size
-
-
 def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
          version: str, ranks: int = 1) -> RunResult:
-    """The finished run in ``folder`` as a :class:`RunResult`: the dump (every recorded step
-    present, else :class:`OutputError`), the masses (bit for bit the scene's, else
-    :class:`EngineError`) and the loop time of the log; :class:`InstabilityError` for a
-    non-finite state."""
-    folder = Path(folder)
-    loop_s = loop_seconds(folder / LOG, "LAMMPS")
-    n = scene.n_spheres
-    expected = recorded_steps(steps, record_every)
-    dumped = expected if not (record_every == 0 and steps == 0) else expected[:1]
-    check_dump_size(folder / DUMP, len(dumped), n, len(DUMP_COLUMNS), "LAMMPS")
-    rec_steps, vals = read_dump(folder / DUMP, n)
-    if len(rec_steps) != len(dumped) or not np.array_equal(rec_steps, dumped):
-        raise OutputError(f"{folder / DUMP}: recorded steps {rec_steps[:3].tolist()}... "
-                          f"({len(rec_steps)} records), expected {len(dumped)} records "
-                          f"{dumped[:3].tolist()}...: the run is truncated")
-    _, mass = read_dump(folder / MASSES, n, ("id", "mass"))
-    got = mass[0, :, 1]
-    bad = got != scene.spheres.mass
-    if np.any(bad):
-        i = int(np.nonzero(bad)[0][0])
-        raise EngineError(NAME, f"atom {i + 1} has mass {got[i]!r} kg in LAMMPS, the scene "
-                          f"{scene.spheres.mass[i]!r} kg", str(folder))
-    if record_every == 0 and steps == 0:
-        vals = np.concatenate([vals, vals])
-    x, v, w = vals[:, :, 1:3].copy(), vals[:, :, 3:5].copy(), vals[:, :, 5].copy()
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
-        check_finite_records("the LAMMPS dump", dt, 0.5 * min(dt, scene.stable_dt()), expected, x, v, w)
-    return RunResult(
-        engine=NAME, engine_version=version, integrator=integrator, dt=float(dt), steps=int(steps),
-        t=expected.astype(float) * float(dt), x=x, v=v, w=w, loop_s=loop_s,
-        counters={"ranks": int(ranks), "contacts_enabled": bool(scene.needs_contacts),
-                  "sphere_contacts_enabled": _deck.uses_sphere_contacts(scene),
-                  "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
-                  "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n)},
-    )
+    """The finished run in ``folder`` as a :class:`RunResult` (:func:`fiberdem.engines._deck.read`:
+    the dump, the masses bit for bit, the loop time), with the ranks it ran on."""
+    return _deck.read(folder, scene, engine=NAME, label="LAMMPS", dt=dt, steps=steps, record_every=record_every,
+                      integrator=integrator, version=version, counters={"ranks": int(ranks)})
 
 
 # -- the engine ----------------------------------------------------------------------------------
@@ -881,10 +763,8 @@ class Lammps(ExternalEngine):
 
     def write_inputs(self, scene, folder, dt, steps, record_every, ranks: int = 1, checked: bool = False,
                      **options) -> dict:
-        folder = Path(folder)
         paths = write_inputs(scene, folder, dt, steps, record_every, ranks, checked)
-        for name in (DUMP, MASSES, LOG, SCREEN):
-            (folder / name).unlink(missing_ok=True)
+        _deck.clear_outputs(folder)
         return paths
 
     def command(self, folder, ranks: int = 1, **options) -> list:
@@ -894,7 +774,7 @@ class Lammps(ExternalEngine):
         return [mpiexec(), "-n", str(ranks)] + lmp
 
     def error_line(self, folder, stdout, stderr):
-        return _error_line(Path(folder), stdout, stderr)
+        return _deck.error_line(folder, stdout, stderr)
 
     def read(self, folder, scene, *, dt, steps, record_every, integrator, version, ranks: int = 1,
              **options) -> RunResult:

@@ -84,16 +84,15 @@ import math
 import re
 import shutil
 import tempfile
-from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError, EngineNotFoundError, OutputError
+from ..errors import EngineNotFoundError, OutputError
 from ..scene import Scene
 from . import _deck
-from ._deck import deck_text  # the deck's text: part of this adapter's write step
-from .base import (Capabilities, ExternalEngine, RunResult, check_dump_size, check_finite_records,
-                   first_error_line, loop_seconds, probe, recorded_steps)
+from ._deck import (  # noqa: F401 - the run folder's files, the deck's text and the dump reader: the family's
+    DATA, DECK, DUMP, DUMP_COLUMNS, LOG, MASSES, RIGID, SCREEN, deck_text, read_dump, rigid_bodies)
+from .base import Capabilities, ExternalEngine, RunResult, probe
 
 NAME = "liggghts"
 #: The LIGGGHTS executable (a name on PATH or a path): the one place it is named.
@@ -131,13 +130,6 @@ CAPABILITIES = Capabilities(
          "walls": "the adapter writes walls as LIGGGHTS' primitive xplane/yplane walls",
          "integrators": "LIGGGHTS integrates with velocity Verlet only"})
 
-DECK = "in.fiberdem"
-DATA = "data.fiberdem"
-RIGID = "rigid.fiberdem"
-DUMP = "dump.fiberdem"
-MASSES = "mass.fiberdem"
-LOG = "log.fiberdem"
-SCREEN = "screen.fiberdem"
 STL = "drum.stl"
 
 #: The drum prism's half height (z) in units of the largest sphere radius: the spheres stay in
@@ -152,9 +144,6 @@ MAX_TYPES = 600
 #: Bonded neighbours whose rest or start length is at most (r_i + r_j)(1 + TOUCH_GAP) touch (beyond
 #: :data:`MAX_TYPES` such a scene is refused).
 TOUCH_GAP = 0.05
-
-#: Columns of the recording dump, in order.
-DUMP_COLUMNS = ("id", "x", "y", "vx", "vy", "omegaz")
 
 
 def _num(x) -> str:
@@ -213,26 +202,6 @@ def _wall_primitive(wall, k: int) -> tuple[str, float]:
     if abs(nx) == 1.0 and ny == 0.0:
         return "xplane", float(wall.point[0])
     raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the deck")
-
-
-def _rigid_bodies(scene: Scene):
-    """Rows (id, mass, xcm, ycm, zcm, ixx, iyy, izz, ixy, ixz, iyz) of the rigid fibers: the
-    inertia tensor about the centre of mass in the box axes, each member a point mass plus its own
-    isotropic inertia (scene.spheres.inertia), so that izz = RigidFiber.inertia exactly."""
-    sp = scene.spheres
-    rows = []
-    for b, fib in enumerate(scene.rigid_fibers):
-        idx = fib.members
-        m = sp.mass[idx]
-        c = fib.center(sp)
-        r = sp.position[idx] - c
-        own = sp.inertia[idx]
-        ixx = float((own + m * r[:, 1] ** 2).sum())
-        iyy = float((own + m * r[:, 0] ** 2).sum())
-        izz = fib.inertia(sp)
-        ixy = float(-(m * r[:, 0] * r[:, 1]).sum())
-        rows.append((b + 1, fib.mass(sp), float(c[0]), float(c[1]), 0.0, ixx, iyy, izz, ixy, 0.0, 0.0))
-    return rows
 
 
 def touching_bond(scene: Scene) -> int | None:
@@ -471,10 +440,10 @@ def data_text(scene: Scene) -> str:
 
 
 def rigid_text(scene: Scene) -> str:
-    rows = _rigid_bodies(scene)
+    rows = _deck.rigid_bodies(scene)
     out = ["# fix rigid infile: id mass xcm ycm zcm ixx iyy izz ixy ixz iyz (SI; from the scene)", str(len(rows))]
-    for row in rows:
-        out.append(" ".join([str(row[0])] + [_num(v) for v in row[1:]]))
+    for row in rows:  # LIGGGHTS' infile: the first 11 columns (no velocities, no angular momentum)
+        out.append(" ".join([str(row[0])] + [_num(v) for v in row[1:11]]))
     return "\n".join(out) + "\n"
 
 
@@ -482,127 +451,18 @@ def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int,
     """Write the deck (:data:`DECK`), the data file (:data:`DATA`), with rigid fibers the bodies'
     file (:data:`RIGID`) and with a drum its prism (:data:`STL`) into ``folder``; return ``{"deck":
     path, "data": path[, "rigid": path][, "stl": path]}``."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    deck = build_deck(scene, dt, steps, record_every, checked)
-    paths = {"deck": folder / DECK, "data": folder / DATA}
-    paths["deck"].write_text(deck_text(deck))
-    paths["data"].write_text(data_text(scene))
-    if scene.rigid_fibers:
-        paths["rigid"] = folder / RIGID
-        paths["rigid"].write_text(rigid_text(scene))
-    if scene.drum is not None:
-        paths["stl"] = folder / STL
-        paths["stl"].write_text(stl_text(scene))
-    return paths
+    more = {"stl": (STL, stl_text(scene))} if scene.drum is not None else {}
+    return _deck.write_files(folder, build_deck(scene, dt, steps, record_every, checked), data_text(scene),
+                             rigid_text(scene) if scene.rigid_fibers else None, **more)
 
 
 # -- reading the output -----------------------------------------------------------------------
-def _error_line(folder: Path, *texts) -> str | None:
-    for text in texts:
-        for line in (text or "").splitlines():
-            if line.lstrip().startswith("ERROR"):
-                return line.strip()
-    return first_error_line([folder / SCREEN, folder / LOG])  # streaming: a log of any size
-
-
-def _printable(text: str, limit: int = 300) -> str:
-    """``text`` safe to print on one terminal line: binary output said to be binary, other control
-    characters as ``?``, at most ``limit`` characters."""
-    bad = sum(1 for ch in text if ch == "\ufffd" or not ch.isprintable())
-    if text and bad > 0.1 * len(text):
-        return f"<{len(text)} characters of binary output>"
-    clean = "".join(ch if ch.isprintable() and ch != "\ufffd" else "?" for ch in text)
-    return clean if len(clean) <= limit else clean[:limit] + "..."
-
-
-def read_dump(path, n: int, columns=DUMP_COLUMNS):
-    """Read a ``dump custom`` file of ``n`` atoms sorted by id: ``(steps (n_rec,) int, values
-    (n_rec, n, len(columns)) float)``; :class:`OutputError` on a missing, truncated or
-    inconsistent file."""
-    path = Path(path)
-    if not path.exists():
-        raise OutputError(f"LIGGGHTS wrote no dump file {path}")
-    text = path.read_text(errors="replace")
-    blocks = text.split("ITEM: TIMESTEP\n")
-    if blocks[0].strip():
-        raise OutputError(f"{path}: does not start with 'ITEM: TIMESTEP'")
-    steps, values = [], []
-    header = "ITEM: ATOMS " + " ".join(columns)
-    for k, block in enumerate(blocks[1:]):
-        lines = block.split("\n")
-        try:
-            step = int(lines[0])
-            count = int(lines[2])
-        except (IndexError, ValueError):
-            raise OutputError(f"{path}: record {k} is truncated or unreadable") from None
-        if count != n:
-            raise OutputError(f"{path}: record {k} (step {step}) holds {count} atoms, expected {n}")
-        if len(lines) < 8:
-            raise OutputError(f"{path}: record {k} (step {step}) is truncated before its column header "
-                              f"(expected {header!r}): the run did not finish writing it")
-        if lines[7].strip() != header:
-            raise OutputError(f"{path}: record {k} (step {step}) has columns {_printable(lines[7].strip())!r}, "
-                              f"expected {header!r}")
-        rows = [r for r in lines[8:8 + n] if r.strip()]
-        if len(rows) < n:
-            raise OutputError(f"{path}: record {k} (step {step}) is truncated: {len(rows)} of {n} atom lines "
-                              "(the run did not finish writing it)")
-        try:
-            a = np.array(" ".join(rows).split(), dtype=float).reshape(n, len(columns))
-        except ValueError:
-            raise OutputError(f"{path}: record {k} (step {step}) is unreadable: expected {n} lines of "
-                              f"{len(columns)} numbers ({' '.join(columns)}), found "
-                              f"{_printable(rows[0].strip())!r}...") from None
-        if not np.array_equal(a[:, 0], np.arange(1, n + 1)):
-            raise OutputError(f"{path}: record {k} (step {step}) is not sorted by atom id")
-        steps.append(step)
-        values.append(a)
-    if not steps:
-        raise OutputError(f"{path}: no record")
-    return np.array(steps), np.array(values)
-
-
-# -- the engine -------------------------------------------------------------------------------
 def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
          version: str) -> RunResult:
-    """The finished run in ``folder`` as a :class:`RunResult`: the dump (every recorded step
-    present, else :class:`OutputError`), the masses (bit for bit the scene's, else
-    :class:`EngineError`) and the loop time of the log; :class:`InstabilityError` for a
-    non-finite state."""
-    folder = Path(folder)
-    loop_s = loop_seconds(folder / LOG, "LIGGGHTS")
-    n = scene.n_spheres
-    expected = recorded_steps(steps, record_every)
-    dumped = expected if not (record_every == 0 and steps == 0) else expected[:1]
-    check_dump_size(folder / DUMP, len(dumped), n, len(DUMP_COLUMNS), "LIGGGHTS")
-    rec_steps, vals = read_dump(folder / DUMP, n)
-    if len(rec_steps) != len(dumped) or not np.array_equal(rec_steps, dumped):
-        raise OutputError(f"{folder / DUMP}: recorded steps {rec_steps[:3].tolist()}... "
-                          f"({len(rec_steps)} records), expected {len(dumped)} records "
-                          f"{dumped[:3].tolist()}...: the run is truncated")
-    _, mass = read_dump(folder / MASSES, n, ("id", "mass"))
-    got = mass[0, :, 1]
-    bad = got != scene.spheres.mass
-    if np.any(bad):
-        i = int(np.nonzero(bad)[0][0])
-        raise EngineError(NAME, f"atom {i + 1} has mass {got[i]!r} kg in LIGGGHTS, the scene "
-                          f"{scene.spheres.mass[i]!r} kg", str(folder))
-    if record_every == 0 and steps == 0:
-        vals = np.concatenate([vals, vals])
-    x = vals[:, :, 1:3].copy()
-    v = vals[:, :, 3:5].copy()
-    w = vals[:, :, 5].copy()
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
-        check_finite_records("the LIGGGHTS dump", dt, 0.5 * min(dt, scene.stable_dt()), expected, x, v, w)
-    return RunResult(
-        engine=NAME, engine_version=version, integrator=integrator, dt=float(dt), steps=int(steps),
-        t=expected.astype(float) * float(dt), x=x, v=v, w=w, loop_s=loop_s,
-        counters={"contacts_enabled": bool(scene.needs_contacts),
-                  "sphere_contacts_enabled": _deck.uses_sphere_contacts(scene),
-                  "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
-                  "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n)},
-    )
+    """The finished run in ``folder`` as a :class:`RunResult` (:func:`fiberdem.engines._deck.read`:
+    the dump, the masses bit for bit, the loop time)."""
+    return _deck.read(folder, scene, engine=NAME, label="LIGGGHTS", dt=dt, steps=steps, record_every=record_every,
+                      integrator=integrator, version=version)
 
 
 class Liggghts(ExternalEngine):
@@ -648,10 +508,8 @@ class Liggghts(ExternalEngine):
             f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL} (as root)")
 
     def write_inputs(self, scene, folder, dt, steps, record_every, checked: bool = False, **options) -> dict:
-        folder = Path(folder)
         paths = write_inputs(scene, folder, dt, steps, record_every, checked)
-        for name in (DUMP, MASSES, LOG, SCREEN):
-            (folder / name).unlink(missing_ok=True)
+        _deck.clear_outputs(folder)
         return paths
 
     def command(self, folder, **options) -> list:
@@ -659,11 +517,11 @@ class Liggghts(ExternalEngine):
         return [executable(), "-in", DECK, "-log", LOG, "-screen", SCREEN]
 
     def error_line(self, folder, stdout, stderr):
-        line = _error_line(Path(folder), stdout, stderr)
-        return None if line is None else _printable(line)
+        line = _deck.error_line(folder, stdout, stderr)
+        return None if line is None else _deck.printable(line)
 
     def failure_quote(self, returncode, stdout, stderr):
-        return _printable(super().failure_quote(returncode, stdout, stderr))
+        return _deck.printable(super().failure_quote(returncode, stdout, stderr))
 
     def read(self, folder, scene, *, dt, steps, record_every, integrator, version, **options) -> RunResult:
         return read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator,
