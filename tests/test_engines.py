@@ -351,3 +351,113 @@ def test_cli_keep_run(tmp_path):
     out = subprocess.run(base + ["--keep-run"], capture_output=True, text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stderr
     assert len(list(runs.iterdir())) == 1
+
+
+# -- the checks every external engine passes, once (each engine's own tests hold its physics) -------------
+def _marked(engine, *values):
+    return pytest.param(engine, *values, marks=getattr(pytest.mark, engine), id="-".join((engine,) + values))
+
+
+#: the module attributes that name each adapter's program (each patched in turn to a missing path)
+PROGRAMS = {"liggghts": ("EXECUTABLE",), "lammps": ("EXECUTABLE",), "yade": ("PYTHON", "YADE_PY")}
+
+
+def _taut_case(engine):
+    """A taut string of 5 spheres for 2 cycles, as ``engine`` runs it: (scene, plan)."""
+    from fiberdem.benchmarks import get_benchmark
+
+    b = get_benchmark("taut-string")
+    p = b.resolve({"n_particles": 5, "cycles": 2}, engine=engine)
+    scene = b.build(p)
+    return scene, b.plan(scene, p)
+
+
+def _broken_deck(real):  # the LAMMPS family: an unknown fix style before the last command (the run)
+    return lambda *a, **k: (lambda deck: deck[:-1] + [("fix", "bogus all no_such_fix_style")] + deck[-1:])(real(*a, **k))
+
+
+#: how each engine is made to fail inside its run: (the function patched, its replacement, what the error
+#: must quote, the prefix of the quoted line or None, the input file the kept folder holds, the logs of
+#: which one holds the quoted text)
+BREAKS = {
+    "liggghts": ("build_deck", _broken_deck, "no_such_fix_style", "ERROR", "in.fiberdem",
+                 ("log.fiberdem", "screen.fiberdem")),
+    "lammps": ("build_deck", _broken_deck, "no_such_fix_style", "ERROR", "in.fiberdem",
+               ("log.fiberdem", "screen.fiberdem")),
+    "yade": ("build_script", lambda real: lambda *a, **k: real(*a, **k) + "\nraise RuntimeError('injected failure 4711')\n",
+             "injected failure 4711", None, "script.py", ("yade.log",)),
+}
+
+
+@pytest.mark.parametrize(("engine", "attr"), [_marked(e, a) for e, attrs in PROGRAMS.items() for a in attrs])
+def test_a_missing_engine_is_one_line_with_its_install_command(engine, attr, monkeypatch, tmp_path):
+    import importlib
+
+    from fiberdem.errors import EngineNotFoundError
+
+    monkeypatch.setattr(importlib.import_module(f"fiberdem.engines.{engine}"), attr, str(tmp_path / "no" / "program"))
+    eng = get_engine(engine)
+    assert not eng.available()
+    scene, plan = _taut_case(engine)
+    with pytest.raises(EngineNotFoundError) as info:
+        eng.run(scene, dt=plan["dt"], steps=10, run_dir=tmp_path / "run")
+    msg = str(info.value)
+    assert eng.install in msg and "\n" not in msg, msg
+    assert not (tmp_path / "run").exists()  # refused before anything is written
+
+
+@pytest.mark.parametrize("engine", [_marked(e) for e in BREAKS])
+def test_an_engine_error_is_quoted_and_its_run_folder_kept(engine, monkeypatch, tmp_path):
+    import importlib
+
+    mod = importlib.import_module(f"fiberdem.engines.{engine}")
+    name, breaking, quoted, prefix, inputs, logs = BREAKS[engine]
+    monkeypatch.setattr(mod, name, breaking(getattr(mod, name)))
+    scene, plan = _taut_case(engine)
+    folder = tmp_path / "broken"
+    with pytest.raises(EngineError) as info:
+        get_engine(engine).run(scene, dt=plan["dt"], steps=10, run_dir=folder, keep_run=False)
+    err = info.value
+    assert quoted in str(err) and (prefix is None or err.quote.startswith(prefix)), str(err)
+    assert err.run_dir == str(folder) and str(folder) in str(err) and (folder / inputs).is_file()
+    assert any(quoted in (folder / f).read_text(errors="replace") for f in logs if (folder / f).exists())
+
+
+@pytest.mark.parametrize("engine", [_marked(e) for e in ("liggghts", "yade", "lammps")])
+def test_reference_inputs_regenerate_identically(engine, tmp_path):
+    """Every file of reference_inputs/<engine>/ is what the adapter writes today, and no case is missing or
+    extra (the cases: :func:`fiberdem.benchmarks.reference_cases`)."""
+    from fiberdem.benchmarks import reference_cases, write_reference_inputs
+    from fiberdem.paths import REFERENCE_INPUTS
+
+    write_reference_inputs(engine, tmp_path)
+    ref = REFERENCE_INPUTS / engine
+    folders = sorted(case[0] for case in reference_cases(engine))
+    assert sorted(p.name for p in tmp_path.iterdir()) == folders == sorted(p.name for p in ref.iterdir())
+    for name in folders:
+        new = sorted(p.name for p in (tmp_path / name).iterdir())
+        assert new == sorted(p.name for p in (ref / name).iterdir()), name
+        for f in new:
+            assert (tmp_path / name / f).read_text() == (ref / name / f).read_text(), (
+                f"reference_inputs/{engine}/{name}/{f} is stale: regenerate with `make reference-inputs`")
+
+
+@pytest.mark.parametrize("engine", [_marked(e) for e in ("liggghts", "lammps")])
+def test_a_truncated_dump_is_an_output_error(engine, tmp_path):
+    """The LAMMPS family's dump (fiberdem.engines._deck.read_dump): the records of a run read back to its
+    result exactly; a dump cut short, or missing, is an OutputError."""
+    from fiberdem.engines import _deck
+    from fiberdem.errors import OutputError
+
+    scene, plan = _taut_case(engine)
+    result = get_engine(engine).run(scene, dt=plan["dt"], steps=20, record_every=5, run_dir=tmp_path / "ok")
+    dump = tmp_path / "ok" / _deck.DUMP
+    steps, values = _deck.read_dump(dump, scene.n_spheres)
+    assert steps.tolist() == [0, 5, 10, 15, 20] and values.shape == (5, scene.n_spheres, 6)
+    np.testing.assert_array_equal(values[:, :, 1:3], result.x)
+    cut = tmp_path / "cut.dump"
+    cut.write_text(dump.read_text()[:-40])
+    with pytest.raises(OutputError, match="truncated"):
+        _deck.read_dump(cut, scene.n_spheres)
+    with pytest.raises(OutputError, match="wrote no dump"):
+        _deck.read_dump(tmp_path / "missing.dump", scene.n_spheres, engine=engine)

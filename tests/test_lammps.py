@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import get_benchmark, reference_cases, run_case, write_reference_inputs
+from fiberdem.benchmarks import get_benchmark, reference_cases, run_case
 from fiberdem.engines import get_engine, lammps
-from fiberdem.errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError
+from fiberdem.errors import EngineError, InstabilityError, ParameterError
 from fiberdem.scene import ContactLaw, Scene
 from fiberdem.study.sweeps import load
 
@@ -334,27 +334,6 @@ def _small():
     return b.build(b.resolve({"n_particles": 5}))
 
 
-def test_missing_executable_is_one_line_with_the_install_command(monkeypatch, tmp_path):
-    monkeypatch.setattr(lammps, "EXECUTABLE", str(tmp_path / "no" / "lmp"))
-    assert not lammps.available()
-    with pytest.raises(EngineNotFoundError) as info:
-        lammps.run(_small(), dt=1e-5, steps=10)
-    msg = str(info.value)
-    assert "pip install lammps mpich" in msg and "\n" not in msg
-
-
-def test_lammps_error_is_quoted_and_the_run_folder_kept(monkeypatch, tmp_path):
-    real = lammps.build_deck
-    monkeypatch.setattr(lammps, "build_deck",
-                        lambda *a, **k: real(*a, **k)[:-1] + [("fix", "bogus all no_such_fix_style"), ("run", "10")])
-    folder = tmp_path / "broken"
-    with pytest.raises(EngineError) as info:
-        lammps.run(_small(), dt=1e-5, steps=10, run_dir=folder, keep_run=False)
-    err = info.value
-    assert err.quote.startswith("ERROR") and "no_such_fix_style" in err.quote
-    assert err.run_dir == str(folder) and (folder / lammps.DECK).is_file()
-
-
 def test_refused_scenes_and_options(tmp_path):
     s = Scene()  # bond dashpots with the beam formulation (bpm/rotational's dampers are another law)
     s.add_flexible_fiber([(0.0, 0.0), (0.01, 0.0), (0.02, 0.0)], 0.004, 0.002, 1e4, 0.01, damping=0.1,
@@ -366,18 +345,6 @@ def test_refused_scenes_and_options(tmp_path):
         lammps.run(_small(), dt=1e-5, steps=10, ranks=0)
     with pytest.raises(ParameterError, match="integrator"):
         lammps.run(_small(), dt=1e-5, steps=10, integrator="symplectic-euler")
-
-
-def test_truncated_dump_raises_output_error(tmp_path):
-    res = lammps.run(_small(), dt=1e-5, steps=20, record_every=5, keep_run=True)
-    dump = Path(res.run_dir) / lammps.DUMP
-    steps, values = lammps.read_dump(dump, 5)
-    assert steps.tolist() == [0, 5, 10, 15, 20]
-    np.testing.assert_array_equal(values[:, :, 1:3], res.x)
-    cut = tmp_path / "cut"
-    cut.write_text(dump.read_text()[:-40])
-    with pytest.raises(OutputError):
-        lammps.read_dump(cut, 5)
 
 
 def test_stable_dt_is_two_over_omega_max():
@@ -395,17 +362,6 @@ def test_stable_dt_is_two_over_omega_max():
 
 
 # -- reference inputs -------------------------------------------------------------------------------------
-def test_reference_inputs_regenerate_identically(tmp_path):
-    from fiberdem.paths import REFERENCE_INPUTS
-
-    write_reference_inputs("lammps", tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(_representable())
-    for name in _representable():
-        for f in sorted(p.name for p in (tmp_path / name).iterdir()):
-            assert (tmp_path / name / f).read_text() == (REFERENCE_INPUTS / "lammps" / name / f).read_text(), (
-                f"reference_inputs/lammps/{name}/{f} is stale: regenerate with `make reference-inputs`")
-
-
 @pytest.mark.parametrize("name", _representable())
 def test_reference_inputs_run_by_hand(name, tmp_path):
     from fiberdem.paths import REFERENCE_INPUTS

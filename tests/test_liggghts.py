@@ -23,9 +23,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import BENCHMARKS, get_benchmark, run_case, write_reference_inputs
+from fiberdem.benchmarks import BENCHMARKS, get_benchmark, run_case
 from fiberdem.engines import liggghts
-from fiberdem.errors import EngineError, EngineNotFoundError, OutputError, ParameterError
+from fiberdem.errors import ParameterError
 from fiberdem.paths import REFERENCE_INPUTS
 from fiberdem.scene import ContactLaw, Scene
 
@@ -158,7 +158,7 @@ def test_rigid_fiber_inertia_and_angular_velocity():
         w_end = rn.w[-1, 0]
         assert abs(w_end) > 50.0
         np.testing.assert_allclose(rl.w[-1], rn.w[-1], rtol=1e-6)  # measured 5e-8
-        rows = liggghts._rigid_bodies(scene)
+        rows = liggghts.rigid_bodies(scene)
         assert rows[0][7] == scene.rigid_fibers[0].inertia(scene.spheres)
 
 
@@ -208,50 +208,6 @@ def _small_scene():
     return _three_particle_chain()[0]
 
 
-def test_missing_executable_is_one_line_with_the_install_command(monkeypatch, tmp_path):
-    monkeypatch.setattr(liggghts, "EXECUTABLE", str(tmp_path / "no" / "liggghts"))
-    assert not liggghts.available()
-    with pytest.raises(EngineNotFoundError) as info:
-        liggghts.run(_small_scene(), dt=1e-4, steps=10)
-    msg = str(info.value)
-    assert "apt-get install -y liggghts" in msg and "\n" not in msg
-
-
-def test_liggghts_error_is_quoted_and_the_run_folder_kept(monkeypatch, tmp_path):
-    real = liggghts.build_deck
-
-    def broken(*args):
-        deck = real(*args)
-        return deck[:-1] + [("fix", "bogus all no_such_fix_style")] + deck[-1:]
-
-    monkeypatch.setattr(liggghts, "build_deck", broken)
-    folder = tmp_path / "broken"
-    with pytest.raises(EngineError) as info:
-        liggghts.run(_small_scene(), dt=1e-4, steps=10, run_dir=folder)
-    err = info.value
-    assert err.quote.startswith("ERROR") and "no_such_fix_style" in err.quote
-    assert str(folder) in str(err) and err.run_dir == str(folder)
-    assert (folder / liggghts.DECK).exists()
-    kept = [(folder / f).read_text(errors="replace") for f in (liggghts.LOG, liggghts.SCREEN)
-            if (folder / f).exists()]
-    assert any("no_such_fix_style" in text for text in kept)
-
-
-def test_truncated_dump_raises_output_error(tmp_path):
-    result = liggghts.run(_small_scene(), dt=1e-4, steps=20, record_every=5, run_dir=tmp_path / "ok")
-    dump = tmp_path / "ok" / liggghts.DUMP
-    text = dump.read_text()
-    steps, values = liggghts.read_dump(dump, 3)
-    assert steps.tolist() == [0, 5, 10, 15, 20] and values.shape == (5, 3, 6)
-    np.testing.assert_array_equal(values[:, :, 1:3], result.x)
-    cut = tmp_path / "cut.dump"
-    cut.write_text(text[: len(text) - 40])
-    with pytest.raises(OutputError):
-        liggghts.read_dump(cut, 3)
-    with pytest.raises(OutputError):
-        liggghts.read_dump(tmp_path / "missing.dump", 3)
-
-
 def test_scene_features_it_cannot_represent():
     scene = Scene()
     scene.add_flexible_fiber([[0, 0], [0.1, 0], [0.2, 0]], radius=0.02, mass=0.01, stiffness=100.0,
@@ -287,20 +243,6 @@ def test_deck_holds_only_what_the_scene_needs():
 
 
 # -- (d) reference inputs -------------------------------------------------------------------------
-def test_reference_inputs_regenerate_identically(tmp_path):
-    write_reference_inputs("liggghts", tmp_path)
-    ref = REFERENCE_INPUTS / "liggghts"
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(_representable())
-    for name in _representable():
-        new = sorted(p.name for p in (tmp_path / name).iterdir())
-        old = sorted(p.name for p in (ref / name).iterdir())
-        assert new == old, name
-        for f in new:
-            assert (tmp_path / name / f).read_text() == (ref / name / f).read_text(), (
-                f"reference_inputs/liggghts/{name}/{f} is stale: regenerate with "
-                "`make reference-inputs`")
-
-
 @pytest.mark.parametrize("name", _representable())
 def test_reference_inputs_run_by_hand(name, tmp_path):
     folder = tmp_path / name

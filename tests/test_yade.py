@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import get_benchmark, reference_cases, run_case, write_reference_inputs
+from fiberdem.benchmarks import get_benchmark, reference_cases, run_case
 from fiberdem.engines import get_engine, yade
-from fiberdem.errors import EngineError, EngineNotFoundError, ParameterError
+from fiberdem.errors import ParameterError
 from fiberdem.scene import ContactLaw, Scene
 
 pytestmark = pytest.mark.yade
@@ -254,31 +254,6 @@ def _small_scene():
     return scene, b.plan(scene, p)
 
 
-@pytest.mark.parametrize("attr", ["PYTHON", "YADE_PY"])
-def test_missing_yade_is_one_line_with_the_install_command(monkeypatch, attr):
-    monkeypatch.setattr(yade, attr, "/nonexistent/yade-test")
-    assert not yade.available()
-    scene, plan = _small_scene()
-    with pytest.raises(EngineNotFoundError) as err:
-        yade.run(scene, dt=plan["dt"], steps=10)
-    msg = str(err.value)
-    assert "apt-get install -y yade" in msg and "\n" not in msg
-    with pytest.raises(EngineNotFoundError):
-        yade.version()
-
-
-def test_script_exception_quotes_the_log_and_keeps_the_folder(monkeypatch, tmp_path):
-    original = yade.build_script
-    monkeypatch.setattr(yade, "build_script",
-                        lambda *a, **k: original(*a, **k) + "\nraise RuntimeError('injected failure 4711')\n")
-    scene, plan = _small_scene()
-    with pytest.raises(EngineError) as err:
-        yade.run(scene, dt=plan["dt"], steps=10, run_dir=tmp_path / "failed")
-    assert "injected failure 4711" in str(err.value) and "RuntimeError" in str(err.value)
-    assert err.value.run_dir == str(tmp_path / "failed")
-    assert (tmp_path / "failed" / "script.py").is_file() and (tmp_path / "failed" / "yade.log").is_file()
-
-
 def test_unrepresentable_scenes_are_refused_before_a_run(tmp_path):
     scene, plan = _small_scene()
     scene.bonds.damping[:] = 0.1
@@ -300,18 +275,6 @@ def test_unrepresentable_scenes_are_refused_before_a_run(tmp_path):
 
 
 # -- (e) reference inputs -------------------------------------------------------------------------------
-def test_reference_inputs_regenerate_identically(tmp_path):
-    write_reference_inputs("yade", tmp_path)
-    ref = Path(yade.__file__).resolve().parents[2] / "reference_inputs" / "yade"
-    folders = [case[0] for case in reference_cases("yade")]
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(folders)
-    for name in folders:
-        new = (tmp_path / name / "script.py").read_text()
-        old = (ref / name / "script.py").read_text()
-        assert new == old, (f"reference_inputs/yade/{name}/script.py is stale: regenerate with "
-                            "`make reference-inputs`")
-
-
 @pytest.mark.parametrize("name", ["rigid-impact", "taut-string", "hanging-chain", "cantilever-modes-beam"])
 def test_reference_scripts_run_by_hand(name, tmp_path):
     """Copy the reference script, run it as a user would, and measure its result like the benchmark."""
