@@ -245,15 +245,16 @@ class Progress:
 
 
 # -- the run ----------------------------------------------------------------------------------------
-def check(scene, engine, plan: Plan, given: dict | None = None, allow_large: bool | None = None) -> Engine:
+def check(scene, engine, plan: Plan, given: dict | None = None, allow_large: bool | None = None,
+          validated: bool = False) -> Engine:
     """Every check of a run, once, before anything is written or started: the cost budget
     (:func:`check_cost`), then the engine's :meth:`~Engine.prepare` (the scene's validation, the
     integrator, ``dt`` against the stable time step, :meth:`~Engine.unsupported`, the options) and
-    its presence. Returns the engine."""
+    its presence (``validated``: the caller validated the scene, a loaded scene file). Returns the engine."""
     eng = _engine(engine)
     check_cost(scene, plan, given, allow_large)
     eng.prepare(scene, dt=plan.dt, steps=plan.steps, integrator=plan.integrator, record_every=plan.record_every,
-                check_stability=plan.check_stability, options=plan.options)
+                check_stability=plan.check_stability, options=plan.options, validated=validated)
     eng.require()
     return eng
 

@@ -49,7 +49,7 @@ def run_file(sf: SceneFile, engine, integrator: str | None = None, keep_run=None
                    integrator_note=note)
     given = {f"run.{k}": v for k, v in sf.run.items() if k in ("duration", "steps", "dt", "dt_fraction", "record_every")}
     try:
-        check(sf.scene, eng, plan, given)
+        check(sf.scene, eng, plan, given, validated=True)  # scenefile.load validated the scene
     except UnsupportedSceneError as exc:
         raise SceneFileError(sf.path, None, text=str(exc)) from None
     return run(sf.scene, eng, plan, keep_run=keep_run, progress=True, checked=True), plan

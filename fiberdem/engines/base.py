@@ -117,11 +117,13 @@ class RunResult:
         return 1e6 * self.loop_s / max(self.steps, 1)
 
 
-def check_run(scene, integrator, steps, record_every, supported=INTEGRATORS) -> str:
+def check_run(scene, integrator, steps, record_every, supported=INTEGRATORS, validate: bool = True) -> str:
     """The checks every run makes before it starts (:meth:`Engine.prepare`): a valid scene, a
     supported ``integrator`` (already chosen: :meth:`Engine.choose_integrator`), ``steps`` and
-    ``record_every`` integers >= 0. Returns the integrator's name."""
-    scene.validate()
+    ``record_every`` integers >= 0 (``validate`` False: the scene was validated by the caller). Returns
+    the integrator's name."""
+    if validate:
+        scene.validate()
     integrator = check_integrator(integrator, supported)
     if not (isinstance(steps, (int, np.integer)) and steps >= 0):
         raise SceneError("steps", steps, "an integer >= 0")
@@ -464,13 +466,15 @@ class Engine:
         return self.default_integrator, f"{self.default_integrator} ({self.name} has no {wanted})"
 
     def prepare(self, scene, *, dt, steps, integrator: str | None = None, record_every: int = 1,
-                check_stability: bool = True, options: dict | None = None) -> tuple[str, float, dict]:
+                check_stability: bool = True, options: dict | None = None,
+                validated: bool = False) -> tuple[str, float, dict]:
         """The checks of a run, made once and before anything is written or started: the scene
         (:meth:`~fiberdem.scene.Scene.validate`), the integrator (unset: the engine's own), ``steps`` and
         ``record_every``, ``dt`` (refused beyond ``scene.stable_dt()`` unless ``check_stability`` is
-        False), :meth:`unsupported` and the engine ``options``. Returns ``(integrator, dt, options)``."""
+        False), :meth:`unsupported` and the engine ``options``; ``validated``: the caller validated this
+        scene (a loaded scene file), so it is not validated again. Returns ``(integrator, dt, options)``."""
         integrator = check_run(scene, self.choose_integrator(integrator)[0], steps, record_every,
-                               self.supported_integrators)
+                               self.supported_integrators, validate=not validated)
         dt = check_dt(dt, scene.stable_dt() if check_stability else math.inf)
         self.refuse_unsupported(scene)
         return integrator, dt, self.check_options(options or {})
