@@ -111,18 +111,20 @@ PILE_THREADS = 2
 
 
 def pile(n_beads: int, beads: int = PILE_BEADS, radius: float = 5e-4, density: float = 1000.0,
-         stiffness: float = 100.0, restitution: float = 0.5, friction: float = 0.3):
+         stiffness: float = 100.0, restitution: float = 0.5, friction: float = 0.3, spacing: float = 1.1):
     """(scene, dt): ``n_beads // beads`` flexible fibers of ``beads`` beads (radius ``radius`` m, mass of a
-    sphere of ``density`` kg/m^3; bonds of ``stiffness`` N/m, at rest at one diameter d, no bending)
-    lying horizontally in rows in a box of three walls (floor y = 0, sides x = 0 and x = W), under
-    gravity 9.81 m/s^2, with the damped linear spring contact law of Eq. 2-8 (k_n = ``stiffness``,
-    the dashpot of Eq. 6 for restitution ``restitution`` at half the bead's mass, k_s = 2/7 k_n,
-    mu_s = ``friction``). The rows are stacked in hexagonal packing (row spacing sqrt(3)/2 d, every
-    other row shifted by d/2, the lowest row on the floor, a gap of d between fibers in a row), the
-    number of fibers per row chosen so that the bed is about as high as it is wide: every bead
-    touches its neighbours from the first step and the bed settles under gravity, so that every
-    engine steps the same contact workload (about two sphere-sphere contacts per bead) from the same
-    start. dt: 1/20 of the scene's smallest period. Built with the scene's own builders."""
+    sphere of ``density`` kg/m^3; bonds of ``stiffness`` N/m, at rest at the beads' spacing
+    a = ``spacing`` d, d the diameter, no bending) lying horizontally in rows in a box of three walls
+    (floor y = 0, sides x = 0 and x = W), under gravity 9.81 m/s^2, with the damped linear spring
+    contact law of Eq. 2-8 (k_n = ``stiffness``, the dashpot of Eq. 6 for restitution
+    ``restitution`` at half the bead's mass, k_s = 2/7 k_n, mu_s = ``friction``). Bonded neighbours
+    do not touch (a > d: LIGGGHTS keeps touching bonded beads out of its contacts only for a few
+    hundred spheres). The rows are stacked so that each bead rests on the two below it (every other
+    row shifted by a/2, row spacing sqrt(d^2 - a^2/4), the lowest row on the floor, a gap of d
+    between fibers in a row), the number of fibers per row chosen so that the bed is about as high
+    as it is wide: the beads touch from the first step and the bed settles under gravity, so that
+    every engine steps the same contact workload (about two contacts per bead) from the same start.
+    dt: 1/20 of the scene's smallest period. Built with the scene's own builders."""
     import numpy as np
 
     from .physics import damping_coefficient
@@ -131,8 +133,9 @@ def pile(n_beads: int, beads: int = PILE_BEADS, radius: float = 5e-4, density: f
     d = 2.0 * radius
     mass = density * 4.0 / 3.0 * math.pi * radius**3
     n_fibers = max(1, n_beads // beads)
-    length = beads * d
-    dy = 0.5 * math.sqrt(3.0) * d
+    a = spacing * d
+    length = beads * a
+    dy = math.sqrt(d * d - 0.25 * a * a)
     cols = max(1, round(math.sqrt(n_fibers * dy / (length + d))))
     rows = -(-n_fibers // cols)
     width = cols * (length + d) + 1.5 * d
@@ -145,9 +148,9 @@ def pile(n_beads: int, beads: int = PILE_BEADS, radius: float = 5e-4, density: f
         for c in range(cols):
             if k == n_fibers:
                 break
-            x0 = d + c * (length + d) + radius + (0.5 * d if row % 2 else 0.0)
-            pos = np.stack([x0 + d * np.arange(beads), np.full(beads, radius + row * dy)], 1)
-            scene.add_flexible_fiber(pos, radius, mass, stiffness, d)
+            x0 = d + c * (length + d) + radius + (0.5 * a if row % 2 else 0.0)
+            pos = np.stack([x0 + a * np.arange(beads), np.full(beads, radius + row * dy)], 1)
+            scene.add_flexible_fiber(pos, radius, mass, stiffness, a)
             k += 1
     scene.add_wall((0.0, 0.0), (0.0, 1.0))
     scene.add_wall((0.0, 0.0), (1.0, 0.0))
