@@ -1,20 +1,17 @@
 """Reports a reader reads: findings first, no code, every claim visible, tables complete and formatted.
 
 Unit tests of :mod:`fiberdem.study.present` and of the audit (:func:`fiberdem.study.reports.audit`),
-then one integration test module fixture: a native-only QUICK=1 study in a temporary results root
-(every sweep, the tradeoff and stability tables), every report rendered from it (and the benchmark
-template once), and the index; each rendered page is audited (no code cell, no truncated table, no
-number of more than 6 significant digits in a table, no tracker word) and every link of the index
-resolves. About a minute on two cores.
+then the native-only QUICK=1 study of tests/conftest.py (every sweep, the tradeoff and stability
+tables), every report rendered from it (and the benchmark template once), and the index; each
+rendered page is audited (no code cell, no truncated table, no number of more than 6 significant
+digits in a table, no tracker word) and every link of the index resolves. The study is built once
+per test run and shared with tests/test_study.py (about two minutes on two cores).
 """
 
 from __future__ import annotations
 
 import html
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -135,40 +132,11 @@ def test_audit_finds_what_a_reader_must_not_see():
 
 # --- rendered from a native QUICK=1 study ----------------------------------------------------------
 
-VENV_BIN = Path(sys.executable).parent
-
-
-@pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    """A native-only QUICK=1 study in a temporary results root, its reports and index rendered."""
-    from fiberdem import paths
-    from fiberdem.study import figures, reports, runner, sweeps, tables
-    from fiberdem.study.index import build
-
-    root = tmp_path_factory.mktemp("reports") / "results"
-    mp = pytest.MonkeyPatch()
-    mp.setenv("FIBERDEM_RESULTS", str(root))
-    try:
-        for s in sweeps.sweep_names():
-            runner.run_sweep(s, engines=["native"], quick=True)
-        for name in tables.table_names():
-            tables.build(name, quick=True)
-        t = figures.Tables(True)
-        for name in figures.figure_names():
-            figures.draw(name, True, t)
-        env = dict(os.environ, FIBERDEM_RESULTS=str(root))
-        for cmd in (["tradeoff", "all"], ["stability"]):
-            r = subprocess.run([str(VENV_BIN / "fiberdem"), *cmd, "--quick", "--engines", "native"], env=env,
-                               capture_output=True, text=True, timeout=600)
-            assert r.returncode == 0, r.stderr[-2000:]
-        rendered = {n: reports.render(n, quick=True) for n in reports.report_names()}
-        bench = next(iter(reports._benchmark_reports()))
-        rendered["_template"] = reports.render(bench, quick=True, template=True,
-                                               out=paths.reports(True) / "_template.html")
-        index = build(True)
-        yield {"root": root, "reports": rendered, "index": index, "template_of": bench}
-    finally:
-        mp.undo()
+@pytest.fixture
+def study(native_quick_study):
+    """The native-only QUICK=1 study of tests/conftest.py (shared with tests/test_study.py), its
+    reports and index rendered."""
+    return native_quick_study
 
 
 def test_every_report_is_clean(study):

@@ -1,7 +1,8 @@
 """The study pipeline: sweep files, the runner (resume, atomic writes, failures as data,
 executors), deterministic tables, the Makefile's layout, and a QUICK=1-like smoke on native.
 
-Fast: tiny sweeps in the native engine, each test in its own results root (``FIBERDEM_RESULTS``).
+Fast: tiny sweeps in the native engine, each test in its own results root (``FIBERDEM_RESULTS``);
+the QUICK=1-like smoke reads the one native study of tests/conftest.py.
 """
 
 from __future__ import annotations
@@ -345,15 +346,17 @@ def test_makefile_paths_agree(tmp_path, monkeypatch, quick):
 
 
 # --- a QUICK=1-like study on native, through the Python API --------------------------------------
+# The study is tests/conftest.py's native_quick_study (built once, shared with tests/test_reports.py):
+# runner.run_sweep of every sweep in the native engine, tables.build of every table, figures.draw of
+# every figure, then the tradeoff and stability tables and every report.
 
 
-def test_quick_study_on_native(tmp_path, monkeypatch):
-    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path))
-    for s in sweeps.sweep_names():
-        summary = runner.run_sweep(s, engines=["native"], quick=True)
-        assert summary["failed"] == 0 and summary["errors"] == 0
-    for name in tables.table_names():
-        tables.build(name, quick=True)
+def test_quick_study_on_native(native_quick_study, monkeypatch):
+    study = native_quick_study
+    monkeypatch.setenv("FIBERDEM_RESULTS", str(study["root"]))
+    assert set(study["summaries"]) == set(sweeps.sweep_names())
+    for s, summary in study["summaries"].items():
+        assert summary["failed"] == 0 and summary["errors"] == 0, s
     for s in sweeps.sweep_names():
         df = tables.read(s, quick=True)
         assert set(df["engine"]) == {"native"} and (df["status"] == "ok").all()
@@ -364,10 +367,9 @@ def test_quick_study_on_native(tmp_path, monkeypatch):
             assert len(c) and c["measured"].str.len().gt(0).all()
         else:
             assert c.empty
-    t = figures.Tables(quick=True)
-    for name in figures.figure_names():
-        out = figures.draw(name, quick=True, tables=t)
-        assert out.stat().st_size > 10_000
+    assert set(study["figures"]) == set(figures.figure_names())
+    for name, out in study["figures"].items():
+        assert out.stat().st_size > 10_000, name
     # the paper's Table 1 at beta = 0 with the effective damping mass: V+ = -e V- = 1.8 m/s (Eq. 14)
     ana = tables.read("analytic-rigid-impact", quick=True)
     v0 = ana[(ana["angle_deg"] == 0) & (ana["quantity"] == "velocity_after")]["reference"].iloc[0]
@@ -375,17 +377,10 @@ def test_quick_study_on_native(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_reports_execute(tmp_path, monkeypatch):
-    """The cross-validation notebooks execute into HTML on a native-only QUICK study (about 20 s)."""
-    monkeypatch.setenv("FIBERDEM_RESULTS", str(tmp_path))
-    for s in sweeps.sweep_names():
-        runner.run_sweep(s, engines=["native"], quick=True)
-    for name in tables.table_names():
-        tables.build(name, quick=True)
-    for name in figures.figure_names():
-        figures.draw(name, quick=True)
+def test_reports_execute(native_quick_study):
+    """The cross-validation notebooks execute into HTML on the native-only QUICK study."""
     for name in ("overview", "rigid_impact", "taut_string", "hanging_chain"):  # the paper's notebooks
-        out = reports.render(name, quick=True)
+        out = native_quick_study["reports"][name]
         text = out.read_text()
         assert "Traceback" not in text
         if name != "overview":
