@@ -24,8 +24,13 @@ setup: $(STAMP) engines  ## virtual environment, package, engines; the native ke
 engines:  ## install LIGGGHTS and YADE from Debian when missing (as root)
 	@bash scripts/install_engines.sh
 
-test: setup  ## run the whole test suite (engine tests included)
-	$(PY) -m pytest -q
+# the suite in one pytest-xdist worker per core (tests/conftest.py keeps a module's tests, and the
+# tests of the shared quick study, in one worker); PYTEST_JOBS=1: in one process
+PYTEST_JOBS ?= $(NPROC)
+PYTEST_N = $(if $(filter-out 0 1,$(PYTEST_JOBS)),-n $(PYTEST_JOBS) --dist loadgroup)
+
+test: setup  ## run the whole test suite (engine tests included; PYTEST_JOBS=N workers, default one per core)
+	$(PY) -m pytest -q $(PYTEST_N)
 
 test-fast: $(STAMP)  ## the native-engine tests only
 	$(PY) -m pytest -q -m "not liggghts and not yade and not lammps and not slow"
