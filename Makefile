@@ -25,9 +25,10 @@ engines:  ## install LIGGGHTS and YADE from Debian when missing (as root)
 	@bash scripts/install_engines.sh
 
 # the suite in one pytest-xdist worker per core (tests/conftest.py keeps a module's tests, and the
-# tests of the shared quick study, in one worker); PYTEST_JOBS=1: in one process
+# tests of the shared quick study, in one worker, and orders the groups: the study's first);
+# PYTEST_JOBS=1: in one process
 PYTEST_JOBS ?= $(NPROC)
-PYTEST_N = $(if $(filter-out 0 1,$(PYTEST_JOBS)),-n $(PYTEST_JOBS) --dist loadgroup)
+PYTEST_N = $(if $(filter-out 0 1,$(PYTEST_JOBS)),-n $(PYTEST_JOBS) --dist loadgroup --no-loadscope-reorder)
 
 test: setup  ## run the whole test suite (engine tests included; PYTEST_JOBS=N workers, default one per core)
 	$(PY) -m pytest -q $(PYTEST_N)

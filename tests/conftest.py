@@ -31,14 +31,25 @@ VENV_BIN = Path(sys.executable).parent
 STUDY_ENV = "FIBERDEM_TEST_STUDY"
 
 
+#: The xdist group of the tests that read the shared study.
+STUDY_GROUP = "native_quick_study"
+
+
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist: group each test with its module, and the tests of the shared study with
-    one another (``--dist loadgroup`` sends a group to one worker)."""
+    one another (``--dist loadgroup`` sends a group to one worker). The groups are handed out in the
+    order of the items (``make test`` passes ``--no-loadscope-reorder``): the shared study's first,
+    the longest group though one of the fewest tests (it would otherwise start last and run alone),
+    then the others by their number of tests, the most first (xdist's own order)."""
     if getattr(config.option, "dist", "no") == "no":
         return
+    groups: dict[str, list] = {}
     for item in items:
-        group = "native_quick_study" if "native_quick_study" in item.fixturenames else item.nodeid.split("::")[0]
+        group = STUDY_GROUP if "native_quick_study" in item.fixturenames else item.nodeid.split("::")[0]
         item.add_marker(pytest.mark.xdist_group(group))
+        groups.setdefault(group, []).append(item)
+    order = sorted(groups, key=lambda g: (g != STUDY_GROUP, -len(groups[g])))
+    items[:] = [item for g in order for item in groups[g]]
 
 
 def _study_root(tmp_path_factory) -> Path:
