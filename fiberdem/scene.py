@@ -996,6 +996,11 @@ class Scene:
                 raise SceneError(f"spheres.{name}", bad.tolist() or a.shape, "positive finite values")
         if not np.all(np.isfinite(sp.angular_velocity)):
             raise SceneError("spheres.angular_velocity", "non-finite", "finite values")
+        for name in ("fixed", "pinned"):  # the kernels read them as booleans: another dtype is not one
+            a = np.asarray(getattr(sp, name))
+            if a.shape != (n,) or a.dtype != np.bool_:
+                raise SceneError(f"spheres.{name}", f"an array of {a.dtype} of shape {a.shape}",
+                                 f"a bool array of shape ({n},)")
         b = self.bonds
         if b.n:
             if np.any((b.i < 0) | (b.i >= n) | (b.j < 0) | (b.j >= n) | (b.i == b.j)):
