@@ -41,7 +41,7 @@ def pytest_collection_modifyitems(config, items):
     order of the items (``make test`` passes ``--no-loadscope-reorder``): the shared study's first,
     the longest group though one of the fewest tests (it would otherwise start last and run alone),
     then the others by their number of tests, the most first (xdist's own order)."""
-    if getattr(config.option, "dist", "no") == "no":
+    if not hasattr(config, "workerinput"):  # not an xdist worker (a worker's own dist option is "no")
         return
     groups: dict[str, list] = {}
     for item in items:
@@ -63,14 +63,32 @@ def _study_root(tmp_path_factory) -> Path:
     return root
 
 
+#: The shared study of this process, once built (or the error that stopped it): a second set-up of
+#: the fixture in the same process returns it instead of building the study again.
+_BUILT: dict = {}
+
+
 @pytest.fixture(scope="session")
 def native_quick_study(tmp_path_factory):
     """A native-only QUICK=1 study: every sweep run in the native engine, every table and figure,
     the tradeoff and stability tables (``fiberdem tradeoff all`` and ``fiberdem stability``), every
-    report (and the benchmark template once, as ``_template``) and the index.
+    report (and the benchmark template once, as ``_template``) and the index. Built once per
+    process (a second set-up returns the first).
 
-    Yields ``{"root", "summaries" (sweep -> the runner's summary), "figures" (name -> path),
+    Returns ``{"root", "summaries" (sweep -> the runner's summary), "figures" (name -> path),
     "reports" (name -> path), "index", "template_of"}``."""
+    if "error" in _BUILT:
+        raise _BUILT["error"]
+    if "study" not in _BUILT:
+        try:
+            _BUILT["study"] = _build(tmp_path_factory)
+        except BaseException as exc:
+            _BUILT["error"] = exc
+            raise
+    return _BUILT["study"]
+
+
+def _build(tmp_path_factory) -> dict:
     from fiberdem import paths
     from fiberdem.study import figures, reports, runner, sweeps, tables
     from fiberdem.study.index import build
@@ -96,5 +114,5 @@ def native_quick_study(tmp_path_factory):
         index = build(True)
     finally:
         mp.undo()
-    yield {"root": root, "summaries": summaries, "figures": drawn, "reports": rendered, "index": index,
-           "template_of": bench}
+    return {"root": root, "summaries": summaries, "figures": drawn, "reports": rendered, "index": index,
+            "template_of": bench}
