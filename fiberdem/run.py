@@ -26,7 +26,7 @@ import re
 import sys
 import threading
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from .engines import get_engine
 from .engines.base import Engine, RunResult
@@ -92,11 +92,6 @@ class Plan:
         """The plan as the plain dict results record (``dt``, ``steps``, ``record_every``, ``integrator``)."""
         return {"dt": self.dt, "steps": self.steps, "record_every": self.record_every,
                 "integrator": self.integrator}
-
-    def with_steps(self, steps: int, record_every: int | None = None) -> "Plan":
-        """The same plan for ``steps`` steps (and ``record_every``, if given)."""
-        return replace(self, steps=int(steps), record_every=self.record_every if record_every is None
-                       else int(record_every))
 
 
 def _engine(engine) -> Engine:
