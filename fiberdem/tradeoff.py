@@ -227,7 +227,8 @@ def figures(quick: bool = False) -> list:
         ax.set_xlabel("cost: CPU seconds of the run")
         ax.set_ylabel("|relative error| vs the paper's reference")
         ax.set_title(f"{b}: error against cost (dt, integrator, {knob}); dotted: 1, 0.1, 0.01 %", fontsize=9)
-        ax.legend(fontsize=6.5, loc="best")
+        if ax.get_legend_handles_labels()[0]:  # a table with no finite point draws no labelled artist
+            ax.legend(fontsize=6.5, loc="best")
         fig.tight_layout()
         path = paths.figure(f"tradeoff-{b}", quick)
         path.parent.mkdir(parents=True, exist_ok=True)
