@@ -515,7 +515,7 @@ def _forces(x, v, w, r, m, bond_i, bond_j, bond_stiffness, bond_rest, bond_dampi
                 _add_pair(i, j, fx, fy, ti, tj, r, law, f, tq)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sphere_pair(i, j, x, v, w, r, law, partner, pair_spring, pair_normal, dt, counters):
     """The contact of spheres i and j, a pair of the neighbour list: (touching, fx, fy, ti, tj), the force
     (fx, fy) N on i (-(fx, fy) on j) and the torques ti, tj N m on i and j (added by :func:`_add_pair`).
@@ -594,7 +594,7 @@ def _sphere_pair(i, j, x, v, w, r, law, partner, pair_spring, pair_normal, dt, c
     return True, fx, fy, ti, tj
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_pair(i, j, fx, fy, ti, tj, r, law, f, tq):
     """Add a touching pair's forces and torques (:func:`_sphere_pair`) to f, tq."""
     if law.tangential:
