@@ -36,7 +36,26 @@ Observables and references (:mod:`fiberdem.analytic`, the drum section):
   (:func:`~fiberdem.analytic.drum_fiber_rest_angle`; ``reference_discrete`` with the friction at the
   convention's radius R - r + a).
 
-Errors. ``period`` relative to its reference; ``rest_angle`` in rad (absolute).
+- fiber, ``measure = threshold``: ``carry_threshold``, the Froude number Fr_c = omega^2 R_cm / g
+  (R_cm the centre of mass's radius) above which static friction carries the fiber round with the
+  wall, measured by bisection in omega (:meth:`DrumSingle.carry_threshold`): each run starts the
+  fiber at the bottom turning rigidly with the wall and lasts ``cycles`` revolutions, the first cut
+  as the start transient; it is carried when, over the others, both ends stay on the wall and the
+  fiber's angular velocity W stays within the creep bound, 1 - W / omega <= :data:`CREEP_BOUND`
+  delta_max / R (delta_max the larger end overlap over those revolutions). The reference:
+  sqrt(1 + W^2) of the force and moment balance (:func:`~fiberdem.analytic.drum_carry_threshold_fiber`).
+
+  The creep. A contact point at the lever arm r - c alpha of the convention lies (1 - c) alpha
+  beyond the wall, so a fiber whose ends stick moves them at omega (R + (1 - c) alpha_i): both
+  cannot match the wall's omega R, the more loaded end sticks and the fiber turns at
+  omega R / (R + (1 - c) alpha_max), creeping back 2 pi (1 - c) alpha_max / R per revolution while
+  the other end slides at its Coulomb limit (docs/drum.md: measured within 1-7 % of that, falling
+  with the overlap and halved at c = 1/2). That sliding end sits on the edge of the closed form's
+  admissible tangential loads, which stay non-empty up to Fr_c: the creep does not move the
+  threshold, it only sets the floor of the observable.
+
+Errors. ``period`` relative to its reference; ``rest_angle`` in rad (absolute); ``carry_threshold``
+relative to its reference.
 """
 
 from __future__ import annotations
@@ -47,6 +66,8 @@ import numpy as np
 
 from .. import analytic, physics
 from ..errors import OutputError, ParameterError
+from ..run import make_plan
+from ..run import run as run_plan
 from ..scene import ContactLaw, Scene
 from . import CONVENTIONS, Benchmark, Param, steps_for
 from ._signal import period_from_zero_crossings
@@ -61,6 +82,16 @@ POLYGON = 384
 #: overlap of r (1 - cos 2 pi / N) (1.3e-4 r at N = 384), which the native engine does not search (its
 #: polygon has faces only, as the facet engines' contacts are there); the check keeps twice that margin
 POLYGON_OVERLAP = 5e-5
+#: the static overlap (of r) of the carry threshold's runs by default: the creep floor (2 pi alpha / R
+#: per revolution) falls with it, and the bisection's bias with it (docs/drum.md)
+THRESHOLD_OVERLAP = 1e-4
+#: a carried fiber's angular velocity lags the wall's by at most CREEP_BOUND delta_max / R: the
+#: kinematic creep of its stuck end, (1 - c) delta / R <= delta / R, plus the elastic change of that
+#: end's spring as its load turns round (measured at most 0.6 delta_max / R above Fr_c, native, at
+#: 1e-3 and 1e-4 static overlap); a slipping fiber's lag grows like (1 - Fr / Fr_c)^1.5 g / (omega^2 R)
+CREEP_BOUND = 3.0
+#: the bisection's largest Froude number tried before it stops (the bracket's upper end doubles from 2)
+FROUDE_MAX = 256.0
 
 
 class DrumSingle(Benchmark):
@@ -93,7 +124,12 @@ class DrumSingle(Benchmark):
               choices=("tail", "cutoff"), optional=True),
         Param("friction_limit", "absolute", "", "Coulomb limit: absolute (mu |F_n|) or compressive (mu max(F_n, 0))",
               str, choices=("absolute", "compressive")),
-        Param("cycles", 3.0, "", "sphere: the run in periods; fiber: in periods of its swing", low=2.0, high=1e4),
+        Param("measure", "rest", "", "body = fiber: rest (its rest angle on the sliding wall) or threshold (the carry "
+              "threshold Fr_c, by bisection in omega)", str, choices=("rest", "threshold")),
+        Param("bracket", 2e-3, "", "measure = threshold: the bisection stops when its bracket in Fr is this narrow "
+              "(relative)", low=1e-6, high=0.5),
+        Param("cycles", 3.0, "", "sphere: the run in periods; fiber: in periods of its swing; threshold: each run in "
+              "revolutions (the first one cut)", low=2.0, high=1e4),
         Param("facets", None, "", "the drum's wall: 0 the exact circle, N >= 3 its N-gon (Drum.facets); unset: the "
               f"circle where the engine builds it, else a {POLYGON}-gon", int, low=0, high=100000, optional=True),
         Param("facet_velocity", None, "", "a polygon's surface velocity: rigid (omega x (p - c)) or along-face "
@@ -129,12 +165,20 @@ class DrumSingle(Benchmark):
                                      "use a smaller max_overlap or fewer facets")
         if R <= 2 * r:
             raise ParameterError("drum_radius", R, f"a radius > d = {2 * r:g} m (the body inside the drum)")
+        if p["measure"] == "threshold":
+            if p["body"] != "fiber":
+                raise ParameterError("measure", p["measure"], "rest with body = sphere (the threshold is the fiber's)",
+                                     "set body = fiber")
+            if p["facets"]:
+                raise ParameterError("facets", p["facets"], "0 (the exact circle) with measure = threshold (the "
+                                     "creep bound is the circle's)", "run the threshold on the circle")
         if p["body"] == "fiber":
             L = self.chord(p)
             if L >= 2 * (R - r):
                 raise ParameterError("n_particles", p["n_particles"], f"a fiber shorter than the drum's inner "
                                      f"diameter 2 (R - r) = {2 * (R - r):g} m (here L = {L:g} m)")
-            if p["angle_deg"] is None and analytic.drum_fiber_rest_lengths(p["friction"], R, r) is not None:
+            rest = p["angle_deg"] is None and p["measure"] == "rest"
+            if rest and analytic.drum_fiber_rest_lengths(p["friction"], R, r) is not None:
                 lo, hi = analytic.drum_fiber_rest_lengths(p["friction"], R, r)
                 if not lo <= L <= hi:
                     raise ParameterError("n_particles", p["n_particles"], f"a fiber whose rest equilibrium exists "
@@ -153,6 +197,8 @@ class DrumSingle(Benchmark):
         """The static overlap under one sphere's weight as a fraction of r (``max_overlap`` or its default)."""
         if p["max_overlap"] is not None:
             return p["max_overlap"]
+        if p["measure"] == "threshold" and not p["facets"]:
+            return THRESHOLD_OVERLAP
         return POLYGON_OVERLAP if p["facets"] else 1e-3
 
     def _static_overlap(self, p, load=1.0) -> float:
@@ -190,7 +236,10 @@ class DrumSingle(Benchmark):
             scene.spheres.angular_velocity[0] = p["angular_velocity"] * R / self._arm(p, self._static_overlap(p))
         else:
             n, L = p["n_particles"], self.chord(p)
-            phi = math.radians(p["angle_deg"]) if p["angle_deg"] is not None else self.rest_angle(p)
+            if p["angle_deg"] is not None:
+                phi = math.radians(p["angle_deg"])
+            else:  # the threshold's runs start at the bottom, where the wall needs no tangential force
+                phi = 0.0 if p["measure"] == "threshold" else self.rest_angle(p)
             # a polygon: both ends on the inscribed circle (a gap of at most R (1 - cos(pi/N)) to a face)
             half = math.asin(L / (2 * (inner - r)))
             rcm = (inner - r) * math.cos(half)
@@ -198,7 +247,13 @@ class DrumSingle(Benchmark):
             # the chord is perpendicular to the radius through its middle; the fiber's axis angle from +y
             # towards +x (Scene.add_rigid_fiber): the direction (cos phi, sin phi) is sin(a) = cos phi
             axis = math.atan2(math.cos(phi), math.sin(phi))
-            scene.add_rigid_fiber(center, axis, n, p["diameter"], m)
+            # the threshold's runs: the fiber turning rigidly with the wall, its centre at omega z x x_cm
+            if p["measure"] == "threshold":
+                om = p["angular_velocity"]
+                scene.add_rigid_fiber(center, axis, n, p["diameter"], m, velocity=(-om * center[1], om * center[0]),
+                                      angular_velocity=om)
+            else:
+                scene.add_rigid_fiber(center, axis, n, p["diameter"], m)
         scene.add_drum((0.0, 0.0), R, p["angular_velocity"], facets=facets,
                        facet_velocity=p["facet_velocity"] or "rigid")
         return scene
@@ -214,6 +269,9 @@ class DrumSingle(Benchmark):
 
     def plan(self, scene, p):
         dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
+        if p["body"] == "fiber" and p["measure"] == "threshold":
+            rev = 2 * math.pi / abs(p["angular_velocity"])
+            return {"dt": dt, "steps": steps_for(p["cycles"] * rev, dt), "record_every": max(1, int(rev / dt / 400))}
         base = self.period(p) if p["body"] == "sphere" else self.swing_period(p)
         return {"dt": dt, "steps": steps_for(p["cycles"] * base, dt), "record_every": max(1, int(base / dt / 200))}
 
@@ -223,6 +281,8 @@ class DrumSingle(Benchmark):
             x = result.x[:, 0, :]
             theta = np.arctan2(x[:, 0], -x[:, 1])
             return {"period": period_from_zero_crossings(result.t, theta)}
+        if p["measure"] == "threshold":
+            return {"carry_threshold": self.carry_threshold(p, result)}
         idx = scene.rigid_fibers[0].members
         cm = result.x[:, idx, :].mean(1)
         phi = np.arctan2(cm[:, 0], -cm[:, 1])
@@ -230,6 +290,81 @@ class DrumSingle(Benchmark):
         if len(phi) < 4:
             raise OutputError("too few records to average the rest angle")
         return {"rest_angle": float(phi[half:].mean())}
+
+    # -- the carry threshold ----------------------------------------------------------------------------
+    def center_radius(self, p) -> float:
+        """R_cm (m): the radius of the fiber's centre of mass, both ends on the circle R - r."""
+        return math.sqrt((p["drum_radius"] - self._radius(p)) ** 2 - self.chord(p) ** 2 / 4)
+
+    def froude(self, p, omega) -> float:
+        """Fr = omega^2 R_cm / g of :func:`~fiberdem.analytic.drum_carry_threshold_fiber`."""
+        return omega * omega * self.center_radius(p) / p["gravity"]
+
+    def carried(self, result, scene, p) -> tuple[bool, float]:
+        """Whether the run's fiber was carried round (see the module docstring): ``(carried, lag)``,
+        lag = max (1 - W / omega) R / delta_max over the revolutions after the first (inf when an end
+        left the wall)."""
+        R, r, om = p["drum_radius"], self._radius(p), p["angular_velocity"]
+        idx = scene.rigid_fibers[0].members
+        keep = result.t >= 2 * math.pi / abs(om) * (1 - 1e-9)
+        if keep.sum() < 4:
+            raise OutputError("too few records after the first revolution to tell whether the fiber was carried")
+        ends = result.x[keep][:, [idx[0], idx[-1]], :]
+        delta = np.hypot(ends[..., 0], ends[..., 1]) + r - R
+        if delta.min() <= 0.0:
+            return False, math.inf
+        lag = float((1.0 - result.w[keep][:, idx[0]] / om).max() * R / delta.max())
+        return lag <= CREEP_BOUND, lag
+
+    def carry_threshold(self, p, first) -> float:
+        """Fr_c by bisection in omega: the first probe is the case's own run ``first`` (at
+        ``angular_velocity``), the bracket's lower end Fr = 1 (below it the wall cannot hold the fiber at
+        the top: N_1 + N_2 >= 0 there needs omega^2 R_cm >= g), its upper end doubling from Fr = 2 until
+        a run carries the fiber; then omega halves the bracket until its width in Fr is ``bracket`` of
+        its upper end. Returns the bracket's middle. Each run: the case's engine, integrator and
+        conventions, the fiber started at the bottom turning with the wall."""
+        from ..engines import get_engine
+
+        eng = get_engine(first.engine)
+        sign = 1.0 if p["angular_velocity"] > 0 else -1.0
+
+        def probe(omega):
+            q = dict(p, angular_velocity=sign * omega)
+            scene = self.build(q)
+            steps = self.plan(scene, q)
+            plan = make_plan(scene, eng, dt=steps["dt"], steps=steps["steps"], record_every=steps["record_every"],
+                             integrator=p["integrator"])
+            return self.carried(run_plan(scene, eng, plan), scene, q)[0]
+
+        to_omega = lambda fr: math.sqrt(fr * p["gravity"] / self.center_radius(p))  # noqa: E731
+        lo, hi = 1.0, None
+        fr0 = self.froude(p, p["angular_velocity"])
+        if self.carried(first, self.build(p), p)[0]:
+            hi = fr0
+        else:
+            lo = max(lo, fr0)
+        fr = 2.0
+        while hi is None:
+            if fr > lo:
+                if probe(to_omega(fr)):
+                    hi = fr
+                else:
+                    lo = fr
+            fr *= 2.0
+            if fr > FROUDE_MAX and hi is None:
+                raise OutputError(f"the fiber was not carried up to Fr = {FROUDE_MAX:g}")
+        w_lo, w_hi = to_omega(lo), to_omega(hi)
+        while (hi - lo) / hi > p["bracket"]:
+            mid = 0.5 * (w_lo + w_hi)
+            if probe(mid):
+                w_hi, hi = mid, self.froude(p, mid)
+            else:
+                w_lo, lo = mid, self.froude(p, mid)
+        return 0.5 * (lo + hi)
+
+    def carry_reference(self, p, arm=None) -> float:
+        return analytic.drum_carry_threshold_fiber(p["friction"], p["drum_radius"], self.chord(p), self._radius(p),
+                                                   lever_arm=arm)
 
     def references(self, p):
         static = self._static_overlap(p)
@@ -240,17 +375,26 @@ class DrumSingle(Benchmark):
             return {"period": self.period(p)}, {"period": discrete}
         # each end carries about half the fiber's weight
         arm = self._arm(p, static * p["n_particles"] / 2)
+        if p["measure"] == "threshold":
+            # at the worst angle each end presses with about half of m (omega^2 R_cm + g cos) ~ Fr_c m g / 2
+            arm = self._arm(p, static * p["n_particles"] / 2 * self.carry_reference(p))
+            return {"carry_threshold": self.carry_reference(p)}, {"carry_threshold": self.carry_reference(p, arm)}
         return {"rest_angle": self.rest_angle(p)}, {"rest_angle": self.rest_angle(p, arm)}
 
     def rel_error(self, measured, reference, p):
         if "period" in measured:
             return {"period": (measured["period"] - reference["period"]) / reference["period"]}
+        if "carry_threshold" in measured:
+            q = "carry_threshold"
+            return {q: (measured[q] - reference[q]) / reference[q]}
         return {"rest_angle": measured["rest_angle"] - reference["rest_angle"]}
 
     def motion_scale(self, quantity, p, reference):
         """As :meth:`rel_error`: the period on its reference, the rest angle in rad."""
         if quantity == "rest_angle":
             return 1.0, "rad"
+        if quantity == "carry_threshold":
+            return abs(reference), "of the reference Fr_c"
         return abs(reference), "of the reference period"
 
     # -- claims ------------------------------------------------------------------------------------------
