@@ -183,3 +183,69 @@ def test_facet_engine_polygon_drum_equals_native(engine, facets):
     assert 1.5 < angle.max() < 180.0 / facets  # carried up the bottom face, never into a corner
     assert np.abs(a.x - b.x).max() < 1e-9 * scene.drum.radius
     assert np.abs(a.w - b.w).max() < 1e-9
+
+
+# -- the fiber's carry threshold ---------------------------------------------------------------------
+def _corotating_lag(lever_arm, factor=1.05, overlap=1e-3):
+    """A rigid fiber (5 spheres, mu = 0.5) started at the bottom turning with the wall at factor * the
+    closed form's omega_c: (lag per revolution over the second and third, rad; the creep's kinematic
+    prediction 2 pi (1 - c) <alpha_max> / R over them)."""
+    from fiberdem import physics
+    from fiberdem.benchmarks import get_benchmark
+    from fiberdem.run import make_plan, run
+
+    b = get_benchmark("drum-single")
+    over = dict(body="fiber", measure="threshold", max_overlap=overlap, lever_arm=lever_arm, cycles=3)
+    p = b.resolve(over)
+    om = math.sqrt(factor * b.carry_reference(p) * p["gravity"] / b.center_radius(p))
+    p = b.resolve({**over, "angular_velocity": om})
+    s = b.build(p)
+    plan = b.plan(s, p)
+    res = run(s, "native", make_plan(s, "native", dt=plan["dt"], steps=plan["steps"],
+                                     record_every=plan["record_every"]))
+    idx = s.rigid_fibers[0].members
+    cm = res.x[:, idx, :].mean(1)
+    lag = np.unwrap(np.arctan2(cm[:, 0], -cm[:, 1])) - om * res.t
+    R, r = p["drum_radius"], p["diameter"] / 2
+    keep = res.t >= 2 * math.pi / om
+    ends = res.x[keep][:, [idx[0], idx[-1]], :]
+    alpha_max = (np.hypot(ends[..., 0], ends[..., 1]) + r - R).max(1).mean()
+    c = physics.LEVER_ARMS[lever_arm][4]
+    return -(lag[keep][-1] - lag[keep][0]) / (res.t[-1] - res.t[keep][0]) * 2 * math.pi / om, \
+        2 * math.pi * (1 - c) * alpha_max / R
+
+
+@pytest.mark.parametrize("lever_arm", ["radius", "half-overlap"])
+def test_a_carried_fiber_creeps_by_its_contact_points_beyond_the_wall(lever_arm):
+    # kinematics of a stuck contact: the contact point at the lever arm r - c alpha lies (1 - c) alpha
+    # beyond the wall, so the more loaded end sticks and the fiber turns at omega R / (R + (1 - c)
+    # alpha_max). Measured above Fr_c (1.05): 1.83e-3 rad per revolution against 1.89e-3 (radius),
+    # 9.47e-4 against 9.42e-4 (half-overlap), at 1e-3 static overlap: within 4 %
+    measured, predicted = _corotating_lag(lever_arm)
+    assert measured == pytest.approx(predicted, rel=0.1)
+
+
+def test_fiber_carry_threshold_by_bisection_in_omega():
+    # exact: Fr_c = sqrt(1 + W^2) of the force and moment balance (2.0327 at mu = 0.5, 5 spheres);
+    # measured 2.0309 (-9.2e-4; bracket 2e-3) at 1e-4 static overlap; the acceptance is 1 %
+    a = run_case("drum-single", body="fiber", measure="threshold", cycles=2)
+    assert abs(a["rel_error"]["carry_threshold"]) < 1e-2
+
+
+@pytest.mark.lammps
+def test_lammps_carry_threshold_equals_native():
+    # the same bisection's decisions on LAMMPS' turning cylinder (radius-velocity: the creep's c = 0 as
+    # native's radius): measured the same bracket, 2.0309 (-9.2e-4)
+    a = run_case("drum-single", engine="lammps", body="fiber", measure="threshold", cycles=2, bracket=1e-2)
+    b = run_case("drum-single", engine="native", body="fiber", measure="threshold", cycles=2, bracket=1e-2,
+                 integrator="velocity-verlet", lever_arm=a["params"]["lever_arm"])
+    assert a["measured"]["carry_threshold"] == pytest.approx(b["measured"]["carry_threshold"], rel=1e-2)
+    assert abs(a["rel_error"]["carry_threshold"]) < 1e-2
+
+
+def test_the_threshold_is_the_fibers_in_one_line():
+    from fiberdem.errors import ParameterError
+
+    with pytest.raises(ParameterError) as err:
+        run_case("drum-single", body="sphere", measure="threshold")
+    assert "`measure`" in str(err.value) and "\n" not in str(err.value)

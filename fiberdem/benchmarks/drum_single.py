@@ -87,8 +87,11 @@ POLYGON_OVERLAP = 5e-5
 THRESHOLD_OVERLAP = 1e-4
 #: a carried fiber's angular velocity lags the wall's by at most CREEP_BOUND delta_max / R: the
 #: kinematic creep of its stuck end, (1 - c) delta / R <= delta / R, plus the elastic change of that
-#: end's spring as its load turns round (measured at most 0.6 delta_max / R above Fr_c, native, at
-#: 1e-3 and 1e-4 static overlap); a slipping fiber's lag grows like (1 - Fr / Fr_c)^1.5 g / (omega^2 R)
+#: end's spring as its load turns round: measured 1.5 to 2.1 delta_max / R at Fr / Fr_c = 1.001 to 1.1
+#: (native and LAMMPS, mu = 0.5, 5 spheres, 1e-3 and 1e-4 static overlap); below Fr_c the fiber slips
+#: at the worst angle and the lag jumps: 6.4 at 0.997 Fr_c, 35 at 0.99, 207 at 0.97 (1e-4). Slipping
+#: a little below Fr_c stays under the bound, so the bisection finds Fr_c from below, by a bias that
+#: falls with the overlap (docs/drum.md: -1.7 % to -0.17 % at 1e-3, -0.34 % to -0.04 % at 1e-4)
 CREEP_BOUND = 3.0
 #: the bisection's largest Froude number tried before it stops (the bracket's upper end doubles from 2)
 FROUDE_MAX = 256.0
