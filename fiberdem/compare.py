@@ -19,6 +19,15 @@ engines part company after a while. The reference is run a second time with ever
 runs differ by more than the tolerance is the scene's *divergence time*; where it falls inside the
 run the scene is called chaotic, and the engines are judged up to that time (the whole run is
 reported as well).
+
+**After the divergence** (chaotic scenes only) the records are compared by statistics
+(:func:`after_divergence`): each of :data:`fiberdem.observables.SERIES` over the records from the
+divergence time on, its start-up transient cut (:func:`fiberdem.statistics.detect_equilibration`),
+is averaged in time with its error from the series' correlation, and each engine's average is compared
+with native's (:func:`fiberdem.statistics.compare`): the difference, its error, z and the verdict at
+:data:`LEVEL`. The native row compares the perturbed native run with native: the control, what two
+runs that differ only by round-off give. These verdicts do not change the exit code; the number of
+comparisons made is stated beside them.
 """
 
 from __future__ import annotations
@@ -30,7 +39,7 @@ import time
 
 import numpy as np
 
-from . import scenefile
+from . import observables, scenefile, statistics
 from .engines import ENGINES, get_engine
 from .errors import FiberdemError, ParameterError, engine_list, shown
 from .run import make_plan, options_for, parse_options, recorded_energy
@@ -47,6 +56,9 @@ PERTURBATION = 1e-15
 DEFAULT_INTEGRATOR = "symplectic-euler"
 
 STATUSES = ("ok", "deviates", "unsupported", "failed")
+
+#: The confidence level of the verdicts after the divergence time.
+LEVEL = 0.95
 
 
 def kinetic_energy(scene, result) -> np.ndarray:
@@ -116,7 +128,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
     wanted = sf.run.get("integrator") or DEFAULT_INTEGRATOR
     length = scenefile.length_scale(scene)
     native = get_engine("native")
-    refs, horizons = {}, {}
+    refs, horizons, twins = {}, {}, {}
 
     def say(text):
         if log is not None:
@@ -127,7 +139,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
         if key not in refs:
             say(f"native reference, {integrator}" + (f", {_convention_words(scn)}" if scn is not scene else ""))
             res = refs[key] = _run(native, scn, plan, integrator, options)
-            twin = _run(native, perturbed(scn, PERTURBATION * length), plan, integrator, options)
+            twin = twins[key] = _run(native, perturbed(scn, PERTURBATION * length), plan, integrator, options)
             sep = np.linalg.norm(twin.x - res.x, axis=2).max(1)
             over = np.nonzero(sep > tolerance * length)[0]
             horizons[key] = (float(res.t[over[0]]) if len(over) else None, float(sep.max()))
@@ -203,6 +215,9 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
             energy_end=None if energy is None else float(energy[-1]),
             energy_drift=float(energy[-1] - energy[0]) / ke if energy is not None and ke > 0 else None,
             wall_s=res.wall_s, loop_s=res.loop_s)
+        if t_div is not None:
+            other = twins[(integrator, _convention(scn))] if name == "native" else res
+            row["statistics"] = after_divergence(scene, ref, other, t_div)
         too_far = dx_win > tolerance * length
         if name == "native":
             row["status"] = "ok"
@@ -218,7 +233,46 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
             row["status"] = "ok"
             row["reason"] = (f"within {tolerance:g} up to the divergence time {t_div:.4g} s (chaotic scene); "
                              f"over the whole run {d['max_dx'] / length:.2g} L" if t_div is not None else "")
+    made = sum(len(r["statistics"]["observables"]) for r in rows if r.get("statistics"))
+    for r in rows:
+        if r.get("statistics"):
+            r["statistics"]["comparisons"] = made
     return rows
+
+
+def after_divergence(scene, ref, res, t_div: float, level: float = LEVEL) -> dict:
+    """The statistical comparison of ``res`` with the native ``ref`` over their records from ``t_div``
+    (s) on: for each series of :func:`fiberdem.observables.series`, both time averages
+    (:func:`fiberdem.statistics.estimate`, the transient cut in each run), and the
+    :func:`fiberdem.statistics.compare` of ``res`` against ``ref`` at ``level``. Returns ``{"from_time",
+    "level", "observables": {name: {"unit", "mean", "error", "inefficiency", "n", "n_effective",
+    "start_time", "native": {the same six of ``ref``}, "difference", "difference_error", "z", "df",
+    "consistent"}}, "note"}`` (``start_time``: the first record averaged, s). With fewer than
+    :data:`fiberdem.statistics.MIN_SAMPLES` records after ``t_div`` no observable is compared and
+    ``note`` says why."""
+    window = np.asarray(ref.t) >= t_div
+    t = np.asarray(ref.t)[window]
+    out = {"from_time": float(t_div), "level": level, "observables": {}, "note": ""}
+    if window.sum() < statistics.MIN_SAMPLES:
+        out["note"] = (f"{int(window.sum())} records after the divergence time, too few for a time average "
+                       f"(at least {statistics.MIN_SAMPLES}): record more often or run longer")
+        return out
+    mine, theirs = observables.series(scene, res), observables.series(scene, ref)
+    for q, unit in observables.SERIES.items():
+        if q not in mine:
+            continue
+        a = statistics.estimate(mine[q][window], name=q)
+        b = statistics.estimate(theirs[q][window], name=q)
+        v = statistics.compare(a, b, level)
+        out["observables"][q] = {"unit": unit, **_estimate(a, t), "native": _estimate(b, t),
+                                 "difference": v.difference, "difference_error": v.error, "z": v.z, "df": v.df,
+                                 "consistent": v.consistent}
+    return out
+
+
+def _estimate(e, t) -> dict:
+    return {"mean": e.mean, "error": e.error, "inefficiency": e.inefficiency, "n": e.n,
+            "n_effective": e.n_effective, "start_time": float(t[e.start])}
 
 
 #: ``compare(conventions=...)``: the scene's tangential conventions for every engine, or each engine's own
@@ -269,7 +323,48 @@ def format_table(sf, rows) -> str:
             notes.append(f"before the divergence time: {_g(r['max_position_difference_before_divergence_rel'])} L")
         if notes:
             lines.append(f"  {r['engine']}: " + "; ".join(notes))
+    lines += statistics_table(rows)
     return "\n".join(lines)
+
+
+def statistics_table(rows) -> list:
+    """The lines of the statistical comparison after the divergence time (none for a scene that does
+    not diverge): one line per observable and engine, the native row's being its control."""
+    stat = [r for r in rows if r.get("statistics")]
+    if not stat:
+        return []
+    first = stat[0]["statistics"]
+    level, made = first["level"], first.get("comparisons", 0)
+    times = " and ".join(f"{t:.4g} s" for t in dict.fromkeys(r["statistics"]["from_time"] for r in stat))
+    out = [f"after the divergence time ({times}): each engine's time average over its records "
+           f"from then on (start-up transient cut), mean and 1-sigma error from the series' correlation; z = "
+           f"(engine - native) / the difference's error, consistent at {100 * level:g} % when |z| <= t (about 2); "
+           f"{made} comparisons, of which about 1 in {round(1 / (1 - level))} is inconsistent by chance alone; "
+           f"native's row is its run moved by {PERTURBATION:g} L"]
+    cols = ("observable", "engine", "mean", "error", "g", "n_eff", "from s", "difference", "error", "z", "verdict")
+    table = [cols]
+    def est(e):
+        return (_g(e["mean"], ".4e"), _g(e["error"]), _g(e["inefficiency"], ".1f"), _g(e["n_effective"], ".0f"),
+                _g(e["start_time"], ".4g"))
+
+    for q in observables.SERIES:
+        shown_native = set()
+        for r in stat:
+            o = r["statistics"]["observables"].get(q)
+            if o is None:
+                continue
+            name = f"{q} ({o['unit']})"
+            ref = (o["native"]["mean"], o["native"]["start_time"])
+            if ref not in shown_native:  # native itself (one line per reference run)
+                shown_native.add(ref)
+                table.append((name, f"native {r['integrator']}", *est(o["native"]), "", "", "", ""))
+            table.append((name, r["engine"] + (" (moved)" if r["engine"] == "native" else ""), *est(o),
+                          _g(o["difference"], "+.2e"), _g(o["difference_error"]), _g(o["z"], "+.2f"),
+                          "consistent" if o["consistent"] else "inconsistent"))
+    widths = [max(len(str(row[k])) for row in table) for k in range(len(cols))]
+    out += ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
+    out += [f"  {r['engine']}: {r['statistics']['note']}" for r in stat if r["statistics"]["note"]]
+    return out
 
 
 def exit_code(rows, named: bool = True) -> int:
