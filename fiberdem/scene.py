@@ -479,6 +479,303 @@ class ContactLaw:
         return self.tangential_stiffness == 0.0 or self.friction == 0.0
 
 
+# -- the keys of a scene's plain data, declared once ---------------------------------------------
+#: The default of a key that must be given.
+REQUIRED = "required"
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a scene's plain data (:meth:`Scene.to_dict`, :meth:`Scene.from_dict`) or of a scene
+    file (:mod:`fiberdem.scenefile` checks a file key by key against these and documents them).
+
+    ``kind``: float, int, bool, str, vec2 (a 2-vector), indices (a list of indices), table, tables (a
+    list of tables), or a scene file's own (fixed, damping_mass); ``unit``; ``default``
+    (:data:`REQUIRED`, a value, None: unset, or a default in words such as ``"2/5 m r^2"``, which
+    ``derived`` computes from the row where the scene's data may leave it out); the allowed range
+    (``low``/``high``, open or closed, ``choices``, or ``allowed_words``); ``doc``, one line.
+
+    For :meth:`Scene.to_dict`: ``written`` is ``"always"``, ``"unless-default"`` (left out when the
+    value equals the default) or ``"with:NAME"`` (written only when key NAME of the same row is);
+    a table or a list of tables names its rows' keys (``fields``), the class that holds them
+    (``holder``) and how (``store``: ``"columns"``, one array per key over the rows, as
+    :class:`Spheres`; ``"rows"``, one object per row, as :class:`Wall`; ``"one"``, one object)."""
+
+    name: str
+    kind: str
+    unit: str = ""
+    default: object = None
+    doc: str = ""
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple = ()
+    allowed_words: str = ""
+    written: str = "always"
+    derived: object = None
+    fields: tuple = ()
+    holder: object = None
+    store: str = ""
+
+    def allowed(self) -> str:
+        """The allowed values in words (a scene file's messages and reference)."""
+        if self.allowed_words:
+            return self.allowed_words
+        if self.choices:
+            return " or ".join(repr(c) for c in self.choices)
+        what = {"int": "an integer", "float": "a number", "vec2": "a 2-vector [x, y] of finite numbers",
+                "bool": "true or false", "str": "a string", "indices": "a list of sphere indices",
+                "table": "a table", "tables": "a list of tables"}.get(self.kind, self.kind)
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        return what + (" " + " and ".join(parts) if parts else "")
+
+    def plain(self, value):
+        """``value`` as plain data of this key's kind (exact: floats stay floats, arrays become lists)."""
+        if value is None:
+            return None
+        if self.kind == "float":
+            return float(value)
+        if self.kind == "int":
+            return int(value)
+        if self.kind == "bool":
+            return bool(value)
+        if self.kind == "str":
+            return str(value)
+        if self.kind == "vec2":
+            return [float(value[0]), float(value[1])]
+        if self.kind == "indices":
+            return [int(i) for i in value]
+        raise AssertionError(self.kind)
+
+    def array(self, values: list) -> np.ndarray:
+        """The column of this key over ``values`` (one per row)."""
+        n = len(values)
+        if self.kind == "float":
+            return np.array(values, float).reshape(n)
+        if self.kind == "int":
+            return np.array(values, np.int64).reshape(n)
+        if self.kind == "bool":
+            return np.array([bool(v) for v in values], bool).reshape(n)
+        if self.kind == "vec2":
+            return np.array(values, float).reshape(n, 2)
+        raise AssertionError(self.kind)
+
+    def attribute(self, value):
+        """``value`` as the attribute of one object (a :class:`Drum`'s, a :class:`RigidFiber`'s)."""
+        if value is None:
+            return None
+        if self.kind == "vec2":
+            return np.array(value, float)
+        if self.kind == "indices":
+            return np.array(value, np.int64)
+        return self.plain(value)
+
+
+def float_key(name, unit, default, doc, low=None, high=None, low_open=False, high_open=False, allowed="", **more):
+    """A :class:`Key` of kind float."""
+    return Key(name, "float", unit, default, doc, low, high, low_open, high_open, (), allowed, **more)
+
+
+def int_key(name, default, doc, low=None, high=None, **more):
+    """A :class:`Key` of kind int."""
+    return Key(name, "int", "", default, doc, low, high, **more)
+
+
+def vec2_key(name, unit, default, doc, **more):
+    """A :class:`Key` of kind vec2."""
+    return Key(name, "vec2", unit, default, doc, **more)
+
+
+def str_key(name, default, doc, choices, **more):
+    """A :class:`Key` of kind str, one of ``choices``."""
+    return Key(name, "str", "", default, doc, choices=tuple(choices), **more)
+
+
+POSITIVE = dict(low=0.0, low_open=True)
+
+#: A sphere (:class:`Spheres`, one row per sphere).
+SPHERE = (
+    vec2_key("position", "m", REQUIRED, "centre [x, y]"),
+    vec2_key("velocity", "m/s", [0.0, 0.0], "initial velocity"),
+    float_key("angular_velocity", "rad/s", 0.0, "initial angular velocity about +z (counter-clockwise)"),
+    float_key("radius", "m", REQUIRED, "radius", **POSITIVE),
+    float_key("mass", "kg", REQUIRED, "mass", **POSITIVE),
+    float_key("inertia", "kg m^2", "2/5 m r^2", "moment of inertia about its centre", **POSITIVE,
+              derived=lambda row: MEMBER_INERTIA["sphere"] * float(row["mass"]) * float(row["radius"]) ** 2),
+    Key("fixed", "bool", "", False, "a fixed sphere never moves (it still exerts bond and contact forces)"),
+    float_key("angle", "rad", 0.0, "orientation about +z (0 at creation); only beam bonds read it",
+              written="unless-default"),
+    Key("pinned", "bool", "", False, "a fixed sphere that still turns (fixed position, free rotation: the pinned "
+        "end of a beam fiber); only with fixed = true, on a sphere of a beam bond", written="unless-default"),
+)
+
+#: A bond (:class:`Bonds`).
+BOND = (
+    int_key("i", REQUIRED, "first sphere (its number in file order)", low=0),
+    int_key("j", REQUIRED, "second sphere", low=0),
+    float_key("stiffness", "N/m", REQUIRED, "spring constant k", **POSITIVE),
+    float_key("rest_length", "m", "initial distance", "rest length l0", **POSITIVE),
+    float_key("damping", "N s/m", 0.0, "dashpot along the bond", low=0.0),
+)
+
+#: A rigid fiber of listed spheres (:class:`RigidFiber`).
+RIGID_FIBER = (
+    Key("members", "indices", "", REQUIRED, "the member spheres, in order along the axis"),
+    vec2_key("velocity", "m/s", [0.0, 0.0], "centre-of-mass velocity (the members' velocities must be this "
+             "rigid motion)"),
+    float_key("angular_velocity", "rad/s", 0.0, "angular velocity about +z"),
+    str_key("member", "sphere", "member inertia convention: 'sphere' (2/5 m r^2) or 'disk' (1/2 m r^2)",
+            MEMBER_INERTIA),
+)
+
+#: A flexible fiber of listed spheres and bonds (:class:`FlexibleFiber`).
+FLEXIBLE_FIBER = (
+    Key("particles", "indices", "", REQUIRED, "the chain's spheres in order"),
+    Key("bonds", "indices", "", REQUIRED, "the chain's bonds (numbers of `bonds` entries) in order",
+        allowed_words="a list of bond indices"),
+    float_key("bending_stiffness", "N m^2", 0.0, "EI the fiber's bending springs stand for (recorded; the springs "
+              "are the `angles` or `beams` entries)", low=0.0, written="with:bending_model"),
+    str_key("bending_model", None, "the formulation of its bending springs (unset: none)", BENDING_MODELS,
+            written="unless-default"),
+)
+
+#: A three-body bending spring (:class:`Angles`).
+ANGLE = (
+    int_key("i", REQUIRED, "first sphere", low=0),
+    int_key("j", REQUIRED, "middle sphere", low=0),
+    int_key("k", REQUIRED, "last sphere", low=0),
+    float_key("stiffness", "N m", REQUIRED, "k_b: energy 1/2 k_b (theta - theta0)^2 of the turning angle theta from "
+              "bond i-j to bond j-k (k_b = EI / a)", **POSITIVE),
+    float_key("rest_angle", "rad", 0.0, "theta0 (0: straight at rest)", low=-math.pi, high=math.pi,
+              allowed="-pi <= rest_angle <= pi"),
+)
+
+#: A bond that carries a moment (:class:`Beams`).
+BEAM = (
+    int_key("i", REQUIRED, "first sphere", low=0),
+    int_key("j", REQUIRED, "second sphere", low=0),
+    float_key("bending", "N m", REQUIRED, "k_r: energy 1/2 k_r (phi_j - phi_i)^2 of the spheres' relative rotation "
+              "(k_r = EI / a)", **POSITIVE),
+    float_key("shear", "N/m", REQUIRED, "k_s: energy 1/2 k_s (l0 (alpha_i + alpha_j) / 2)^2 of the bond midpoint's "
+              "displacement across the chord, alpha the spheres' rotations against it (k_s = 12 EI / a^3)",
+              **POSITIVE),
+    float_key("length", "m", REQUIRED, "l0, the bond's length at creation", **POSITIVE),
+    float_key("rest_direction", "rad", REQUIRED, "psi0, the direction of x_j - x_i at creation (stress-free there "
+              "with the orientations 0)"),
+)
+
+#: A wall (:class:`Wall`).
+WALL = (
+    vec2_key("point", "m", REQUIRED, "a point of the wall line"),
+    vec2_key("normal", "", REQUIRED, "normal pointing into the allowed half-plane (normalised; the line is "
+             "infinite)"),
+)
+
+#: The drum (:class:`Drum`).
+DRUM = (
+    vec2_key("center", "m", [0.0, 0.0], "the drum's axis [x, y]"),
+    float_key("radius", "m", REQUIRED, "inner radius R: spheres touch the inside of this circle", low=0.0,
+              low_open=True),
+    float_key("angular_velocity", "rad/s", 0.0, "omega, counter-clockwise positive: the wall's surface moves at "
+              "omega R", low=-1e6, high=1e6),
+    float_key("ramp_time", "s", 0.0, "omega reached from rest by a linear ramp over this time (0: turning from the "
+              "start)", low=0.0, high=1e6),
+    int_key("facets", 0, "0: the exact circle; N >= 3: a regular N-gon of flat faces, vertices on the circle, a face "
+            "centred at the bottom (the drum of facet engines)", low=0, high=100000, written="unless-default"),
+    str_key("facet_velocity", "rigid", "the polygon's surface velocity: 'rigid' (omega x (p - centre) at the contact "
+            "point, YADE's facets) or 'along-face' (omega R along each face, LIGGGHTS' surface_ang_vel)",
+            ("rigid", "along-face"), written="with:facets"),
+)
+
+#: A point load (:class:`PointLoads`).
+POINT_LOAD = (
+    int_key("sphere", REQUIRED, "the loaded sphere", low=0),
+    vec2_key("force", "N", REQUIRED, "the force [Fx, Fy]"),
+)
+
+#: The contact law (:class:`ContactLaw`).
+CONTACT_LAW = (
+    float_key("stiffness", "N/m", REQUIRED, "normal spring k_n (Eq. 2)", **POSITIVE),
+    float_key("damping", "N s/m", 0.0, "absolute normal dashpot v_n (Eq. 2)", low=0.0),
+    float_key("tangential_stiffness", "N/m", 0.0, "tangential spring k_s (Eq. 8; 0: frictionless)", low=0.0),
+    float_key("friction", "", 0.0, "Coulomb coefficient mu_s (Eq. 8; 0: frictionless)", low=0.0),
+    str_key("tensile", "tail", "end of a contact: 'tail' (Eq. 2 as written; the dashpot may pull) or 'cutoff' "
+            "(no tensile force; YADE's only law)", ("tail", "cutoff")),
+    Key("sphere_sphere", "bool", "", True, "whether spheres of different bodies touch each other (walls "
+        "always do; members of one rigid fiber and bonded neighbours never do)"),
+    str_key("friction_limit", "absolute", "Coulomb limit of Eq. 8: 'absolute' (mu abs(F_n), as written; LIGGGHTS, "
+            "LAMMPS) or 'compressive' (mu max(F_n, 0); YADE); the same under 'cutoff'", FRICTION_LIMITS,
+            written="unless-default"),
+    str_key("lever_arm", "radius", "where the tangential contact acts on a sphere, for the contact-point velocity and "
+            "the torque: 'radius' (r, Eq. 5), 'radius-velocity' (velocity at r, torque at r - overlap/2 between "
+            "spheres; LAMMPS), 'half-overlap' (r - overlap/2; LIGGGHTS), 'contact-point' (r - overlap/2 between "
+            "spheres, r - overlap at a wall; YADE)", LEVER_ARMS, written="unless-default"),
+    str_key("history", "rotate", "how a sphere-sphere contact's tangential history follows its turning normal: "
+            "'rotate' (kept along the new tangent; LAMMPS), 'project' (shrinks by cos of the turn; LIGGGHTS), "
+            "'first-order' (YADE's first-order rotation, grows by cos + sin^2)", HISTORY_TURNS,
+            written="unless-default"),
+)
+
+#: The scene's top-level keys, in the order :meth:`Scene.to_dict` writes them; where each lives in a
+#: :class:`Scene` is :data:`HOMES`.
+SCENE = (
+    Key("spheres", "tables", "", [], "single spheres", fields=SPHERE, holder=Spheres, store="columns"),
+    Key("bonds", "tables", "", [], "springs between spheres", fields=BOND, holder=Bonds, store="columns"),
+    Key("rigid_fibers", "tables", "", [], "rigid fibers of listed spheres (as written by `Scene.to_dict`)",
+        fields=RIGID_FIBER, holder=RigidFiber, store="rows"),
+    Key("flexible_fibers", "tables", "", [], "chains of listed spheres and bonds (as written by `Scene.to_dict`)",
+        fields=FLEXIBLE_FIBER, holder=FlexibleFiber, store="rows"),
+    Key("walls", "tables", "", [], "walls: infinite lines", fields=WALL, holder=Wall, store="rows"),
+    Key("drum", "table", "", None, "a rotating drum: the inside of a circle turning about its axis", fields=DRUM,
+        holder=Drum, store="one", written="unless-default"),
+    Key("angles", "tables", "", [], "three-body bending springs (as written by `Scene.to_dict`)", fields=ANGLE,
+        holder=Angles, store="columns", written="unless-default"),
+    Key("beams", "tables", "", [], "bonds that carry a moment, the beam formulation (as written by "
+        "`Scene.to_dict`)", fields=BEAM, holder=Beams, store="columns", written="unless-default"),
+    Key("point_loads", "tables", "", [], "constant forces of fixed direction on spheres", fields=POINT_LOAD,
+        holder=PointLoads, store="columns", written="unless-default"),
+    float_key("drag", "1/s", 0.0, "viscous drag rate gamma: a force -gamma m v on every moving sphere (a settling "
+              "aid; the equilibria are those without it)", low=0.0, written="unless-default"),
+    vec2_key("gravity", "m/s^2", None, "gravitational acceleration [gx, gy]; unset: no gravity",
+             written="unless-default"),
+    Key("contact", "table", "", None, "the contact law; unset: nothing touches (no contact search)",
+        fields=CONTACT_LAW, holder=ContactLaw, store="one", written="unless-default"),
+)
+
+#: Where a top-level key of :data:`SCENE` lives in a :class:`Scene`: the attribute path.
+HOMES = {key.name: (key.name,) for key in SCENE} | {"angles": ("bending", "angles"), "beams": ("bending", "beams")}
+
+
+def _written(keys, row: dict) -> dict:
+    """``row`` (plain values of ``keys``, in their order) less the keys :attr:`Key.written` leaves out."""
+    left_out = {key.name for key in keys if key.written == "unless-default" and row[key.name] == key.default}
+    left_out |= {key.name for key in keys if key.written.startswith("with:") and key.written[5:] in left_out}
+    return {key.name: row[key.name] for key in keys if key.name not in left_out}
+
+
+def _known(where: str, row, keys) -> None:
+    names = [key.name for key in keys]
+    for name in row:
+        if name not in names:
+            raise SceneError(f"{where}{name}", row[name], "one of " + ", ".join(names))
+
+
+def _given(where: str, row: dict, key: Key):
+    """The value of ``key`` in ``row`` of the scene's data, or its default."""
+    if key.name in row:
+        return row[key.name]
+    if key.derived is not None:
+        return key.derived(row)
+    if key.default == REQUIRED or (isinstance(key.default, str) and key.kind != "str"):
+        raise SceneError(f"{where}{key.name}", "missing", key.allowed(), f"`{key.name}` is required ({key.doc})")
+    return list(key.default) if isinstance(key.default, list) else key.default
+
+
 @dataclass
 class Scene:
     """Spheres, rigid fibers, flexible fibers, walls, gravity and the contact law (SI, 2D).
@@ -821,164 +1118,69 @@ class Scene:
         return float(dt_fraction * t_min)
 
     # -- plain data -----------------------------------------------------------------------------
+    def _home(self, name: str):
+        obj = self
+        for attr in HOMES[name]:
+            obj = getattr(obj, attr)
+        return obj
+
     def to_dict(self) -> dict:
         """The scene as plain data (lists, floats, ints, bools, strings: ready for TOML and JSON),
-        every number exact, so that :meth:`from_dict` gives back identical arrays.
-
-        Keys: ``spheres`` (one table per sphere: ``position`` m, ``velocity`` m/s,
-        ``angular_velocity`` rad/s, ``radius`` m, ``mass`` kg, ``inertia`` kg m^2, ``fixed``),
-        ``bonds`` (``i``, ``j``, ``stiffness`` N/m, ``rest_length`` m, ``damping`` N s/m),
-        ``rigid_fibers`` (``members``, ``velocity``, ``angular_velocity``, ``member``),
-        ``flexible_fibers`` (``particles``, ``bonds``), ``walls`` (``point``, ``normal``), and
-        ``gravity`` (m/s^2) and ``contact`` (the :class:`ContactLaw` fields) when set."""
-        sp, b = self.spheres, self.bonds
-
-        def vec(a):
-            return [float(a[0]), float(a[1])]
-
-        out = {
-            "spheres": [{"position": vec(sp.position[k]), "velocity": vec(sp.velocity[k]),
-                         "angular_velocity": float(sp.angular_velocity[k]), "radius": float(sp.radius[k]),
-                         "mass": float(sp.mass[k]), "inertia": float(sp.inertia[k]), "fixed": bool(sp.fixed[k])}
-                        for k in range(sp.n)],
-            "bonds": [{"i": int(b.i[k]), "j": int(b.j[k]), "stiffness": float(b.stiffness[k]),
-                       "rest_length": float(b.rest_length[k]), "damping": float(b.damping[k])} for k in range(b.n)],
-            "rigid_fibers": [{"members": [int(i) for i in f.members], "velocity": vec(f.velocity),
-                              "angular_velocity": float(f.angular_velocity), "member": str(f.member)}
-                             for f in self.rigid_fibers],
-            "flexible_fibers": [{"particles": [int(i) for i in f.particles], "bonds": [int(i) for i in f.bonds]}
-                                for f in self.flexible_fibers],
-            "walls": [{"point": vec(w.point), "normal": vec(w.normal)} for w in self.walls],
-            **({"drum": {"center": vec(self.drum.center), "radius": float(self.drum.radius),
-                         "angular_velocity": float(self.drum.angular_velocity),
-                         "ramp_time": float(self.drum.ramp_time),
-                         **({"facets": int(self.drum.facets), "facet_velocity": str(self.drum.facet_velocity)}
-                            if self.drum.facets else {})}} if self.drum is not None else {}),
-        }
-        for k, row in enumerate(out["spheres"]):
-            if sp.angle[k] != 0.0:
-                row["angle"] = float(sp.angle[k])
-            if sp.pinned[k]:
-                row["pinned"] = True
-        for f, row in zip(self.flexible_fibers, out["flexible_fibers"]):
-            if f.bending_model is not None:
-                row["bending_stiffness"] = float(f.bending_stiffness)
-                row["bending_model"] = str(f.bending_model)
-        an = self.bending.angles
-        if an.n:
-            out["angles"] = [{"i": int(an.i[q]), "j": int(an.j[q]), "k": int(an.k[q]),
-                              "stiffness": float(an.stiffness[q]), "rest_angle": float(an.rest_angle[q])}
-                             for q in range(an.n)]
-        bm = self.bending.beams
-        if bm.n:
-            out["beams"] = [{"i": int(bm.i[q]), "j": int(bm.j[q]), "bending": float(bm.bending[q]),
-                             "shear": float(bm.shear[q]), "length": float(bm.length[q]),
-                             "rest_direction": float(bm.rest_direction[q])} for q in range(bm.n)]
-        pl = self.point_loads
-        if pl.n:
-            out["point_loads"] = [{"sphere": int(pl.sphere[q]), "force": vec(pl.force[q])} for q in range(pl.n)]
-        if self.drag:
-            out["drag"] = float(self.drag)
-        if self.gravity is not None:
-            out["gravity"] = vec(self.gravity)
-        if self.contact is not None:
-            c = self.contact
-            out["contact"] = {"stiffness": float(c.stiffness), "damping": float(c.damping),
-                              "tangential_stiffness": float(c.tangential_stiffness), "friction": float(c.friction),
-                              "tensile": str(c.tensile), "sphere_sphere": bool(c.sphere_sphere)}
-            for key, default in (("friction_limit", "absolute"), ("lever_arm", "radius"), ("history", "rotate")):
-                if getattr(c, key) != default:
-                    out["contact"][key] = str(getattr(c, key))
-        return out
+        every number exact, so that :meth:`from_dict` gives back identical arrays. The keys, their
+        order, units and which are left out at their default are :data:`SCENE`'s (docs/scene-files.md
+        lists them)."""
+        out = {}
+        for top in SCENE:
+            value = self._home(top.name)
+            if top.store == "columns":
+                plain = [{key.name: key.plain(getattr(value, key.name)[k]) for key in top.fields}
+                         for k in range(value.n)]
+                value = [_written(top.fields, row) for row in plain]
+            elif top.store == "rows":
+                value = [_written(top.fields, {key.name: key.plain(getattr(item, key.name)) for key in top.fields})
+                         for item in value]
+            elif top.store == "one":
+                value = None if value is None else _written(
+                    top.fields, {key.name: key.plain(getattr(value, key.name)) for key in top.fields})
+            else:
+                value = top.plain(value)
+            out[top.name] = value
+        return _written(SCENE, out)
 
     @classmethod
     def from_dict(cls, data: dict) -> Scene:
-        """The scene of :meth:`to_dict`'s data. Optional entries take the builders' defaults: sphere
-        ``velocity`` (0, 0), ``angular_velocity`` 0, ``inertia`` 2/5 m r^2, ``fixed`` false; bond
-        ``damping`` 0; rigid fiber ``velocity`` (0, 0), ``angular_velocity`` 0, ``member`` sphere;
-        every list empty. Unknown keys raise :class:`SceneError`; the values are checked by
-        :meth:`validate` (scene files are checked key by key by :mod:`fiberdem.scenefile`)."""
-        def keys(where, d, known):
-            for key in d:
-                if key not in known:
-                    raise SceneError(f"{where}{key}", d[key], "one of " + ", ".join(known))
-
-        keys("", data, ("spheres", "bonds", "rigid_fibers", "flexible_fibers", "walls", "drum", "gravity", "contact",
-                        "angles", "beams", "point_loads", "drag"))
-        rows = list(data.get("spheres", ()))
-        for k, s in enumerate(rows):
-            keys(f"spheres[{k}].", s, ("position", "velocity", "angular_velocity", "radius", "mass", "inertia",
-                                       "fixed", "angle", "pinned"))
-        n = len(rows)
-        mass = np.array([s["mass"] for s in rows], float)
-        radius = np.array([s["radius"] for s in rows], float)
-        spheres = Spheres(
-            position=np.array([s["position"] for s in rows], float).reshape(n, 2),
-            velocity=np.array([s.get("velocity", (0.0, 0.0)) for s in rows], float).reshape(n, 2),
-            angular_velocity=np.array([s.get("angular_velocity", 0.0) for s in rows], float).reshape(n),
-            radius=radius, mass=mass,
-            inertia=np.array([s["inertia"] if "inertia" in s else MEMBER_INERTIA["sphere"] * m * r**2
-                              for s, m, r in zip(rows, mass, radius)], float).reshape(n),
-            fixed=np.array([bool(s.get("fixed", False)) for s in rows], bool).reshape(n),
-            angle=np.array([s.get("angle", 0.0) for s in rows], float).reshape(n),
-            pinned=np.array([bool(s.get("pinned", False)) for s in rows], bool).reshape(n))
-        rows = list(data.get("bonds", ()))
-        for k, s in enumerate(rows):
-            keys(f"bonds[{k}].", s, ("i", "j", "stiffness", "rest_length", "damping"))
-        bonds = Bonds(i=np.array([s["i"] for s in rows], np.int64), j=np.array([s["j"] for s in rows], np.int64),
-                      stiffness=np.array([s["stiffness"] for s in rows], float),
-                      rest_length=np.array([s["rest_length"] for s in rows], float),
-                      damping=np.array([s.get("damping", 0.0) for s in rows], float))
-        rigid = []
-        for k, f in enumerate(data.get("rigid_fibers", ())):
-            keys(f"rigid_fibers[{k}].", f, ("members", "velocity", "angular_velocity", "member"))
-            rigid.append(RigidFiber(np.array(f["members"], np.int64), np.array(f.get("velocity", (0.0, 0.0)), float),
-                                    float(f.get("angular_velocity", 0.0)), str(f.get("member", "sphere"))))
-        flexible = []
-        for k, f in enumerate(data.get("flexible_fibers", ())):
-            keys(f"flexible_fibers[{k}].", f, ("particles", "bonds", "bending_stiffness", "bending_model"))
-            flexible.append(FlexibleFiber(np.array(f["particles"], np.int64), np.array(f["bonds"], np.int64),
-                                          float(f.get("bending_stiffness", 0.0)), f.get("bending_model")))
-        angles = Angles.empty()
-        rows = list(data.get("angles", ()))
-        for k, a in enumerate(rows):
-            keys(f"angles[{k}].", a, ("i", "j", "k", "stiffness", "rest_angle"))
-        if rows:
-            angles = Angles(*(np.array([a[key] for a in rows], np.int64) for key in "ijk"),
-                            stiffness=np.array([a["stiffness"] for a in rows], float),
-                            rest_angle=np.array([a.get("rest_angle", 0.0) for a in rows], float))
-        beams = Beams.empty()
-        rows = list(data.get("beams", ()))
-        fields = ("i", "j", "bending", "shear", "length", "rest_direction")
-        for k, a in enumerate(rows):
-            keys(f"beams[{k}].", a, fields)
-        if rows:
-            beams = Beams(*(np.array([a[key] for a in rows], np.int64) for key in "ij"),
-                          *(np.array([a[key] for a in rows], float) for key in fields[2:]))
-        walls = []
-        for k, w in enumerate(data.get("walls", ())):
-            keys(f"walls[{k}].", w, ("point", "normal"))
-            walls.append(Wall(np.array(w["point"], float), np.array(w["normal"], float)))
-        drum = data.get("drum")
-        if drum is not None:
-            keys("drum.", drum, ("center", "radius", "angular_velocity", "ramp_time", "facets", "facet_velocity"))
-            drum = Drum(np.array(drum["center"], float), float(drum["radius"]),
-                        float(drum.get("angular_velocity", 0.0)), float(drum.get("ramp_time", 0.0)),
-                        int(drum.get("facets", 0)), str(drum.get("facet_velocity", "rigid")))
-        gravity = data.get("gravity")
-        contact = data.get("contact")
-        if contact is not None:
-            keys("contact.", contact, ("stiffness", "damping", "tangential_stiffness", "friction", "tensile",
-                                       "sphere_sphere", "friction_limit", "lever_arm", "history"))
-            contact = ContactLaw(**contact)
-        loads = list(data.get("point_loads", ()))
-        for k, q in enumerate(loads):
-            keys(f"point_loads[{k}].", q, ("sphere", "force"))
-        point_loads = PointLoads(np.array([q["sphere"] for q in loads], np.int64),
-                                 np.array([q["force"] for q in loads], float).reshape(len(loads), 2))
-        return cls(spheres=spheres, bonds=bonds, rigid_fibers=rigid, flexible_fibers=flexible, walls=walls, drum=drum,
-                   gravity=None if gravity is None else np.array(gravity, float), contact=contact,
-                   bending=Bending(angles, beams), point_loads=point_loads, drag=float(data.get("drag", 0.0)))
+        """The scene of :meth:`to_dict`'s data. Optional entries take the defaults of :data:`SCENE`
+        (sphere ``velocity`` (0, 0), ``inertia`` 2/5 m r^2, ...; every list empty). Unknown keys and
+        missing required ones raise :class:`SceneError`; the values are checked by :meth:`validate`
+        (scene files are checked key by key by :mod:`fiberdem.scenefile`)."""
+        _known("", data, SCENE)
+        parts = {}
+        for top in SCENE:
+            given = data.get(top.name, top.default)
+            if top.store == "columns":
+                rows = list(given or ())
+                for k, row in enumerate(rows):
+                    _known(f"{top.name}[{k}].", row, top.fields)
+                cols = {key.name: key.array([_given(f"{top.name}[{k}].", row, key) for k, row in enumerate(rows)])
+                        for key in top.fields}
+                parts[top.name] = top.holder(**cols)
+            elif top.store == "rows":
+                items = []
+                for k, row in enumerate(given or ()):
+                    _known(f"{top.name}[{k}].", row, top.fields)
+                    items.append(top.holder(**{key.name: key.attribute(_given(f"{top.name}[{k}].", row, key))
+                                               for key in top.fields}))
+                parts[top.name] = items
+            elif top.store == "one":
+                if given is not None:
+                    _known(f"{top.name}.", given, top.fields)
+                    given = top.holder(**{key.name: key.attribute(_given(f"{top.name}.", given, key))
+                                          for key in top.fields})
+                parts[top.name] = given
+            else:
+                parts[top.name] = top.attribute(given)
+        bending = Bending(parts.pop("angles"), parts.pop("beams"))
+        return cls(bending=bending, **parts)
 
     # -- validation ---------------------------------------------------------------------------
     def validate(self) -> Scene:

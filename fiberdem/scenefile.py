@@ -34,14 +34,16 @@ from __future__ import annotations
 import difflib
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from . import physics
 from .errors import ParameterError, SceneError, shown
-from .scene import BENDING_MODELS, MEMBER_INERTIA, Scene
+from .scene import (ANGLE, BEAM, BENDING_MODELS, BOND, CONTACT_LAW, DRUM, FLEXIBLE_FIBER, MEMBER_INERTIA, POINT_LOAD,
+                    POSITIVE, REQUIRED, RIGID_FIBER, SCENE, SPHERE, WALL, Key, Scene, float_key, int_key, str_key,
+                    vec2_key)
 
 #: Suffixes of scene files and the formats they are read as.
 FORMATS = {".toml": "TOML", ".json": "JSON"}
@@ -85,60 +87,11 @@ class SceneFileError(SceneError):
 
 
 # -- the schema as data ---------------------------------------------------------------------------------
-REQUIRED = "required"
-
-
-@dataclass(frozen=True)
-class Key:
-    """One key of a scene file: its ``kind`` (float, int, bool, str, vec2, indices, table, tables,
-    fixed, damping_mass), unit, default (:data:`REQUIRED`, a value, or None: unset), the allowed range
-    in words (``allowed``; derived from the bounds when empty) and a description."""
-
-    name: str
-    kind: str
-    unit: str = ""
-    default: object = None
-    doc: str = ""
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False
-    high_open: bool = False
-    choices: tuple = ()
-    allowed_words: str = ""
-
-    def allowed(self) -> str:
-        if self.allowed_words:
-            return self.allowed_words
-        if self.choices:
-            return " or ".join(repr(c) for c in self.choices)
-        what = {"int": "an integer", "float": "a number", "vec2": "a 2-vector [x, y] of finite numbers",
-                "bool": "true or false", "str": "a string", "indices": "a list of sphere indices",
-                "table": "a table", "tables": "a list of tables"}.get(self.kind, self.kind)
-        parts = []
-        if self.low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
-        if self.high is not None:
-            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
-        return what + (" " + " and ".join(parts) if parts else "")
-
-
-def _f(name, unit, default, doc, low=None, high=None, low_open=False, high_open=False, allowed=""):
-    return Key(name, "float", unit, default, doc, low, high, low_open, high_open, (), allowed)
-
-
-def _i(name, default, doc, low=None, high=None):
-    return Key(name, "int", "", default, doc, low, high)
-
-
-def _v(name, unit, default, doc):
-    return Key(name, "vec2", unit, default, doc)
-
-
-def _s(name, default, doc, choices):
-    return Key(name, "str", "", default, doc, choices=tuple(choices))
-
-
-_POSITIVE = dict(low=0.0, low_open=True)
+# The scene's own keys (spheres, bonds, walls, the drum, the contact law, ...) are declared once, in
+# fiberdem.scene (SCENE and its sections); a file adds its run settings, its generators and the contact
+# law's derived forms.
+_f, _i, _v, _s = float_key, int_key, vec2_key, str_key
+_POSITIVE = POSITIVE
 
 RUN = (
     _f("duration", "s", None, "simulated time (steps = ceil(duration / dt)); give duration or steps", **_POSITIVE),
@@ -156,117 +109,21 @@ RUN = (
        "instead of record_every", **_POSITIVE),
 )
 
+_LAW = {k.name: k for k in CONTACT_LAW}
 CONTACT = (
-    _f("stiffness", "N/m", None, "normal spring k_n (Eq. 2); give stiffness or allowed_overlap", **_POSITIVE),
+    replace(_LAW["stiffness"], default=None, doc=_LAW["stiffness"].doc + "; give stiffness or allowed_overlap"),
     _f("allowed_overlap", "r_min", None, "allowed overlap as a fraction of the smallest radius: k_n from "
        "Eq. 7 with the smallest moving sphere's mass, impact_velocity and the restitution (1 if unset)",
        low=0.0, high=0.5, low_open=True),
     _f("impact_velocity", "m/s", None, "the largest normal speed of an impact (Eq. 7); required with "
        "allowed_overlap", **_POSITIVE),
-    _f("damping", "N s/m", None, "absolute normal dashpot v_n (Eq. 2); unset: from restitution, else 0",
-       low=0.0),
+    replace(_LAW["damping"], default=None, doc=_LAW["damping"].doc + "; unset: from restitution, else 0"),
     _f("restitution", "", None, "coefficient of restitution e: v_n from Eq. 6 with damping_mass; instead of "
        "damping", low=0.0, high=1.0, low_open=True),
     Key("damping_mass", "damping_mass", "kg", "particle", "mass in Eq. 6: 'particle' (the smallest moving "
         "sphere's mass, the paper's reading) or a mass in kg (for a rigid fiber's exact restitution its "
         "effective mass 1/(1/M + h^2/I))", allowed_words="'particle' or a mass > 0 (kg)"),
-    _f("tangential_stiffness", "N/m", 0.0, "tangential spring k_s (Eq. 8; 0: frictionless)", low=0.0),
-    _f("friction", "", 0.0, "Coulomb coefficient mu_s (Eq. 8; 0: frictionless)", low=0.0),
-    _s("tensile", "tail", "end of a contact: 'tail' (Eq. 2 as written; the dashpot may pull) or 'cutoff' "
-       "(no tensile force; YADE's only law)", ("tail", "cutoff")),
-    Key("sphere_sphere", "bool", "", True, "whether spheres of different bodies touch each other (walls "
-        "always do; members of one rigid fiber and bonded neighbours never do)"),
-    _s("friction_limit", "absolute", "Coulomb limit of Eq. 8: 'absolute' (mu abs(F_n), as written; LIGGGHTS, "
-       "LAMMPS) or 'compressive' (mu max(F_n, 0); YADE); the same under 'cutoff'", ("absolute", "compressive")),
-    _s("lever_arm", "radius", "where the tangential contact acts on a sphere, for the contact-point velocity and "
-       "the torque: 'radius' (r, Eq. 5), 'radius-velocity' (velocity at r, torque at r - overlap/2 between "
-       "spheres; LAMMPS), 'half-overlap' (r - overlap/2; LIGGGHTS), 'contact-point' (r - overlap/2 between "
-       "spheres, r - overlap at a wall; YADE)", ("radius", "radius-velocity", "half-overlap", "contact-point")),
-    _s("history", "rotate", "how a sphere-sphere contact's tangential history follows its turning normal: "
-       "'rotate' (kept along the new tangent; LAMMPS), 'project' (shrinks by cos of the turn; LIGGGHTS), "
-       "'first-order' (YADE's first-order rotation, grows by cos + sin^2)", ("rotate", "project", "first-order")),
-)
-
-SPHERE = (
-    _v("position", "m", REQUIRED, "centre [x, y]"),
-    _f("radius", "m", REQUIRED, "radius", **_POSITIVE),
-    _f("mass", "kg", REQUIRED, "mass", **_POSITIVE),
-    _v("velocity", "m/s", [0.0, 0.0], "initial velocity"),
-    _f("angular_velocity", "rad/s", 0.0, "initial angular velocity about +z (counter-clockwise)"),
-    _f("inertia", "kg m^2", "2/5 m r^2", "moment of inertia about its centre", **_POSITIVE),
-    Key("fixed", "bool", "", False, "a fixed sphere never moves (it still exerts bond and contact forces)"),
-    _f("angle", "rad", 0.0, "orientation about +z (0 at creation); only beam bonds read it"),
-    Key("pinned", "bool", "", False, "a fixed sphere that still turns (fixed position, free rotation: the pinned "
-        "end of a beam fiber); only with fixed = true, on a sphere of a beam bond"),
-)
-
-BOND = (
-    _i("i", REQUIRED, "first sphere (its number in file order)", low=0),
-    _i("j", REQUIRED, "second sphere", low=0),
-    _f("stiffness", "N/m", REQUIRED, "spring constant k", **_POSITIVE),
-    _f("rest_length", "m", "initial distance", "rest length l0", **_POSITIVE),
-    _f("damping", "N s/m", 0.0, "dashpot along the bond", low=0.0),
-)
-
-WALL = (
-    _v("point", "m", REQUIRED, "a point of the wall line"),
-    _v("normal", "", REQUIRED, "normal pointing into the allowed half-plane (normalised; the line is "
-       "infinite)"),
-)
-
-DRUM = (
-    _v("center", "m", [0.0, 0.0], "the drum's axis [x, y]"),
-    _f("radius", "m", REQUIRED, "inner radius R: spheres touch the inside of this circle", low=0.0, low_open=True),
-    _f("angular_velocity", "rad/s", 0.0, "omega, counter-clockwise positive: the wall's surface moves at omega R",
-       low=-1e6, high=1e6),
-    _f("ramp_time", "s", 0.0, "omega reached from rest by a linear ramp over this time (0: turning from the start)",
-       low=0.0, high=1e6),
-    _i("facets", 0, "0: the exact circle; N >= 3: a regular N-gon of flat faces, vertices on the circle, a face "
-       "centred at the bottom (the drum of facet engines)", low=0, high=100000),
-    _s("facet_velocity", "rigid", "the polygon's surface velocity: 'rigid' (omega x (p - centre) at the contact point, "
-       "YADE's facets) or 'along-face' (omega R along each face, LIGGGHTS' surface_ang_vel)", ("rigid", "along-face")),
-)
-
-RIGID_EXPLICIT = (
-    Key("members", "indices", "", REQUIRED, "the member spheres, in order along the axis"),
-    _v("velocity", "m/s", [0.0, 0.0], "centre-of-mass velocity (the members' velocities must be this "
-       "rigid motion)"),
-    _f("angular_velocity", "rad/s", 0.0, "angular velocity about +z"),
-    _s("member", "sphere", "member inertia convention: 'sphere' (2/5 m r^2) or 'disk' (1/2 m r^2)",
-       MEMBER_INERTIA),
-)
-
-FLEXIBLE_EXPLICIT = (
-    Key("particles", "indices", "", REQUIRED, "the chain's spheres in order"),
-    Key("bonds", "indices", "", REQUIRED, "the chain's bonds (numbers of `bonds` entries) in order",
-        allowed_words="a list of bond indices"),
-    _f("bending_stiffness", "N m^2", 0.0, "EI the fiber's bending springs stand for (recorded; the springs "
-       "are the `angles` or `beams` entries)", low=0.0),
-    _s("bending_model", None, "the formulation of its bending springs (unset: none)", BENDING_MODELS),
-)
-
-ANGLE = (
-    _i("i", REQUIRED, "first sphere", low=0),
-    _i("j", REQUIRED, "middle sphere", low=0),
-    _i("k", REQUIRED, "last sphere", low=0),
-    _f("stiffness", "N m", REQUIRED, "k_b: energy 1/2 k_b (theta - theta0)^2 of the turning angle theta from "
-       "bond i-j to bond j-k (k_b = EI / a)", **_POSITIVE),
-    _f("rest_angle", "rad", 0.0, "theta0 (0: straight at rest)", low=-math.pi, high=math.pi,
-       allowed="-pi <= rest_angle <= pi"),
-)
-
-BEAM = (
-    _i("i", REQUIRED, "first sphere", low=0),
-    _i("j", REQUIRED, "second sphere", low=0),
-    _f("bending", "N m", REQUIRED, "k_r: energy 1/2 k_r (phi_j - phi_i)^2 of the spheres' relative rotation "
-       "(k_r = EI / a)", **_POSITIVE),
-    _f("shear", "N/m", REQUIRED, "k_s: energy 1/2 k_s (l0 (alpha_i + alpha_j) / 2)^2 of the bond midpoint's "
-       "displacement across the chord, alpha the spheres' rotations against it (k_s = 12 EI / a^3)",
-       **_POSITIVE),
-    _f("length", "m", REQUIRED, "l0, the bond's length at creation", **_POSITIVE),
-    _f("rest_direction", "rad", REQUIRED, "psi0, the direction of x_j - x_i at creation (stress-free there "
-       "with the orientations 0)"),
-)
+) + tuple(k for k in CONTACT_LAW if k.name not in ("stiffness", "damping"))
 
 ROW = (
     _v("start", "m", REQUIRED, "first sphere's centre"),
@@ -372,35 +229,19 @@ _GENERATE_FLEXIBLE_ONLY = ("axial_rigidity", "stiffness", "rest_length", "dampin
                            "bending_model")
 _GENERATE_RIGID_ONLY = ("member",)
 
+_ROWS = Key("rows", "tables", "", [], "rows of single spheres, equally spaced between two points")
+_FIBERS = Key("fibers", "tables", "", [], "fiber generators (flexible: line or arc; rigid)")
+_GENERATE = Key("generate", "tables", "", [], "many fibers placed without overlap from a seed, in a box or the drum "
+                "(docs/many-fibers.md); their spheres are numbered after every other sphere")
+
+#: The top level: the file's own keys, then the scene's (:data:`fiberdem.scene.SCENE`, the contact law in its
+#: file form :data:`CONTACT`), the generators after the spheres they follow in the numbering.
 TOP = (
     Key("title", "str", "", None, "a name for the scene"),
     Key("description", "str", "", None, "what the scene is"),
-    _v("gravity", "m/s^2", None, "gravitational acceleration [gx, gy]; unset: no gravity"),
     Key("run", "table", "", REQUIRED, "run settings"),
-    Key("contact", "table", "", None, "the contact law; unset: nothing touches (no contact search)"),
-    Key("spheres", "tables", "", [], "single spheres"),
-    Key("rows", "tables", "", [], "rows of single spheres, equally spaced between two points"),
-    Key("fibers", "tables", "", [], "fiber generators (flexible: line or arc; rigid)"),
-    Key("bonds", "tables", "", [], "springs between spheres"),
-    Key("walls", "tables", "", [], "walls: infinite lines"),
-    Key("drum", "table", "", None, "a rotating drum: the inside of a circle turning about its axis"),
-    Key("rigid_fibers", "tables", "", [], "rigid fibers of listed spheres (as written by `Scene.to_dict`)"),
-    Key("flexible_fibers", "tables", "", [], "chains of listed spheres and bonds (as written by "
-        "`Scene.to_dict`)"),
-    Key("angles", "tables", "", [], "three-body bending springs (as written by `Scene.to_dict`)"),
-    Key("beams", "tables", "", [], "bonds that carry a moment, the beam formulation (as written by "
-        "`Scene.to_dict`)"),
-    Key("point_loads", "tables", "", [], "constant forces of fixed direction on spheres"),
-    Key("generate", "tables", "", [], "many fibers placed without overlap from a seed, in a box or the drum "
-        "(docs/many-fibers.md); their spheres are numbered after every other sphere"),
-    _f("drag", "1/s", 0.0, "viscous drag rate gamma: a force -gamma m v on every moving sphere (a settling aid; "
-       "the equilibria are those without it)", low=0.0),
-)
-
-POINT_LOAD = (
-    _i("sphere", REQUIRED, "the loaded sphere", low=0),
-    _v("force", "N", REQUIRED, "the force [Fx, Fy]"),
-)
+) + tuple(k for key in SCENE for k in ((replace(key, fields=CONTACT),) if key.name == "contact" else
+                                       (key, _ROWS, _FIBERS) if key.name == "spheres" else (key,))) + (_GENERATE,)
 
 #: Every table of the schema: (heading, key path prefix, keys).
 SCHEMA = (
@@ -414,8 +255,8 @@ SCHEMA = (
     ("[[bonds]]", "bonds[k].", BOND),
     ("[[walls]]", "walls[k].", WALL),
     ("[drum]", "drum.", DRUM),
-    ("[[rigid_fibers]]", "rigid_fibers[k].", RIGID_EXPLICIT),
-    ("[[flexible_fibers]]", "flexible_fibers[k].", FLEXIBLE_EXPLICIT),
+    ("[[rigid_fibers]]", "rigid_fibers[k].", RIGID_FIBER),
+    ("[[flexible_fibers]]", "flexible_fibers[k].", FLEXIBLE_FIBER),
     ("[[angles]]", "angles[k].", ANGLE),
     ("[[beams]]", "beams[k].", BEAM),
     ("[[point_loads]]", "point_loads[k].", POINT_LOAD),
@@ -1160,8 +1001,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
     used = {}
     for k, f in enumerate(c.get(data, "", top["rigid_fibers"])):
         p = f"rigid_fibers[{k}]."
-        c.table(p, f, RIGID_EXPLICIT, "a rigid fiber of listed spheres")
-        keys = {key.name: key for key in RIGID_EXPLICIT}
+        c.table(p, f, RIGID_FIBER, "a rigid fiber of listed spheres")
+        keys = {key.name: key for key in RIGID_FIBER}
         row = {name: c.get(f, p, keys[name]) for name in keys}
         for i in row["members"]:
             index(f"{p}members", i)
@@ -1181,8 +1022,8 @@ def expand(data: dict, file="scene") -> tuple[dict, dict, list]:
     flexible = []
     for k, f in enumerate(c.get(data, "", top["flexible_fibers"])):
         p = f"flexible_fibers[{k}]."
-        c.table(p, f, FLEXIBLE_EXPLICIT, "a chain of listed spheres and bonds")
-        keys = {key.name: key for key in FLEXIBLE_EXPLICIT}
+        c.table(p, f, FLEXIBLE_FIBER, "a chain of listed spheres and bonds")
+        keys = {key.name: key for key in FLEXIBLE_FIBER}
         row = {name: c.get(f, p, keys[name]) for name in keys}
         for i in row["particles"]:
             index(f"{p}particles", i)
