@@ -357,7 +357,8 @@ def statistics_table(rows) -> list:
             ref = (o["native"]["mean"], o["native"]["start_time"])
             if ref not in shown_native:  # native itself (one line per reference run)
                 shown_native.add(ref)
-                table.append((name, f"native {r['integrator']}", *est(o["native"]), "", "", "", ""))
+                label = "native" if r["engine"] == "native" else f"native ({r['engine']}'s reference)"
+                table.append((name, label, *est(o["native"]), "", "", "", ""))
             table.append((name, r["engine"] + (" (moved)" if r["engine"] == "native" else ""), *est(o),
                           _g(o["difference"], "+.2e"), _g(o["difference_error"]), _g(o["z"], "+.2f"),
                           "consistent" if o["consistent"] else "inconsistent"))
