@@ -326,9 +326,7 @@ class DrumSingle(Benchmark):
         a run carries the fiber; then omega halves the bracket until its width in Fr is ``bracket`` of
         its upper end. Returns the bracket's middle. Each run: the case's engine, integrator and
         conventions, the fiber started at the bottom turning with the wall."""
-        from ..engines import get_engine
-
-        eng = get_engine(first.engine)
+        eng = first.engine
         sign = 1.0 if p["angular_velocity"] > 0 else -1.0
 
         def probe(omega):
@@ -406,12 +404,16 @@ class DrumSingle(Benchmark):
     CLAIM_PERIOD = 1e-3
     CLAIM_ANGLE = 1e-3
     CLAIM_OMEGA = 1e-6
+    #: acceptance: the carry threshold within 1 % of the closed form (measured at 1e-4 static overlap:
+    #: -3.4e-3 to -3.6e-4, native and LAMMPS alike)
+    CLAIM_THRESHOLD = 1e-2
 
     def claims(self, df):
         """The drum's exact references, on this benchmark's sweep table ``df`` (one row per claim and
         variant; :mod:`fiberdem.benchmarks._claims`): the rolling period within :data:`CLAIM_PERIOD` of
         the exact one; the same period at every omega (its spread over omega at each R within
-        :data:`CLAIM_OMEGA`); the fiber's rest angle within :data:`CLAIM_ANGLE` rad."""
+        :data:`CLAIM_OMEGA`); the fiber's rest angle within :data:`CLAIM_ANGLE` rad; its carry threshold
+        within :data:`CLAIM_THRESHOLD` of the closed form (the sweep whose rows measure it)."""
         import pandas as pd
 
         from . import _claims as C
@@ -433,6 +435,13 @@ class DrumSingle(Benchmark):
                                   f"the period does not depend on omega (spread within {self.CLAIM_OMEGA:g})",
                                   f"largest spread {max(spread):.2g}" if spread else "one omega per radius",
                                   bool(max(spread) <= self.CLAIM_OMEGA) if spread else None))
+            elif "measure" in g and (g["measure"] == "threshold").any():
+                q = ok[ok["quantity"] == "carry_threshold"]
+                claim = f"carry threshold Fr_c within {self.CLAIM_THRESHOLD:.0%} of sqrt(1 + W^2) (bisection in omega)"
+                worst = float(q["rel_error"].abs().max()) if len(q) else None
+                rows.append(C.row(self.name, df, variant, "body = fiber", claim,
+                                  f"max |error| {worst:.2g} ({len(q)} cases)" if worst is not None else "no case",
+                                  None if worst is None else bool(worst <= self.CLAIM_THRESHOLD)))
             else:
                 q = ok[ok["quantity"] == "rest_angle"]
                 claim = f"rest angle within {self.CLAIM_ANGLE:g} rad of the force and moment balance"

@@ -24,7 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from .. import paths  # noqa: E402
+from .. import analytic, paths  # noqa: E402
 from . import tables as _tables  # noqa: E402
 from .style import order as _engine_order  # noqa: E402
 from .style import style  # noqa: E402
@@ -362,6 +362,26 @@ def drum_rolling_period(t: Tables):
                           "pendulum of length (R - r)(1 + 2/5), independent of omega)")
 
 
+def drum_carry_threshold(t: Tables):
+    """The rigid fiber's carry threshold Fr_c = omega^2 R_cm / g against the friction coefficient, one
+    panel per fiber length, every engine variant's bisection in omega, over the closed form (black
+    line: sqrt(1 + W^2), the force and moment balance of the fiber turning with the wall) and the
+    point body's sqrt(1 + 1 / mu^2) (grey dashed). What to look at: the points on the black line in
+    both engines (within 1 %), below the point body's curve."""
+    fig = _against_curve(t, "drum-single-carry", "friction", "carry_threshold", "n_particles",
+                         r"$Fr_c = \omega^2 R_{cm} / g$", "Drum: the rigid fiber's carry threshold vs friction\n"
+                         "(line: the force and moment balance, sqrt(1 + W^2); dashed: a point body, "
+                         "sqrt(1 + 1/mu^2))")
+    ana = t["analytic-drum-single-carry"]
+    if not ana.empty:
+        mu = np.linspace(float(ana["friction"].min()), float(ana["friction"].max()), 81)
+        for ax in fig.axes:
+            ax.plot(mu, [analytic.drum_carry_threshold_point(m) for m in mu], color="0.5", ls="--", lw=1,
+                    label="point body")
+        fig.axes[0].legend(fontsize=7)
+    return fig
+
+
 # --- bending: error vs N per mode (or load) and per formulation -----------------------------------
 
 #: the acceptance bounds drawn on the bending figures: against the continuum (0.1 %) and against the
@@ -604,6 +624,7 @@ PAPER_FIGURES = {
     "sliding-impact-tangential": ("sliding-impact", sliding_impact_tangential),
     "oblique-impact-rebound": ("oblique-impact", oblique_impact_rebound),
     "drum-rolling-period": ("drum-single", drum_rolling_period),
+    "drum-carry-threshold": ("drum-single", drum_carry_threshold),
     "bending-stiff-string": ("stiff-string", bending_stiff_string),
     "bending-cantilever-modes": ("cantilever-modes", bending_cantilever_modes),
     "bending-cantilever-static": ("cantilever-static", bending_cantilever_static),
