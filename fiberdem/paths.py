@@ -140,6 +140,16 @@ def results_relative(path) -> str:
         return str(path)
 
 
+def results_relative_text(text: str, root: Path | None = None) -> str:
+    """``text`` (a failure message that quotes a kept run folder) with every path under the results
+    folder ``root`` (default :func:`results`) named relative to it, as reports name paths:
+    ``(run folder kept: runs/liggghts-1a2b)``, not the machine's absolute path."""
+    root = results() if root is None else root
+    for prefix in dict.fromkeys((str(root), os.path.realpath(root))):
+        text = text.replace(prefix + os.sep, "")
+    return text
+
+
 def sweep_file(sweep: str) -> Path:
     return SWEEPS / f"{sweep}.toml"
 

@@ -95,3 +95,18 @@ def test_reports_name_tables_relative_to_the_results_folder(tmp_path, monkeypatc
     note = P.source_note(["taut-string"], quick=True).data
     assert str(tmp_path) not in note
     assert "quick/tables/ of the results folder" in note
+
+
+def test_reports_quote_kept_run_folders_relative_to_the_results_folder(tmp_path, monkeypatch):
+    """A failure message quoting a kept run folder (``EngineError``'s "(run folder kept: ...)") is shown
+    in a report's table with the folder relative to the results folder, not the machine's path."""
+    import pandas as pd
+
+    monkeypatch.setenv(paths.RESULTS_ENV, str(tmp_path / "res"))
+    folder = paths.results() / "runs" / "liggghts-1a2b"
+    df = pd.DataFrame({"status": ["failed"], "message": [f"LIGGGHTS failed: ERROR x (run folder kept: {folder})"]})
+    text = P.table_html(df)
+    assert str(tmp_path) not in text
+    assert "(run folder kept: runs/liggghts-1a2b)" in text
+    assert paths.results_relative_text(f"kept: {folder}") == "kept: runs/liggghts-1a2b"
+    assert paths.results_relative_text("kept: /elsewhere/run") == "kept: /elsewhere/run"

@@ -22,6 +22,8 @@ import re
 import numpy as np
 import pandas as pd
 
+from .. import paths
+
 #: significant digits of a float with no kind of its own
 DIGITS = 4
 
@@ -206,13 +208,14 @@ def _numbers_as_text(series: pd.Series) -> bool:
 FLOAT_TEXT = re.compile(r"^\s*[-+]?(\d+\.\d*|\.\d+|\d+)([eE][-+]?\d+)?\s*$")
 
 
-def _cell(value, f) -> tuple[str, bool]:
-    """(escaped text, is it a number)."""
+def _cell(value, f, root=None) -> tuple[str, bool]:
+    """(escaped text, is it a number); a text's paths under the results folder ``root`` relative to it
+    (:func:`fiberdem.paths.results_relative_text`: a failure message's kept run folder)."""
     if isinstance(value, str):
         if FLOAT_TEXT.match(value) and ("." in value or "e" in value.lower()):
             value = float(value)
         else:
-            return html.escape(value), False
+            return html.escape(value if root is None else paths.results_relative_text(value, root)), False
     if isinstance(value, (bool, np.bool_)):
         return ("yes" if value else "no"), False
     try:
@@ -253,6 +256,7 @@ def table_html(df: pd.DataFrame, formats: dict | None = None, caption: str | Non
     for c in cols:
         f = formats.get(c)
         fmt[c] = NAMED[f] if isinstance(f, str) else (f or formatter(c, df[c]))
+    root = paths.results()
     out = ['<div class="fd-table-wrap"><table class="fd">']
     if caption:
         out.append(f"<caption>{html.escape(caption)}</caption>")
@@ -264,7 +268,7 @@ def table_html(df: pd.DataFrame, formats: dict | None = None, caption: str | Non
             if c in html_columns:
                 cells.append(f"<td>{'' if _missing(v) else v}</td>")
                 continue
-            text, is_num = _cell(v, fmt[c])
+            text, is_num = _cell(v, fmt[c], root)
             cells.append(f'<td class="num">{text}</td>' if is_num else f"<td>{text}</td>")
         out.append("<tr>" + "".join(cells) + "</tr>")
     if df.empty:
@@ -507,7 +511,6 @@ def caption(text: str):
 
 def sweep_tables(quick: bool = False, benchmark: str | None = None) -> dict:
     """sweep -> its written table (only the sweeps whose table exists; of ``benchmark`` if given)."""
-    from .. import paths
     from . import tables
     from .sweeps import load, sweep_names
 
@@ -587,7 +590,6 @@ def source_note(names, quick: bool = False, sweeps: dict | None = None):
     which study (full or the QUICK=1 subset) and the fiberdem commit of the cases."""
     from IPython.display import HTML
 
-    from .. import paths
 
     links = []
     for n in names:
