@@ -234,9 +234,13 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
             row["reason"] = (f"within {tolerance:g} up to the divergence time {t_div:.4g} s (chaotic scene); "
                              f"over the whole run {d['max_dx'] / length:.2g} L" if t_div is not None else "")
     made = sum(len(r["statistics"]["observables"]) for r in rows if r.get("statistics"))
+    control = rows[0].get("statistics") or {"observables": {}}
     for r in rows:
         if r.get("statistics"):
             r["statistics"]["comparisons"] = made
+            for q, o in r["statistics"]["observables"].items():
+                c = control["observables"].get(q)
+                o["control_consistent"] = None if c is None else c["consistent"]
     return rows
 
 
@@ -247,7 +251,9 @@ def after_divergence(scene, ref, res, t_div: float, level: float = LEVEL) -> dic
     :func:`fiberdem.statistics.compare` of ``res`` against ``ref`` at ``level``. Returns ``{"from_time",
     "level", "observables": {name: {"unit", "mean", "error", "inefficiency", "n", "n_effective",
     "start_time", "native": {the same six of ``ref``}, "difference", "difference_error", "z", "df",
-    "consistent"}}, "note"}`` (``start_time``: the first record averaged, s). With fewer than
+    "consistent"}}, "note"}`` (``start_time``: the first record averaged, s; :func:`compare` adds
+    ``comparisons``, the number made over every row, and per observable ``control_consistent``, the
+    native control's verdict). With fewer than
     :data:`fiberdem.statistics.MIN_SAMPLES` records after ``t_div`` no observable is compared and
     ``note`` says why."""
     window = np.asarray(ref.t) >= t_div
@@ -365,6 +371,13 @@ def statistics_table(rows) -> list:
     widths = [max(len(str(row[k])) for row in table) for k in range(len(cols))]
     out += ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
     out += [f"  {r['engine']}: {r['statistics']['note']}" for r in stat if r["statistics"]["note"]]
+    control = next((r for r in stat if r["engine"] == "native"), None)
+    if control is not None:
+        bad = [q for q, o in control["statistics"]["observables"].items() if not o["consistent"]]
+        if bad:
+            out.append(f"  the control is inconsistent on {', '.join(bad)}: there one run's time average does not "
+                       "estimate the scene's mean (a state that settles or drifts, or a window short against its "
+                       "correlation), so no engine is judged on it by this table; an ensemble of runs is")
     return out
 
 

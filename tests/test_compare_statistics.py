@@ -58,6 +58,7 @@ def test_fiber_gas_after_divergence_is_consistent_in_native_and_lammps():
             bound = stats.t.ppf(1 - 0.01 / (2 * made), o["df"])
             assert abs(o["z"]) <= bound, (r["engine"], q, o["z"], bound)
             assert o["consistent"] == (abs(o["z"]) <= stats.t.ppf(0.5 + compare.LEVEL / 2, o["df"]))
+            assert o["control_consistent"] == native["statistics"]["observables"][q]["consistent"]
     # the native row's mean is its perturbed run's, its difference against the native reference
     o = native["statistics"]["observables"]["kinetic_energy"]
     assert o["difference"] == pytest.approx(o["mean"] - o["native"]["mean"], rel=1e-12)
