@@ -273,7 +273,9 @@ class DrumSingle(Benchmark):
     def plan(self, scene, p):
         dt = scene.resolve_dt(dt=p["dt"], dt_fraction=p["dt_fraction"])
         if p["body"] == "fiber" and p["measure"] == "threshold":
-            rev = 2 * math.pi / abs(p["angular_velocity"])
+            # a probe below Fr = 1 cannot carry the fiber (carry_threshold skips it): it lasts no longer
+            # than one at Fr = 1
+            rev = 2 * math.pi / max(abs(p["angular_velocity"]), math.sqrt(p["gravity"] / self.center_radius(p)))
             return {"dt": dt, "steps": steps_for(p["cycles"] * rev, dt), "record_every": max(1, int(rev / dt / 400))}
         base = self.period(p) if p["body"] == "sphere" else self.swing_period(p)
         return {"dt": dt, "steps": steps_for(p["cycles"] * base, dt), "record_every": max(1, int(base / dt / 200))}
@@ -321,7 +323,7 @@ class DrumSingle(Benchmark):
 
     def carry_threshold(self, p, first) -> float:
         """Fr_c by bisection in omega: the first probe is the case's own run ``first`` (at
-        ``angular_velocity``), the bracket's lower end Fr = 1 (below it the wall cannot hold the fiber at
+        ``angular_velocity``; ignored at Fr <= 1), the bracket's lower end Fr = 1 (below it the wall cannot hold the fiber at
         the top: N_1 + N_2 >= 0 there needs omega^2 R_cm >= g), its upper end doubling from Fr = 2 until
         a run carries the fiber; then omega halves the bracket until its width in Fr is ``bracket`` of
         its upper end. Returns the bracket's middle. Each run: the case's engine, integrator and
@@ -340,10 +342,11 @@ class DrumSingle(Benchmark):
         to_omega = lambda fr: math.sqrt(fr * p["gravity"] / self.center_radius(p))  # noqa: E731
         lo, hi = 1.0, None
         fr0 = self.froude(p, p["angular_velocity"])
-        if self.carried(first, self.build(p), p)[0]:
-            hi = fr0
-        else:
-            lo = max(lo, fr0)
+        if fr0 > 1.0:
+            if self.carried(first, self.build(p), p)[0]:
+                hi = fr0
+            else:
+                lo = fr0
         fr = 2.0
         while hi is None:
             if fr > lo:
