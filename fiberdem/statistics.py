@@ -43,6 +43,12 @@ MIN_TAIL = 10
 #: Candidate starts tried by :func:`detect_equilibration` (evenly spaced; pymbar's ``nskip``).
 CANDIDATES = 200
 
+#: The latest start :func:`detect_equilibration` tries, as a fraction of the series (pymbar tries every
+#: start): g estimated on a short tail is biased low, so a late start can win on a spuriously small g.
+#: Measured: a 1 s gas of fibers recorded every 2 ms, the kinetic energy's start went to 0.93 s with
+#: g = 1.2 over its last 33 records, where the whole stationary part has g = 12 to 36.
+LATEST_START = 0.5
+
 
 def _series(series, name: str, minimum: int = MIN_SAMPLES) -> np.ndarray:
     x = np.asarray(series, dtype=float)
@@ -117,15 +123,17 @@ def block_average(series, name: str = "series") -> tuple[float, int]:
     return math.sqrt(rows[-1][1]), rows[-1][0]
 
 
-def detect_equilibration(series, candidates: int = CANDIDATES, name: str = "series") -> tuple[int, float, float]:
+def detect_equilibration(series, candidates: int = CANDIDATES, latest: float = LATEST_START,
+                         name: str = "series") -> tuple[int, float, float]:
     """(t0, g, n_effective): the start t0 of ``series`` (N,) that maximises the effective number of
     samples (N - t0) / g(t0) of what follows it (Chodera 2016, Eq. 7; pymbar
     ``timeseries.detect_equilibration``), with g of ``series[t0:]`` and that maximum. t0 is tried at
-    ``candidates`` evenly spaced starts that leave at least :data:`MIN_TAIL` samples (every start for a
-    short series)."""
+    ``candidates`` evenly spaced starts from 0 to ``latest`` N (:data:`LATEST_START`), each leaving
+    at least :data:`MIN_TAIL` samples (every start for a short series)."""
     x = _series(series, name, MIN_TAIL)
     n = len(x)
-    starts = np.unique(np.linspace(0, n - MIN_TAIL, min(candidates, n - MIN_TAIL + 1)).astype(int))
+    last = max(0, min(n - MIN_TAIL, int(latest * n)))
+    starts = np.unique(np.linspace(0, last, min(candidates, last + 1)).astype(int))
     best = (0, 1.0, -1.0)
     for t0 in starts:
         g = statistical_inefficiency(x[t0:], name=name)
