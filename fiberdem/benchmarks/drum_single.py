@@ -49,9 +49,9 @@ Observables and references (:mod:`fiberdem.analytic`, the drum section):
   beyond the wall, so a fiber whose ends stick moves them at omega (R + (1 - c) alpha_i): both
   cannot match the wall's omega R, the more loaded end sticks and the fiber turns at
   omega R / (R + (1 - c) alpha_max), creeping back 2 pi (1 - c) alpha_max / R per revolution while
-  the other end slides at its Coulomb limit (docs/drum.md: measured within 1-7 % of that, falling
-  with the overlap and halved at c = 1/2). That sliding end sits on the edge of the closed form's
-  admissible tangential loads, which stay non-empty up to Fr_c: the creep does not move the
+  the other end slides at its Coulomb limit (docs/drum.md: measured within 1-10 % of that, falling
+  with the overlap and halved at c = 1/2). That end's force at its limit is an edge of the closed
+  form's admissible tangential loads, which stay non-empty up to Fr_c: the creep does not move the
   threshold, it only sets the floor of the observable.
 
 Errors. ``period`` relative to its reference; ``rest_angle`` in rad (absolute); ``carry_threshold``
