@@ -23,7 +23,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from fiberdem.benchmarks import BENCHMARKS, get_benchmark, run_case
+from fiberdem.benchmarks import get_benchmark, reference_cases, run_case
 from fiberdem.engines import liggghts
 from fiberdem.errors import ParameterError
 from fiberdem.paths import REFERENCE_INPUTS
@@ -32,10 +32,14 @@ from fiberdem.scene import ContactLaw, Scene
 pytestmark = pytest.mark.liggghts
 
 
+#: reference_inputs/liggghts/: folder -> (folder, benchmark, overrides) of the cases LIGGGHTS can represent
+_CASES = {case[0]: case for case in reference_cases("liggghts")}
+
+
 def _representable():
-    """The benchmarks whose default scene LIGGGHTS can represent (the others have no reference inputs)."""
-    return [n for n in BENCHMARKS
-            if not liggghts.ENGINE.unsupported(get_benchmark(n).build(get_benchmark(n).resolve({}, engine="liggghts")))]
+    """The reference-input folders: each benchmark's default case where LIGGGHTS can represent it (the
+    others have no reference inputs)."""
+    return list(_CASES)
 
 #: Acceptance bounds of the LIGGGHTS adapter (measured differences are far below, see the module docstring).
 PERIOD_RTOL = 1e-4
@@ -252,8 +256,9 @@ def test_reference_inputs_run_by_hand(name, tmp_path):
     log = (folder / "log.liggghts").read_text()
     assert proc.returncode == 0 and "ERROR" not in log, log[-2000:]
     assert "Loop time" in log
-    b = get_benchmark(name)
-    p = b.resolve({}, engine="liggghts")  # the engine's own choices (conventions, the drum's polygon)
+    _, bench, overrides = _CASES[name]
+    b = get_benchmark(bench)
+    p = b.resolve(overrides, engine="liggghts")  # the engine's own choices (conventions, the drum's polygon)
     plan = b.plan(b.build(p), p)
     steps, _ = liggghts.read_dump(folder / liggghts.DUMP, b.build(p).n_spheres)
     assert steps[-1] == plan["steps"] - plan["steps"] % plan["record_every"]

@@ -20,11 +20,14 @@ linear beaded string or chain, Eq. 14-15), ``error_budget`` (``{quantity: {time_
 discretisation, model, measurement, interaction, total}}``, relative and signed, or None for a benchmark without
 one; see :mod:`fiberdem.benchmarks._budget`), ``reference_cpu_s`` (the CPU seconds of the
 references, 0 for a cached exact solve), ``dt``, ``steps``, ``wall_s``, ``loop_s``, ``integrator``,
-``fiberdem_version``, ``git_commit`` and ``run_dir``.
+``fiberdem_version``, ``git_commit`` and ``run_dir``; and ``statistics``, for a benchmark whose observables
+are time averages (a chaotic scene: :mod:`fiberdem.statistics`), each one's estimate (mean, standard
+error, statistical inefficiency, samples), else None.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import re
@@ -143,6 +146,13 @@ class Benchmark:
     bench_case: dict | None = {}
     #: ``make bench``: a series of ``n_particles`` for the loop timing (empty: the bench case's own)
     bench_sizes: tuple = ()
+    #: the overrides of the case written to ``reference_inputs/`` (:func:`reference_cases`; empty: the
+    #: default case), for a benchmark whose default run is too long to run by hand in a test
+    reference_overrides: dict = {}
+    #: the observables are time averages of a chaotic run, each with its statistical error
+    #: (:class:`fiberdem.statistics.Estimate` from :meth:`measure`), judged over ensembles of cases
+    #: instead of against a reference per case (the tables add the estimates' columns)
+    statistical: bool = False
 
     #: the benchmark's own default of ``dt_fraction`` (None: the paper's 1/10 of COMMON), for contacts
     #: that need finer steps
@@ -311,7 +321,7 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
                      integrator=p["integrator"], check_stability=check_stability, options=options)
     result = run_plan(scene, eng, plan, run_dir=run_dir, keep_run=keep_run, given=overrides,
                       allow_large=allow_large)
-    measured = bench.measure(result, scene, p)
+    measured, stats = _estimates(bench.measure(result, scene, p))
     import time
 
     c0 = time.process_time()
@@ -341,15 +351,32 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
         "wall_s": result.wall_s,
         "loop_s": result.loop_s,
         "us_per_step": result.us_per_step,
+        "statistics": stats,
         "fiberdem_version": __version__,
         "git_commit": git_commit(),
         "run_dir": result.run_dir,
     }
 
 
+def _estimates(measured: dict) -> tuple[dict, dict | None]:
+    """``(measured, statistics)``: a benchmark's observables as numbers, and for those it measured as
+    a time average (:class:`fiberdem.statistics.Estimate`: the mean, its standard error, the series'
+    statistical inefficiency, the samples used) their estimates as plain dicts (None: no such
+    observable)."""
+    values, stats = {}, {}
+    for q, value in measured.items():
+        if hasattr(value, "error") and hasattr(value, "mean"):
+            values[q] = float(value.mean)
+            stats[q] = {k: (float(v) if isinstance(v, (float, np.floating)) else v)
+                        for k, v in dataclasses.asdict(value).items()}
+        else:
+            values[q] = value
+    return values, (stats or None)
+
+
 def reference_cases(engine: str) -> list:
     """The cases of ``reference_inputs/<engine>/``: ``(folder, benchmark, overrides)`` for each
-    benchmark's default case (folder: the benchmark's name) and, for a benchmark with several
+    benchmark's default case (folder: the benchmark's name; ``Benchmark.reference_overrides`` applied) and, for a benchmark with several
     bending formulations, each other formulation (folder ``<benchmark>-<formulation>``), those
     ``engine`` can represent (its ``unsupported(scene)`` is empty)."""
     from ..engines import get_engine
@@ -360,9 +387,10 @@ def reference_cases(engine: str) -> list:
     for name in benchmark_names():
         bench = get_benchmark(name)
         param = {q.name: q for q in bench.params}.get("bending_model")
-        variants = [(name, {})]
+        base = dict(bench.reference_overrides)
+        variants = [(name, base)]
         if param is not None:
-            variants += [(f"{name}-{m}", {"bending_model": m}) for m in param.choices if m != param.default]
+            variants += [(f"{name}-{m}", {**base, "bending_model": m}) for m in param.choices if m != param.default]
         for folder, over in variants:
             scene = bench.build(bench.resolve(over, engine=eng))
             if unsupported is None or not unsupported(scene):

@@ -554,6 +554,110 @@ def _study_benchmarks() -> list[str]:
     return [b for b in benchmark_names() if b in have]
 
 
+def _own_axes(n: int, columns: int):
+    """A figure of ``n`` panels in rows of ``columns``, each with its own y axis."""
+    rows = -(-n // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.6 * columns + 1, 3.4 * rows + 0.6), squeeze=False)
+    return fig, list(axes.ravel())[:n]
+
+
+def fabric_drum_ensembles(t: Tables):
+    """Each observable of the fabric in a drum per engine variant and fiber model: every member's time
+    average (small points, with its own statistical error) and the ensemble's mean with its 95 %
+    confidence interval (large marker and bar; :func:`fiberdem.benchmarks.fabric_drum.ensembles`).
+    What to look at: the bars of the engines overlapping at each model; the members' spread matching
+    their own error bars (then the errors are honest)."""
+    from ..benchmarks.fabric_drum import OBSERVABLES, ensembles
+
+    ok = t.ok("fabric-drum")
+    fig, axes = _own_axes(len(OBSERVABLES), 3)
+    if ok.empty:
+        _empty_note(axes[0], "results")
+        return fig
+    ens = ensembles(ok)
+    variants = _variants(ok)
+    models = list(dict.fromkeys(ok["model"]))
+    for ax, q in zip(axes, OBSERVABLES):
+        for k, (variant, engine, integ) in enumerate(variants):
+            st = style(variant, engine)
+            for j, model in enumerate(models):
+                x0 = j + (k - (len(variants) - 1) / 2) * 0.8 / max(len(variants), 1)
+                m = ok[(ok["variant"] == variant) & (ok["model"] == model) & (ok["quantity"] == q)]
+                if m.empty:
+                    continue
+                ax.errorbar(np.full(len(m), x0 - 0.03), m["measured"], yerr=m["statistical_error"], fmt="none",
+                            ecolor=st.get("color"), alpha=0.35, lw=0.7)
+                ax.plot(np.full(len(m), x0 - 0.03), m["measured"], ls="none", ms=2.5, alpha=0.5,
+                        **{**st, "marker": "o"})
+                e = ens[(ens["variant"] == variant) & (ens["model"] == model) & (ens["quantity"] == q)]
+                if len(e) and np.isfinite(e["low"].iloc[0]):
+                    mean = float(e["mean"].iloc[0])
+                    ax.errorbar([x0 + 0.03], [mean], yerr=[[mean - float(e["low"].iloc[0])],
+                                [float(e["high"].iloc[0]) - mean]], fmt="none", ecolor=st.get("color"), lw=1.4,
+                                capsize=2)
+                    ax.plot([x0 + 0.03], [mean], ls="none", ms=5,
+                            label=_label(variant, engine, integ) if (j == 0 and q == OBSERVABLES[0]) else None, **st)
+        ax.set_xticks(range(len(models)))
+        ax.set_xticklabels(models)
+        ax.set_title(q, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=6)
+    fig.suptitle("Fabric in a drum: members' time averages (small) and the ensembles' means with 95 % intervals",
+                 fontsize=9)
+    _failed_note(fig, t["fabric-drum"])
+    fig.tight_layout()
+    return fig
+
+
+#: the regimes of the transverse motion in a rotating drum by the Froude number (Mellmann, Powder
+#: Technol. 118, 251 (2001), Table 1): rolling 1e-4 to 1e-2, cascading 1e-3 to 1e-1, cataracting 0.1
+#: to 1, centrifuging from 1 (the ranges overlap: the filling degree and the wall friction move them)
+MELLMANN_REGIMES = (("rolling", 1e-4, 1e-2), ("cascading", 1e-3, 1e-1), ("cataracting", 0.1, 1.0),
+                    ("centrifuging", 1.0, 10.0))
+
+
+def fabric_drum_regimes(t: Tables):
+    """The bed's angle and the fraction of spheres above the drum's axis against the Froude number, per
+    fiber model (native), over Mellmann's (2001) ranges of the regimes (shaded). What to look at: the
+    fraction above the axis staying near zero through rolling and cascading, rising through
+    cataracting and reaching about one half (a ring on the wall) only from Fr = 1."""
+    ok = t.ok("fabric-drum-regime")
+    fig, axes = _own_axes(2, 2)
+    if ok.empty:
+        _empty_note(axes[0], "results")
+        return fig
+    for ax, q, label in zip(axes, ("above_axis", "bed_angle"), ("fraction of spheres above the axis",
+                                                                  "bed angle (rad)")):
+        left = min(1e-2, float(ok["froude"].min()) / 1.5)
+        right = max(3.0, float(ok["froude"].max()) * 1.5)
+        for k, (name, lo, hi) in enumerate(MELLMANN_REGIMES):
+            lo, hi = max(lo, left), min(hi, right)
+            if lo >= hi:
+                continue
+            ax.axvspan(lo, hi, color=f"C{k}", alpha=0.08, lw=0)
+            ax.text(np.sqrt(lo * hi), 0.98 - 0.05 * (k % 2), name, transform=ax.get_xaxis_transform(), ha="center",
+                    va="top", fontsize=6, color=f"C{k}")
+        for (variant, engine, integ) in _variants(ok):
+            for model, marker in zip(("rigid", "flexible", "bending"), ("s", "o", "^")):
+                m = ok[(ok["variant"] == variant) & (ok["model"] == model) & (ok["quantity"] == q)]
+                if m.empty:
+                    continue
+                m = m.sort_values("froude")
+                ax.errorbar(m["froude"], m["measured"], yerr=1.96 * m["statistical_error"], marker=marker, ms=4,
+                            lw=0.9, capsize=2, label=f"{model} ({_label(variant, engine, integ)})",
+                            color=style(variant, engine).get("color"))
+        ax.set_xscale("log")
+        ax.set_xlim(left, right)
+        ax.set_xlabel(r"Froude number $Fr = \omega^2 R / g$")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=6)
+    fig.suptitle("Fabric in a drum: the regime against the Froude number (bars: 95 % of each run's time average;"
+                 "\nshaded: Mellmann 2001's ranges)", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 # --- generic: error along the sweep's axis ---------------------------------------------------------
 
 
@@ -624,6 +728,8 @@ PAPER_FIGURES = {
     "sliding-impact-tangential": ("sliding-impact", sliding_impact_tangential),
     "oblique-impact-rebound": ("oblique-impact", oblique_impact_rebound),
     "drum-rolling-period": ("drum-single", drum_rolling_period),
+    "fabric-drum-ensembles": ("fabric-drum", fabric_drum_ensembles),
+    "fabric-drum-regimes": ("fabric-drum", fabric_drum_regimes),
     "drum-carry-threshold": ("drum-single", drum_carry_threshold),
     "bending-stiff-string": ("stiff-string", bending_stiff_string),
     "bending-cantilever-modes": ("cantilever-modes", bending_cantilever_modes),
@@ -639,9 +745,13 @@ def figure_names() -> list[str]:
     summary figures, and ``error-<sweep>`` for every sweep."""
     from .sweeps import sweep_names
 
+    from ..benchmarks import get_benchmark
+    from .sweeps import load
+
     have = set(_study_benchmarks())
+    # a benchmark judged by statistics has no reference per case: no error figure
     return [*[n for n, (b, _) in PAPER_FIGURES.items() if b in have], *SUMMARY_FIGURES,
-            *[f"error-{s}" for s in sweep_names()]]
+            *[f"error-{s}" for s in sweep_names() if not get_benchmark(load(s).benchmark).statistical]]
 
 
 def _drawer(name: str):

@@ -34,6 +34,9 @@ VALUES = ("quantity", "measured", "reference", "rel_error", "reference_discrete"
 #: ``error_<part>``, relative and signed, adding up to ``rel_error`` (empty where a benchmark has none)
 BUDGET = ("time_step", "discretisation", "model", "measurement", "interaction")
 TRAILING = ("dt", "steps", "wall_s", "loop_s", "us_per_step", "fiberdem_version", "git_commit")
+#: a time average's estimate (a benchmark measured by statistics, ``Benchmark.statistical``): the
+#: standard error of ``measured``, the series' statistical inefficiency g and its effective samples
+STATISTICS = ("statistical_error", "inefficiency", "n_effective")
 #: columns that differ between two runs of the same cases
 TIMING = ("wall_s", "loop_s", "us_per_step")
 
@@ -54,7 +57,8 @@ def budget_columns() -> list[str]:
 
 
 def columns(benchmark: str) -> list[str]:
-    return [*LEADING, *map(param_column, param_names(benchmark)), *VALUES, *budget_columns(), *TRAILING]
+    stats = STATISTICS if get_benchmark(benchmark).statistical else ()
+    return [*LEADING, *map(param_column, param_names(benchmark)), *VALUES, *stats, *budget_columns(), *TRAILING]
 
 
 def _quantities(rec: dict) -> list[str]:
@@ -70,6 +74,7 @@ def sweep_table(sweep: str, quick: bool = False, stream=None) -> pd.DataFrame:
     stream = stream or sys.stderr
     sw = load(sweep)
     names = param_names(sw.benchmark)
+    stats = get_benchmark(sw.benchmark).statistical
     rows, absent = [], {}
     for case in sw.cases(quick=quick):
         rec = read_record(paths.case_file(sweep, case.variant, case.case_id, quick))
@@ -84,6 +89,10 @@ def sweep_table(sweep: str, quick: bool = False, stream=None) -> pd.DataFrame:
             row["quantity"] = q
             for part in VALUES[1:]:
                 row[part] = (rec.get(part) or {}).get(q)
+            if stats:
+                est = (rec.get("statistics") or {}).get(q) or {}
+                row.update(statistical_error=est.get("error"), inefficiency=est.get("inefficiency"),
+                           n_effective=est.get("n_effective"))
             budget = (rec.get("error_budget") or {}).get(q) or {}
             for part in BUDGET:
                 row[f"error_{part}"] = budget.get(part)
@@ -93,7 +102,7 @@ def sweep_table(sweep: str, quick: bool = False, stream=None) -> pd.DataFrame:
               file=stream)
     df = pd.DataFrame(rows, columns=columns(sw.benchmark))
     df["message"] = df["message"].fillna("")
-    for col in (*VALUES[1:], *budget_columns(), *TRAILING[:-2]):
+    for col in (*VALUES[1:], *(STATISTICS if stats else ()), *budget_columns(), *TRAILING[:-2]):
         df[col] = pd.to_numeric(df[col])
     return df
 
