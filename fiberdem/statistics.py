@@ -40,8 +40,9 @@ MIN_SAMPLES = 4
 #: Fewest samples left after a detected start (the tail must still carry an error).
 MIN_TAIL = 10
 
-#: Candidate starts tried by :func:`detect_equilibration` (evenly spaced; pymbar's ``nskip``).
-CANDIDATES = 200
+#: Candidate starts tried by :func:`detect_equilibration` (evenly spaced, a step of 1 % of the series over
+#: its first half; pymbar's ``nskip``): each costs one FFT of the tail, 0.45 ms for 1000 samples.
+CANDIDATES = 50
 
 #: The latest start :func:`detect_equilibration` tries, as a fraction of the series (pymbar tries every
 #: start): g estimated on a short tail is biased low, so a late start can win on a spuriously small g.
