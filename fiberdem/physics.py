@@ -272,3 +272,80 @@ def beam_energy(dx: float, dy: float, phi_i: float, phi_j: float, bending: float
     sbar = 0.5 * (alpha_i + alpha_j)
     dphi = phi_j - phi_i
     return 0.5 * bending * dphi * dphi + 0.5 * shear * length * length * sbar * sbar
+
+
+# -- stability limits of the contact modes ------------------------------------------------------
+def damped_limit(omega: float, zeta: float) -> float:
+    """The largest stable step (s) of the explicit integrators (symplectic Euler, velocity Verlet) for
+    a linear mode of undamped angular frequency ``omega`` (rad/s) and damping ratio ``zeta`` with a
+    viscous dashpot: omega dt = 2 (sqrt(1 + zeta^2) - zeta), 2 / omega undamped, ``inf`` for
+    omega = 0 (the central-difference limit with damping of Belytschko, Liu & Moran, Nonlinear Finite
+    Elements for Continua and Structures (2000), Ch. 6). Derivation, h = omega dt: the step
+    v' = (1 - 2 zeta h) v - dt omega^2 x, x' = x + dt v' has the characteristic polynomial
+    lambda^2 - (2 - h^2 - 2 zeta h) lambda + (1 - 2 zeta h); its root lambda = -1 leaves the unit
+    circle at 4 - h^2 - 4 zeta h = 0. A dashpot lowers the limit: e = 0.5 (zeta = 0.215) to 0.808
+    of 2 / omega."""
+    if omega <= 0.0:
+        return math.inf
+    return 2.0 * (math.sqrt(1.0 + zeta * zeta) - zeta) / omega
+
+
+def contact_modes_dt(minv, stiffness, damping, iterations: int = 40):
+    """The largest stable step (s) of a body on its contact springs and dashpots.
+
+    ``minv`` (B, 3) 1/kg, 1/kg, 1/(kg m^2): the inverse mass of the body's degrees of freedom (x, y,
+    rotation); ``stiffness`` (B, 3, 3) N/m (N m/rad for the rotation) and ``damping`` (B, 3, 3)
+    (N s/m) the contact springs and dashpots in those degrees of freedom, K = sum_c k J_c^T J_c with
+    the contact's Jacobian J_c = (e, a x e) for the direction e (normal or tangent) and the lever
+    a from the centre of mass to the contact point: one contact of effective mass
+    1 / (1/M + (a x e)^2 / I), several in parallel as their sum.
+
+    The limit is that of the linear map of one step, v' = v - dt M^-1 (K x + C v), x' = x + dt v'
+    (symplectic Euler): the largest dt whose map has no eigenvalue outside the unit circle, found by
+    bisection (``iterations`` halvings) from the modal estimate, each mode phi_k of M^-1/2 K M^-1/2
+    (omega_k^2) with its modal damping ratio zeta_k = phi_k^T M^-1/2 C M^-1/2 phi_k / (2 omega_k) in
+    :func:`damped_limit`. The modal estimate alone is exact where the dashpots do not couple the
+    modes (a sphere: the damped normal and the undamped tangential mode), and is returned there; the
+    bisection's result is lowered by 1e-6 (the eigenvalue test's round-off margin). A rigid fiber's tilt,
+    damped, couples to its undamped tangential mode through the rotation, and there it was up to
+    6 % too large (docs/stability.md). Returns (B,)."""
+    import numpy as np
+
+    s = np.sqrt(np.asarray(minv, float))
+    a = s[:, :, None] * np.asarray(stiffness, float) * s[:, None, :]
+    c = s[:, :, None] * np.asarray(damping, float) * s[:, None, :]
+    w2, vec = np.linalg.eigh(a)
+    omega = np.sqrt(np.maximum(w2, 0.0))
+    cm = np.einsum("bik,bij,bjl->bkl", vec, c, vec)  # the dashpots in the modes
+    modal = np.einsum("bkk->bk", cm)
+    coupled = np.abs(cm - modal[:, :, None] * np.eye(3)).max(axis=(1, 2)) > 1e-12 * np.abs(modal).max(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(omega > 0, modal / (2.0 * omega), 0.0)
+        est = np.where(omega > 0, 2.0 * (np.sqrt(1.0 + zeta**2) - zeta) / omega, np.inf).min(axis=1)
+    out = est.copy()
+    todo = np.isfinite(est) & coupled  # modes the dashpots leave uncoupled: the modal limit is exact
+    if not todo.any():
+        return out
+    a, c, est = a[todo], c[todo], est[todo]
+    eye = np.eye(3)
+
+    def stable(dt):
+        """(b,) bool: the step's map [[I - dt^2 A, I - dt C], [-dt^2 A, I - dt C]] on (x, dt v)."""
+        b = dt[:, None, None] ** 2 * a
+        d = eye - dt[:, None, None] * c
+        t = np.concatenate([np.concatenate([eye - b, d], 2), np.concatenate([-b, d], 2)], 1)
+        return np.abs(np.linalg.eigvals(t)).max(axis=1) <= 1.0 + 1e-6  # a double root 1 (a free mode): 1e-8
+
+    lo, hi = 0.5 * est, 1.5 * est
+    for _ in range(60):  # a bracket: lo stable, hi not
+        bad_lo, bad_hi = ~stable(lo), stable(hi)
+        if not (bad_lo.any() or bad_hi.any()):
+            break
+        lo = np.where(bad_lo, 0.5 * lo, lo)
+        hi = np.where(bad_hi, 2.0 * hi, hi)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        ok = stable(mid)
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    out[todo] = lo * (1.0 - 1e-6)  # |eigenvalue| <= 1 + 1e-6 was accepted: ~1e-7 beyond the limit
+    return out

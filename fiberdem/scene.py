@@ -66,7 +66,7 @@ def check_dt(dt, limit: float) -> float:
         raise SceneError("dt", dt, "a positive time step in seconds")
     if dt > limit:
         raise SceneError("dt", dt, f"dt <= {limit:.4g} s, the stability limit of this scene "
-                         "(omega_max dt = 2)", f"use dt <= {limit:.4g}")
+                         "(Scene.stable_dt)", f"use dt <= {limit:.4g}")
     return float(dt)
 
 
@@ -1037,9 +1037,98 @@ class Scene:
         return math.inf if w == 0 else 2 * math.pi / w
 
     def stable_dt(self) -> float:
-        """The stability limit of the explicit integrators, omega_max dt = 2 (s), i.e. T_min / pi."""
-        w = self.max_frequency()
-        return math.inf if w == 0 else 2.0 / w
+        """The stability limit (s) of the explicit integrators: the smaller of the bond network's
+        omega_max dt = 2 (:meth:`max_frequency`'s bonds) and the contacts' limit
+        (:meth:`contact_dt`: damped normal modes, the tangential spring, rigid bodies' own mass and
+        inertia). Where bonded spheres can touch, the two act together: omega^2 = omega_bonds^2 +
+        (2 / dt_contacts)^2 (the largest eigenvalue of a sum of stiffnesses is at most the sum of
+        theirs, Weyl's inequality). Measured against the stability bisection in docs/speed.md."""
+        w_b = math.sqrt(self._bond_omega2(None)) if self.bonds.n else 0.0
+        dt_c = self.contact_dt() if self.needs_contacts else math.inf
+        if w_b == 0.0:
+            return dt_c
+        if math.isinf(dt_c):
+            return 2.0 / w_b
+        bonded = np.zeros(self.n_spheres, bool)
+        bonded[self.bonds.i] = bonded[self.bonds.j] = True
+        if not (bonded & ~self.spheres.fixed).any():
+            return min(2.0 / w_b, dt_c)
+        return 2.0 / math.sqrt(w_b**2 + (2.0 / dt_c) ** 2)
+
+    def contact_dt(self) -> float:
+        """The stability limit (s) of the contact springs (the paper's one-contact rule, each body kind
+        with its own modes; :func:`fiberdem.physics.contact_modes_dt` and its damped limit
+        omega dt = 2 (sqrt(1 + zeta^2) - zeta)).
+
+        A sphere that moves alone: the normal mode omega^2 = k_n / m with the dashpot's zeta =
+        c / (2 sqrt(k_n m)), and the tangential spring with the sphere's rotation,
+        omega^2 = k_s (1/m + r^2/I), undamped. A rigid fiber (mass M, inertia I about its centre of
+        mass): its modes on (x, y, rotation) for (a) every member on one plane along its axis (normal
+        and tangential springs at the contact points s_i - r_i n, in parallel) and (b) one contact at
+        the member farthest from the centre, its normal at 24 directions (effective mass
+        1 / (1/M + (a x n)^2 / I)). Walls and the drum take the body against an immovable surface;
+        sphere-sphere contacts between different bodies the pair of two such bodies, the masses and
+        inertias halved (reduced mass of equal bodies: the worst pair). ``inf`` without a contact law
+        or anything movable."""
+        c = self.contact
+        if c is None or self.n_spheres == 0:
+            return math.inf
+        sp = self.spheres
+        body = self.body_of()
+        bodies = int((body < 0).sum()) + len(self.rigid_fibers)
+        scales = []
+        if self.walls or self.drum is not None:
+            scales.append(1.0)
+        if c.sphere_sphere and bodies > 1:
+            scales.append(2.0)
+        if not scales:
+            return math.inf
+        kn, ks, cn = float(c.stiffness), float(c.tangential_stiffness), float(c.damping)
+        minv, K, C = [], [], []
+
+        def contact(point, normal):
+            """(K, C) (3, 3) of a contact at ``point`` (from the centre of mass) with ``normal``."""
+            t = np.array([-normal[1], normal[0]])
+            jn = np.array([normal[0], normal[1], point[0] * normal[1] - point[1] * normal[0]])
+            jt = np.array([t[0], t[1], point[0] * t[1] - point[1] * t[0]])
+            return kn * np.outer(jn, jn) + ks * np.outer(jt, jt), cn * np.outer(jn, jn)
+
+        alone = (body < 0) & ~sp.fixed
+        if alone.any():  # one sphere's modes depend on (m, r, I) only
+            for m, r, inert in np.unique(np.stack([sp.mass[alone], sp.radius[alone], sp.inertia[alone]], 1), axis=0):
+                k, d = contact((0.0, -r), (0.0, 1.0))
+                minv.append([1 / m, 1 / m, 1 / inert]), K.append(k), C.append(d)
+        seen = set()
+        for fib in self.rigid_fibers:
+            mem = fib.members
+            if sp.fixed[mem].all():
+                continue
+            M, inert = fib.mass(sp), fib.inertia(sp)
+            s = sp.position[mem] - fib.center(sp)
+            r = sp.radius[mem]
+            shape = (M, inert, tuple(np.round(np.sort(np.linalg.norm(s, axis=1) + r), 12)))
+            if shape in seen:  # a fiber of the same mass, inertia and shape: the same modes
+                continue
+            seen.add(shape)
+            u = np.linalg.svd(s)[2][0] if len(mem) > 1 else np.array([1.0, 0.0])
+            for sign in (1.0, -1.0):  # (a) lying on a plane along its axis, either side
+                n = sign * np.array([-u[1], u[0]])
+                k = np.zeros((3, 3))
+                d = np.zeros((3, 3))
+                for q in range(len(mem)):
+                    kq, dq = contact(s[q] - r[q] * n, n)
+                    k += kq
+                    d += dq
+                minv.append([1 / M, 1 / M, 1 / inert]), K.append(k), C.append(d)
+            far = int(np.argmax(np.linalg.norm(s, axis=1) + r))
+            for phi in np.linspace(0.0, 2 * math.pi, 24, endpoint=False):  # (b) one contact at its far end
+                n = np.array([math.cos(phi), math.sin(phi)])
+                k, d = contact(s[far] - r[far] * n, n)
+                minv.append([1 / M, 1 / M, 1 / inert]), K.append(k), C.append(d)
+        if not minv:
+            return math.inf
+        minv, K, C = np.array(minv), np.array(K), np.array(C)
+        return float(min(physics.contact_modes_dt(f * minv, K, C).min() for f in scales))
 
     def energy(self, x, v, w=None, angle=None) -> np.ndarray:
         """Mechanical energy (J) of recorded states of this scene, whichever engine recorded them.
@@ -1100,7 +1189,7 @@ class Scene:
         (the paper uses 1/10). With ``check``, a step beyond :meth:`stable_dt` is refused."""
         w = self.max_frequency()
         t_min = math.inf if w == 0 else 2 * math.pi / w
-        limit = math.inf if w == 0 else 2.0 / w
+        limit = self.stable_dt() if check else math.inf
         if dt is not None:
             return check_dt(dt, limit if check else math.inf)
         if dt_fraction is None:
@@ -1113,7 +1202,7 @@ class Scene:
         max_frac = limit / t_min
         if check and dt_fraction > max_frac:
             raise SceneError("dt_fraction", dt_fraction, f"0 < dt_fraction <= {max_frac:.4g} "
-                             "(1/pi: the stability limit omega_max dt = 2)",
+                             "(stable_dt over the smallest period: 1/pi where omega_max dt = 2 sets the limit)",
                              f"use dt_fraction <= {max_frac:.4g}")
         return float(dt_fraction * t_min)
 

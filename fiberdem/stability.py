@@ -88,7 +88,7 @@ with a file of status ``ok`` is not run again. The tables ``tables/stability.csv
 ``tables/stable_dt.csv`` and ``tables/stability_map.csv`` and the figure
 ``figures/stability_map.png`` are derived from those files. Command line::
 
-    fiberdem stability [--quick] [--engines native,liggghts,yade] [--jobs 1]
+    fiberdem stability [--quick] [--engines native,liggghts,yade] [--benchmarks incline] [--jobs 1]
 """
 
 from __future__ import annotations
@@ -591,10 +591,13 @@ def _item(kind: str, benchmark: str, variant: str, key: str, **body) -> dict:
     return {"sweep": f"{SWEEP_DIR}/{benchmark}", "case_id": f"{kind}-{key}__{tag}", **spec}
 
 
-def items(variant_labels, quick: bool = False) -> list[dict]:
-    """Every unit of work of these variants, as runner specs (kind: extreme, stable, map)."""
+def items(variant_labels, quick: bool = False, benchmarks=None) -> list[dict]:
+    """Every unit of work of these variants (of the ``benchmarks`` named, default all), as runner specs
+    (kind: extreme, stable, map)."""
     out = []
     for b in stability_names():
+        if benchmarks is not None and b not in benchmarks:
+            continue
         data = load(b)
         for v in variant_labels:
             for e in data["extremes"]:
@@ -642,11 +645,11 @@ def _file(item: dict, quick: bool):
 
 
 def run_all(variant_labels, quick: bool = False, jobs: int = 1, executor: str = "local", scheduler=None,
-            stream=None) -> dict:
+            stream=None, benchmarks=None) -> dict:
     """Run every item without a file of status ``ok`` (``jobs`` worker processes, or a dask
     scheduler); returns the runner's counts."""
     stream = stream or sys.stderr
-    all_items = items(variant_labels, quick)
+    all_items = items(variant_labels, quick, benchmarks)
     todo = [it for it in all_items if (read_record(_file(it, quick)) or {}).get("status") != "ok"]
     print(f"[stability{' quick' if quick else ''}] {len(todo)} of {len(all_items)} items to run "
           f"({', '.join(variant_labels)})", file=stream, flush=True)
@@ -782,7 +785,16 @@ def available_variants(requested=None, stream=None) -> list[str]:
 def main(args) -> int:
     engines = engine_list(args.engines)
     labels = available_variants(engines)
-    summary = run_all(labels, args.quick, args.jobs, args.executor, args.scheduler)
+    benchmarks = None
+    if args.benchmarks is not None:
+        names = stability_names()
+        benchmarks = [b.strip() for b in args.benchmarks.split(",") if b.strip()]
+        for b in benchmarks:
+            if b not in names:
+                raise UnknownNameError("benchmark with a stability file", b, names)
+        if not benchmarks:
+            raise ParameterError("--benchmarks", args.benchmarks, f"comma-separated names of {', '.join(names)}")
+    summary = run_all(labels, args.quick, args.jobs, args.executor, args.scheduler, benchmarks=benchmarks)
     tables(labels, args.quick)
     figure(args.quick)
     print(f"[stability] tables and figure written under {paths.study_root(args.quick)}", file=sys.stderr)
@@ -795,6 +807,8 @@ def add_cli(subparsers) -> None:
                               "(tables/stability*.csv, stable_dt.csv, figures/stability_map.png)")
     p.add_argument("--quick", action="store_true", help="the QUICK=1 subset, under results/quick/")
     p.add_argument("--engines", default=None, help="comma-separated engine names (default: every engine)")
+    p.add_argument("--benchmarks", default=None, help="comma-separated benchmarks to run (default: every one with a "
+                   "stability file); the tables are made from every item that has its file")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--executor", default="local", choices=("local", "dask"))
     p.add_argument("--scheduler", default=None, help="a dask scheduler address (with --executor dask)")

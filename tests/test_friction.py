@@ -317,38 +317,75 @@ def _damped_limit(e):
     return 2.0 * (math.sqrt(1.0 + z * z) - z)
 
 
-@pytest.mark.parametrize("variant", ["native", "native-vv"])
-def test_the_incline_stable_dt_with_the_tangential_spring(variant):
-    from fiberdem import stability
+def _spectral_radius(minv, stiffness, damping, dt):
+    """The largest |eigenvalue| of one symplectic Euler step, v' = v - dt M^-1 (K x + C v),
+    x' = x + dt v', of the linear system (M^-1 ``minv``, K, C): written out here as the reference of
+    the scene's contact limit."""
+    n = len(minv)
+    a = np.diag(minv) @ np.asarray(stiffness, float)
+    c = np.diag(minv) @ np.asarray(damping, float)
+    step = np.block([[np.eye(n) - dt * dt * a, dt * (np.eye(n) - dt * c)], [-dt * a, np.eye(n) - dt * c]])
+    return float(np.abs(np.linalg.eigvals(step)).max())
 
-    def fraction(**kw):
-        r = stability.stable_fraction("incline", {"angle_deg": 20.0, **kw}, variant, lo=0.5, hi=3.0, iterations=12)
-        assert r["lo_stable"] and r["hi_unstable"], r
-        return r["fraction"]
 
-    # the rolling sphere: the stick-roll mode omega_t^2 = k_s (1/m + r^2 / I) = 7 k_s / (2 m) sets the
-    # limit, and the scene's estimate has it (measured 0.98-1.00; the runaway, ten times the creep, is
-    # reached by the discrete overshoot just below the limit)
-    assert fraction(body="sphere") == pytest.approx(1.0, abs=0.015)
-    # k_s = 0.1 k_n: the normal mode sets it, with its dashpot (e = 0.5), which the estimate ignores:
-    # measured 0.8080 against 0.8075 (the 5000-step trials miss the slowest growth just beyond it)
-    assert fraction(body="sphere", tangential_ratio=0.1) == pytest.approx(_damped_limit(0.5) / 2, rel=2e-3)
-    # the sticking fiber, k_s = 10 k_n: the whole body's tangential-tilt mode, the largest eigenfrequency
-    # of its contact springs over its mass and inertia (below), not the one sphere's of the estimate:
-    # measured 1.746 against 1.760
+@pytest.mark.parametrize("e", [0.1, 0.5, 0.999])
+def test_the_damped_limit_is_where_the_step_leaves_the_unit_circle(e):
+    # a sphere on a wall, k_s = 0.1 k_n: the normal mode with its dashpot sets the limit
     bench = get_benchmark("incline")
-    p = bench.resolve({"body": "fiber", "angle_deg": 20.0, "tangential_ratio": 10.0})
+    p = bench.resolve({"body": "sphere", "tangential_ratio": 0.1, "restitution": e})
+    scene = bench.build(p)
+    law, m = scene.contact, p["particle_mass"]
+    dt = scene.stable_dt()
+    assert math.sqrt(law.stiffness / m) * dt == pytest.approx(_damped_limit(e), rel=1e-9)
+    one = ([1 / m], [[law.stiffness]], [[law.damping]])
+    assert _spectral_radius(*one, dt * (1 - 1e-6)) <= 1 + 1e-9
+    assert _spectral_radius(*one, dt * (1 + 1e-4)) > 1 + 1e-9
+
+
+def test_a_rigid_fibers_contact_limit_is_its_whole_bodys():
+    # the fiber of 5 lying on the plane: (X, Y, theta), a contact point r below the axis at x_i moves
+    # by (X + r theta, Y + x_i theta); with e = 0.1 the tilt's dashpot couples to the undamped
+    # tangential mode through the rotation (the modal estimate was 6 % above this limit)
+    bench = get_benchmark("incline")
+    p = bench.resolve({"body": "fiber", "tangential_ratio": 3.0, "restitution": 0.1})
     scene = bench.build(p)
     n, m, d = p["n_particles"], p["particle_mass"], p["diameter"]
     r = d / 2
-    x = (np.arange(n) - (n - 1) / 2) * d  # the contacts along the slope from the centre
+    x = (np.arange(n) - (n - 1) / 2) * d
     inertia = n * 0.4 * m * r * r + m * (x**2).sum()  # Eq. 11 corrected: the members' own plus parallel axis
-    kn, ks = scene.contact.stiffness, scene.contact.tangential_stiffness
-    # (X, Y, theta): a contact point r below the axis moves by (X + r theta, Y + x_i theta)
+    kn, ks, cn = scene.contact.stiffness, scene.contact.tangential_stiffness, scene.contact.damping
     stiff = np.array([[n * ks, 0.0, n * ks * r], [0.0, n * kn, kn * x.sum()],
                       [n * ks * r, kn * x.sum(), n * ks * r * r + kn * (x**2).sum()]])
-    omega = math.sqrt(np.linalg.eigvals(np.linalg.solve(np.diag([n * m, n * m, inertia]), stiff)).real.max())
-    assert fraction(body="fiber", tangential_ratio=10.0) == pytest.approx(2.0 / omega / scene.stable_dt(), rel=0.015)
+    damp = np.array([[0.0, 0.0, 0.0], [0.0, n * cn, cn * x.sum()], [0.0, cn * x.sum(), cn * (x**2).sum()]])
+    minv = [1 / (n * m), 1 / (n * m), 1 / inertia]
+    dt = scene.stable_dt()
+    assert _spectral_radius(minv, stiff, damp, dt * (1 - 1e-6)) <= 1 + 1e-9
+    assert _spectral_radius(minv, stiff, damp, dt * (1 + 1e-4)) > 1 + 1e-9
+
+
+#: the stability bisection's bracket and trials for the laws below (resolution 1.5 / 2^13 = 1.8e-4)
+BISECT = {"lo": 0.5, "hi": 2.0, "iterations": 12, "steps": 5000}
+
+
+@pytest.mark.parametrize("variant", ["native", "native-vv"])
+@pytest.mark.parametrize("law", [
+    {"body": "sphere", "tangential_ratio": 0.1, "restitution": 0.1},    # the damped normal mode
+    {"body": "sphere", "tangential_ratio": 1.0, "restitution": 0.6},    # the tangential spring and the rotation
+    {"body": "fiber", "tangential_ratio": 10.0, "restitution": 0.6},    # a rigid body's own mass and inertia
+    {"body": "fiber", "tangential_ratio": 3.0, "restitution": 0.1},     # its dashpot coupling the modes
+    {"body": "flexible", "tangential_ratio": 0.1, "restitution": 0.1},  # bonds and contacts together
+], ids=lambda law: "-".join(str(v) for v in law.values()))
+def test_the_measured_stable_dt_is_within_1_and_1_5_of_the_prediction(law, variant):
+    # the acceptance: 1 (less the bisection's resolution) <= measured / predicted <= 1.5, the whole
+    # sweep of fiberdem/sweeps/stability/incline.toml tabled in docs/speed.md (120 bisections:
+    # 0.948-1.340, the few below 1 the rigid fiber at e = 0.999 lifting off near the limit); these
+    # laws measured 1.074 / 1.326, 1.000, 1.000, 1.000, 1.340 (symplectic Euler / velocity Verlet)
+    from fiberdem import stability
+
+    params = {**stability.load("incline")["stable"]["params"], **law}
+    r = stability.stable_fraction("incline", params, variant, **BISECT)
+    assert r["lo_stable"] and r["hi_unstable"], r
+    assert 1.0 - r["resolution"] <= r["fraction"] <= 1.5, r
 
 
 # -- engines ---------------------------------------------------------------------------------------------

@@ -4,7 +4,10 @@ Scene. The plane is the wall y = 0 (axis-aligned, normal +y, so that every engin
 serves) and gravity is tilted instead: g (sin a, -cos a) for the inclination ``angle_deg`` a, so
 that +x is downhill. ``body = fiber``: a rigid fiber of ``n_particles`` spheres (diameter d, mass
 m_p each, Eq. 9-11 corrected) lying along the slope (its axis along x); ``body = sphere``: one
-sphere of diameter d and mass m_p (I = 2/5 m r^2). Each sphere starts at rest at its static normal
+sphere of diameter d and mass m_p (I = 2/5 m r^2); ``body = flexible``: a flexible fiber of
+``n_particles`` such spheres along the slope, touching (spacing d), joined by bonds of stiffness
+``bond_ratio`` k_n (completely flexible: the bonds' forces are central, so each sphere rolls as one
+sphere alone does, and the bonds stay at rest). Each sphere starts at rest at its static normal
 overlap m_p g cos a / k_n (the normal contact in equilibrium: no normal bounce), with its tangential
 spring unstretched (no engine can start a contact with a history). A scene file cannot hold this
 start (it refuses spheres touching a wall at the start); a drop from a gap instead leaves the
@@ -27,12 +30,13 @@ right sum for symplectic Euler, the trapezoid for velocity Verlet: each integrat
 
 References (:func:`fiberdem.analytic.incline_acceleration`, exact for rigid bodies). Fiber: it
 sticks (0) while tan a <= mu, else slides at g (sin a - mu cos a). Sphere: rolls without slipping
-at 5/7 g sin a while tan a <= 7 mu / 2, else slides at g (sin a - mu cos a). ``slip``: while the
+at 5/7 g sin a while tan a <= 7 mu / 2, else slides at g (sin a - mu cos a); a flexible fiber as a
+sphere. ``slip``: while the
 body sticks or rolls, the creep of a one-degree-of-freedom spring-block started unstretched
 (:func:`fiberdem.analytic.stick_slip_creep`: 2F/K, or L/K + L (2F - L)/(2K (L - F)) when the
 overshoot slips), with the fiber's load F = M g sin a on its n springs K = n k_s with the limit
 L = mu M g cos a, and the rolling sphere's F = 2/7 m g sin a (the friction rolling needs) on
-K = k_s with L = mu m g cos a; while it slides, the slip of the exact motion over the run,
+K = k_s with L = mu m g cos a (a flexible fiber: n such spheres); while it slides, the slip of the exact motion over the run,
 1/2 a_slip t^2 (:func:`fiberdem.analytic.incline_slip_rate`). ``reference_discrete`` is the same.
 
 Errors. ``acceleration`` relative to |a_ref|, or to g sin a (the pull the friction holds) where
@@ -59,11 +63,13 @@ class Incline(Benchmark):
     #: the run in time constants 1/(zeta omega_n) of the normal contact (the fit takes its second half)
     RUN_TAUS = 60.0
     params = (
-        Param("body", "fiber", "", "fiber (a rigid fiber along the slope: slides or sticks) or sphere "
-              "(rolls or slides)", str, choices=("fiber", "sphere")),
+        Param("body", "fiber", "", "fiber (a rigid fiber along the slope: slides or sticks), sphere "
+              "(rolls or slides) or flexible (a flexible fiber along the slope: its spheres roll or slide)", str,
+              choices=("fiber", "sphere", "flexible")),
         Param("angle_deg", 30.0, "deg", "inclination a of the plane", low=0.0, high=90.0, high_open=True),
         Param("friction", 0.5, "", "Coulomb coefficient mu (textiles: 0.3-1.5)", low=0.0, high=10.0, low_open=True),
-        Param("n_particles", 5, "", "spheres in the fiber (body = fiber)", int, low=1),
+        Param("n_particles", 5, "", "spheres in the fiber (body = fiber or flexible)", int, low=1),
+        Param("bond_ratio", 1.0, "", "bond stiffness / k_n (body = flexible)", low=1e-3, high=1e3),
         Param("diameter", 0.0106, "m", "sphere diameter d (Table 1)", low=1e-6, high=1.0),
         Param("particle_mass", 0.0886, "kg", "mass of one sphere m_p (Table 1)", low=1e-12, high=1e3),
         Param("gravity", 9.81, "m/s^2", "magnitude g of the gravity", low=1e-2, high=1e3),
@@ -118,10 +124,21 @@ class Incline(Benchmark):
         scene = Scene(gravity=(g * math.sin(a), -g * math.cos(a)), contact=law)
         if p["body"] == "sphere":
             scene.add_sphere((0.0, y), r, p["particle_mass"])
+        elif p["body"] == "flexible":
+            n = p["n_particles"]
+            x = (np.arange(n) - (n - 1) / 2) * p["diameter"]
+            scene.add_flexible_fiber(np.stack([x, np.full(n, y)], 1), r, p["particle_mass"],
+                                     p["bond_ratio"] * law.stiffness, p["diameter"])
         else:
             scene.add_rigid_fiber((0.0, y), math.pi / 2, p["n_particles"], p["diameter"], p["particle_mass"])
         scene.add_wall((0.0, 0.0), (0.0, 1.0))
         return scene
+
+    @staticmethod
+    def _rolls_as(p) -> str:
+        """The body of :func:`~fiberdem.analytic.incline_acceleration`: a flexible fiber's spheres roll
+        as one sphere does (the bonds' central forces stay zero)."""
+        return "sphere" if p["body"] == "flexible" else p["body"]
 
     def time_constant(self, p) -> float:
         """1/(zeta omega_n) (s): the decay time of the normal contact's oscillation."""
@@ -135,7 +152,8 @@ class Incline(Benchmark):
 
     # -- the observables --------------------------------------------------------------------------
     def measure(self, result, scene, p):
-        idx = scene.rigid_fibers[0].members if scene.rigid_fibers else np.array([0])
+        idx = (scene.rigid_fibers[0].members if scene.rigid_fibers else
+               scene.flexible_fibers[0].particles if scene.flexible_fibers else np.array([0]))
         m = scene.spheres.mass[idx]
         r = float(scene.spheres.radius[idx[0]])
         v = (m[:, None] * result.v[:, idx, :]).sum(1) / m.sum()
@@ -167,14 +185,14 @@ class Incline(Benchmark):
         law = self.contact_law(p)
         rad = math.radians(p["angle_deg"])
         g = p["gravity"]
-        n = p["n_particles"] if p["body"] == "fiber" else 1
+        n = 1 if p["body"] == "sphere" else p["n_particles"]
         M = n * p["particle_mass"]
-        share = 2.0 / 7.0 if p["body"] == "sphere" else 1.0
+        share = 1.0 if p["body"] == "fiber" else 2.0 / 7.0
         return (share * M * g * math.sin(rad), p["friction"] * M * g * math.cos(rad), n * law.tangential_stiffness,
                 share * M)
 
     def references(self, p):
-        acc = analytic.incline_acceleration(p["angle_deg"], p["friction"], p["body"], p["gravity"])
+        acc = analytic.incline_acceleration(p["angle_deg"], p["friction"], self._rolls_as(p), p["gravity"])
         F, L, K, m = self.slip_model(p)
         slip = analytic.stick_slip_displacement(F, L, K, m, self._run_end(p))
         ref = {"acceleration": float(acc), "slip": float(slip)}
@@ -194,14 +212,14 @@ class Incline(Benchmark):
         (1/2 |a| t^2 over the run), at least the body's length (a fiber's span (N - 1) d, a sphere's
         diameter d): a sticking contact creeps by nanometres, and its slip is compared on the body."""
         rad = math.radians(p["angle_deg"])
-        a_ref = analytic.incline_acceleration(p["angle_deg"], p["friction"], p["body"], p["gravity"])
+        a_ref = analytic.incline_acceleration(p["angle_deg"], p["friction"], self._rolls_as(p), p["gravity"])
         if quantity == "acceleration":
             if a_ref != 0:
                 return abs(a_ref), "of |a| of Coulomb's law"
             pull = p["gravity"] * math.sin(rad)
             return (pull, "of g sin a") if pull else (p["gravity"], "of g")
         travelled = 0.5 * abs(a_ref) * self._run_end(p) ** 2
-        fiber = p["body"] == "fiber"
+        fiber = p["body"] != "sphere"
         length = (p["n_particles"] - 1) * p["diameter"] if fiber else p["diameter"]
         if travelled >= length:
             return travelled, "of the distance travelled (1/2 a t^2 of Coulomb's law)"
@@ -223,12 +241,33 @@ class Incline(Benchmark):
         F, L, K, _ = self.slip_model(p)
         if F >= L:
             return ""
-        creep = analytic.stick_slip_creep(F, L, K)
+        creep = analytic.stick_slip_creep(F, L, K) * self.overshoot(result, scene, p)
         slip = self.measure(result, scene, p)["slip"]
         if not slip <= self.RUNAWAY * creep:
             return (f"the contact point slipped {slip:.3g} m, {slip / creep:.3g} times the spring-block's creep "
                     f"{creep:.3g} m (the tangential spring chatters at Coulomb's limit)")
         return ""
+
+    def overshoot(self, result, scene, p) -> float:
+        """How much farther than the exact creep the discrete spring-block reaches while stable: its
+        tangential mode omega_t^2 = k_s (1/M + r^2/I) per contact (a sphere's m and I; a rigid fiber's
+        M and I on its n springs in parallel, n k_s (1/M + r^2/I)), h = omega_t dt. Symplectic Euler
+        starts the block at x_1 = h^2 F/K, so x_n - F/K = (F/K) (-cos n theta + h sin n theta /
+        (2 sqrt(1 - h^2/4))) with cos theta = 1 - h^2/2: the peak F/K (1 + 2 / sqrt(4 - h^2)), over
+        the exact 2 F/K the factor (1 + 2 / sqrt(4 - h^2)) / 2 (1 at h -> 0, unbounded as h -> 2: a
+        stable step near the limit rings widely). Velocity Verlet starts at x_1 = h^2 F/(2K): its
+        peak is the exact 2 F/K. 1 beyond the limit (h >= 2), where nothing is stable."""
+        if result.integrator == "velocity-verlet":
+            return 1.0
+        sp, ks = scene.spheres, scene.contact.tangential_stiffness
+        if scene.rigid_fibers:
+            fib = scene.rigid_fibers[0]
+            n, M, inert = len(fib.members), fib.mass(sp), fib.inertia(sp)
+            w2 = n * ks * (1.0 / M + float(sp.radius[fib.members[0]]) ** 2 / inert)
+        else:
+            w2 = ks * (1.0 / float(sp.mass[0]) + float(sp.radius[0]) ** 2 / float(sp.inertia[0]))
+        h = math.sqrt(w2) * float(result.dt)
+        return 0.5 * (1.0 + 2.0 / math.sqrt(4.0 - h * h)) if h < 2.0 else 1.0
 
     def coulomb(self, case) -> dict:
         """The exact relations of Coulomb's law a case must meet (the stability study's ``coulomb``
