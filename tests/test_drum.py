@@ -249,3 +249,16 @@ def test_the_threshold_is_the_fibers_in_one_line():
     with pytest.raises(ParameterError) as err:
         run_case("drum-single", body="sphere", measure="threshold")
     assert "`measure`" in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.liggghts
+def test_liggghts_fiber_rest_angle_equals_native_on_its_polygon():
+    # the rigid fiber resting on LIGGGHTS' 384-gon (along-face) at 1e-5 static overlap against native on
+    # the same polygon at LIGGGHTS' conventions: measured 3.5e-7 rad apart (the start in contact with the
+    # sliding wall); the polygon's own error against the circle 8.8e-4 rad here (up to 3.4e-3 in the sweep)
+    a = run_case("drum-single", engine="liggghts", body="fiber", max_overlap=1e-5)
+    p = a["params"]
+    b = run_case("drum-single", engine="native", body="fiber", max_overlap=1e-5, facets=p["facets"],
+                 facet_velocity=p["facet_velocity"], lever_arm=p["lever_arm"], history=p["history"],
+                 integrator=a["integrator"])
+    assert a["measured"]["rest_angle"] == pytest.approx(b["measured"]["rest_angle"], abs=1e-6)

@@ -323,11 +323,11 @@ class DrumSingle(Benchmark):
 
     def carry_threshold(self, p, first) -> float:
         """Fr_c by bisection in omega: the first probe is the case's own run ``first`` (at
-        ``angular_velocity``; ignored at Fr <= 1), the bracket's lower end Fr = 1 (below it the wall cannot hold the fiber at
-        the top: N_1 + N_2 >= 0 there needs omega^2 R_cm >= g), its upper end doubling from Fr = 2 until
-        a run carries the fiber; then omega halves the bracket until its width in Fr is ``bracket`` of
-        its upper end. Returns the bracket's middle. Each run: the case's engine, integrator and
-        conventions, the fiber started at the bottom turning with the wall."""
+        ``angular_velocity``; ignored at Fr <= 1), the bracket's lower end Fr = 1 (below it the wall
+        cannot hold the fiber at the top: N_1 + N_2 >= 0 there needs omega^2 R_cm >= g), its upper end
+        doubling from Fr = 2 until a run carries the fiber; then omega halves the bracket until its
+        width in Fr is ``bracket`` of its upper end. Returns the bracket's middle. Each run: the case's
+        engine, integrator and conventions, the fiber started at the bottom turning with the wall."""
         eng = first.engine
         sign = 1.0 if p["angular_velocity"] > 0 else -1.0
 
@@ -402,11 +402,40 @@ class DrumSingle(Benchmark):
         return abs(reference), "of the reference period"
 
     # -- claims ------------------------------------------------------------------------------------------
+    def _polygon_claim(self, df, variant, g):
+        """The rest angle on an N-gon: within :data:`CLAIM_POLYGON` rad of native on the same polygon at
+        the same conventions (the variant of ``df`` whose engine is native and whose facets, facet
+        velocity and conventions are the same), its own error against the circle's balance stated."""
+        from . import _claims as C
+
+        key = ["facets", "facet_velocity", "lever_arm", "history"]
+        q = g[(g["status"] == "ok") & (g["quantity"] == "rest_angle")]
+        n_gon = int(q["facets"].iloc[0]) if len(q) else int(g["facets"].max())
+        own = (f"its own error against the circle up to {q['rel_error'].abs().max():.2g} rad" if len(q)
+               else "no case")
+        if len(q) and q["engine"].iloc[0] == "native":
+            return C.row(self.name, df, variant, f"body = fiber, {n_gon}-gon",
+                         "rest angle on the polygon: the facet engines' reference", own, None)
+        same = df[(df["engine"] == "native") & (df["status"] == "ok") & (df["quantity"] == "rest_angle")]
+        for k in key:
+            same = same[same[k] == q[k].iloc[0]] if len(q) else same.iloc[0:0]
+        pair = q.merge(same, on=["friction", "n_particles"], suffixes=("", "_native"))
+        diff = float((pair["measured"] - pair["measured_native"]).abs().max()) if len(pair) else None
+        claim = f"rest angle on the {n_gon}-gon within {self.CLAIM_POLYGON:g} rad of native on the same polygon"
+        text = f"max |difference| {diff:.2g} rad ({len(pair)} cases); {own}" if diff is not None else "no native pair"
+        return C.row(self.name, df, variant, f"body = fiber, {n_gon}-gon", claim, text,
+                     None if diff is None else bool(diff <= self.CLAIM_POLYGON))
+
     #: acceptance: the rolling period within 1e-3 of the exact one, the rest angle within 1e-3 rad (at
     #: 0.1 % static overlap; measured 6e-5 and 6.3e-5 rad), and the period the same at every omega
     CLAIM_PERIOD = 1e-3
     CLAIM_ANGLE = 1e-3
     CLAIM_OMEGA = 1e-6
+    #: a facet engine's rest angle on its polygon against native's on the same polygon (LIGGGHTS 384-gon,
+    #: 1e-5 static overlap: measured 3.5e-7 rad, not round-off: the fiber starts in contact with the
+    #: sliding wall, where LIGGGHTS' set-up force evaluation and native's first step treat the shear
+    #: history differently (tests/test_drum.py, one sphere); the polygon's own error: up to 3.4e-3 rad)
+    CLAIM_POLYGON = 1e-6
     #: acceptance: the carry threshold within 1 % of the closed form (measured at 1e-4 static overlap:
     #: -3.4e-3 to -3.6e-4, native and LAMMPS alike)
     CLAIM_THRESHOLD = 1e-2
@@ -445,6 +474,8 @@ class DrumSingle(Benchmark):
                 rows.append(C.row(self.name, df, variant, "body = fiber", claim,
                                   f"max |error| {worst:.2g} ({len(q)} cases)" if worst is not None else "no case",
                                   None if worst is None else bool(worst <= self.CLAIM_THRESHOLD)))
+            elif "facets" in g and (g["facets"].fillna(0) > 0).any():
+                rows.append(self._polygon_claim(df, variant, g))
             else:
                 q = ok[ok["quantity"] == "rest_angle"]
                 claim = f"rest angle within {self.CLAIM_ANGLE:g} rad of the force and moment balance"
