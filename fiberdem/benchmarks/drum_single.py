@@ -158,6 +158,14 @@ class DrumSingle(Benchmark):
 
     def check(self, p):
         R, r = p["drum_radius"], self._radius(p)
+        if p["measure"] == "threshold":
+            if p["body"] != "fiber":
+                raise ParameterError("measure", p["measure"], "rest with body = sphere (the threshold is the fiber's)",
+                                     "set body = fiber")
+            if p["facets"]:
+                raise ParameterError("facets", p["facets"], "0 (the exact circle) with measure = threshold (on a "
+                                     "polygon the fiber's ends cross vertices higher than their overlap)",
+                                     "run it where the engine builds the circle (native, LAMMPS)")
         if p["facets"]:
             load = p["n_particles"] / 2 if p["body"] == "fiber" else 1.0
             vertex = 1 - math.cos(2 * math.pi / p["facets"])
@@ -168,13 +176,6 @@ class DrumSingle(Benchmark):
                                      "use a smaller max_overlap or fewer facets")
         if R <= 2 * r:
             raise ParameterError("drum_radius", R, f"a radius > d = {2 * r:g} m (the body inside the drum)")
-        if p["measure"] == "threshold":
-            if p["body"] != "fiber":
-                raise ParameterError("measure", p["measure"], "rest with body = sphere (the threshold is the fiber's)",
-                                     "set body = fiber")
-            if p["facets"]:
-                raise ParameterError("facets", p["facets"], "0 (the exact circle) with measure = threshold (the "
-                                     "creep bound is the circle's)", "run the threshold on the circle")
         if p["body"] == "fiber":
             L = self.chord(p)
             if L >= 2 * (R - r):
