@@ -413,7 +413,8 @@ def cmd_compare(args) -> int:
 
 def add_cli(sub) -> None:
     p = sub.add_parser("compare", help="run a scene file in every engine that can represent it and compare "
-                       "each with the native run (same integrator)")
+                       "each with the native run (same integrator); a chaotic scene up to its divergence time, "
+                       "and after it by the statistics of its observables")
     p.add_argument("scene", help="a scene file, .toml or .json")
     p.add_argument("--engines", default=None, help="comma-separated engines (default: every engine)")
     p.add_argument("--tolerance", type=float, default=None,

@@ -240,8 +240,9 @@ def compare(a: Estimate, b: Estimate, level: float = 0.95) -> Verdict:
     """Are the means of ``a`` and ``b`` consistent at ``level``? The difference a - b over its error
     sqrt(ea^2 + eb^2) (independent estimates), against Student's t with the Welch-Satterthwaite degrees
     of freedom df = (ea^2 + eb^2)^2 / (ea^4 / (na - 1) + eb^4 / (nb - 1)) (Welch, Biometrika 34, 28
-    (1947); n the effective samples). At 95 % one in twenty true nulls is called inconsistent: the
-    caller states how many comparisons it made."""
+    (1947); n the effective samples; an estimate of one effective sample or fewer, with a non-zero
+    error, makes the critical value infinite: consistent, nothing is judged). At 95 % one in twenty
+    true nulls is called inconsistent: the caller states how many comparisons it made."""
     _level(level)
     d = a.mean - b.mean
     va, vb = a.error ** 2, b.error ** 2
