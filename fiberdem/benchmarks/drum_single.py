@@ -41,8 +41,8 @@ Observables and references (:mod:`fiberdem.analytic`, the drum section):
   wall, measured by bisection in omega (:meth:`DrumSingle.carry_threshold`): each run starts the
   fiber at the bottom turning rigidly with the wall and lasts ``cycles`` revolutions, the first cut
   as the start transient; it is carried when, over the others, both ends stay on the wall and the
-  fiber's angular velocity W stays within the creep bound, 1 - W / omega <= :data:`CREEP_BOUND`
-  delta_max / R (delta_max the larger end overlap over those revolutions). The reference:
+  fiber's angular velocity Omega stays within the creep bound, 1 - Omega / omega <= :data:`CREEP_BOUND`
+  alpha_max / R (alpha_max the larger end overlap over those revolutions). The reference:
   sqrt(1 + W^2) of the force and moment balance (:func:`~fiberdem.analytic.drum_carry_threshold_fiber`).
 
   The creep. A contact point at the lever arm r - c alpha of the convention lies (1 - c) alpha
@@ -85,9 +85,9 @@ POLYGON_OVERLAP = 5e-5
 #: the static overlap (of r) of the carry threshold's runs by default: the creep floor (2 pi alpha / R
 #: per revolution) falls with it, and the bisection's bias with it (docs/drum.md)
 THRESHOLD_OVERLAP = 1e-4
-#: a carried fiber's angular velocity lags the wall's by at most CREEP_BOUND delta_max / R: the
-#: kinematic creep of its stuck end, (1 - c) delta / R <= delta / R, plus the elastic change of that
-#: end's spring as its load turns round: measured 1.5 to 2.1 delta_max / R at Fr / Fr_c = 1.001 to 1.1
+#: a carried fiber's angular velocity lags the wall's by at most CREEP_BOUND alpha_max / R: the
+#: kinematic creep of its stuck end, (1 - c) alpha / R <= alpha / R, plus the elastic change of that
+#: end's spring as its load turns round: measured 1.5 to 2.1 alpha_max / R at Fr / Fr_c = 1.001 to 1.1
 #: (native and LAMMPS, mu = 0.5, 5 spheres, 1e-3 and 1e-4 static overlap); below Fr_c the fiber slips
 #: at the worst angle and the lag jumps: 6.4 at 0.997 Fr_c, 35 at 0.99, 207 at 0.97 (1e-4). Slipping
 #: a little below Fr_c stays under the bound, so the bisection finds Fr_c from below, by a bias that
@@ -308,7 +308,7 @@ class DrumSingle(Benchmark):
 
     def carried(self, result, scene, p) -> tuple[bool, float]:
         """Whether the run's fiber was carried round (see the module docstring): ``(carried, lag)``,
-        lag = max (1 - W / omega) R / delta_max over the revolutions after the first (inf when an end
+        lag = max (1 - Omega / omega) R / alpha_max over the revolutions after the first (inf when an end
         left the wall)."""
         R, r, om = p["drum_radius"], self._radius(p), p["angular_velocity"]
         idx = scene.rigid_fibers[0].members
@@ -381,8 +381,10 @@ class DrumSingle(Benchmark):
         # each end carries about half the fiber's weight
         arm = self._arm(p, static * p["n_particles"] / 2)
         if p["measure"] == "threshold":
-            # at the worst angle each end presses with about half of m (omega^2 R_cm + g cos) ~ Fr_c m g / 2
-            arm = self._arm(p, static * p["n_particles"] / 2 * self.carry_reference(p))
+            # at the worst angle phi* = pi/2 + atan(1/W) each end presses with about half of
+            # m g (Fr_c + cos phi*) = m g (Fr_c - 1 / Fr_c) (sin(atan(1/W)) = 1 / Fr_c)
+            fr = self.carry_reference(p)
+            arm = self._arm(p, static * p["n_particles"] / 2 * (fr - 1 / fr))
             return {"carry_threshold": self.carry_reference(p)}, {"carry_threshold": self.carry_reference(p, arm)}
         return {"rest_angle": self.rest_angle(p)}, {"rest_angle": self.rest_angle(p, arm)}
 
