@@ -272,10 +272,14 @@ def _from(estimate, start: int):
 
 
 # -- ensembles and verdicts (the study's tables of this benchmark) ------------------------------------
-#: the parameters that make two variants' cases the same physical drum (the conventions, the
-#: integrator, the drum's facets and the seed are what may differ)
-SCENE_KEYS = ("model", "bending_model", "n_fibers", "n_particles", "fiber_length", "fiber_mass", "drum_radius",
-              "froude", "restitution", "friction", "tangential_ratio", "max_overlap", "revolutions")
+#: the parameters that make two variants' cases the same drum and the same run (the conventions, the
+#: integrator, the end of a contact, the drum's facets and the seed are what may differ)
+SCENE_KEYS = ("model", "bending_model", "n_fibers", "n_particles", "fiber_length", "fiber_mass", "axial_stiffness",
+              "bending_stiffness", "drum_radius", "froude", "gravity", "restitution", "friction", "tangential_ratio",
+              "max_overlap", "revolutions", "settle_revolutions", "dt_fraction")
+
+#: the fraction of spheres above the axis that marks a ring on the wall (centrifuging: about one half)
+RING = 0.45
 
 #: the family-wise confidence of a claim over many observables (Bonferroni: each comparison at
 #: 1 - (1 - FAMILY_LEVEL) / m for m comparisons)
@@ -386,6 +390,19 @@ def _claims(bench, df):
                           f"{m - len(bad)} of {m} consistent; largest |z| {abs(worst['z']):.2f} ({worst['quantity']}, "
                           f"{worst['model']}); {int((~v['consistent']).sum())} outside 95 % each",
                           bool(bad.empty)))
+    # the regime against Fr (a sweep over froude): no ring on the wall below Fr = 1
+    if "froude" in ok and ok["froude"].nunique() > 1:
+        for variant, g in ok.groupby("variant", sort=False):
+            a = g[g["quantity"] == "above_axis"]
+            below = a[a["froude"] < 1.0]
+            ring = a[a["measured"] >= RING]
+            rows.append(C.row(bench.name, df, variant, f"Fr from {a['froude'].min():g} to {a['froude'].max():g}",
+                              f"the bed centrifuges only near and above Fr = 1 (Mellmann 2001): no ring on the wall "
+                              f"(a fraction above the axis >= {RING:g}) below Fr = 1",
+                              f"largest fraction above the axis below Fr = 1: {below['measured'].max():.3g}; a ring at "
+                              + (", ".join(f"Fr = {f:g} ({m})" for f, m in zip(ring["froude"], ring["model"]))
+                                 if len(ring) else "no Fr of the sweep"),
+                              bool((below["measured"] < RING).all()) if len(below) else None))
     # the energy balance: the mechanical energy's change over each member's steady window, over its power
     for variant, g in ok.groupby("variant", sort=False):
         d = g[g["quantity"] == "energy_drift"]["measured"].to_numpy(float)

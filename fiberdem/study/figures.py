@@ -3,7 +3,8 @@
 Two kinds, both found by :func:`figure_names` (``fiberdem study figures`` draws them all; the
 Makefile knows none by name):
 
-- **generic**: ``error-<sweep>`` for every sweep: |relative error| against the benchmark's reference
+- **generic**: ``error-<sweep>`` for every sweep (``statistics-<sweep>`` for a benchmark judged by
+  statistics: each observable's ensemble mean with its 95 % interval along the axis): |relative error| against the benchmark's reference
   (solid) and against the exact discrete model (dotted) along the axis the sweep declares
   (``[figure] x = "<grid key>"``; default: the grid axis with the most values), the worst case over
   the other axes, one line per engine variant, one panel per measured quantity. A new benchmark gets
@@ -658,6 +659,50 @@ def fabric_drum_regimes(t: Tables):
     return fig
 
 
+def statistics_along(t: Tables, sweep: str):
+    """A sweep of a benchmark judged by statistics: each observable's ensemble mean (over the seeds)
+    with its 95 % interval along the sweep's axis, one line per engine variant and fiber model
+    (:func:`fiberdem.benchmarks.fabric_drum.ensembles`). What to look at: the lines converging (the
+    intervals overlapping) as the axis refines."""
+    from ..benchmarks.fabric_drum import OBSERVABLES, ensembles
+    from .sweeps import load
+
+    sw = load(sweep)
+    ok = t.ok(sweep)
+    fig, axes = _own_axes(len(OBSERVABLES), 3)
+    x = sweep_axis(sw)
+    if ok.empty or x is None:
+        _empty_note(axes[0], "results" if x is not None else "numeric sweep axis")
+        return fig
+    keys = [x] + (["model"] if ok["model"].nunique() > 1 else [])
+    rows = []
+    for value, g in ok.groupby(x, sort=True):
+        e = ensembles(g)
+        e[x] = value
+        rows.append(e)
+    ens = pd.concat(rows, ignore_index=True)
+    for ax, q in zip(axes, OBSERVABLES):
+        e = ens[ens["quantity"] == q]
+        for (variant, engine, integ) in _variants(ok):
+            for k, (model, m) in enumerate(e[e["variant"] == variant].groupby(keys[1:] or (lambda _: ""))):
+                m = m.sort_values(x)
+                st = style(variant, engine)
+                label = _label(variant, engine, integ) + (f", {model}" if len(keys) > 1 else "")
+                yerr = np.vstack([m["mean"] - m["low"], m["high"] - m["mean"]])
+                ax.errorbar(m[x], m["mean"], yerr=np.where(np.isfinite(yerr), yerr, 0.0), capsize=2, lw=0.9,
+                            ls=("-", "--", ":")[k % 3], label=label if q == OBSERVABLES[0] else None, **st)
+        if (ok[x] > 0).all() and ok[x].max() / max(ok[x].min(), 1e-300) >= 8:
+            ax.set_xscale("log")
+        ax.set_xlabel(x)
+        ax.set_title(q, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=6)
+    fig.suptitle(f"{sw.title}\nensemble means over the seeds with 95 % intervals", fontsize=9)
+    _failed_note(fig, t[sweep])
+    fig.tight_layout()
+    return fig
+
+
 # --- generic: error along the sweep's axis ---------------------------------------------------------
 
 
@@ -749,9 +794,11 @@ def figure_names() -> list[str]:
     from .sweeps import load
 
     have = set(_study_benchmarks())
-    # a benchmark judged by statistics has no reference per case: no error figure
+    # a benchmark judged by statistics has no reference per case: its sweeps draw their ensembles along
+    # the axis instead of an error
     return [*[n for n, (b, _) in PAPER_FIGURES.items() if b in have], *SUMMARY_FIGURES,
-            *[f"error-{s}" for s in sweep_names() if not get_benchmark(load(s).benchmark).statistical]]
+            *[f"{'statistics' if get_benchmark(load(s).benchmark).statistical else 'error'}-{s}"
+              for s in sweep_names()]]
 
 
 def _drawer(name: str):
@@ -764,6 +811,8 @@ def _drawer(name: str):
         return SUMMARY_FIGURES[name]
     if name.startswith("error-") and name[len("error-"):] in sweep_names():
         return lambda t: sweep_error(t, name[len("error-"):])
+    if name.startswith("statistics-") and name[len("statistics-"):] in sweep_names():
+        return lambda t: statistics_along(t, name[len("statistics-"):])
     raise UnknownNameError("figure", name, figure_names())
 
 
