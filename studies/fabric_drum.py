@@ -80,6 +80,71 @@ else:
                     formats={k: "sig" for k in ("mean", "error", "low", "high", "member_error")}))
 
 # %% [markdown]
+# ## What 1 % costs
+#
+# Per engine variant and fiber model of the fabric-drum sweep: the loop's seconds per simulated
+# second (median over the members), the ensemble's relative error on the bed's angle and on the power,
+# and what 1 % would take at this run length: members needed = members (relative error / 0.01)^2, and
+# the loop's CPU for them. Along M (the fabric-drum-m sweep, native): each M's ensemble mean against the
+# finest M's, with its error, so that the M needed for 1 % is read where the difference and its error
+# both fall below 1 %.
+
+# %%
+def cost_table(df, by):
+    ok = df[df["status"] == "ok"]
+    if ok.empty:
+        return pd.DataFrame()
+    e = F.ensembles(ok)
+    rows = []
+    for key, g in ok.groupby(by, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        first = g.drop_duplicates("case_id")
+        per_s = float((first["loop_s"] / (first["steps"] * first["dt"])).median())
+        row = dict(zip(by, key), members=len(first), loop_s_per_simulated_s=per_s,
+                   us_per_step=float(first["us_per_step"].median()))
+        sel = e
+        for k, v in zip(by, key):
+            sel = sel[sel[k] == v]
+        for q in ("bed_angle", "power"):
+            r = sel[sel["quantity"] == q]
+            if len(r) and abs(float(r["mean"].iloc[0])) > 0 and pd.notna(r["error"].iloc[0]):
+                rel = float(r["error"].iloc[0]) / abs(float(r["mean"].iloc[0]))
+                need = len(first) * (rel / 0.01) ** 2
+                row[f"{q} rel. error"] = rel
+                row[f"members for 1 % ({q})"] = need
+                row[f"loop CPU s for 1 % ({q})"] = need * per_s * float((first["steps"] * first["dt"]).median())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+if not main.empty:
+    display(P.table(cost_table(main, ["variant", "model"]),
+                    formats={"loop_s_per_simulated_s": "sig", "us_per_step": "sig", "bed_angle rel. error": "pct",
+                             "power rel. error": "pct", "members for 1 % (bed_angle)": "sig",
+                             "members for 1 % (power)": "sig", "loop CPU s for 1 % (bed_angle)": "seconds",
+                             "loop CPU s for 1 % (power)": "seconds"}))
+m_sweep = tables.get("fabric-drum-m", pd.DataFrame())
+if not m_sweep.empty:
+    ens = F.ensembles(m_sweep[m_sweep["status"] == "ok"])
+    rows = []
+    for (model, q), g in ens[ens["quantity"].isin(["bed_angle", "power"])].groupby(["model", "quantity"], sort=False):
+        g = g.sort_values("n_particles")
+        fine = g.iloc[-1]
+        for _, r in g.iterrows():
+            rows.append({"model": model, "quantity": q, "M": int(r["n_particles"]), "mean": r["mean"],
+                         "error": r["error"], "vs finest M": (r["mean"] - fine["mean"]) / abs(fine["mean"]),
+                         "its error": (r["error"] ** 2 + fine["error"] ** 2) ** 0.5 / abs(fine["mean"])
+                         if r["n_particles"] != fine["n_particles"] else float("nan")})
+    display(HTML("<p>Along M (fabric-drum-m): each M's ensemble mean against the finest M's, relative.</p>"))
+    display(P.table(pd.DataFrame(rows), formats={"mean": "sig", "error": "sig", "vs finest M": "pct",
+                                                 "its error": "pct"}))
+    cost = cost_table(m_sweep, ["model", "n_particles"])
+    if not cost.empty:
+        display(HTML("<p>Its cost per simulated second against M (native).</p>"))
+        display(P.table(cost[["model", "n_particles", "members", "loop_s_per_simulated_s", "us_per_step"]],
+                        formats={"loop_s_per_simulated_s": "sig", "us_per_step": "sig"}))
+
+# %% [markdown]
 # ## Figures
 
 # %%

@@ -373,23 +373,29 @@ def _claims(bench, df):
     if ok.empty:
         return pd.DataFrame(rows, columns=C.COLUMNS)
     ver = verdicts(df)
+    # one claim per pair and per value of the run's settings that the sweep varies (the time step of a
+    # convergence sweep, ...): the fiber model is judged within the claim
+    varying = [k for k in _scene_keys(df) if k != "model" and df[k].nunique(dropna=False) > 1]
     for a, b in pairs(dict.fromkeys(df["variant"])):
         v = ver[(ver["variant"] == a) & (ver["against"] == b)] if not ver.empty else ver
-        m = len(v)
-        if not m:
+        if v.empty:
             rows.append(C.row(bench.name, df, a, f"against {b}", "the ensembles' means agree on every observable",
                               "fewer than two members on a side", None))
             continue
-        level = 1 - (1 - FAMILY_LEVEL) / m
-        crit = v["df"].map(lambda dof: float(t_dist.ppf(0.5 + level / 2, dof)) if dof > 0 else math.inf)
-        bad = v[v["z"].abs() > crit]
-        worst = v.loc[v["z"].abs().idxmax()]
-        rows.append(C.row(bench.name, df, a, f"against {b}",
-                          f"the ensembles' means agree on every observable ({m} comparisons, family-wise "
-                          f"{FAMILY_LEVEL:.0%}: each at {level:.4f}, Bonferroni)",
-                          f"{m - len(bad)} of {m} consistent; largest |z| {abs(worst['z']):.2f} ({worst['quantity']}, "
-                          f"{worst['model']}); {int((~v['consistent']).sum())} outside 95 % each",
-                          bool(bad.empty)))
+        for key, w in (v.groupby(varying, sort=True) if varying else [((), v)]):
+            key = key if isinstance(key, tuple) else (key,)
+            where = "".join(f", {k} = {x:g}" if isinstance(x, float) else f", {k} = {x}" for k, x in zip(varying, key))
+            m = len(w)
+            level = 1 - (1 - FAMILY_LEVEL) / m
+            crit = w["df"].map(lambda dof: float(t_dist.ppf(0.5 + level / 2, dof)) if dof > 0 else math.inf)
+            bad = w[w["z"].abs() > crit]
+            worst = w.loc[w["z"].abs().idxmax()]
+            rows.append(C.row(bench.name, df, a, f"against {b}{where}",
+                              f"the ensembles' means agree on every observable ({m} comparisons, family-wise "
+                              f"{FAMILY_LEVEL:.0%}: each at {level:.4f}, Bonferroni)",
+                              f"{m - len(bad)} of {m} consistent; largest |z| {abs(worst['z']):.2f} "
+                              f"({worst['quantity']}, {worst['model']}); {int((~w['consistent']).sum())} outside "
+                              f"95 % each", bool(bad.empty)))
     # the regime against Fr (a sweep over froude): no ring on the wall below Fr = 1
     if "froude" in ok and ok["froude"].nunique() > 1:
         for variant, g in ok.groupby("variant", sort=False):
