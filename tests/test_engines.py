@@ -412,7 +412,8 @@ def test_an_engine_error_is_quoted_and_its_run_folder_kept(engine, monkeypatch, 
 
     mod = importlib.import_module(f"fiberdem.engines.{engine}")
     name, breaking, quoted, prefix, inputs, logs = BREAKS[engine]
-    monkeypatch.setattr(mod, name, breaking(getattr(mod, name)))
+    cls = type(mod.ENGINE)  # the deck or script builder is the adapter class's static method
+    monkeypatch.setattr(cls, name, staticmethod(breaking(getattr(cls, name))))
     scene, plan = _taut_case(engine)
     folder = tmp_path / "broken"
     with pytest.raises(EngineError) as info:

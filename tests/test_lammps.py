@@ -296,7 +296,7 @@ def test_masses_are_bit_exact_and_checked(monkeypatch):
     def wrong_mass(*args, **kw):
         return [(c, a.replace("mass 0.", "mass 1.") if c == "set" else a) for c, a in real(*args, **kw)]
 
-    monkeypatch.setattr(lammps, "build_deck", wrong_mass)
+    monkeypatch.setattr(lammps.Lammps, "build_deck", staticmethod(wrong_mass))
     with pytest.raises(EngineError, match="has mass"):
         lammps.run(scene, dt=1e-5, steps=10)
 

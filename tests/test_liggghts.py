@@ -200,7 +200,7 @@ def test_harmonic_bond_K_is_half_the_spring_constant(monkeypatch):
     def wrong_factor(sc):
         return real(sc).replace("\n1 200.0 0.1\n", "\n1 400.0 0.1\n")
 
-    monkeypatch.setattr(liggghts, "data_text", wrong_factor)
+    monkeypatch.setattr(liggghts.Liggghts, "data_text", staticmethod(wrong_factor))
     wrong = liggghts.run(scene, dt=dt, steps=2000, record_every=1)
     ratio = exact / _period(wrong)
     assert abs(ratio - math.sqrt(2)) < 2e-3, ratio

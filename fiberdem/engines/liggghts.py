@@ -1,10 +1,10 @@
 """The LIGGGHTS adapter: Scene -> deck (as data) -> files -> run ``liggghts`` -> parse -> RunResult.
 
-Write, execute, read (the shape of ASE's ``calculators/genericfileio.py``): :func:`build_deck`
-returns the input deck as an ordered list of ``(command, args)`` stages, :func:`write_inputs`
+Write, execute, read (the shape of ASE's ``calculators/genericfileio.py``): :meth:`build_deck`
+returns the input deck as an ordered list of ``(command, args)`` stages, :meth:`write_inputs`
 turns it into ``in.fiberdem`` plus the data file ``data.fiberdem`` (and ``rigid.fiberdem``, the
 rigid bodies' mass, centre and inertia, when the scene has rigid fibers; ``drum.stl``, the drum's
-prism, when it has a drum), :func:`run` (the engine
+prism, when it has a drum), :meth:`run` (the engine
 contract's template, :class:`fiberdem.engines.base.ExternalEngine`) executes LIGGGHTS-PUBLIC 3.8.0
 in a run folder under a time limit and reads the dump back; the folder is deleted after a
 successful read unless kept. The executable is named in one place, :data:`EXECUTABLE`; what the
@@ -17,10 +17,10 @@ How the scene maps to LIGGGHTS (units ``si``: the scene is SI already, nothing i
   plane, so every torque is along z; rigid bodies are further held by ``force * on on off`` and
   ``torque * off off on``.
 - **Spheres.** ``atom_style hybrid granular molecular``; LIGGGHTS takes a diameter and a density and
-  makes the mass 4/3 pi r^3 rho, so the density written is m / (4/3 pi r^3) (:func:`density_for`).
+  makes the mass 4/3 pi r^3 rho, so the density written is m / (4/3 pi r^3) (:meth:`density_for`).
   That product can miss the mass by an ulp (measured: 0.00041666666666666669 for the taut string's
   0.00041666666666666664 kg, and no density gives it exactly), so the deck then sets the masses with
-  ``set group ... mass``; :func:`run` reads the atoms' masses back and refuses a run whose masses
+  ``set group ... mass``; :meth:`run` reads the atoms' masses back and refuses a run whose masses
   differ from the scene's in any bit. Fixed spheres are left out of the
   integration (they keep their position and velocity and still exert forces).
 - **Bonds (CFF springs).** ``bond_style harmonic``, whose energy is K (r - r0)^2 (the 1/2 is inside K),
@@ -47,7 +47,7 @@ How the scene maps to LIGGGHTS (units ``si``: the scene is SI already, nothing i
   different bodies; the members of one rigid fiber are excluded by ``neigh_modify exclude molecule``
   (``communicate single vel yes``: pair gran needs the ghosts' velocities). Without contacts the deck
   says ``pair_style none`` and holds no granular command.
-- **Bonds with contacts** (:func:`sphere_types`). The native law keeps exactly the bonded pairs out of
+- **Bonds with contacts** (:meth:`sphere_types`). The native law keeps exactly the bonded pairs out of
   the contacts (a fiber's other spheres touch each other). LIGGGHTS 3.8 builds the neighbour list of
   ``pair gran`` without the special list (``neigh_gran.cpp``, ``Neighbor::granular_bin_no_newton``:
   no ``find_special``), so ``special_bonds`` keeps nothing out; the only exclusions it applies are
@@ -136,7 +136,7 @@ STL = "drum.stl"
 #: z = 0, so any height above r works; the box's z range holds it.
 DRUM_HALF_HEIGHT = 5.0
 
-#: The most atom types the adapter writes (one per sphere of a bond, see :func:`sphere_types`): each
+#: The most atom types the adapter writes (one per sphere of a bond, see :meth:`sphere_types`): each
 #: contact property is a MAX_TYPES x MAX_TYPES matrix in the deck (measured: examples/fiber-pile.toml,
 #: 597 types, a deck of 18 MB, runs its 44326 steps in 127 s).
 MAX_TYPES = 600
@@ -144,6 +144,9 @@ MAX_TYPES = 600
 #: Bonded neighbours whose rest or start length is at most (r_i + r_j)(1 + TOUCH_GAP) touch (beyond
 #: :data:`MAX_TYPES` such a scene is refused).
 TOUCH_GAP = 0.05
+
+
+_VERSIONS: dict = {}
 
 
 def _num(x) -> str:
@@ -154,321 +157,314 @@ def _num(x) -> str:
     return repr(x)
 
 
-# -- the executable ---------------------------------------------------------------------------
-def executable() -> str:
-    """The full path of the LIGGGHTS executable, or :class:`EngineNotFoundError` (one line with the
-    install command)."""
-    path = shutil.which(EXECUTABLE)
-    if path is None:
-        raise EngineNotFoundError(
-            f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL} (as root)")
-    return path
-
-
-def available() -> bool:
-    return ENGINE.available()
-
-
-_VERSIONS: dict = {}
-
-
-def version() -> str:
-    """``"LIGGGHTS-PUBLIC 3.8.0"``, read from ``liggghts -h`` (run in a scratch folder: LIGGGHTS
-    writes a log file into its working directory; under the contract's probe time limit)."""
-    exe = executable()
-    if exe not in _VERSIONS:
-        with tempfile.TemporaryDirectory() as tmp:
-            out = probe([exe, "-h", "-log", "none"], cwd=tmp)
-        m = re.search(r"LIGGGHTS-PUBLIC\s+[0-9][0-9.]*", out.stdout + out.stderr)
-        if m is None:
-            raise OutputError(f"cannot read a version from `{exe} -h`: {(out.stdout + out.stderr)[:200]!r}")
-        _VERSIONS[exe] = " ".join(m.group(0).split())
-    return _VERSIONS[exe]
-
-
-# -- scene -> LIGGGHTS quantities -------------------------------------------------------------
-def density_for(mass: float, radius: float) -> float:
-    """The density (kg/m^3) of a sphere of ``mass`` (kg) and ``radius`` (m): m / (4/3 pi r^3).
-    LIGGGHTS' product 4 pi / 3 r^3 rho can miss the mass by an ulp (no density hits every mass
-    exactly), so the deck then sets the mass itself with ``set group ... mass`` (exact)."""
-    return mass / (4.0 / 3.0 * math.pi * radius**3)
-
-
-def _wall_primitive(wall, k: int) -> tuple[str, float]:
-    """(``xplane``|``yplane``, position) of an axis-aligned wall (the capabilities refuse others)."""
-    nx, ny = (float(c) for c in wall.normal)
-    if abs(ny) == 1.0 and nx == 0.0:
-        return "yplane", float(wall.point[1])
-    if abs(nx) == 1.0 and ny == 0.0:
-        return "xplane", float(wall.point[0])
-    raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the deck")
-
-
-def touching_bond(scene: Scene) -> int | None:
-    """The first bond whose spheres touch at rest or at the start (length <= (r_i + r_j)(1 +
-    :data:`TOUCH_GAP`)), or None."""
-    b, sp = scene.bonds, scene.spheres
-    if not b.n:
-        return None
-    start = np.linalg.norm(sp.position[b.j] - sp.position[b.i], axis=1)
-    reach = (sp.radius[b.i] + sp.radius[b.j]) * (1.0 + TOUCH_GAP)
-    hit = np.flatnonzero(np.minimum(start, b.rest_length) <= reach)
-    return int(hit[0]) if hit.size else None
-
-
-def sphere_types(scene: Scene) -> np.ndarray:
-    """(n,) atom types: with bonds and sphere-sphere contacts (at most :data:`MAX_TYPES` types) each
-    sphere of a bond its own type 1, 2, ... and every other sphere the next one (LIGGGHTS' types must
-    start from 1 and leave none out), so that ``neigh_modify exclude type`` of each bond's two types
-    keeps exactly the bonded pairs out of ``pair gran``; otherwise every sphere type 1."""
-    n = scene.n_spheres
-    types = np.ones(n, np.int64)
-    b = scene.bonds
-    if not (b.n and _deck.uses_sphere_contacts(scene)):
-        return types
-    bonded = np.unique(np.concatenate([b.i, b.j]))
-    if bonded.size + (bonded.size < n) > MAX_TYPES:
-        return types
-    types[:] = bonded.size + 1
-    types[bonded] = 1 + np.arange(bonded.size)
-    return types
-
-
-def _type_pair_matrix(ntypes: int, value: float) -> str:
-    """A ``peratomtypepair`` property of one value for every pair of ``ntypes`` types."""
-    return " ".join([_num(value)] * (ntypes * ntypes))
-
-
-# -- the deck as data -------------------------------------------------------------------------
-def build_deck(scene: Scene, dt: float, steps: int, record_every: int, checked: bool = False) -> list[tuple[str, str]]:
-    """The LIGGGHTS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
-    ``("#", text)``). ``dt`` (s), ``steps``, ``record_every`` (0: first and last state only).
-    The deck reads :data:`DATA` (and :data:`RIGID`) from its own folder and writes :data:`DUMP` and
-    :data:`MASSES` there."""
-    if not checked:  # a run's Engine.prepare has checked both
-        scene.validate()
-        ENGINE.refuse_unsupported(scene)
-    sp = scene.spheres
-    n = sp.n
-    body = scene.body_of()
-    free = (body < 0) & ~sp.fixed
-    members = body >= 0
-    contacts = scene.needs_contacts
-    pair = _deck.uses_sphere_contacts(scene)
-    c = scene.contact
-    g = scene.gravity
-    use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
-    deck: list[tuple[str, str]] = [
-        ("#", f"fiberdem scene: {n} spheres, {scene.bonds.n} bonds, {len(scene.rigid_fibers)} rigid fibers, "
-              f"{len(scene.walls)} walls, gravity {'on' if use_gravity else 'off'}, "
-              f"contacts {'on' if contacts else 'off'}"),
-        ("units", "si"),
-        ("atom_style", "hybrid granular molecular"),
-        ("atom_modify", "map array sort 0 0"),
-        ("boundary", "m m m"),
-        ("newton", "off"),
-        ("processors", "1 1 1"),
-    ]
-    types = sphere_types(scene)
-    ntypes = int(types.max())
-    if scene.bonds.n:
-        deck.append(("bond_style", "harmonic"))
-    if not pair:
-        deck.append(("pair_style", "none"))
-    if pair:
-        deck.append(("communicate", "single vel yes"))  # pair gran needs the ghosts' velocities
-    deck.append(("read_data", DATA))
-    # the scene's masses bit for bit (the data file's density only gets within an ulp)
-    masses = {}
-    for i, m in enumerate(sp.mass):
-        masses.setdefault(float(m), []).append(i)
-    if len(masses) == 1:
-        deck.append(("set", f"group all mass {_num(next(iter(masses)))}"))
-    else:
-        for k, (m, idx) in enumerate(masses.items()):
-            deck += [("group", f"mass{k} id {_deck.ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
-    # a frictional pair's history is cleared only by a rebuild that finds it apart (neigh_gran.cpp): a
-    # rebuild at every step clears it at the first step apart, as the native engine does
-    check = "no" if pair and not c.frictionless else "yes"
-    deck += [("neighbor", f"{_num(_skin(scene))} bin"), ("neigh_modify", f"delay 0 every 1 check {check}")]
-    if free.any():
-        deck.append(("group", f"free id {_deck.ids(np.nonzero(free)[0])}"))
-    if members.any():
-        deck.append(("group", f"rigid id {_deck.ids(np.nonzero(members)[0])}"))
-    if contacts:
-        frictionless = c.frictionless
-        kt = 0.0 if frictionless else c.tangential_stiffness
-        mu = 0.0 if frictionless else c.friction
-        deck += [
-            ("#", "contact law: k_n and the absolute damping gamma_n of the scene (hooke/stiffness, "
-                  "absolute_damping on)" + (f", the same for all {ntypes} atom types" if ntypes > 1 else "")),
-            ("fix", f"kn all property/global kn peratomtypepair {ntypes} {_type_pair_matrix(ntypes, c.stiffness)}"),
-            ("fix", f"kt all property/global kt peratomtypepair {ntypes} {_type_pair_matrix(ntypes, kt)}"),
-            ("fix", f"gn all property/global gamman_abs peratomtypepair {ntypes} "
-                    f"{_type_pair_matrix(ntypes, c.damping)}"),
-            ("fix", f"gt all property/global gammat_abs peratomtypepair {ntypes} {_type_pair_matrix(ntypes, 0.0)}"),
-            ("fix", f"mu all property/global coefficientFriction peratomtypepair {ntypes} "
-                    f"{_type_pair_matrix(ntypes, mu)}"),
-        ]
-        tangential = "no_history" if frictionless else "history"
-        model = (f"model hooke/stiffness tangential {tangential}")
-        keys = f"absolute_damping on limitForce {'on' if c.tensile == 'cutoff' else 'off'}" + (
-            "" if frictionless else " tangential_damping off")
-        if pair:
-            deck.append(("pair_style", f"gran {model} {keys}"))
-            deck.append(("pair_coeff", "* *"))
-            if members.any():
-                deck.append(("neigh_modify", "exclude molecule rigid"))
-            if ntypes > 1:
-                b = scene.bonds
-                pairs = sorted({tuple(sorted((int(types[i]), int(types[j])))) for i, j in zip(b.i, b.j)})
-                deck.append(("#", "bonded pairs out of pair gran: one atom type per sphere of a bond, each bond's "
-                                  "two types excluded (LIGGGHTS' granular neighbour list ignores special_bonds)"))
-                deck.append(("neigh_modify", " ".join(f"exclude type {p} {q}" for p, q in pairs)))
-        for k, wall in enumerate(scene.walls):
-            style, pos = _wall_primitive(wall, k)
-            deck.append(("fix", f"wall{k} all wall/gran {model} primitive type 1 {style} {_num(pos)} {keys}"))
-        if scene.drum is not None:
-            deck += _drum_stages(scene.drum, model, keys)
-    if use_gravity:
-        gv = np.asarray(g, float)
-        mag = float(np.hypot(gv[0], gv[1]))
-        deck.append(("fix", f"gravity all gravity {_num(mag)} vector {_num(gv[0] / mag)} {_num(gv[1] / mag)} 0"))
-    deck.append(("#", "planar motion: no force along z"))
-    deck.append(("fix", "planar all setforce NULL NULL 0.0"))
-    if free.any():
-        deck.append(("fix", "integrate free nve/sphere"))
-    if members.any():
-        # after every force fix, so that its set-up sums their forces
-        deck.append(("fix", f"bodies rigid rigid molecule infile {RIGID} force * on on off torque * off off on"))
-    deck.append(("timestep", _num(dt)))
-    every = record_every if record_every > 0 else max(steps, 1)
-    deck += [
-        ("dump", f"record all custom {every} {DUMP} {' '.join(DUMP_COLUMNS)}"),
-        ("dump_modify", 'record sort id format "%d %.17g %.17g %.17g %.17g %.17g"'),
-        ("dump", f"masses all custom {steps + 1} {MASSES} id mass"),
-        ("dump_modify", 'masses sort id format "%d %.17g"'),
-        ("thermo", str(max(steps, 1))),
-        ("run", str(int(steps))),
-    ]
-    return deck
-
-
-def _drum_stages(drum, model: str, keys: str) -> list[tuple[str, str]]:
-    """The drum as LIGGGHTS stages: the standing prism of :data:`STL` whose surface moves at omega R
-    along each face (``surface_ang_vel``; none for omega = 0), touched with the walls' model line."""
-    cx, cy = (_num(float(v)) for v in drum.center)
-    w = float(drum.angular_velocity)
-    motion = f" surface_ang_vel origin {cx} {cy} 0 axis 0 0 1 omega {_num(w)}" if w != 0.0 else ""
-    return [("#", f"the rotating drum: a standing {int(drum.facets)}-gon prism whose surface moves as the turning drum's"),
-            ("fix", f"drum all mesh/surface file {STL} type 1{motion}"),
-            ("fix", f"drumwall all wall/gran {model} mesh n_meshes 1 meshes drum {keys}")]
-
-
-def _drum_half_height(scene: Scene) -> float:
-    return DRUM_HALF_HEIGHT * float(scene.spheres.radius.max())
-
-
-def stl_text(scene: Scene) -> str:
-    """The ASCII STL of the drum's prism: face j, from vertex j - 1 to vertex j of
-    :meth:`fiberdem.scene.Drum.vertices`, is the rectangle from z = -H to H as the triangles
-    (A-, B-, B+) and (A-, B+, A+) (the normals are LIGGGHTS' to compute)."""
-    h = _drum_half_height(scene)
-    vert = scene.drum.vertices()
-    out = ["solid drum"]
-    for j in range(len(vert)):
-        (ax, ay), (bx, by) = vert[j - 1], vert[j]
-        am, bm, bp, ap = (ax, ay, -h), (bx, by, -h), (bx, by, h), (ax, ay, h)
-        for tri in ((am, bm, bp), (am, bp, ap)):
-            out += ["  facet normal 0 0 0", "    outer loop"]
-            out += [f"      vertex {_num(p[0])} {_num(p[1])} {_num(p[2])}" for p in tri]
-            out += ["    endloop", "  endfacet"]
-    out.append("endsolid drum")
-    return "\n".join(out) + "\n"
-
-
-def _skin(scene: Scene) -> float:
-    """The neighbor skin (m): the largest radius when spheres touch each other; without pair
-    interactions it only sets the bin grid, and 2 % of the scene's extent keeps that grid small
-    (with skin = r a 1000-sphere string failed: "Cannot use neighbor bins - box size << cutoff")."""
-    sp = scene.spheres
-    skin = float(sp.radius.max())
-    if not _deck.uses_sphere_contacts(scene):
-        skin = max(skin, 0.02 * float(np.ptp(sp.position, axis=0).max()))
-    return skin
-
-
-def data_text(scene: Scene) -> str:
-    """The LIGGGHTS data file of ``scene`` (Atoms: ``id type x y z diameter density molecule``;
-    Velocities: ``id vx vy vz wx wy wz``; Bond Coeffs ``type K r0`` with K = k/2; Bonds)."""
-    sp = scene.spheres
-    n = sp.n
-    lo = sp.position.min(0) - sp.radius.max()
-    hi = sp.position.max(0) + sp.radius.max()
-    zr = max(2.0 * float(sp.radius.max()), _skin(scene))  # the z extent must not be << the cutoff
-    if scene.drum is not None:  # the box holds the drum's whole prism
-        vert = scene.drum.vertices()
-        lo, hi = np.minimum(lo, vert.min(0)), np.maximum(hi, vert.max(0))
-        zr = max(zr, _drum_half_height(scene) + 2.0 * float(sp.radius.max()))
-    margin = 0.5 * float((hi - lo).max())
-    lo, hi = lo - margin, hi + margin
-    types, table = _deck.bond_types(scene)
-    mol = _deck.molecules(scene)
-    atom_type = sphere_types(scene)
-    out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms", f"{int(atom_type.max())} atom types"]
-    if scene.bonds.n:
-        out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
-    out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi", f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
-            f"{_num(-zr)} {_num(zr)} zlo zhi", "", "Atoms", ""]
-    for i in range(n):
-        r = float(sp.radius[i])
-        out.append(f"{i + 1} {int(atom_type[i])} {_num(sp.position[i, 0])} {_num(sp.position[i, 1])} 0 {_num(2 * r)} "
-                   f"{_num(density_for(float(sp.mass[i]), r))} {int(mol[i])}")
-    out += ["", "Velocities", ""]
-    for i in range(n):
-        out.append(f"{i + 1} {_num(sp.velocity[i, 0])} {_num(sp.velocity[i, 1])} 0 0 0 "
-                   f"{_num(sp.angular_velocity[i])}")
-    if scene.bonds.n:
-        out += ["", "Bond Coeffs", ""]
-        for t, (k, rest) in enumerate(table, start=1):
-            out.append(f"{t} {_num(k / 2.0)} {_num(rest)}")  # harmonic: E = K (r - r0)^2, K = k/2
-        out += ["", "Bonds", ""]
-        b = scene.bonds
-        for q in range(b.n):
-            out.append(f"{q + 1} {int(types[q])} {int(b.i[q]) + 1} {int(b.j[q]) + 1}")
-    return "\n".join(out) + "\n"
-
-
-def rigid_text(scene: Scene) -> str:
-    rows = _deck.rigid_bodies(scene)
-    out = ["# fix rigid infile: id mass xcm ycm zcm ixx iyy izz ixy ixz iyz (SI; from the scene)", str(len(rows))]
-    for row in rows:  # LIGGGHTS' infile: the first 11 columns (no velocities, no angular momentum)
-        out.append(" ".join([str(row[0])] + [_num(v) for v in row[1:11]]))
-    return "\n".join(out) + "\n"
-
-
-def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, checked: bool = False) -> dict:
-    """Write the deck (:data:`DECK`), the data file (:data:`DATA`), with rigid fibers the bodies'
-    file (:data:`RIGID`) and with a drum its prism (:data:`STL`) into ``folder``; return ``{"deck":
-    path, "data": path[, "rigid": path][, "stl": path]}``."""
-    more = {"stl": (STL, stl_text(scene))} if scene.drum is not None else {}
-    return _deck.write_files(folder, build_deck(scene, dt, steps, record_every, checked), data_text(scene),
-                             rigid_text(scene) if scene.rigid_fibers else None, **more)
-
-
-# -- reading the output -----------------------------------------------------------------------
-def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
-         version: str) -> RunResult:
-    """The finished run in ``folder`` as a :class:`RunResult` (:func:`fiberdem.engines._deck.read`:
-    the dump, the masses bit for bit, the loop time)."""
-    return _deck.read(folder, scene, engine=NAME, label="LIGGGHTS", dt=dt, steps=steps, record_every=record_every,
-                      integrator=integrator, version=version)
-
-
 class Liggghts(ExternalEngine):
-    """LIGGGHTS-PUBLIC under the engine contract: check -> :func:`write_inputs` -> ``liggghts -in``
-    (time limit, process group) -> :func:`read`. The run folder (``run_dir``, default a new one
+    """LIGGGHTS-PUBLIC under the engine contract: check -> :meth:`write_inputs` -> ``liggghts -in``
+    (time limit, process group) -> :meth:`read`. The run folder (``run_dir``, default a new one
     under ``results/runs/liggghts/``) holds the deck, the data files, the log and the dump."""
+
+    # -- the executable ---------------------------------------------------------------------------
+    @staticmethod
+    def executable() -> str:
+        """The full path of the LIGGGHTS executable, or :class:`EngineNotFoundError` (one line with the
+        install command)."""
+        path = shutil.which(EXECUTABLE)
+        if path is None:
+            raise EngineNotFoundError(
+                f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL} (as root)")
+        return path
+
+    # -- scene -> LIGGGHTS quantities -------------------------------------------------------------
+    @staticmethod
+    def density_for(mass: float, radius: float) -> float:
+        """The density (kg/m^3) of a sphere of ``mass`` (kg) and ``radius`` (m): m / (4/3 pi r^3).
+        LIGGGHTS' product 4 pi / 3 r^3 rho can miss the mass by an ulp (no density hits every mass
+        exactly), so the deck then sets the mass itself with ``set group ... mass`` (exact)."""
+        return mass / (4.0 / 3.0 * math.pi * radius**3)
+
+    @staticmethod
+    def _wall_primitive(wall, k: int) -> tuple[str, float]:
+        """(``xplane``|``yplane``, position) of an axis-aligned wall (the capabilities refuse others)."""
+        nx, ny = (float(c) for c in wall.normal)
+        if abs(ny) == 1.0 and nx == 0.0:
+            return "yplane", float(wall.point[1])
+        if abs(nx) == 1.0 and ny == 0.0:
+            return "xplane", float(wall.point[0])
+        raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the deck")
+
+    @staticmethod
+    def touching_bond(scene: Scene) -> int | None:
+        """The first bond whose spheres touch at rest or at the start (length <= (r_i + r_j)(1 +
+        :data:`TOUCH_GAP`)), or None."""
+        b, sp = scene.bonds, scene.spheres
+        if not b.n:
+            return None
+        start = np.linalg.norm(sp.position[b.j] - sp.position[b.i], axis=1)
+        reach = (sp.radius[b.i] + sp.radius[b.j]) * (1.0 + TOUCH_GAP)
+        hit = np.flatnonzero(np.minimum(start, b.rest_length) <= reach)
+        return int(hit[0]) if hit.size else None
+
+    @staticmethod
+    def sphere_types(scene: Scene) -> np.ndarray:
+        """(n,) atom types: with bonds and sphere-sphere contacts (at most :data:`MAX_TYPES` types) each
+        sphere of a bond its own type 1, 2, ... and every other sphere the next one (LIGGGHTS' types must
+        start from 1 and leave none out), so that ``neigh_modify exclude type`` of each bond's two types
+        keeps exactly the bonded pairs out of ``pair gran``; otherwise every sphere type 1."""
+        n = scene.n_spheres
+        types = np.ones(n, np.int64)
+        b = scene.bonds
+        if not (b.n and _deck.uses_sphere_contacts(scene)):
+            return types
+        bonded = np.unique(np.concatenate([b.i, b.j]))
+        if bonded.size + (bonded.size < n) > MAX_TYPES:
+            return types
+        types[:] = bonded.size + 1
+        types[bonded] = 1 + np.arange(bonded.size)
+        return types
+
+    @staticmethod
+    def _type_pair_matrix(ntypes: int, value: float) -> str:
+        """A ``peratomtypepair`` property of one value for every pair of ``ntypes`` types."""
+        return " ".join([_num(value)] * (ntypes * ntypes))
+
+    # -- the deck as data -------------------------------------------------------------------------
+    @staticmethod
+    def build_deck(scene: Scene, dt: float, steps: int, record_every: int, checked: bool = False) -> list[tuple[str,
+                                                                                                                str]]:
+        """The LIGGGHTS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
+        ``("#", text)``). ``dt`` (s), ``steps``, ``record_every`` (0: first and last state only).
+        The deck reads :data:`DATA` (and :data:`RIGID`) from its own folder and writes :data:`DUMP` and
+        :data:`MASSES` there."""
+        if not checked:  # a run's Engine.prepare has checked both
+            scene.validate()
+            ENGINE.refuse_unsupported(scene)
+        sp = scene.spheres
+        n = sp.n
+        body = scene.body_of()
+        free = (body < 0) & ~sp.fixed
+        members = body >= 0
+        contacts = scene.needs_contacts
+        pair = _deck.uses_sphere_contacts(scene)
+        c = scene.contact
+        g = scene.gravity
+        use_gravity = g is not None and bool(np.any(np.asarray(g) != 0))
+        deck: list[tuple[str, str]] = [
+            ("#", f"fiberdem scene: {n} spheres, {scene.bonds.n} bonds, {len(scene.rigid_fibers)} rigid fibers, "
+                  f"{len(scene.walls)} walls, gravity {'on' if use_gravity else 'off'}, "
+                  f"contacts {'on' if contacts else 'off'}"),
+            ("units", "si"),
+            ("atom_style", "hybrid granular molecular"),
+            ("atom_modify", "map array sort 0 0"),
+            ("boundary", "m m m"),
+            ("newton", "off"),
+            ("processors", "1 1 1"),
+        ]
+        types = Liggghts.sphere_types(scene)
+        ntypes = int(types.max())
+        if scene.bonds.n:
+            deck.append(("bond_style", "harmonic"))
+        if not pair:
+            deck.append(("pair_style", "none"))
+        if pair:
+            deck.append(("communicate", "single vel yes"))  # pair gran needs the ghosts' velocities
+        deck.append(("read_data", DATA))
+        # the scene's masses bit for bit (the data file's density only gets within an ulp)
+        masses = {}
+        for i, m in enumerate(sp.mass):
+            masses.setdefault(float(m), []).append(i)
+        if len(masses) == 1:
+            deck.append(("set", f"group all mass {_num(next(iter(masses)))}"))
+        else:
+            for k, (m, idx) in enumerate(masses.items()):
+                deck += [("group", f"mass{k} id {_deck.ids(idx)}"), ("set", f"group mass{k} mass {_num(m)}")]
+        # a frictional pair's history is cleared only by a rebuild that finds it apart (neigh_gran.cpp): a
+        # rebuild at every step clears it at the first step apart, as the native engine does
+        check = "no" if pair and not c.frictionless else "yes"
+        deck += [("neighbor", f"{_num(Liggghts._skin(scene))} bin"), ("neigh_modify",
+                                                                      f"delay 0 every 1 check {check}")]
+        if free.any():
+            deck.append(("group", f"free id {_deck.ids(np.nonzero(free)[0])}"))
+        if members.any():
+            deck.append(("group", f"rigid id {_deck.ids(np.nonzero(members)[0])}"))
+        if contacts:
+            frictionless = c.frictionless
+            kt = 0.0 if frictionless else c.tangential_stiffness
+            mu = 0.0 if frictionless else c.friction
+            deck += [
+                ("#", "contact law: k_n and the absolute damping gamma_n of the scene (hooke/stiffness, "
+                      "absolute_damping on)" + (f", the same for all {ntypes} atom types" if ntypes > 1 else "")),
+                ("fix",
+                 f"kn all property/global kn peratomtypepair {ntypes} "
+                 f"{Liggghts._type_pair_matrix(ntypes, c.stiffness)}"),
+                ("fix", f"kt all property/global kt peratomtypepair {ntypes} {Liggghts._type_pair_matrix(ntypes, kt)}"),
+                ("fix", f"gn all property/global gamman_abs peratomtypepair {ntypes} "
+                        f"{Liggghts._type_pair_matrix(ntypes, c.damping)}"),
+                ("fix",
+                 f"gt all property/global gammat_abs peratomtypepair {ntypes} "
+                 f"{Liggghts._type_pair_matrix(ntypes, 0.0)}"),
+                ("fix", f"mu all property/global coefficientFriction peratomtypepair {ntypes} "
+                        f"{Liggghts._type_pair_matrix(ntypes, mu)}"),
+            ]
+            tangential = "no_history" if frictionless else "history"
+            model = (f"model hooke/stiffness tangential {tangential}")
+            keys = f"absolute_damping on limitForce {'on' if c.tensile == 'cutoff' else 'off'}" + (
+                "" if frictionless else " tangential_damping off")
+            if pair:
+                deck.append(("pair_style", f"gran {model} {keys}"))
+                deck.append(("pair_coeff", "* *"))
+                if members.any():
+                    deck.append(("neigh_modify", "exclude molecule rigid"))
+                if ntypes > 1:
+                    b = scene.bonds
+                    pairs = sorted({tuple(sorted((int(types[i]), int(types[j])))) for i, j in zip(b.i, b.j)})
+                    deck.append(("#", "bonded pairs out of pair gran: one atom type per sphere of a bond, each bond's "
+                                      "two types excluded (LIGGGHTS' granular neighbour list ignores special_bonds)"))
+                    deck.append(("neigh_modify", " ".join(f"exclude type {p} {q}" for p, q in pairs)))
+            for k, wall in enumerate(scene.walls):
+                style, pos = Liggghts._wall_primitive(wall, k)
+                deck.append(("fix",
+                             f"wall{k} all wall/gran {model} primitive type 1 {style} {_num(pos)} {keys}"))
+            if scene.drum is not None:
+                deck += Liggghts._drum_stages(scene.drum, model, keys)
+        if use_gravity:
+            gv = np.asarray(g, float)
+            mag = float(np.hypot(gv[0], gv[1]))
+            deck.append(("fix",
+                         f"gravity all gravity {_num(mag)} vector {_num(gv[0] / mag)} {_num(gv[1] / mag)} 0"))
+        deck.append(("#", "planar motion: no force along z"))
+        deck.append(("fix", "planar all setforce NULL NULL 0.0"))
+        if free.any():
+            deck.append(("fix", "integrate free nve/sphere"))
+        if members.any():
+            # after every force fix, so that its set-up sums their forces
+            deck.append(("fix", f"bodies rigid rigid molecule infile {RIGID} force * on on off torque * off off on"))
+        deck.append(("timestep", _num(dt)))
+        every = record_every if record_every > 0 else max(steps, 1)
+        deck += [
+            ("dump", f"record all custom {every} {DUMP} {' '.join(DUMP_COLUMNS)}"),
+            ("dump_modify", 'record sort id format "%d %.17g %.17g %.17g %.17g %.17g"'),
+            ("dump", f"masses all custom {steps + 1} {MASSES} id mass"),
+            ("dump_modify", 'masses sort id format "%d %.17g"'),
+            ("thermo", str(max(steps, 1))),
+            ("run", str(int(steps))),
+        ]
+        return deck
+
+    @staticmethod
+    def _drum_stages(drum, model: str, keys: str) -> list[tuple[str, str]]:
+        """The drum as LIGGGHTS stages: the standing prism of :data:`STL` whose surface moves at omega R
+        along each face (``surface_ang_vel``; none for omega = 0), touched with the walls' model line."""
+        cx, cy = (_num(float(v)) for v in drum.center)
+        w = float(drum.angular_velocity)
+        motion = f" surface_ang_vel origin {cx} {cy} 0 axis 0 0 1 omega {_num(w)}" if w != 0.0 else ""
+        return [("#",
+                 f"the rotating drum: a standing {int(drum.facets)}-gon prism whose surface moves as the turning "
+                 "drum's"),
+                ("fix", f"drum all mesh/surface file {STL} type 1{motion}"),
+                ("fix", f"drumwall all wall/gran {model} mesh n_meshes 1 meshes drum {keys}")]
+
+    @staticmethod
+    def _drum_half_height(scene: Scene) -> float:
+        return DRUM_HALF_HEIGHT * float(scene.spheres.radius.max())
+
+    @staticmethod
+    def stl_text(scene: Scene) -> str:
+        """The ASCII STL of the drum's prism: face j, from vertex j - 1 to vertex j of
+        :meth:`fiberdem.scene.Drum.vertices`, is the rectangle from z = -H to H as the triangles
+        (A-, B-, B+) and (A-, B+, A+) (the normals are LIGGGHTS' to compute)."""
+        h = Liggghts._drum_half_height(scene)
+        vert = scene.drum.vertices()
+        out = ["solid drum"]
+        for j in range(len(vert)):
+            (ax, ay), (bx, by) = vert[j - 1], vert[j]
+            am, bm, bp, ap = (ax, ay, -h), (bx, by, -h), (bx, by, h), (ax, ay, h)
+            for tri in ((am, bm, bp), (am, bp, ap)):
+                out += ["  facet normal 0 0 0", "    outer loop"]
+                out += [f"      vertex {_num(p[0])} {_num(p[1])} {_num(p[2])}" for p in tri]
+                out += ["    endloop", "  endfacet"]
+        out.append("endsolid drum")
+        return "\n".join(out) + "\n"
+
+    @staticmethod
+    def _skin(scene: Scene) -> float:
+        """The neighbor skin (m): the largest radius when spheres touch each other; without pair
+        interactions it only sets the bin grid, and 2 % of the scene's extent keeps that grid small
+        (with skin = r a 1000-sphere string failed: "Cannot use neighbor bins - box size << cutoff")."""
+        sp = scene.spheres
+        skin = float(sp.radius.max())
+        if not _deck.uses_sphere_contacts(scene):
+            skin = max(skin, 0.02 * float(np.ptp(sp.position, axis=0).max()))
+        return skin
+
+    @staticmethod
+    def data_text(scene: Scene) -> str:
+        """The LIGGGHTS data file of ``scene`` (Atoms: ``id type x y z diameter density molecule``;
+        Velocities: ``id vx vy vz wx wy wz``; Bond Coeffs ``type K r0`` with K = k/2; Bonds)."""
+        sp = scene.spheres
+        n = sp.n
+        lo = sp.position.min(0) - sp.radius.max()
+        hi = sp.position.max(0) + sp.radius.max()
+        zr = max(2.0 * float(sp.radius.max()), Liggghts._skin(scene))  # the z extent must not be << the cutoff
+        if scene.drum is not None:  # the box holds the drum's whole prism
+            vert = scene.drum.vertices()
+            lo, hi = np.minimum(lo, vert.min(0)), np.maximum(hi, vert.max(0))
+            zr = max(zr, Liggghts._drum_half_height(scene) + 2.0 * float(sp.radius.max()))
+        margin = 0.5 * float((hi - lo).max())
+        lo, hi = lo - margin, hi + margin
+        types, table = _deck.bond_types(scene)
+        mol = _deck.molecules(scene)
+        atom_type = Liggghts.sphere_types(scene)
+        out = ["LIGGGHTS data file written by fiberdem (SI units)", "", f"{n} atoms",
+               f"{int(atom_type.max())} atom types"]
+        if scene.bonds.n:
+            out += [f"{scene.bonds.n} bonds", f"{len(table)} bond types"]
+        out += ["", f"{_num(lo[0])} {_num(hi[0])} xlo xhi",
+                f"{_num(lo[1])} {_num(hi[1])} ylo yhi",
+                f"{_num(-zr)} {_num(zr)} zlo zhi", "", "Atoms", ""]
+        for i in range(n):
+            r = float(sp.radius[i])
+            out.append(f"{i + 1} {int(atom_type[i])} {_num(sp.position[i, 0])} {_num(sp.position[i, 1])} 0 "
+                       f"{_num(2 * r)} "
+                       f"{_num(Liggghts.density_for(float(sp.mass[i]), r))} {int(mol[i])}")
+        out += ["", "Velocities", ""]
+        for i in range(n):
+            out.append(f"{i + 1} {_num(sp.velocity[i, 0])} {_num(sp.velocity[i, 1])} 0 0 0 "
+                       f"{_num(sp.angular_velocity[i])}")
+        if scene.bonds.n:
+            out += ["", "Bond Coeffs", ""]
+            for t, (k, rest) in enumerate(table, start=1):
+                out.append(f"{t} {_num(k / 2.0)} {_num(rest)}")  # harmonic: E = K (r - r0)^2, K = k/2
+            out += ["", "Bonds", ""]
+            b = scene.bonds
+            for q in range(b.n):
+                out.append(f"{q + 1} {int(types[q])} {int(b.i[q]) + 1} {int(b.j[q]) + 1}")
+        return "\n".join(out) + "\n"
+
+    @staticmethod
+    def rigid_text(scene: Scene) -> str:
+        rows = _deck.rigid_bodies(scene)
+        out = ["# fix rigid infile: id mass xcm ycm zcm ixx iyy izz ixy ixz iyz (SI; from the scene)", str(len(rows))]
+        for row in rows:  # LIGGGHTS' infile: the first 11 columns (no velocities, no angular momentum)
+            out.append(" ".join([str(row[0])] + [_num(v) for v in row[1:11]]))
+        return "\n".join(out) + "\n"
+
+    @staticmethod
+    def _write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, checked: bool = False) -> dict:
+        """Write the deck (:data:`DECK`), the data file (:data:`DATA`), with rigid fibers the bodies'
+        file (:data:`RIGID`) and with a drum its prism (:data:`STL`) into ``folder``; return ``{"deck":
+        path, "data": path[, "rigid": path][, "stl": path]}``."""
+        more = {"stl": (STL, Liggghts.stl_text(scene))} if scene.drum is not None else {}
+        return _deck.write_files(folder, Liggghts.build_deck(scene, dt, steps, record_every, checked),
+                                 Liggghts.data_text(scene),
+                                 Liggghts.rigid_text(scene) if scene.rigid_fibers else None, **more)
+
+    # -- reading the output -----------------------------------------------------------------------
+    @staticmethod
+    def _read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
+              version: str) -> RunResult:
+        """The finished run in ``folder`` as a :class:`RunResult` (:func:`fiberdem.engines._deck.read`:
+        the dump, the masses bit for bit, the loop time)."""
+        return _deck.read(folder, scene, engine=NAME, label="LIGGGHTS", dt=dt, steps=steps, record_every=record_every,
+                          integrator=integrator, version=version)
 
     name = NAME
     install = INSTALL
@@ -482,13 +478,13 @@ class Liggghts(ExternalEngine):
     def _missing(self, scene, integrator=None):
         """The contract's checks, then the bonded pairs': beyond :data:`MAX_TYPES` atom types the
         deck cannot keep them out of ``pair gran``, which a scene whose bonded neighbours touch
-        (:func:`touching_bond`) would feel at once."""
+        (:meth:`touching_bond`) would feel at once."""
         miss = super()._missing(scene, integrator)
         if miss is not None:
             return miss
         b = scene.bonds
-        if b.n and _deck.uses_sphere_contacts(scene) and int(sphere_types(scene).max()) == 1:
-            q = touching_bond(scene)
+        if b.n and _deck.uses_sphere_contacts(scene) and int(Liggghts.sphere_types(scene).max()) == 1:
+            q = Liggghts.touching_bond(scene)
             if q is not None:
                 n_bonded = int(np.unique(np.concatenate([b.i, b.j])).size)
                 return ("bonds_with_contacts", f"bonds[{q}] (spheres {int(b.i[q])}, {int(b.j[q])} touching)",
@@ -501,20 +497,30 @@ class Liggghts(ExternalEngine):
         return shutil.which(EXECUTABLE) is not None
 
     def version(self) -> str:
-        return version()
+        """``"LIGGGHTS-PUBLIC 3.8.0"``, read from ``liggghts -h`` (run in a scratch folder: LIGGGHTS
+        writes a log file into its working directory; under the contract's probe time limit)."""
+        exe = Liggghts.executable()
+        if exe not in _VERSIONS:
+            with tempfile.TemporaryDirectory() as tmp:
+                out = probe([exe, "-h", "-log", "none"], cwd=tmp)
+            m = re.search(r"LIGGGHTS-PUBLIC\s+[0-9][0-9.]*", out.stdout + out.stderr)
+            if m is None:
+                raise OutputError(f"cannot read a version from `{exe} -h`: {(out.stdout + out.stderr)[:200]!r}")
+            _VERSIONS[exe] = " ".join(m.group(0).split())
+        return _VERSIONS[exe]
 
     def not_found(self) -> EngineNotFoundError:
         return EngineNotFoundError(
             f"LIGGGHTS executable `{EXECUTABLE}` not found; install it with: {INSTALL} (as root)")
 
     def write_inputs(self, scene, folder, dt, steps, record_every, checked: bool = False, **options) -> dict:
-        paths = write_inputs(scene, folder, dt, steps, record_every, checked)
+        paths = Liggghts._write_inputs(scene, folder, dt, steps, record_every, checked)
         _deck.clear_outputs(folder)
         return paths
 
     def command(self, folder, **options) -> list:
         # -screen and -log files: with stdout a pipe, an ERROR followed by an MPI abort can leave it empty
-        return [executable(), "-in", DECK, "-log", LOG, "-screen", SCREEN]
+        return [Liggghts.executable(), "-in", DECK, "-log", LOG, "-screen", SCREEN]
 
     def error_line(self, folder, stdout, stderr):
         line = _deck.error_line(folder, stdout, stderr)
@@ -524,26 +530,22 @@ class Liggghts(ExternalEngine):
         return _deck.printable(super().failure_quote(returncode, stdout, stderr))
 
     def read(self, folder, scene, *, dt, steps, record_every, integrator, version, **options) -> RunResult:
-        return read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator,
-                    version=version)
+        return Liggghts._read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator,
+                              version=version)
 
 
 ENGINE = Liggghts()
 
-
-def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
-        run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
-        time_limit: float | None = None) -> RunResult:
-    """Run ``scene`` in LIGGGHTS (:meth:`fiberdem.engines.base.ExternalEngine.run`): the state of
-    every sphere in scene order at steps 0, ``record_every``, 2 ``record_every``, ...
-    (``record_every`` = 0: the first and the last state). Raises :class:`EngineNotFoundError`
-    without LIGGGHTS, :class:`EngineError` (quoting LIGGGHTS' ERROR line, run folder kept) when it
-    fails or outlives its time limit, :class:`OutputError` when its output is truncated,
-    :class:`InstabilityError` for a non-finite state."""
-    return ENGINE.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
-                      run_dir=run_dir, check_stability=check_stability, keep_run=keep_run,
-                      time_limit=time_limit)
+#: the module-level names other modules call: the engine's methods
+run = ENGINE.run
+build_deck = Liggghts.build_deck
+sphere_types = Liggghts.sphere_types
+read = ENGINE.read
+data_text = Liggghts.data_text
+version = ENGINE.version
+executable = Liggghts.executable
+available = ENGINE.available
 
 
-__all__ = ["ENGINE", "NAME", "available", "version", "default_integrator", "supported_integrators", "run",
-           "build_deck", "write_inputs", "read_dump", "density_for"]
+__all__ = ["ENGINE", "NAME", "Liggghts", "available", "version", "default_integrator", "supported_integrators",
+           "run", "build_deck", "data_text", "sphere_types", "read", "read_dump", "executable"]

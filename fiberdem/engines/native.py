@@ -1,6 +1,6 @@
 """The native engine: runs a :class:`~fiberdem.scene.Scene` with compiled (numba) kernels.
 
-Contract of :func:`run`: the scene is validated and its arrays copied (the scene is not changed);
+Contract of :meth:`run`: the scene is validated and its arrays copied (the scene is not changed);
 ``steps`` steps of ``dt`` are taken with the chosen integrator; the state is recorded every
 ``record_every`` steps; the run stops with :class:`~fiberdem.errors.InstabilityError` (giving the dt
 used and a stable one) as soon as the state is non-finite or the energy grows without bound, so a
@@ -52,28 +52,166 @@ NEIGHBOR_SKIN = K.NEIGHBOR_SKIN
 MAX_THREADS = int(numba.config.NUMBA_NUM_THREADS)
 
 
-def _threads(value) -> int:
-    """The engine option ``threads``: an integer from 1 to :data:`MAX_THREADS`."""
-    threads = int(float(value))
-    if threads != float(value) or not 1 <= threads <= MAX_THREADS:
-        raise ValueError(value)
-    return threads
-
-
-def available() -> bool:
-    return True
-
-
-def version() -> str:
-    import numba
-
-    return f"fiberdem-native {__version__} (numba {numba.__version__})"
-
-
 class Native(Engine):
     """The native engine under the engine contract (:mod:`fiberdem.engines.base`): every scene
     feature, bending in both formulations (angle and beam), both integrators; it runs in this
     process (no run folder, no time limit)."""
+
+    @staticmethod
+    def _threads(value) -> int:
+        """The engine option ``threads``: an integer from 1 to :data:`MAX_THREADS`."""
+        threads = int(float(value))
+        if threads != float(value) or not 1 <= threads <= MAX_THREADS:
+            raise ValueError(value)
+        return threads
+
+    @staticmethod
+    def _convention(c) -> dict:
+        """The kernels' numbers of the contact law's tangential convention: the lever-arm coefficients
+        (:data:`fiberdem.physics.LEVER_ARMS`) and the history turn (:data:`~fiberdem.physics.HISTORY_TURNS`)."""
+        arms = physics.LEVER_ARMS[c.lever_arm if c is not None else "radius"]
+        return dict(arm_pair_velocity=float(arms[0]), arm_pair_torque=float(arms[1]), arm_wall_velocity=float(arms[2]),
+                    arm_wall_torque=float(arms[3]), arm_drum_velocity=float(arms[4]), arm_drum_torque=float(arms[5]),
+                    history_turn=int(physics.HISTORY_TURNS[c.history if c is not None else "rotate"]))
+
+    @staticmethod
+    def _drum(drum) -> dict:
+        """The kernels' numbers of the scene's drum (:class:`fiberdem.scene.Drum`; none: drum = False)."""
+        if drum is None:
+            return dict(drum=False, drum_x=0.0, drum_y=0.0, drum_radius=0.0, drum_omega=0.0, drum_ramp=0.0,
+                        drum_facets=0, drum_along_face=False)
+        return dict(drum=True, drum_x=float(drum.center[0]), drum_y=float(drum.center[1]),
+                    drum_radius=float(drum.radius),
+                    drum_omega=float(drum.angular_velocity), drum_ramp=float(drum.ramp_time),
+                    drum_facets=int(drum.facets), drum_along_face=bool(drum.facet_velocity == "along-face"))
+
+    @staticmethod
+    def _bending_model(scene: Scene):
+        """The bending springs of ``scene`` as the kernels' :class:`~fiberdem.engines._kernels.BendingModel`
+        (with a copy of the spheres' orientations: the beam bonds' state)."""
+        an, bm, pl, sp = scene.bending.angles, scene.bending.beams, scene.point_loads, scene.spheres
+        turns = (~sp.fixed | sp.pinned) & (scene.body_of() < 0)
+        return K.BendingModel(K.AngleSprings(i=an.i.astype(np.int64), j=an.j.astype(np.int64), k=an.k.astype(np.int64),
+                                             stiffness=an.stiffness.astype(float).copy(),
+                                             rest_angle=an.rest_angle.astype(float).copy()),
+                              beams=K.BeamBonds(i=bm.i.astype(np.int64), j=bm.j.astype(np.int64),
+                                                bending=bm.bending.astype(float).copy(),
+                                                shear=bm.shear.astype(float).copy(),
+                                                length=bm.length.astype(float).copy(),
+                                                rest_direction=bm.rest_direction.astype(float).copy()),
+                              angle=sp.angle.astype(float).copy(), turns=turns,
+                              pinned=np.flatnonzero(sp.pinned).astype(np.int64),
+                              load_sphere=pl.sphere.astype(np.int64), load_force=pl.force.astype(float).reshape(-1, 2),
+                              drag=float(scene.drag), angle_records=np.zeros((1, sp.n)))
+
+    @staticmethod
+    def _chain_runs(bi: np.ndarray, bj: np.ndarray) -> np.ndarray:
+        """(n_runs, 3) int [first sphere, first bond, n bonds] of the maximal runs of consecutive chain
+        bonds (bond k joins bi[k] to bi[k] + 1 and bi[k] = bi[k-1] + 1 within a run), in bond order;
+        a (0, 3) array when some bond does not join i to i + 1 (no chain path)."""
+        if len(bi) == 0 or np.any(bj != bi + 1):
+            return np.zeros((0, 3), np.int64)
+        first = np.flatnonzero(np.r_[True, bi[1:] != bi[:-1] + 1])
+        count = np.diff(np.r_[first, len(bi)])
+        return np.ascontiguousarray(np.stack([bi[first], first, count], 1), dtype=np.int64)
+
+    @staticmethod
+    def _run_checked(scene: Scene, dt: float, steps: int, integrator: str, record_every: int,
+                     threads: int = 1) -> RunResult:
+        """The stepping of a run whose arguments :meth:`Engine.prepare` checked; ``threads`` numba threads
+        in the sphere-sphere contact loop (numba's thread count is put back after the run)."""
+        t_start = time.perf_counter()
+        s = _State(scene, threads)
+        kernel, runs = s.kernel(scene)
+        before = numba.get_num_threads() if threads > 1 else 0  # one thread starts no threading layer
+        if threads > 1:
+            numba.set_num_threads(threads)
+        try:
+            with _numba_cache.announce_compilation(kernel):
+                status, step, records, loop_s = Native._step(s, kernel, runs, float(dt), int(steps), integrator,
+                                                             int(record_every))
+        finally:
+            if threads > 1:
+                numba.set_num_threads(before)
+        if status == K.STATUS_HISTORY_FULL:
+            raise Native._history_full(s, scene, int(s.counters[K.HISTORY_FULL]) - 1, int(step))
+        if status != K.STATUS_OK:
+            reason = "non-finite state" if status == K.STATUS_NONFINITE else (
+                f"energy grew by more than {ENERGY_GROWTH:g} times its scale")
+            limit = scene.stable_dt()
+            stable = limit if dt > limit else 0.5 * dt
+            raise InstabilityError(float(dt), 0.9 * stable if dt > limit else stable, int(step), reason)
+        if record_every > 0:
+            t = np.arange(len(records.position)) * record_every * dt
+        else:
+            t = np.array([0.0, steps * dt])
+        law = s.model.law
+        return RunResult(
+            engine=NAME, engine_version=ENGINE.version(), integrator=integrator, dt=float(dt), steps=int(steps),
+            t=t, x=records.position, v=records.velocity, w=records.spin, wall_s=time.perf_counter() - t_start,
+            loop_s=loop_s,
+            counters={"contact_searches": int(s.counters[K.FORCE_EVALUATIONS]),
+                      "contact_evaluations": int(s.counters[K.CONTACTS_EVALUATED]),
+                      "neighbor_builds": int(s.counters[K.NEIGHBOUR_BUILDS]), "kernel": kernel, "threads": int(threads),
+                      "contacts_enabled": bool(law.contacts), "gravity_enabled": bool(law.gravity),
+                      "rigid_bodies": len(scene.rigid_fibers)},
+            angle=None if s.bending is None else s.bending.angle_records,
+        )
+
+    @staticmethod
+    def _history_full(s: _State, scene: Scene, i: int, step: int) -> EngineError:
+        """The error of a run stopped because sphere ``i`` had more frictional sphere-sphere contacts
+        than its tangential history slots (the contacts touching it at that step, counted here)."""
+        x, r = s.model.spheres.position, s.model.spheres.radius
+        if i < -1:  # the drum's slots (the kernel's -(1 + i) - 1)
+            return EngineError(NAME,
+                               f"sphere {-i - 2} touched three faces of the drum's {scene.drum.facets}-gon at step "
+                               f"{step} (a sphere keeps the tangential histories of two): its overlap is too large for "
+                               "faces this short; use fewer facets or a stiffer contact")
+        d = np.hypot(*(x - x[i]).T)
+        body = scene.body_of()
+        bonded = set(scene.bonds.j[scene.bonds.i == i].tolist()) | set(scene.bonds.i[scene.bonds.j == i].tolist())
+        touching = [j for j in range(i + 1, len(r)) if d[j] < r[i] + r[j] and j not in bonded
+                    and (body[i] < 0 or body[j] != body[i])]
+        slots = s.model.law.history_slots
+        return EngineError(NAME, f"sphere {i} touched {len(touching)} higher-numbered spheres at step {step} "
+                           f"(spheres {', '.join(map(str, touching[:12]))}), more frictional contacts than the {slots} "
+                           "tangential history slots a sphere keeps for them (native.HISTORY_SLOTS); a contact "
+                           "without its history would silently lose its tangential spring: raise "
+                           "native.HISTORY_SLOTS or make the packing less dense")
+
+    @staticmethod
+    def _step(s: _State, kernel: str, runs, dt: float, steps: int, integrator: str, record_every: int):
+        """The energy bound and the records, then the stepping kernel; (status, step, records, loop_s)."""
+        n = len(s.model.spheres.mass)
+        n_rec = (steps // record_every + 1) if record_every > 0 else 2
+        records = K.Records(position=np.zeros((n_rec, n, 2)), velocity=np.zeros((n_rec, n, 2)),
+                            spin=np.zeros((n_rec, n)))
+        stepping = K.Stepping(dt=dt, steps=steps,
+                              integrator=K.SYMPLECTIC_EULER if integrator == "symplectic-euler" else K.VELOCITY_VERLET,
+                              record_every=record_every, check_every=int(max(1, min(1000, steps // 10 or 1))),
+                              energy_start=float(s.energy()), energy_scale=float(s.energy_scale()),
+                              energy_growth=float(ENERGY_GROWTH))
+        if record_every == 0:  # record 0 = initial state, record 1 = final state (the kernel's only record)
+            sp = s.model.spheres
+            records.position[0], records.velocity[0], records.spin[0] = sp.position, sp.velocity, sp.spin
+            into = K.Records(records.position[-1:], records.velocity[-1:], records.spin[-1:])
+        else:
+            into = records
+        t_loop = time.perf_counter()
+        if kernel == "chain":
+            status, step = K.run_chain(s.model, runs, s.contacts, stepping, into, s.counters)
+        elif kernel == "rigid":
+            status, step = K.run_rigid(s.model, stepping, into, s.counters)
+        elif kernel == "bending":
+            angles = np.zeros((n_rec, n))
+            angles[0] = s.bending.angle
+            s.bending = s.bending._replace(angle_records=angles if record_every else angles[-1:])
+            status, step = K.run_bending(s.model, s.bending, s.contacts, s.loads, stepping, into, s.counters)
+            s.bending = s.bending._replace(angle_records=angles)
+        else:
+            status, step = K.run_general(s.model, s.contacts, s.loads, stepping, into, s.counters)
+        return status, step, records, time.perf_counter() - t_loop
 
     name = NAME
     install = "pip install -e . (the fiberdem package itself)"
@@ -89,38 +227,24 @@ class Native(Engine):
                                      f"= {MAX_THREADS} in this process)")}
 
     def available(self) -> bool:
-        return available()
+        return True
 
     def version(self) -> str:
-        return version()
+        import numba
+
+        return f"fiberdem-native {__version__} (numba {numba.__version__})"
 
     def run_checked(self, scene, *, dt, steps, integrator, record_every, run_dir=None, keep_run=None,
                     time_limit=None, **options) -> RunResult:
-        """:func:`run`'s stepping (``run_dir``, ``keep_run`` and ``time_limit`` do not apply: no files,
+        """:meth:`run`'s stepping (``run_dir``, ``keep_run`` and ``time_limit`` do not apply: no files,
         no child)."""
-        return _run_checked(scene, dt, steps, integrator, record_every, int(options.get("threads", 1)))
+        return Native._run_checked(scene, dt, steps, integrator, record_every, int(options.get("threads", 1)))
 
 
 ENGINE = Native()
 
-
-def _convention(c) -> dict:
-    """The kernels' numbers of the contact law's tangential convention: the lever-arm coefficients
-    (:data:`fiberdem.physics.LEVER_ARMS`) and the history turn (:data:`~fiberdem.physics.HISTORY_TURNS`)."""
-    arms = physics.LEVER_ARMS[c.lever_arm if c is not None else "radius"]
-    return dict(arm_pair_velocity=float(arms[0]), arm_pair_torque=float(arms[1]), arm_wall_velocity=float(arms[2]),
-                arm_wall_torque=float(arms[3]), arm_drum_velocity=float(arms[4]), arm_drum_torque=float(arms[5]),
-                history_turn=int(physics.HISTORY_TURNS[c.history if c is not None else "rotate"]))
-
-
-def _drum(drum) -> dict:
-    """The kernels' numbers of the scene's drum (:class:`fiberdem.scene.Drum`; none: drum = False)."""
-    if drum is None:
-        return dict(drum=False, drum_x=0.0, drum_y=0.0, drum_radius=0.0, drum_omega=0.0, drum_ramp=0.0,
-                    drum_facets=0, drum_along_face=False)
-    return dict(drum=True, drum_x=float(drum.center[0]), drum_y=float(drum.center[1]), drum_radius=float(drum.radius),
-                drum_omega=float(drum.angular_velocity), drum_ramp=float(drum.ramp_time),
-                drum_facets=int(drum.facets), drum_along_face=bool(drum.facet_velocity == "along-face"))
+#: the module-level names other modules call: the engine's methods
+run = ENGINE.run
 
 
 class _State:
@@ -169,7 +293,7 @@ class _State:
                     gravity_x=float(g[0]) if use_gravity else 0.0, gravity_y=float(g[1]) if use_gravity else 0.0,
                     history_slots=int(history_slots),
                     friction_compressive=bool(c is not None and c.friction_limit == "compressive"),
-                    **_convention(c), **_drum(scene.drum), threads=int(threads))
+                    **Native._convention(c), **Native._drum(scene.drum), threads=int(threads))
         self.model = K.Model(spheres, bodies, bonds, walls, law)
         # bonded partners never touch: CSR exclusion lists
         partners = [[] for _ in range(n)]
@@ -187,7 +311,7 @@ class _State:
         self.loads = K.Loads(force=np.zeros((n, 2)), torque=np.zeros(n), body_force=np.zeros((nr, 2)),
                              body_torque=np.zeros(nr))
         self.counters = np.zeros(K.N_COUNTERS, np.int64)
-        self.bending = _bending_model(scene) if (scene.bending.n or scene.point_loads.n or scene.drag) else None
+        self.bending = Native._bending_model(scene) if (scene.bending.n or scene.point_loads.n or scene.drag) else None
 
     def energy(self) -> float:
         if self.bending is not None:
@@ -229,7 +353,7 @@ class _State:
         - ``"chain"`` (:func:`~fiberdem.engines._kernels.run_chain`): no rigid fibers, every bond
           joins sphere i to i + 1, at most once, in increasing order (string, chain), and either
           no contacts or frictionless sphere-sphere contacts without walls (neighbour list); the
-          argument is the runs of consecutive bonds (:func:`_chain_runs`);
+          argument is the runs of consecutive bonds (:meth:`Native._chain_runs`);
         - ``"rigid"`` (:func:`~fiberdem.engines._kernels.run_rigid`): no bonds, every sphere a
           member of a rigid fiber, frictionless, no sphere-sphere contacts between two fibers
           (rigid impact);
@@ -247,7 +371,7 @@ class _State:
         chain_contacts = (not law.contacts) or (
             not law.tangential and len(walls.point) == 0 and not law.drum and law.sphere_sphere)
         if chain_contacts and nr == 0 and nb > 0 and bool(np.all(np.diff(bonds.i) > 0)):
-            runs = _chain_runs(bonds.i, bonds.j)
+            runs = Native._chain_runs(bonds.i, bonds.j)
             if len(runs):
                 return "chain", runs
         if (nb == 0 and nr > 0 and bool(np.all(sp.body >= 0)) and not law.tangential and not law.drum
@@ -256,145 +380,3 @@ class _State:
         return "general", None
 
 
-def _bending_model(scene: Scene):
-    """The bending springs of ``scene`` as the kernels' :class:`~fiberdem.engines._kernels.BendingModel`
-    (with a copy of the spheres' orientations: the beam bonds' state)."""
-    an, bm, pl, sp = scene.bending.angles, scene.bending.beams, scene.point_loads, scene.spheres
-    turns = (~sp.fixed | sp.pinned) & (scene.body_of() < 0)
-    return K.BendingModel(K.AngleSprings(i=an.i.astype(np.int64), j=an.j.astype(np.int64), k=an.k.astype(np.int64),
-                                         stiffness=an.stiffness.astype(float).copy(),
-                                         rest_angle=an.rest_angle.astype(float).copy()),
-                          beams=K.BeamBonds(i=bm.i.astype(np.int64), j=bm.j.astype(np.int64),
-                                            bending=bm.bending.astype(float).copy(), shear=bm.shear.astype(float).copy(),
-                                            length=bm.length.astype(float).copy(),
-                                            rest_direction=bm.rest_direction.astype(float).copy()),
-                          angle=sp.angle.astype(float).copy(), turns=turns,
-                          pinned=np.flatnonzero(sp.pinned).astype(np.int64),
-                          load_sphere=pl.sphere.astype(np.int64), load_force=pl.force.astype(float).reshape(-1, 2),
-                          drag=float(scene.drag), angle_records=np.zeros((1, sp.n)))
-
-
-def _chain_runs(bi: np.ndarray, bj: np.ndarray) -> np.ndarray:
-    """(n_runs, 3) int [first sphere, first bond, n bonds] of the maximal runs of consecutive chain
-    bonds (bond k joins bi[k] to bi[k] + 1 and bi[k] = bi[k-1] + 1 within a run), in bond order;
-    a (0, 3) array when some bond does not join i to i + 1 (no chain path)."""
-    if len(bi) == 0 or np.any(bj != bi + 1):
-        return np.zeros((0, 3), np.int64)
-    first = np.flatnonzero(np.r_[True, bi[1:] != bi[:-1] + 1])
-    count = np.diff(np.r_[first, len(bi)])
-    return np.ascontiguousarray(np.stack([bi[first], first, count], 1), dtype=np.int64)
-
-
-def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
-        run_dir=None, check_stability: bool = True) -> RunResult:
-    """Run ``scene`` for ``steps`` steps of ``dt`` seconds; see the module docstring (the engine's
-    :meth:`~fiberdem.engines.base.Engine.run`: its checks, then the stepping).
-
-    Parameters
-    ----------
-    scene : Scene
-    dt : float, s; refused beyond ``scene.stable_dt()`` unless ``check_stability`` is False
-    steps : int >= 0
-    integrator : ``"symplectic-euler"`` (default) or ``"velocity-verlet"``
-    record_every : int, record every this many steps (0: only the initial and the final state)
-    run_dir : ignored (the native engine writes no files)
-    """
-    return ENGINE.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
-                      check_stability=check_stability)
-
-
-def _run_checked(scene: Scene, dt: float, steps: int, integrator: str, record_every: int,
-                 threads: int = 1) -> RunResult:
-    """The stepping of a run whose arguments :meth:`Engine.prepare` checked; ``threads`` numba threads
-    in the sphere-sphere contact loop (numba's thread count is put back after the run)."""
-    t_start = time.perf_counter()
-    s = _State(scene, threads)
-    kernel, runs = s.kernel(scene)
-    before = numba.get_num_threads() if threads > 1 else 0  # one thread starts no threading layer
-    if threads > 1:
-        numba.set_num_threads(threads)
-    try:
-        with _numba_cache.announce_compilation(kernel):
-            status, step, records, loop_s = _step(s, kernel, runs, float(dt), int(steps), integrator,
-                                                  int(record_every))
-    finally:
-        if threads > 1:
-            numba.set_num_threads(before)
-    if status == K.STATUS_HISTORY_FULL:
-        raise _history_full(s, scene, int(s.counters[K.HISTORY_FULL]) - 1, int(step))
-    if status != K.STATUS_OK:
-        reason = "non-finite state" if status == K.STATUS_NONFINITE else (
-            f"energy grew by more than {ENERGY_GROWTH:g} times its scale")
-        limit = scene.stable_dt()
-        stable = limit if dt > limit else 0.5 * dt
-        raise InstabilityError(float(dt), 0.9 * stable if dt > limit else stable, int(step), reason)
-    if record_every > 0:
-        t = np.arange(len(records.position)) * record_every * dt
-    else:
-        t = np.array([0.0, steps * dt])
-    law = s.model.law
-    return RunResult(
-        engine=NAME, engine_version=version(), integrator=integrator, dt=float(dt), steps=int(steps),
-        t=t, x=records.position, v=records.velocity, w=records.spin, wall_s=time.perf_counter() - t_start,
-        loop_s=loop_s,
-        counters={"contact_searches": int(s.counters[K.FORCE_EVALUATIONS]),
-                  "contact_evaluations": int(s.counters[K.CONTACTS_EVALUATED]),
-                  "neighbor_builds": int(s.counters[K.NEIGHBOUR_BUILDS]), "kernel": kernel, "threads": int(threads),
-                  "contacts_enabled": bool(law.contacts), "gravity_enabled": bool(law.gravity),
-                  "rigid_bodies": len(scene.rigid_fibers)},
-        angle=None if s.bending is None else s.bending.angle_records,
-    )
-
-
-def _history_full(s: _State, scene: Scene, i: int, step: int) -> EngineError:
-    """The error of a run stopped because sphere ``i`` had more frictional sphere-sphere contacts
-    than its tangential history slots (the contacts touching it at that step, counted here)."""
-    x, r = s.model.spheres.position, s.model.spheres.radius
-    if i < -1:  # the drum's slots (the kernel's -(1 + i) - 1)
-        return EngineError(NAME, f"sphere {-i - 2} touched three faces of the drum's {scene.drum.facets}-gon at step "
-                           f"{step} (a sphere keeps the tangential histories of two): its overlap is too large for "
-                           "faces this short; use fewer facets or a stiffer contact")
-    d = np.hypot(*(x - x[i]).T)
-    body = scene.body_of()
-    bonded = set(scene.bonds.j[scene.bonds.i == i].tolist()) | set(scene.bonds.i[scene.bonds.j == i].tolist())
-    touching = [j for j in range(i + 1, len(r)) if d[j] < r[i] + r[j] and j not in bonded
-                and (body[i] < 0 or body[j] != body[i])]
-    slots = s.model.law.history_slots
-    return EngineError(NAME, f"sphere {i} touched {len(touching)} higher-numbered spheres at step {step} "
-                       f"(spheres {', '.join(map(str, touching[:12]))}), more frictional contacts than the {slots} "
-                       "tangential history slots a sphere keeps for them (native.HISTORY_SLOTS); a contact "
-                       "without its history would silently lose its tangential spring: raise "
-                       "native.HISTORY_SLOTS or make the packing less dense")
-
-
-def _step(s: _State, kernel: str, runs, dt: float, steps: int, integrator: str, record_every: int):
-    """The energy bound and the records, then the stepping kernel; (status, step, records, loop_s)."""
-    n = len(s.model.spheres.mass)
-    n_rec = (steps // record_every + 1) if record_every > 0 else 2
-    records = K.Records(position=np.zeros((n_rec, n, 2)), velocity=np.zeros((n_rec, n, 2)),
-                        spin=np.zeros((n_rec, n)))
-    stepping = K.Stepping(dt=dt, steps=steps,
-                          integrator=K.SYMPLECTIC_EULER if integrator == "symplectic-euler" else K.VELOCITY_VERLET,
-                          record_every=record_every, check_every=int(max(1, min(1000, steps // 10 or 1))),
-                          energy_start=float(s.energy()), energy_scale=float(s.energy_scale()),
-                          energy_growth=float(ENERGY_GROWTH))
-    if record_every == 0:  # record 0 = initial state, record 1 = final state (the kernel's only record)
-        sp = s.model.spheres
-        records.position[0], records.velocity[0], records.spin[0] = sp.position, sp.velocity, sp.spin
-        into = K.Records(records.position[-1:], records.velocity[-1:], records.spin[-1:])
-    else:
-        into = records
-    t_loop = time.perf_counter()
-    if kernel == "chain":
-        status, step = K.run_chain(s.model, runs, s.contacts, stepping, into, s.counters)
-    elif kernel == "rigid":
-        status, step = K.run_rigid(s.model, stepping, into, s.counters)
-    elif kernel == "bending":
-        angles = np.zeros((n_rec, n))
-        angles[0] = s.bending.angle
-        s.bending = s.bending._replace(angle_records=angles if record_every else angles[-1:])
-        status, step = K.run_bending(s.model, s.bending, s.contacts, s.loads, stepping, into, s.counters)
-        s.bending = s.bending._replace(angle_records=angles)
-    else:
-        status, step = K.run_general(s.model, s.contacts, s.loads, stepping, into, s.counters)
-    return status, step, records, time.perf_counter() - t_loop

@@ -179,237 +179,223 @@ CLUMP_RTOL = 1e-12
 QUOTE_LINES = 6
 
 
-def available() -> bool:
-    """Whether :data:`PYTHON` exists and YADE's module folder :data:`YADE_PY` holds ``yade``."""
-    return os.access(PYTHON, os.X_OK) and os.path.isfile(os.path.join(YADE_PY, "yade", "__init__.py"))
-
-
-def _not_found() -> EngineNotFoundError:
-    return EngineNotFoundError(
-        f"YADE not found: {PYTHON} cannot import yade from {YADE_PY}; install it with `{INSTALL}`")
-
-
-@functools.cache
-def _probe_version(python: str, yade_py: str) -> str:
-    code = f"import sys; sys.path.insert(0, {yade_py!r}); import yade.config as c; print(c.version)"
-    out = probe([python, "-c", code], env=_child_env())
-    lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
-    if out.returncode != 0 or not lines:
-        raise EngineError(NAME, _last_lines(out.stderr or out.stdout))
-    return f"YADE {lines[-1].strip()}"
-
-
-def version() -> str:
-    """``"YADE 2023.02a"`` (asks the system Python once per process, under the probe time limit)."""
-    if not available():
-        raise _not_found()
-    return _probe_version(PYTHON, YADE_PY)
-
-
-def _child_env() -> dict:
-    env = dict(os.environ)
-    env["OMP_NUM_THREADS"] = "1"
-    for var in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV"):  # the venv's settings are not the system Python's
-        env.pop(var, None)
-    return env
-
-
-def _last_lines(text: str, n: int = QUOTE_LINES) -> str:
-    lines = [ln.rstrip() for ln in text.splitlines() if ln.strip()]
-    return " | ".join(lines[-n:]) if lines else "(no output)"
-
-
-# -- scene -> data ----------------------------------------------------------------------------------
 def _f(x) -> str:
     """A float as the shortest literal that reads back exactly."""
     return repr(float(x))
 
 
-def _wall_axis(k: int, wall) -> tuple[int, float, int]:
-    """(axis, position along it, sense) of an axis-aligned scene wall (the capabilities refuse others)."""
-    n = np.asarray(wall.normal, float)
-    for axis in (0, 1):
-        other = 1 - axis
-        if n[other] == 0.0 and abs(n[axis]) == 1.0:
-            return axis, float(wall.point[axis]), int(np.sign(n[axis]))
-    raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the script")
-
-
-def scene_data(scene: Scene) -> dict:
-    """The scene as the plain data the script holds (lists of numbers)."""
-    sp = scene.spheres
-    body = scene.body_of()
-    rows = []
-    for i in range(sp.n):
-        fixed, pinned = bool(sp.fixed[i]), bool(sp.pinned[i])
-        vel = (0.0, 0.0) if fixed else tuple(sp.velocity[i])
-        w = 0.0 if fixed and not pinned else float(sp.angular_velocity[i])
-        if body[i] >= 0:
-            w = float(scene.rigid_fibers[body[i]].angular_velocity)
-        rows.append((float(sp.position[i, 0]), float(sp.position[i, 1]), float(vel[0]), float(vel[1]), w,
-                     float(sp.radius[i]), float(sp.mass[i]), float(sp.inertia[i]), fixed, pinned))
-    fibers = [([int(m) for m in f.members], (float(f.velocity[0]), float(f.velocity[1])),
-               float(f.angular_velocity), f.mass(sp), f.inertia(sp), f.member) for f in scene.rigid_fibers]
-    bonds = [list(row) for row in bond_rows(scene)]
-    walls = [_wall_axis(k, w) for k, w in enumerate(scene.walls)] if scene.needs_contacts else []
-    g = scene.gravity
-    gravity = None if g is None or not np.any(np.asarray(g) != 0) else (float(g[0]), float(g[1]))
-    c = scene.contact
-    contact = None
-    if scene.needs_contacts:
-        frictionless = c.frictionless
-        contact = {"kn": float(c.stiffness), "cn": float(c.damping), "sphere_sphere": bool(c.sphere_sphere),
-                   "tensile": c.tensile, "ks": 0.0 if frictionless else float(c.tangential_stiffness),
-                   "mu": 0.0 if frictionless else float(c.friction)}
-    pl = scene.point_loads
-    loads: dict = {}
-    for q in range(pl.n):  # several loads on one sphere: their sum (one permanent force per body)
-        f = loads.setdefault(int(pl.sphere[q]), [0.0, 0.0])
-        f[0] += float(pl.force[q, 0])
-        f[1] += float(pl.force[q, 1])
-    drum = None
-    if scene.drum is not None and scene.needs_contacts:
-        dr = scene.drum
-        h = DRUM_HALF_HEIGHT * float(sp.radius.max())
-        vert = dr.vertices()
-        facets = []
-        for j in range(len(vert)):
-            a, b = vert[j - 1], vert[j]
-            mid = 0.5 * (a + b)
-            p0, p1 = 2.0 * a - mid, 2.0 * b - mid
-            facets.append(((float(p0[0]), float(p0[1]), -h), (float(p1[0]), float(p1[1]), -h),
-                           (float(mid[0]), float(mid[1]), h)))
-        drum = {"center": (float(dr.center[0]), float(dr.center[1])), "omega": float(dr.angular_velocity),
-                "facets": facets}
-    return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "drum": drum, "gravity": gravity,
-            "contact": contact, "moments": bool(scene.bending.beams.n),
-            "loads": [(i, f[0], f[1]) for i, f in loads.items()], "drag": float(scene.drag)}
-
-
-def bond_rows(scene: Scene) -> list[tuple]:
-    """(i, j, kn, l0, ks, kr) of every cohesive interaction: the scene's bonds (kn = k, rest length
-    l0), each with the shear and bending stiffness of the beam bond between the same spheres (ks =
-    k_s, kr = k_r; 0, 0 without one); a beam without a bond has kn = 0 and l0 its length at the
-    run's start. See the module docstring (beams) for why these map one to one."""
-    bd, bm, sp = scene.bonds, scene.bending.beams, scene.spheres
-    rows = {(int(bd.i[k]), int(bd.j[k])): [float(bd.stiffness[k]), float(bd.rest_length[k]), 0.0, 0.0]
-            for k in range(bd.n)}
-    for q in range(bm.n):
-        i, j = int(bm.i[q]), int(bm.j[q])
-        key = (j, i) if (j, i) in rows and (i, j) not in rows else (i, j)
-        if key not in rows:
-            rows[key] = [0.0, float(np.hypot(*(sp.position[j] - sp.position[i]))), 0.0, 0.0]
-        rows[key][2:] = [float(bm.shear[q]), float(bm.bending[q])]
-    return [(i, j, *v) for (i, j), v in rows.items()]
-
-
-def _rows(rows, fmt) -> str:
-    return "".join(f"\n    {fmt(r)}," for r in rows)
-
-
-def build_script(scene: Scene, dt: float, steps: int, record_every: int, checked: bool = False) -> str:
-    """The YADE script (text) that runs ``scene`` for ``steps`` steps of ``dt`` seconds, recording every
-    ``record_every`` steps (0: the initial and the final state) into ``result.npz`` beside itself."""
-    if not checked:  # a run's Engine.prepare has checked both
-        scene.validate()
-        ENGINE.refuse_unsupported(scene)
-    d = scene_data(scene)
-    sp_rows = _rows(d["spheres"], lambda r: "(" + ", ".join(_f(x) for x in r[:8]) + f", {r[8]!r}, {r[9]!r})")
-    fib_rows = _rows(d["fibers"], lambda f: f"({list(f[0])!r}, ({_f(f[1][0])}, {_f(f[1][1])}), {_f(f[2])}, "
-                                            f"{_f(f[3])}, {_f(f[4])}, {f[5]!r})")
-    bond_text = _rows(d["bonds"], lambda b: f"({b[0]}, {b[1]}, {_f(b[2])}, {_f(b[3])}, {_f(b[4])}, {_f(b[5])})")
-    wall_rows = _rows(d["walls"], lambda w: f"({w[0]}, {_f(w[1])}, {w[2]})")
-    dr = d["drum"]
-    drum = "None" if dr is None else (
-        f"{{'center': ({_f(dr['center'][0])}, {_f(dr['center'][1])}), 'omega': {_f(dr['omega'])}, 'facets': ["
-        + "".join("\n    (" + ", ".join("(" + ", ".join(_f(c) for c in p) + ")" for p in tri) + ")," for tri in dr["facets"])
-        + "\n]}")
-    g = d["gravity"]
-    gravity = "None" if g is None else f"({_f(g[0])}, {_f(g[1])})"
-    c = d["contact"]
-    contact = "None" if c is None else (f"{{'kn': {_f(c['kn'])}, 'cn': {_f(c['cn'])}, 'ks': {_f(c['ks'])}, "
-                                        f"'mu': {_f(c['mu'])}, 'sphere_sphere': {c['sphere_sphere']!r}}}")
-    n = scene.n_spheres
-    def count(k, what):
-        return f"{k} {what}" + ("" if k == 1 else "s")
-
-    summary = (f"{count(n, 'sphere')}, {count(len(d['fibers']), 'rigid fiber')} (clumps), "
-               f"{count(len(d['bonds']), 'bond')}, {count(len(d['walls']), 'wall')}, "
-               f"{'a drum of ' + count(len(dr['facets']), 'facet') + ', ' if dr else ''}gravity {'on' if g else 'off'}, contacts "
-               f"{'on (ViscElMat, normal force cut at zero)' if c else 'off (no collider)'}")
-    return _TEMPLATE.format(
-        version=__version__, summary=summary, python=PYTHON, yade_py=YADE_PY,
-        dt=_f(dt), steps=int(steps), record_every=int(record_every), spheres=sp_rows, fibers=fib_rows,
-        bonds=bond_text, moments=d["moments"], loads=_rows(d["loads"], lambda r: f"({r[0]}, {_f(r[1])}, {_f(r[2])})"),
-        drag=_f(d["drag"]), walls=wall_rows, drum=drum, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
-        result=RESULT,
-    )
-
-
-def write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, checked: bool = False) -> dict:
-    """Write the script into ``folder``; return the paths ``{"script", "log", "result"}`` (the last
-    two are written by the run)."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    text = build_script(scene, dt, steps, record_every, checked)
-    script = folder / SCRIPT
-    script.write_text(text)
-    return {"script": script, "log": folder / LOG, "result": folder / RESULT}
-
-
-# -- run -------------------------------------------------------------------------------------------
-def read_result(folder, n_spheres: int, steps: int, record_every: int) -> dict:
-    """Read ``folder/result.npz``; raise :class:`OutputError` if it is missing, unreadable or short."""
-    path = Path(folder) / RESULT
-    if not path.is_file():
-        raise OutputError(f"YADE wrote no {RESULT} in {folder} (see {LOG} there)")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is an OutputError
-        raise OutputError(f"{path} is unreadable ({exc}); see {LOG} beside it") from None
-    n_rec = (steps // record_every + 1) if record_every > 0 else 2
-    expect_steps = np.arange(n_rec) * record_every if record_every > 0 else np.array([0, steps])
-    for key, shape in (("x", (n_rec, n_spheres, 2)), ("v", (n_rec, n_spheres, 2)), ("w", (n_rec, n_spheres)),
-                       ("steps", (n_rec,))):
-        if key not in data or data[key].shape != shape:
-            got = data[key].shape if key in data else "missing"
-            raise OutputError(f"{path}: `{key}` has shape {got}, expected {shape} (truncated run?)")
-    if not np.array_equal(data["steps"], expect_steps):
-        raise OutputError(f"{path}: recorded steps {data['steps'][:3].tolist()}... differ from the expected "
-                          f"{expect_steps[:3].tolist()}... (truncated run?)")
-    return data
-
-
-def read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
-         version: str = "") -> RunResult:
-    """The finished run in ``folder`` as a :class:`RunResult` (:func:`read_result`;
-    :class:`InstabilityError` for a non-finite state)."""
-    data = read_result(folder, scene.n_spheres, int(steps), int(record_every))
-    x, v, w = data["x"], data["v"], data["w"]
-    finite = np.isfinite(x).all(axis=(1, 2)) & np.isfinite(v).all(axis=(1, 2)) & np.isfinite(w).all(axis=1)
-    if not finite.all():
-        limit = scene.stable_dt()
-        stable = 0.9 * limit if dt > limit else 0.5 * dt
-        check_finite_records("YADE", dt, stable, data["steps"], x, v, w)
-    counters = {"contacts_enabled": bool(scene.needs_contacts),
-                "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
-                "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n),
-                "clump_mass": data["clump_mass"].tolist(), "clump_inertia_z": data["clump_inertia"].tolist()}
-    if scene.needs_contacts:
-        counters["contact_tensile"] = "cutoff"
-    rec_steps = data["steps"].astype(np.int64)
-    return RunResult(
-        engine=NAME, engine_version=f"YADE {data['yade_version'].item()}", integrator=integrator,
-        dt=float(dt), steps=int(steps), t=rec_steps * float(dt), x=x, v=v, w=w,
-        loop_s=float(data["loop_s"]), counters=counters,
-    )
-
-
 class Yade(ExternalEngine):
-    """YADE under the engine contract: check -> :func:`write_inputs` -> ``python3 script.py``
-    (time limit, process group, ``OMP_NUM_THREADS=1``) -> :func:`read`. The run folder keeps the
+    """YADE under the engine contract: check -> :meth:`write_inputs` -> ``python3 script.py``
+    (time limit, process group, ``OMP_NUM_THREADS=1``) -> :meth:`read`. The run folder keeps the
     script, its log ``yade.log`` and its result until a successful read."""
+
+    @staticmethod
+    def _not_found() -> EngineNotFoundError:
+        return EngineNotFoundError(
+            f"YADE not found: {PYTHON} cannot import yade from {YADE_PY}; install it with `{INSTALL}`")
+
+    @staticmethod
+    @functools.cache
+    def _probe_version(python: str, yade_py: str) -> str:
+        code = f"import sys; sys.path.insert(0, {yade_py!r}); import yade.config as c; print(c.version)"
+        out = probe([python, "-c", code], env=ENGINE.child_env())
+        lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
+        if out.returncode != 0 or not lines:
+            raise EngineError(NAME, Yade._last_lines(out.stderr or out.stdout))
+        return f"YADE {lines[-1].strip()}"
+
+    @staticmethod
+    def _last_lines(text: str, n: int = QUOTE_LINES) -> str:
+        lines = [ln.rstrip() for ln in text.splitlines() if ln.strip()]
+        return " | ".join(lines[-n:]) if lines else "(no output)"
+
+    # -- scene -> data ----------------------------------------------------------------------------------
+    @staticmethod
+    def _wall_axis(k: int, wall) -> tuple[int, float, int]:
+        """(axis, position along it, sense) of an axis-aligned scene wall (the capabilities refuse others)."""
+        n = np.asarray(wall.normal, float)
+        for axis in (0, 1):
+            other = 1 - axis
+            if n[other] == 0.0 and abs(n[axis]) == 1.0:
+                return axis, float(wall.point[axis]), int(np.sign(n[axis]))
+        raise AssertionError(f"walls[{k}] is not axis-aligned: refused by CAPABILITIES before the script")
+
+    @staticmethod
+    def scene_data(scene: Scene) -> dict:
+        """The scene as the plain data the script holds (lists of numbers)."""
+        sp = scene.spheres
+        body = scene.body_of()
+        rows = []
+        for i in range(sp.n):
+            fixed, pinned = bool(sp.fixed[i]), bool(sp.pinned[i])
+            vel = (0.0, 0.0) if fixed else tuple(sp.velocity[i])
+            w = 0.0 if fixed and not pinned else float(sp.angular_velocity[i])
+            if body[i] >= 0:
+                w = float(scene.rigid_fibers[body[i]].angular_velocity)
+            rows.append((float(sp.position[i, 0]), float(sp.position[i, 1]), float(vel[0]), float(vel[1]), w,
+                         float(sp.radius[i]), float(sp.mass[i]), float(sp.inertia[i]), fixed, pinned))
+        fibers = [([int(m) for m in f.members], (float(f.velocity[0]), float(f.velocity[1])),
+                   float(f.angular_velocity), f.mass(sp), f.inertia(sp), f.member) for f in scene.rigid_fibers]
+        bonds = [list(row) for row in Yade.bond_rows(scene)]
+        walls = [Yade._wall_axis(k, w) for k, w in enumerate(scene.walls)] if scene.needs_contacts else []
+        g = scene.gravity
+        gravity = None if g is None or not np.any(np.asarray(g) != 0) else (float(g[0]), float(g[1]))
+        c = scene.contact
+        contact = None
+        if scene.needs_contacts:
+            frictionless = c.frictionless
+            contact = {"kn": float(c.stiffness), "cn": float(c.damping), "sphere_sphere": bool(c.sphere_sphere),
+                       "tensile": c.tensile, "ks": 0.0 if frictionless else float(c.tangential_stiffness),
+                       "mu": 0.0 if frictionless else float(c.friction)}
+        pl = scene.point_loads
+        loads: dict = {}
+        for q in range(pl.n):  # several loads on one sphere: their sum (one permanent force per body)
+            f = loads.setdefault(int(pl.sphere[q]), [0.0, 0.0])
+            f[0] += float(pl.force[q, 0])
+            f[1] += float(pl.force[q, 1])
+        drum = None
+        if scene.drum is not None and scene.needs_contacts:
+            dr = scene.drum
+            h = DRUM_HALF_HEIGHT * float(sp.radius.max())
+            vert = dr.vertices()
+            facets = []
+            for j in range(len(vert)):
+                a, b = vert[j - 1], vert[j]
+                mid = 0.5 * (a + b)
+                p0, p1 = 2.0 * a - mid, 2.0 * b - mid
+                facets.append(((float(p0[0]), float(p0[1]), -h), (float(p1[0]), float(p1[1]), -h),
+                               (float(mid[0]), float(mid[1]), h)))
+            drum = {"center": (float(dr.center[0]), float(dr.center[1])), "omega": float(dr.angular_velocity),
+                    "facets": facets}
+        return {"spheres": rows, "fibers": fibers, "bonds": bonds, "walls": walls, "drum": drum, "gravity": gravity,
+                "contact": contact, "moments": bool(scene.bending.beams.n),
+                "loads": [(i, f[0], f[1]) for i, f in loads.items()], "drag": float(scene.drag)}
+
+    @staticmethod
+    def bond_rows(scene: Scene) -> list[tuple]:
+        """(i, j, kn, l0, ks, kr) of every cohesive interaction: the scene's bonds (kn = k, rest length
+        l0), each with the shear and bending stiffness of the beam bond between the same spheres (ks =
+        k_s, kr = k_r; 0, 0 without one); a beam without a bond has kn = 0 and l0 its length at the
+        run's start. See the module docstring (beams) for why these map one to one."""
+        bd, bm, sp = scene.bonds, scene.bending.beams, scene.spheres
+        rows = {(int(bd.i[k]), int(bd.j[k])): [float(bd.stiffness[k]), float(bd.rest_length[k]), 0.0, 0.0]
+                for k in range(bd.n)}
+        for q in range(bm.n):
+            i, j = int(bm.i[q]), int(bm.j[q])
+            key = (j, i) if (j, i) in rows and (i, j) not in rows else (i, j)
+            if key not in rows:
+                rows[key] = [0.0, float(np.hypot(*(sp.position[j] - sp.position[i]))), 0.0, 0.0]
+            rows[key][2:] = [float(bm.shear[q]), float(bm.bending[q])]
+        return [(i, j, *v) for (i, j), v in rows.items()]
+
+    @staticmethod
+    def _rows(rows, fmt) -> str:
+        return "".join(f"\n    {fmt(r)}," for r in rows)
+
+    @staticmethod
+    def build_script(scene: Scene, dt: float, steps: int, record_every: int, checked: bool = False) -> str:
+        """The YADE script (text) that runs ``scene`` for ``steps`` steps of ``dt`` seconds, recording every
+        ``record_every`` steps (0: the initial and the final state) into ``result.npz`` beside itself."""
+        if not checked:  # a run's Engine.prepare has checked both
+            scene.validate()
+            ENGINE.refuse_unsupported(scene)
+        d = Yade.scene_data(scene)
+        sp_rows = Yade._rows(d["spheres"],
+                             lambda r: "(" + ", ".join(_f(x) for x in r[:8]) + f", {r[8]!r}, {r[9]!r})")
+        fib_rows = Yade._rows(d["fibers"],
+                              lambda f: f"({list(f[0])!r}, ({_f(f[1][0])}, {_f(f[1][1])}), {_f(f[2])}, "
+                                                f"{_f(f[3])}, {_f(f[4])}, {f[5]!r})")
+        bond_text = Yade._rows(d["bonds"],
+                               lambda b: f"({b[0]}, {b[1]}, {_f(b[2])}, {_f(b[3])}, {_f(b[4])}, {_f(b[5])})")
+        wall_rows = Yade._rows(d["walls"], lambda w: f"({w[0]}, {_f(w[1])}, {w[2]})")
+        dr = d["drum"]
+        drum = "None" if dr is None else (
+            f"{{'center': ({_f(dr['center'][0])}, {_f(dr['center'][1])}), 'omega': {_f(dr['omega'])}, 'facets': ["
+            + "".join("\n    (" + ", ".join("(" + ", ".join(_f(c) for c in p) + ")" for p in tri) + "),"
+                      for tri in dr["facets"])
+            + "\n]}")
+        g = d["gravity"]
+        gravity = "None" if g is None else f"({_f(g[0])}, {_f(g[1])})"
+        c = d["contact"]
+        contact = "None" if c is None else (f"{{'kn': {_f(c['kn'])}, 'cn': {_f(c['cn'])}, 'ks': {_f(c['ks'])}, "
+                                            f"'mu': {_f(c['mu'])}, 'sphere_sphere': {c['sphere_sphere']!r}}}")
+        n = scene.n_spheres
+        def count(k, what):
+            return f"{k} {what}" + ("" if k == 1 else "s")
+
+        summary = (f"{count(n, 'sphere')}, {count(len(d['fibers']), 'rigid fiber')} (clumps), "
+                   f"{count(len(d['bonds']), 'bond')}, {count(len(d['walls']), 'wall')}, "
+                   f"{'a drum of ' + count(len(dr['facets']), 'facet') + ', ' if dr else ''}"
+                   f"gravity {'on' if g else 'off'}, contacts "
+                   f"{'on (ViscElMat, normal force cut at zero)' if c else 'off (no collider)'}")
+        return _TEMPLATE.format(
+            version=__version__, summary=summary, python=PYTHON, yade_py=YADE_PY,
+            dt=_f(dt), steps=int(steps), record_every=int(record_every), spheres=sp_rows, fibers=fib_rows,
+            bonds=bond_text, moments=d["moments"], loads=Yade._rows(d["loads"],
+                                                                    lambda r: f"({r[0]}, {_f(r[1])}, {_f(r[2])})"),
+            drag=_f(d["drag"]), walls=wall_rows, drum=drum, gravity=gravity, contact=contact, clump_rtol=CLUMP_RTOL,
+            result=RESULT,
+        )
+
+    @staticmethod
+    def _write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, checked: bool = False) -> dict:
+        """Write the script into ``folder``; return the paths ``{"script", "log", "result"}`` (the last
+        two are written by the run)."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        text = Yade.build_script(scene, dt, steps, record_every, checked)
+        script = folder / SCRIPT
+        script.write_text(text)
+        return {"script": script, "log": folder / LOG, "result": folder / RESULT}
+
+    # -- run -------------------------------------------------------------------------------------------
+    @staticmethod
+    def read_result(folder, n_spheres: int, steps: int, record_every: int) -> dict:
+        """Read ``folder/result.npz``; raise :class:`OutputError` if it is missing, unreadable or short."""
+        path = Path(folder) / RESULT
+        if not path.is_file():
+            raise OutputError(f"YADE wrote no {RESULT} in {folder} (see {LOG} there)")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except Exception as exc:  # noqa: BLE001 - any unreadable file is an OutputError
+            raise OutputError(f"{path} is unreadable ({exc}); see {LOG} beside it") from None
+        n_rec = (steps // record_every + 1) if record_every > 0 else 2
+        expect_steps = np.arange(n_rec) * record_every if record_every > 0 else np.array([0, steps])
+        for key, shape in (("x", (n_rec, n_spheres, 2)), ("v", (n_rec, n_spheres, 2)), ("w", (n_rec, n_spheres)),
+                           ("steps", (n_rec,))):
+            if key not in data or data[key].shape != shape:
+                got = data[key].shape if key in data else "missing"
+                raise OutputError(f"{path}: `{key}` has shape {got}, expected {shape} (truncated run?)")
+        if not np.array_equal(data["steps"], expect_steps):
+            raise OutputError(f"{path}: recorded steps {data['steps'][:3].tolist()}... differ from the expected "
+                              f"{expect_steps[:3].tolist()}... (truncated run?)")
+        return data
+
+    @staticmethod
+    def _read(folder, scene: Scene, *, dt: float, steps: int, record_every: int, integrator: str,
+              version: str = "") -> RunResult:
+        """The finished run in ``folder`` as a :class:`RunResult` (:meth:`read_result`;
+        :class:`InstabilityError` for a non-finite state)."""
+        data = Yade.read_result(folder, scene.n_spheres, int(steps), int(record_every))
+        x, v, w = data["x"], data["v"], data["w"]
+        finite = np.isfinite(x).all(axis=(1, 2)) & np.isfinite(v).all(axis=(1, 2)) & np.isfinite(w).all(axis=1)
+        if not finite.all():
+            limit = scene.stable_dt()
+            stable = 0.9 * limit if dt > limit else 0.5 * dt
+            check_finite_records("YADE", dt, stable, data["steps"], x, v, w)
+        counters = {"contacts_enabled": bool(scene.needs_contacts),
+                    "gravity_enabled": scene.gravity is not None and bool(np.any(np.asarray(scene.gravity) != 0)),
+                    "rigid_bodies": len(scene.rigid_fibers), "bonds": int(scene.bonds.n),
+                    "clump_mass": data["clump_mass"].tolist(), "clump_inertia_z": data["clump_inertia"].tolist()}
+        if scene.needs_contacts:
+            counters["contact_tensile"] = "cutoff"
+        rec_steps = data["steps"].astype(np.int64)
+        return RunResult(
+            engine=NAME, engine_version=f"YADE {data['yade_version'].item()}", integrator=integrator,
+            dt=float(dt), steps=int(steps), t=rec_steps * float(dt), x=x, v=v, w=w,
+            loop_s=float(data["loop_s"]), counters=counters,
+        )
 
     name = NAME
     install = INSTALL
@@ -432,19 +418,27 @@ class Yade(ExternalEngine):
         return beam_start_miss(scene, BEAM_START_TOL, "YADE's cohesive bonds")
 
     def available(self) -> bool:
-        return available()
+        """Whether :data:`PYTHON` exists and YADE's module folder :data:`YADE_PY` holds ``yade``."""
+        return os.access(PYTHON, os.X_OK) and os.path.isfile(os.path.join(YADE_PY, "yade", "__init__.py"))
 
     def version(self) -> str:
-        return version()
+        """``"YADE 2023.02a"`` (asks the system Python once per process, under the probe time limit)."""
+        if not self.available():
+            raise Yade._not_found()
+        return Yade._probe_version(PYTHON, YADE_PY)
 
     def not_found(self) -> EngineNotFoundError:
-        return _not_found()
+        return Yade._not_found()
 
     def child_env(self, **options) -> dict:
-        return _child_env()
+        env = dict(os.environ)
+        env["OMP_NUM_THREADS"] = "1"
+        for var in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV"):  # the venv's settings are not the system Python's
+            env.pop(var, None)
+        return env
 
     def write_inputs(self, scene, folder, dt, steps, record_every, checked: bool = False, **options) -> dict:
-        paths = write_inputs(scene, folder, dt, steps, record_every, checked)
+        paths = Yade._write_inputs(scene, folder, dt, steps, record_every, checked)
         for p in (paths["log"], paths["result"]):
             Path(p).unlink(missing_ok=True)
         return paths
@@ -457,24 +451,20 @@ class Yade(ExternalEngine):
 
     def failure_quote(self, returncode, stdout, stderr) -> str:
         how = f"exit status {returncode}" if returncode > 0 else f"killed by signal {-returncode}"
-        return f"{how}: {_last_lines(stdout)}"
+        return f"{how}: {Yade._last_lines(stdout)}"
 
     def read(self, folder, scene, *, dt, steps, record_every, integrator, version, **options) -> RunResult:
-        return read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator)
+        return Yade._read(folder, scene, dt=dt, steps=steps, record_every=record_every, integrator=integrator)
 
 
 ENGINE = Yade()
 
-
-def run(scene: Scene, *, dt: float, steps: int, integrator: str | None = None, record_every: int = 1,
-        run_dir=None, check_stability: bool = True, keep_run: bool | None = None,
-        time_limit: float | None = None) -> RunResult:
-    """Run ``scene`` in YADE for ``steps`` steps of ``dt`` seconds (the contract of
-    :meth:`fiberdem.engines.base.ExternalEngine.run`: the state of every sphere, in scene order,
-    every ``record_every`` steps, or the initial and final state when 0)."""
-    return ENGINE.run(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
-                      run_dir=run_dir, check_stability=check_stability, keep_run=keep_run,
-                      time_limit=time_limit)
+#: the module-level names other modules call: the engine's methods
+run = ENGINE.run
+build_script = Yade.build_script
+read_result = Yade.read_result
+available = ENGINE.available
+bond_rows = Yade.bond_rows
 
 
 _TEMPLATE = '''\
