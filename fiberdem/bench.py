@@ -44,7 +44,14 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 
+from . import __version__, paths
+from .benchmarks import benchmark_names, get_benchmark
+from .engines import ENGINES, get_engine
+from .errors import ParameterError
+from .physics import damping_coefficient
+from .provenance import git_commit
 from .run import make_plan, run
+from .scene import ContactLaw, Scene
 
 #: Targets: native per step against LIGGGHTS and YADE, and ns per particle-step at N >= 1000.
 TARGET_LIGGGHTS = 1 / 3
@@ -80,8 +87,6 @@ def scenes() -> tuple:
     at each of its ``bench_sizes`` when it declares a size series; a benchmark with several bending
     formulations, its ``bending_model`` choices, in each of them, labelled ``<benchmark> (<model>)``
     beyond the default one), then the string with the contact search switched on."""
-    from .benchmarks import benchmark_names, get_benchmark
-
     out = []
     for name in benchmark_names():
         b = get_benchmark(name)
@@ -126,9 +131,6 @@ def pile(n_beads: int, beads: int = PILE_BEADS, radius: float = 5e-4, density: f
     every engine steps the same contact workload (about two contacts per bead) from the same start.
     dt: 1/20 of the scene's smallest period. Built with the scene's own builders."""
     import numpy as np
-
-    from .physics import damping_coefficient
-    from .scene import ContactLaw, Scene
 
     d = 2.0 * radius
     mass = density * 4.0 / 3.0 * math.pi * radius**3
@@ -180,8 +182,6 @@ def for_engine(scene, engine):
 
 def engine_runs(engines=None) -> tuple:
     """(engine, integrator) pairs timed on every scene: every integrator of every engine."""
-    from .engines import ENGINES, get_engine
-
     out = []
     for name in ENGINES:
         if engines is not None and name not in engines:
@@ -196,8 +196,6 @@ def engine_runs(engines=None) -> tuple:
 
 def bench_cases() -> tuple:
     """The default cases timed as whole ``fiberdem run`` processes: every benchmark with a bench case."""
-    from .benchmarks import benchmark_names, get_benchmark
-
     return tuple(n for n in benchmark_names() if get_benchmark(n).bench_case is not None)
 
 
@@ -206,9 +204,6 @@ def build(spec: Spec):
     frictionless contact law between spheres (stiffness of the bonds, no damping, no tensile
     force) to the string: bonded neighbours are excluded and nothing else comes near, so the
     contact search runs every step and never finds anything."""
-    from .benchmarks import get_benchmark
-    from .scene import ContactLaw
-
     if spec.pile:
         return pile(spec.n)
     b = get_benchmark(spec.benchmark)
@@ -254,8 +249,6 @@ def machine() -> dict:
 
 def _engine(name):
     """(module or None, version or the reason it is not available)."""
-    from .engines import get_engine
-
     try:
         eng = get_engine(name)
     except ImportError as exc:
@@ -281,8 +274,6 @@ def select(specs, only=None) -> tuple:
     keys = {s.label for s in specs} | {f"{s.label}:{s.n}" for s in specs}
     for name in only:
         if name not in keys:
-            from .errors import ParameterError
-
             raise ParameterError("--scene", name, "one of " + ", ".join(sorted({s.label for s in specs})) +
                                  " (LABEL:N for one size)")
     return tuple(s for s in specs if s.label in only or f"{s.label}:{s.n}" in only)
@@ -426,8 +417,6 @@ def _run_case_process(benchmark: str, engine: str, env: dict, run_dir: str) -> d
 
 def time_cases(cases=None, repeats: int = 3, engines=None, log=print) -> list[dict]:
     """The case rows: whole ``fiberdem run`` processes, engines interleaved."""
-    from .engines import ENGINES
-
     cases = bench_cases() if cases is None else cases
     variants = [("native", "warm cache"), ("native", "empty cache"), *((e, "") for e in ENGINES if e != "native")]
     if engines is not None:
@@ -620,10 +609,6 @@ def write_csv(rows, path) -> None:
 
 def main(repeats: int = 3, scale: float = 1.0, engines=None, skip_cases: bool = False,
          skip_memory: bool = False, out=None, only=None) -> int:
-    from . import __version__, paths
-    from .engines import get_engine
-    from .provenance import git_commit
-
     for name in engines or ():
         get_engine(name)  # an unknown engine is a clear error before anything runs
     # one thread per engine (the Makefile sets it too); the native engine runs one thread unless a row

@@ -13,19 +13,23 @@ import argparse
 import json
 import sys
 
+from . import compare, paths, simulate, stability, tradeoff, warmup
+from .benchmarks import COMMON, benchmark_names, get_benchmark, run_case, write_reference_inputs
+from .draw import add_cli as add_draw_cli
+from .engines import ENGINES, get_engine
+from .errors import FiberdemError, ParameterError, Terminated, exit_codes_text, one_line
+from .paths import check_output
+from .study.runner import jsonable
+
 
 def _parse_sets(items):
     out = {}
     for item in items or ():
         if "=" not in item or any(ch in item for ch in "\n\r"):
-            from .errors import ParameterError
-
             raise ParameterError("--set", item, "NAME=VALUE on one line")
         k, v = item.split("=", 1)
         k = k.strip()
         if k in out:
-            from .errors import ParameterError
-
             raise ParameterError(k, v.strip(), f"one --set {k}=VALUE (it was already set to {out[k]!r})",
                                  "give each parameter once")
         out[k] = v.strip()
@@ -33,9 +37,6 @@ def _parse_sets(items):
 
 
 def cmd_list(args) -> int:
-    from .benchmarks import COMMON, benchmark_names, get_benchmark
-    from .engines import ENGINES, get_engine
-
     for name in benchmark_names():
         b = get_benchmark(name)
         print(f"{name}: {b.title}")
@@ -63,16 +64,11 @@ def cmd_list(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .benchmarks import run_case
-    from .paths import check_output
-
     run_dir = None if args.run_dir is None else check_output(args.run_dir, "--run-dir", folder=True)
     case = run_case(args.benchmark, engine=args.engine, run_dir=run_dir,
                     keep_run=True if args.keep_run else None, allow_large=True if args.allow_large else None,
                     **_parse_sets(args.set))
     if args.json:
-        from .study.runner import jsonable
-
         print(json.dumps(jsonable(case)))
     else:
         print(f"{case['benchmark']} in {case['engine']} ({case['engine_version']}), "
@@ -85,9 +81,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_reference_inputs(args) -> int:
-    from .benchmarks import write_reference_inputs
-    from .engines import ENGINES, get_engine
-
     for engine in args.engine or list(ENGINES):
         if not get_engine(engine).external:
             continue  # an engine without input files (the native engine)
@@ -100,15 +93,10 @@ class _Parser(argparse.ArgumentParser):
     """A command-line mistake is one line too (argparse's usage block is left to ``-h``)."""
 
     def error(self, message):
-        from .errors import one_line
-
         self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} -h)\n")
 
 
 def main(argv=None) -> int:
-    from .errors import FiberdemError, Terminated, one_line
-
-    from .errors import exit_codes_text
 
     parser = _Parser(prog="fiberdem", description=__doc__.splitlines()[0], epilog=exit_codes_text(),
                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -143,22 +131,16 @@ def main(argv=None) -> int:
         _bench = None
     if _bench is not None and hasattr(_bench, "add_cli"):
         _bench.add_cli(sub)
-    from . import compare, simulate, stability, tradeoff, warmup
-
     simulate.add_cli(sub)
     compare.add_cli(sub)
     tradeoff.add_cli(sub)
     stability.add_cli(sub)
     warmup.add_cli(sub)
-    from .draw import add_cli as add_draw_cli
-
     add_draw_cli(sub)
     args = parser.parse_args(argv)
     restore = _stop_on_sigterm()
     try:
         import os
-
-        from . import paths
 
         if os.environ.get(paths.RESULTS_ENV):  # refused up front, whether or not this run writes there
             paths.results()
@@ -192,8 +174,6 @@ def _stop_on_sigterm():
     default (a study worker has its own) or off the main thread."""
     import signal
     import threading
-
-    from .errors import Terminated
 
     if threading.current_thread() is not threading.main_thread() or \
             signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:

@@ -45,6 +45,7 @@ from .errors import FiberdemError, ParameterError, engine_list, shown
 from .run import make_plan, options_for, parse_options, recorded_energy
 from .run import run as run_plan
 from .scene import Scene
+from .study.runner import jsonable
 
 #: Default tolerance: position difference relative to the length scale.
 TOLERANCE = 1e-6
@@ -390,8 +391,6 @@ def exit_code(rows, named: bool = True) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .study.runner import jsonable
-
     if args.tolerance is not None and not (math.isfinite(args.tolerance) and args.tolerance > 0):
         raise ParameterError("--tolerance", args.tolerance, "a number > 0 (relative to the length scale)")
     engines = engine_list(args.engines)

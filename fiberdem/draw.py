@@ -22,7 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ParameterError, shown
+from .paths import check_output
 from .scene import Scene
+from .scenefile import load
+from .trajectory import beside, bounds, chain_bonds, fiber_ids, read_dump
 
 #: Trajectory suffixes ``fiberdem draw`` reads.
 READS = (".csv", ".npz", ".parquet", ".dump")
@@ -36,8 +39,6 @@ def read_positions(path: Path) -> tuple[np.ndarray, np.ndarray]:
     suffix = path.suffix.lower()
     try:
         if suffix == ".dump":
-            from .trajectory import read_dump
-
             d = read_dump(path)
             order = np.argsort(d["id"][0], kind="stable")
             return d["t"], np.stack([d["x"][:, order], d["y"][:, order]], -1)
@@ -63,9 +64,6 @@ def read_positions(path: Path) -> tuple[np.ndarray, np.ndarray]:
 def scene_of(trajectory: Path, scene_file=None):
     """The scene file of a trajectory (a :class:`~fiberdem.scenefile.SceneFile`): ``scene_file``, else
     the ``NAME.scene.json`` beside it."""
-    from .scenefile import load
-    from .trajectory import beside
-
     path = Path(scene_file) if scene_file else beside(trajectory)[".scene.json"]
     if not path.exists():
         if scene_file:
@@ -93,8 +91,6 @@ class Drawing:
         import matplotlib.pyplot as plt
         from matplotlib.collections import EllipseCollection, LineCollection
         from matplotlib.patches import Circle, Polygon
-
-        from .trajectory import bounds, chain_bonds, fiber_ids
 
         self.scene, self.title = scene, title
         box = bounds(scene, x_all)[:2]
@@ -174,8 +170,6 @@ def draw(trajectory, out, scene: Scene | None = None, snapshots: int = 3, frames
     (first and last included) and an animation of at most ``frames`` frames (``animation``: 'gif',
     'mp4' or 'none'). Returns ``{"snapshots": [paths], "animation": path or None, "writer": str}``."""
     import matplotlib.pyplot as plt
-
-    from .paths import check_output
 
     stream = stream or sys.stderr
     trajectory = Path(trajectory)

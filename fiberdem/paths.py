@@ -13,6 +13,8 @@ import os
 import time
 from pathlib import Path
 
+from .errors import ParameterError
+
 #: the source checkout around this package, or None for an installed package (no pyproject.toml
 #: beside it): then the files a checkout holds beside the package (reference inputs, the report
 #: notebooks) are looked for in the current directory
@@ -45,8 +47,6 @@ def check_output(path, name: str, *, inputs=(), folder: bool = False) -> Path:
     existing folder (``folder``: not an existing file), not under a file, and its nearest existing
     folder takes a new file (probed with a temporary file that is removed at once)."""
     import tempfile
-
-    from .errors import ParameterError
 
     text = str(path)
     if not text.strip():

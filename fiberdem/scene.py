@@ -27,6 +27,7 @@ import numpy as np
 
 from . import physics
 from .errors import SceneError
+from .physics import angle_stiffness, beam_stiffness
 
 #: The Coulomb limits of :class:`ContactLaw` (``friction_limit``): mu_s |F_n| (Eq. 8 as written) or
 #: mu_s max(F_n, 0).
@@ -870,8 +871,6 @@ class Scene:
         if bending_stiffness:
             a = float(spacing) if spacing is not None else float(
                 np.linalg.norm(np.diff(positions, axis=0), axis=1).mean())
-            from .physics import angle_stiffness, beam_stiffness
-
             if bending_model == "angle":
                 self.bending.angles.append(idx[:-2], idx[1:-1], idx[2:], angle_stiffness(bending_stiffness, a), 0.0)
             else:

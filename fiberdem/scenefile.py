@@ -41,6 +41,8 @@ import numpy as np
 
 from . import physics
 from .errors import ParameterError, SceneError, shown
+from .generate import GenerateError, add_fibers
+from .run import ALLOW_LARGE_ENV, MAX_MEMORY_ENV, _size, memory_budget
 from .scene import (ANGLE, BEAM, BENDING_MODELS, BOND, CONTACT_LAW, DRUM, FLEXIBLE_FIBER, MEMBER_INERTIA, POINT_LOAD,
                     POSITIVE, REQUIRED, RIGID_FIBER, SCENE, SPHERE, WALL, Key, Scene, float_key, int_key, str_key,
                     vec2_key)
@@ -804,8 +806,6 @@ def _generated(c: _Checker, tables: list, spheres: list, walls: list, drum: dict
     """The ``[[generate]]`` entries as :meth:`Scene.to_dict` rows numbered after ``spheres`` and ``n_bonds``
     bonds: each entry's fibers placed by :func:`fiberdem.generate.add_fibers` (built by the scene's
     builders) in a scene holding the file's spheres, walls and drum, and the entries before it."""
-    from .generate import GenerateError, add_fibers
-
     scratch = Scene()
     for row in spheres:
         scratch.add_sphere(row["position"], row["radius"], row["mass"])
@@ -1129,8 +1129,6 @@ def _check_count(c: _Checker, data: dict) -> int:
     :data:`BUILD_BYTES_PER_SPHERE` each (as the run's own cost check: ``$FIBERDEM_MAX_MEMORY``, opt in
     with ``$FIBERDEM_ALLOW_LARGE=1``)."""
     import os
-
-    from .run import ALLOW_LARGE_ENV, MAX_MEMORY_ENV, _size, memory_budget
 
     n, where = 0, []
     top = {k.name: k for k in TOP}

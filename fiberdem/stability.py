@@ -549,8 +549,6 @@ def run_extreme(spec: dict, variant: str) -> dict:
                             "with the tensile tail of Eq. 2, so this is the law's difference, not a step error")
         row.update(measured=case["measured"][q], reference=case["reference"][q])
     elif spec["ref"] == "coulomb":
-        from .benchmarks import get_benchmark
-
         rel = get_benchmark(spec["benchmark"]).coulomb(case)
         q = max(rel, key=lambda k: abs(rel[k][2]))
         measured, ref, err = rel[q]

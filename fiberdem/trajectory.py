@@ -31,7 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__
+from .paths import check_output
+from .provenance import git_commit
 from .scene import Scene
+from .scenefile import write
 
 #: The ``type`` column: what each sphere is.
 TYPES = {1: "free sphere", 2: "flexible fiber", 3: "rigid fiber", 4: "fixed sphere"}
@@ -166,9 +170,6 @@ def write_vtk(folder, scene: Scene, result, title: str = "fiberdem scene") -> li
 
 def provenance_line(scene: Scene, result, title: str) -> str:
     """What made a trajectory: the title, the engine and its version, dt, steps, the fiberdem commit."""
-    from . import __version__
-    from .provenance import git_commit
-
     return (f"{title}: {result.engine} ({result.engine_version}), {result.integrator}, dt = {result.dt!r} s, "
             f"{result.steps} steps, {scene.n_spheres} spheres; fiberdem {__version__} commit {git_commit()}")
 
@@ -182,8 +183,6 @@ def beside(out) -> dict:
 def check_beside(out, inputs=()) -> dict:
     """:func:`beside`'s paths, each checked before a run (:func:`fiberdem.paths.check_output`: not an
     input, not a folder, writable), or :class:`~fiberdem.errors.ParameterError` naming it."""
-    from .paths import check_output
-
     return {s: check_output(p, f"--out (its {s} beside it)", inputs=inputs, folder=s == "-vtk")
             for s, p in beside(out).items()}
 
@@ -191,8 +190,6 @@ def check_beside(out, inputs=()) -> dict:
 def write_viewable(scene: Scene, result, out, title: str = "fiberdem scene") -> dict:
     """Write the dump, the data file, the VTK series and the scene file beside the trajectory ``out`` (module
     docstring); return their paths (:func:`beside`)."""
-    from .scenefile import write
-
     paths = beside(out)
     write_dump(paths[".dump"], scene, result)
     write_data(paths[".data"], scene, np.asarray(result.x)[0], provenance_line(scene, result, title))

@@ -22,7 +22,11 @@ import io
 import sys
 import time
 
+from . import paths
+from .benchmarks import benchmark_names, get_benchmark
+from .errors import FiberdemError
 from .run import make_plan, run
+from .scene import ContactLaw, Scene
 
 #: Integrators of the native engine (velocity Verlet and symplectic Euler share one compiled function
 #: per path; both are run so that each is known to work).
@@ -33,8 +37,6 @@ def scenes():
     """(path, scene) pairs: one tiny scene per stepping path of the native engine (the bending path
     once per formulation, ``"bending (beam)"`` the beam's)."""
     import numpy as np
-
-    from .scene import ContactLaw, Scene
 
     r, m, k = 0.01, 0.01, 1e4
     chain = Scene(gravity=(0.0, -9.81))
@@ -99,8 +101,6 @@ def warm(log=print) -> dict:
 
 
 def _reference_cache():
-    from . import paths
-
     return paths.reference_cache() if hasattr(paths, "reference_cache") else paths.results()
 
 
@@ -108,9 +108,6 @@ def _warm_default_references() -> list[str]:
     """Solve the exact reference of every benchmark's default case (as the native engine runs it):
     the exact discrete chain takes about a second and is cached per case under the results folder,
     so the first ``fiberdem run <benchmark>`` in this folder finds it. Returns the benchmarks."""
-    from .benchmarks import benchmark_names, get_benchmark
-    from .errors import FiberdemError
-
     done = []
     for name in benchmark_names():
         bench = get_benchmark(name)

@@ -35,7 +35,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import __version__
+from ..engines import get_engine
 from ..errors import ParameterError, UnknownNameError
+from ..paths import REFERENCE_INPUTS
+from ..provenance import git_commit
 from ..run import (  # noqa: F401 - the cost budget, importable from here as before
     ALLOW_LARGE_ENV, BYTES_PER_RECORD, MAX_MEMORY_ENV, MAX_STEPS, MAX_STEPS_ENV, check_cost, estimate_cost,
     make_plan, memory_budget, steps_for)
@@ -173,8 +177,6 @@ class Benchmark:
         options (``Engine.options``, such as LAMMPS' ``ranks``) are accepted and kept."""
         known = {p.name: p for p in self.all_params()}
         if isinstance(engine, str):
-            from ..engines import get_engine
-
             engine = get_engine(engine)
         options = dict(getattr(engine, "options", None) or {}) if engine is not None else {}
         for name in overrides:
@@ -307,10 +309,6 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
              keep_run: bool | None = None, allow_large: bool | None = None, **overrides) -> dict:
     """Build, run and measure one case of ``benchmark`` in ``engine``; see the module docstring.
     Its cost is checked before the run (:func:`check_cost`; ``allow_large`` lifts the budgets)."""
-    from .. import __version__
-    from ..engines import get_engine
-    from ..provenance import git_commit
-
     bench = get_benchmark(benchmark)
     eng = get_engine(engine)
     p = bench.resolve(overrides, engine=eng)
@@ -379,8 +377,6 @@ def reference_cases(engine: str) -> list:
     benchmark's default case (folder: the benchmark's name; ``Benchmark.reference_overrides`` applied) and, for a benchmark with several
     bending formulations, each other formulation (folder ``<benchmark>-<formulation>``), those
     ``engine`` can represent (its ``unsupported(scene)`` is empty)."""
-    from ..engines import get_engine
-
     eng = get_engine(engine)
     unsupported = getattr(eng, "unsupported", None)
     out = []
@@ -404,9 +400,6 @@ def write_reference_inputs(engine: str, root=None) -> list:
     return the folders. ``make reference-inputs`` calls this for every engine that writes input
     files."""
     from pathlib import Path
-
-    from ..engines import get_engine
-    from ..paths import REFERENCE_INPUTS
 
     eng = get_engine(engine)
     root = Path(root) if root is not None else REFERENCE_INPUTS / engine

@@ -34,6 +34,9 @@ import tempfile
 
 import numpy as np
 
+from ..paths import reference_cache
+from ._signal import period_from_zero_crossings
+
 #: bump when the reference solve or its sampling changes (invalidates the disk cache)
 VERSION = 1
 #: samples of the exact signal per period of its mode (quintic Hermite: relative error ~1e-12)
@@ -62,8 +65,6 @@ def _key(arrays: dict, scalars: dict) -> str:
 
 
 def _cache_dir():
-    from ..paths import reference_cache
-
     return reference_cache()
 
 
@@ -111,8 +112,6 @@ def exact_periods(scene, plan: dict | None, projection, axis: int, period: float
     its own exact crossings over the same run: ``(period_read, period_exact, cpu_s)`` (s, s, s).
     Remembered per signal and plan in this process. Without a plan (a case whose run cannot be
     planned, e.g. an unstable dt) both are the exact crossings' period over ``cycles`` periods."""
-    from ._signal import period_from_zero_crossings
-
     sig, cpu, key = _chain_signal(scene, projection, axis, period, cycles, amplitude)
     if plan is None:
         exact = exact_period(sig, cycles * period)

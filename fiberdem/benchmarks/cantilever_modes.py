@@ -48,7 +48,7 @@ import numpy as np
 from .. import analytic
 from ..errors import ParameterError
 from ..scene import Scene
-from . import Benchmark, Param, steps_for
+from . import Benchmark, Param, _bending_claims, steps_for
 from ._signal import period_from_zero_crossings
 
 BENDING_MODELS = ("angle", "beam")
@@ -136,6 +136,4 @@ class CantileverModes(Benchmark):
     def claims(self, df):
         """The acceptance figures checked on this benchmark's sweep table ``df``, one row per claim,
         variant and formulation (:func:`fiberdem.benchmarks._bending_claims.cantilever_modes`)."""
-        from . import _bending_claims
-
         return _bending_claims.cantilever_modes(self, df)

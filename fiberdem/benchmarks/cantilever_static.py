@@ -42,7 +42,8 @@ from __future__ import annotations
 import math
 
 from .. import analytic
-from . import Benchmark, Param, steps_for
+from ..errors import ParameterError
+from . import Benchmark, Param, _bending_claims, steps_for
 from .cantilever_modes import BENDING_MODELS, spacing, straight_fiber
 
 
@@ -64,8 +65,6 @@ class CantileverStatic(Benchmark):
     )
 
     def check(self, p):
-        from ..errors import ParameterError
-
         alpha = self.load_parameter(p)
         if alpha > 20:
             raise ParameterError("tip_load", p["tip_load"], f"tip_load <= 20 EI / L^2 = "
@@ -112,6 +111,4 @@ class CantileverStatic(Benchmark):
     def claims(self, df):
         """The acceptance figures checked on this benchmark's sweep table ``df``, one row per claim,
         variant and formulation (:func:`fiberdem.benchmarks._bending_claims.cantilever_static`)."""
-        from . import _bending_claims
-
         return _bending_claims.cantilever_static(self, df)

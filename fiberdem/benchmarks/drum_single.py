@@ -69,7 +69,7 @@ from ..errors import OutputError, ParameterError
 from ..run import make_plan
 from ..run import run as run_plan
 from ..scene import ContactLaw, Scene
-from . import CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, _claims as C, steps_for
 from ._signal import period_from_zero_crossings
 
 #: the inertia factor of a solid sphere, I = 2/5 m r^2
@@ -409,8 +409,6 @@ class DrumSingle(Benchmark):
         """The rest angle on an N-gon: within :data:`CLAIM_POLYGON` rad of native on the same polygon at
         the same conventions (the variant of ``df`` whose engine is native and whose facets, facet
         velocity and conventions are the same), its own error against the circle's balance stated."""
-        from . import _claims as C
-
         key = ["facets", "facet_velocity", "lever_arm", "history"]
         q = g[(g["status"] == "ok") & (g["quantity"] == "rest_angle")]
         n_gon = int(q["facets"].iloc[0]) if len(q) else int(g["facets"].max())
@@ -450,8 +448,6 @@ class DrumSingle(Benchmark):
         :data:`CLAIM_OMEGA`); the fiber's rest angle within :data:`CLAIM_ANGLE` rad; its carry threshold
         within :data:`CLAIM_THRESHOLD` of the closed form (the sweep whose rows measure it)."""
         import pandas as pd
-
-        from . import _claims as C
 
         rows = []
         for variant, cond, g in C.groups(df, ("body",)):

@@ -69,7 +69,7 @@ from .. import observables, physics, statistics
 from ..errors import OutputError, ParameterError
 from ..generate import add_fibers
 from ..scene import BENDING_MODELS, ContactLaw, Scene
-from . import CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, _claims as C, steps_for
 
 #: the fiber models: RF, CFF and PFF (the paper's rigid, completely flexible and partially flexible)
 MODELS = ("rigid", "flexible", "bending")
@@ -365,8 +365,6 @@ def verdicts(df, level: float = 0.95):
 
 def _claims(bench, df):
     import pandas as pd
-
-    from . import _claims as C
 
     rows = []
     ok = df[df["status"] == "ok"]

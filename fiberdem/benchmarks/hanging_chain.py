@@ -35,7 +35,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import FiberdemError, ParameterError
 from ..scene import Scene
-from . import Benchmark, Param, steps_for
+from . import Benchmark, Param, _budget, _claims as C, steps_for
 from ._signal import period_from_zero_crossings
 
 
@@ -121,8 +121,6 @@ class HangingChain(Benchmark):
         its period by the same zero-crossing fit as :meth:`measure`. Returns
         ``({"period": s}, cpu_s, period_s)``, the last from the exact signal's own zero crossings
         over the same run (no sampling)."""
-        from . import _budget
-
         scene = self.build(p)
         try:
             plan = self.plan(scene, p)
@@ -147,8 +145,6 @@ class HangingChain(Benchmark):
         against its own zero crossings; ``interaction`` = discretisation x model. P_exact in
         ``time_step`` is read at the record times (``reference_discrete``), in ``model`` from the
         exact crossings."""
-        from . import _budget
-
         paper = self.reference_paper(p)["period"]
         exact_ref, _, exact = self.reference_exact(p)
         lin = self.reference_linear(p)["period"]
@@ -168,8 +164,6 @@ class HangingChain(Benchmark):
         mode.
         """
         import pandas as pd
-
-        from . import _claims as C
 
         rows = []
         for variant, cond, g in C.groups(df, ("length_convention",)):

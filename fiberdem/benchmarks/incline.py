@@ -52,7 +52,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import ParameterError
 from ..scene import ContactLaw, Scene
-from . import CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, _claims as C, steps_for
 
 
 class Incline(Benchmark):
@@ -294,8 +294,6 @@ class Incline(Benchmark):
         - sphere, tan a > 7 mu / 2: slides at g (sin a - mu cos a) within :data:`CLAIM_SLIDING`.
         """
         import pandas as pd
-
-        from . import _claims as C
 
         rows = []
         for variant, cond, g in C.groups(df, ("body",)):

@@ -55,7 +55,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import OutputError
 from ..scene import ContactLaw, Scene
-from . import CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, _claims as C, steps_for
 
 #: the inertia factor of a solid sphere, I = 2/5 m r^2
 SPHERE = 0.4
@@ -236,8 +236,6 @@ class ObliqueImpact(Benchmark):
           against the impulse theory falls with the overlap (the normal's turn during the contact).
         """
         import pandas as pd
-
-        from . import _claims as C
 
         rows = []
         frame = ("tangential_restitution", "spin_1", "normal_restitution")

@@ -38,7 +38,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import OutputError, ParameterError
 from ..scene import ContactLaw, Scene
-from . import Benchmark, Param, steps_for
+from . import Benchmark, Param, _budget, _claims as C, steps_for
 
 
 def contact_mass(p) -> tuple[float, float, float]:
@@ -197,8 +197,6 @@ class RigidImpact(Benchmark):
         and span: nothing of the body is discretised); ``model`` exact - Eq. 14-15, the finite
         contact duration and overlap (the bar turns while it touches) and the restitution the
         contact law really gives; they add up exactly (``interaction`` 0 to rounding)."""
-        from . import _budget
-
         paper = self.reference_paper(p)
         exact = self.reference_exact(p)[0]
         total = self.rel_error(measured, paper, p)
@@ -231,8 +229,6 @@ class RigidImpact(Benchmark):
         rank correlation between beta and |error|.
         """
         import pandas as pd
-
-        from . import _claims as C
 
         rows = []
         names = {"velocity_after": "V+", "angular_velocity_after": "omega+"}

@@ -49,7 +49,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import OutputError, ParameterError
 from ..scene import ContactLaw, Scene
-from . import CONVENTIONS, Benchmark, Param, steps_for
+from . import CONVENTIONS, Benchmark, Param, _claims as C, steps_for
 
 
 class SlidingImpact(Benchmark):
@@ -276,8 +276,6 @@ class SlidingImpact(Benchmark):
           shrinks (at each v_t).
         """
         import pandas as pd
-
-        from . import _claims as C
 
         rows = []
         for variant, cond, g in C.groups(df, ("body",)):

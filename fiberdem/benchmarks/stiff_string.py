@@ -55,7 +55,7 @@ import numpy as np
 from .. import analytic, physics
 from ..errors import ParameterError
 from ..scene import Scene
-from . import Benchmark, Param, steps_for
+from . import Benchmark, Param, _bending_claims, steps_for
 from ._signal import period_from_zero_crossings
 from .taut_string import equal_chord_sine
 
@@ -148,6 +148,4 @@ class StiffString(Benchmark):
     def claims(self, df):
         """The acceptance figures checked on this benchmark's sweep table ``df``, one row per claim,
         variant and formulation (:func:`fiberdem.benchmarks._bending_claims.stiff_string`)."""
-        from . import _bending_claims
-
         return _bending_claims.stiff_string(self, df)

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EngineError, EngineNotFoundError, InstabilityError, OutputError, ParameterError, SceneError
+from ..paths import new_run_dir
 from ..physics import LEVER_ARMS as _ARMS
 from ..scene import DRUM_KINDS, FRICTION_LIMITS, HISTORY_TURNS, LEVER_ARMS, MEMBER_INERTIA, check_dt
 
@@ -756,8 +757,6 @@ class ExternalEngine(Engine):
 
     # -- the template ---------------------------------------------------------------------------------
     def new_run_dir(self, scene) -> Path:
-        from ..paths import new_run_dir
-
         return new_run_dir(self.name, self.label(scene))
 
     def failure_quote(self, returncode: int, stdout: str, stderr: str) -> str:

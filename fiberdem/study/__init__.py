@@ -21,6 +21,11 @@ from __future__ import annotations
 import sys
 
 from .. import paths
+from ..engines import ENGINES
+from .reports import render, report_names
+from .runner import engine_status, missing_line, run_sweep
+from .sweeps import load, sweep_names
+from .tables import build, table_names
 
 
 def _quick(p):
@@ -28,8 +33,6 @@ def _quick(p):
 
 
 def cmd_list(args) -> int:
-    from .sweeps import load, sweep_names
-
     for name in sweep_names():
         sw = load(name)
         n_full = len(sw.cases(variants=[next(iter(sw.variants))]))
@@ -45,9 +48,6 @@ def cmd_list(args) -> int:
 def cmd_probe(args) -> int:
     """Print one line per missing engine; with --write rewrite each status file only if it changed."""
     import json
-
-    from ..engines import ENGINES
-    from .runner import engine_status, missing_line
 
     for engine in args.engines or list(ENGINES):
         st = engine_status(engine)
@@ -65,8 +65,6 @@ def cmd_probe(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .runner import run_sweep
-
     errors = 0
     for sweep in args.sweep:
         s = run_sweep(sweep, variants=args.variant, engines=args.engine, quick=args.quick, jobs=args.jobs,
@@ -80,8 +78,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_tables(args) -> int:
-    from .tables import build, table_names
-
     for name in args.names or table_names():
         df = build(name, args.quick)
         print(f"{paths.table(name, args.quick)}: {len(df)} rows")
@@ -101,8 +97,6 @@ def cmd_figures(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .reports import render, report_names
-
     for name in args.names or report_names():
         print(render(name, args.quick))
     return 0

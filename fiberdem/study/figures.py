@@ -26,9 +26,14 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .. import analytic, paths  # noqa: E402
+from ..benchmarks import benchmark_names, get_benchmark  # noqa: E402
+from ..benchmarks.fabric_drum import OBSERVABLES, ensembles  # noqa: E402
+from ..errors import UnknownNameError  # noqa: E402
 from . import tables as _tables  # noqa: E402
 from .style import order as _engine_order  # noqa: E402
 from .style import style  # noqa: E402
+from .sweeps import expand_axis, load, sweep_names  # noqa: E402
+from .tables import param_column  # noqa: E402
 
 
 class Tables:
@@ -548,9 +553,6 @@ def cantilever_elastica(t: Tables):
 
 def _study_benchmarks() -> list[str]:
     """The benchmarks that have a study sweep, in listing order."""
-    from ..benchmarks import benchmark_names
-    from .sweeps import load, sweep_names
-
     have = {load(s).benchmark for s in sweep_names()}
     return [b for b in benchmark_names() if b in have]
 
@@ -568,8 +570,6 @@ def fabric_drum_ensembles(t: Tables):
     confidence interval (large marker and bar; :func:`fiberdem.benchmarks.fabric_drum.ensembles`).
     What to look at: the bars of the engines overlapping at each model; the members' spread matching
     their own error bars (then the errors are honest)."""
-    from ..benchmarks.fabric_drum import OBSERVABLES, ensembles
-
     ok = t.ok("fabric-drum")
     fig, axes = _own_axes(len(OBSERVABLES), 3)
     if ok.empty:
@@ -664,9 +664,6 @@ def statistics_along(t: Tables, sweep: str):
     with its 95 % interval along the sweep's axis, one line per engine variant and fiber model
     (:func:`fiberdem.benchmarks.fabric_drum.ensembles`). What to look at: the lines converging (the
     intervals overlapping) as the axis refines."""
-    from ..benchmarks.fabric_drum import OBSERVABLES, ensembles
-    from .sweeps import load
-
     sw = load(sweep)
     ok = t.ok(sweep)
     fig, axes = _own_axes(len(OBSERVABLES), 3)
@@ -709,8 +706,6 @@ def statistics_along(t: Tables, sweep: str):
 def sweep_axis(sw) -> str | None:
     """The axis a sweep's generic figure is drawn along: ``[figure] x``, else the numeric grid axis
     with the most values (None: no numeric axis)."""
-    from .sweeps import expand_axis
-
     if sw.figure.get("x"):
         return sw.figure["x"]
     best, n_best = None, 1
@@ -723,9 +718,6 @@ def sweep_axis(sw) -> str | None:
 
 def sweep_error(t: Tables, sweep: str):
     """|relative error| of every quantity along the sweep's axis, worst over the other axes."""
-    from .sweeps import load
-    from .tables import param_column
-
     sw = load(sweep)
     df, ok = t[sweep], t.ok(sweep)
     x = sweep_axis(sw)
@@ -788,10 +780,6 @@ SUMMARY_FIGURES = {"cross-engine-agreement": cross_engine_agreement}
 def figure_names() -> list[str]:
     """Every figure the study draws: the paper's figures of the benchmarks that have a sweep, the
     summary figures, and ``error-<sweep>`` for every sweep."""
-    from .sweeps import sweep_names
-
-    from ..benchmarks import get_benchmark
-    from .sweeps import load
 
     have = set(_study_benchmarks())
     # a benchmark judged by statistics has no reference per case: its sweeps draw their ensembles along
@@ -802,9 +790,6 @@ def figure_names() -> list[str]:
 
 
 def _drawer(name: str):
-    from ..errors import UnknownNameError
-    from .sweeps import sweep_names
-
     if name in PAPER_FIGURES:
         return PAPER_FIGURES[name][1]
     if name in SUMMARY_FIGURES:

@@ -23,7 +23,9 @@ from pathlib import Path
 import pandas as pd
 
 from .. import paths
-from . import present as P
+from ..benchmarks import benchmark_names
+from . import claims, present as P, tables
+from .reports import report_names, report_title
 
 
 def _figure_caption(name: str) -> str:
@@ -89,10 +91,6 @@ ul.facts li { margin: 0.15em 0; }
 
 def build_html(quick: bool = False) -> str:
     """The index page's HTML for the study root of ``quick``."""
-    from ..benchmarks import benchmark_names
-    from . import claims, tables
-    from .reports import report_names, report_title
-
     sweeps = P.sweep_tables(quick)
     parts = [c for c in (claims.check(s, d) for s, d in sweeps.items()) if not c.empty]
     allc = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=claims.COLUMNS)

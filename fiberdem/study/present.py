@@ -23,6 +23,10 @@ import numpy as np
 import pandas as pd
 
 from .. import paths
+from ..benchmarks import benchmark_names
+from . import tables
+from .style import order
+from .sweeps import load, sweep_names
 
 #: significant digits of a float with no kind of its own
 DIGITS = 4
@@ -286,16 +290,12 @@ def table_html(df: pd.DataFrame, formats: dict | None = None, caption: str | Non
 
 def benchmark_order(names) -> list[str]:
     """The distinct benchmark names of ``names`` in the registry's order (the paper's first)."""
-    from ..benchmarks import benchmark_names
-
     known = {b: i for i, b in enumerate(benchmark_names())}
     names = list(dict.fromkeys(names))
     return sorted(names, key=lambda b: (known.get(b, len(known)), names.index(b)))
 
 
 def _variant_order(c: pd.DataFrame) -> list[str]:
-    from .style import order
-
     v = c[["variant", "engine"]].drop_duplicates()
     v = v.assign(k=v["engine"].map(order)).sort_values(["k", "variant"], kind="stable")
     return list(v["variant"])
@@ -303,8 +303,6 @@ def _variant_order(c: pd.DataFrame) -> list[str]:
 
 def by_variant(df: pd.DataFrame, then=()) -> pd.DataFrame:
     """``df`` sorted by engine variant (native first, the order of the figures), then ``then``."""
-    from .style import order
-
     if df.empty:
         return df
     eng = df["engine"] if "engine" in df.columns else df["variant"].str.split("-").str[0]
@@ -511,17 +509,12 @@ def caption(text: str):
 
 def sweep_tables(quick: bool = False, benchmark: str | None = None) -> dict:
     """sweep -> its written table (only the sweeps whose table exists; of ``benchmark`` if given)."""
-    from . import tables
-    from .sweeps import load, sweep_names
-
     return {s: tables.read(s, quick) for s in sweep_names()
             if paths.table(s, quick).exists() and (benchmark is None or load(s).benchmark == benchmark)}
 
 
 def case_counts(sweeps: dict) -> pd.DataFrame:
     """One row per sweep and engine variant: engine, integrator, engine version, cases, ok, failed."""
-    from .style import order
-
     rows = []
     for sweep, df in sweeps.items():
         if df.empty:

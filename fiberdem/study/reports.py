@@ -26,7 +26,9 @@ import tempfile
 from pathlib import Path
 
 from .. import paths
+from ..benchmarks import benchmark_names, get_benchmark
 from ..errors import FiberdemError, UnknownNameError
+from .sweeps import load, sweep_names
 
 QUICK_ENV = "FIBERDEM_STUDY_QUICK"
 BENCHMARK_ENV = "FIBERDEM_REPORT_BENCHMARK"
@@ -45,9 +47,6 @@ def benchmark_from_env() -> str:
 
 def _benchmark_reports() -> dict:
     """report name -> benchmark, for every benchmark that has a study sweep."""
-    from ..benchmarks import benchmark_names
-    from .sweeps import load, sweep_names
-
     have = {load(s).benchmark for s in sweep_names()}
     return {b.replace("-", "_"): b for b in benchmark_names() if b in have}
 
@@ -68,8 +67,6 @@ def report_title(name: str, template: bool = False) -> str:
                 return m.group(1).strip()
     bench = _benchmark_reports().get(name)
     if bench and paths.notebook(TEMPLATE).exists():
-        from ..benchmarks import get_benchmark
-
         return get_benchmark(bench).title or bench
     return name
 

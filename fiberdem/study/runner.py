@@ -41,10 +41,14 @@ import time
 import traceback
 from pathlib import Path
 
-from .. import paths
+from .. import __version__, paths
+from ..benchmarks import get_benchmark, run_case
+from ..engines import ENGINES, get_engine
+from ..engines.base import _descendants
 from ..errors import FiberdemError, ParameterError
+from ..provenance import git_commit
 from ..run import make_plan, run
-from .sweeps import Case, load
+from .sweeps import Case, load, resolve
 
 #: case-file statuses: ``ok`` measured; ``failed`` the physics or an engine failed (message says
 #: why; kept); ``error`` a bug (traceback; retried on the next run)
@@ -54,8 +58,6 @@ class _Install(dict):
     """engine name -> its exact install command, as the engine declares it (``Engine.install``)."""
 
     def __missing__(self, engine):
-        from ..engines import get_engine
-
         try:
             return get_engine(engine).install
         except Exception:  # noqa: BLE001 - an unknown or unimportable engine has no command
@@ -84,8 +86,6 @@ def jsonable(obj):
 
 def engine_status(engine: str) -> dict:
     """``{"engine", "available", "version", "reason", "install"}`` for one engine (never raises)."""
-    from ..engines import ENGINES, get_engine
-
     out = {"engine": engine, "available": False, "version": "", "reason": "", "install": ""}
     try:
         mod = get_engine(engine)
@@ -117,9 +117,6 @@ def missing_line(status: dict) -> str:
 
 def _references(benchmark: str, overrides: dict, engine: str):
     """(resolved params, reference, reference_discrete) without running, or Nones."""
-    from ..benchmarks import get_benchmark
-    from .sweeps import resolve
-
     try:
         bench = get_benchmark(benchmark)
         p = resolve(bench, overrides, engine)
@@ -144,10 +141,6 @@ def _warm_up(spec: dict) -> None:
     """Load the compiled kernels a native case uses, once per process and (benchmark, integrator):
     ten untimed steps of the case's own scene. A case that cannot be built is left to the timed run,
     which records why."""
-    from ..benchmarks import get_benchmark
-    from ..engines import get_engine
-    from .sweeps import resolve
-
     try:
         bench = get_benchmark(spec["benchmark"])
         p = resolve(bench, spec["overrides"], spec["engine"])
@@ -179,10 +172,6 @@ def run_one(spec: dict) -> dict:
 
 
 def _run_case(spec: dict) -> dict:
-    from .. import __version__
-    from ..benchmarks import run_case
-    from ..provenance import git_commit
-
     t0 = time.perf_counter()
     base = {k: spec[k] for k in ("sweep", "variant", "case_id", "point", "overrides")}
     try:
@@ -195,8 +184,6 @@ def _run_case(spec: dict) -> dict:
     except (FiberdemError, Exception) as exc:  # noqa: BLE001
         p, ref, disc = _references(spec["benchmark"], spec["overrides"], spec["engine"])
         try:
-            from ..engines import get_engine
-
             version = str(get_engine(spec["engine"]).version())
         except Exception:  # noqa: BLE001
             version = ""
@@ -335,8 +322,6 @@ def _worker_init() -> None:
 
 
 def _kill_tree(pid: int, sig) -> None:
-    from ..engines.base import _descendants
-
     for q in [pid] + (_descendants(pid) if sig != 15 else []):
         try:
             os.kill(q, sig)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import functools
 
+from ..engines import ENGINES, get_engine
+
 #: colours handed to engines that declare none, in discovery order
 PALETTE = ("C4", "C5", "C6", "C8", "C9", "C7")
 #: markers of the native engine's variants, by suffix ("": the plain variant)
@@ -21,8 +23,6 @@ SUFFIX_LINESTYLE = {"": "-", "vv": "--", "cutoff": ":"}
 @functools.cache
 def engine_style(engine: str) -> dict:
     """``{"color", "marker", "label"}`` of ``engine``: its declared style, else a palette colour."""
-    from ..engines import ENGINES, get_engine
-
     declared = {}
     try:
         declared = dict(getattr(get_engine(engine), "style", None) or {})
@@ -57,7 +57,5 @@ def label(variant: str, integrator: str = "") -> str:
 
 def order(engine: str) -> int:
     """Sort key of an engine in legends and panels: the native engine first, then discovery order."""
-    from ..engines import ENGINES
-
     names = list(ENGINES)
     return names.index(engine) if engine in names else len(names)

@@ -23,7 +23,8 @@ import pandas as pd
 
 from .. import paths
 from ..benchmarks import get_benchmark
-from .runner import read_record
+from ..engines import ENGINES
+from .runner import engine_status, read_record
 from .sweeps import load, sweep_names
 
 LEADING = ("sweep", "variant", "case_id", "benchmark", "engine", "engine_version", "integrator", "status",
@@ -206,9 +207,6 @@ AGREEMENT_COLUMNS = ["sweep", "benchmark", "engine", "variant", "native_variant"
 
 def engines_table(quick: bool = False) -> pd.DataFrame:
     """The engine status files (written by ``fiberdem study probe``), one row per engine."""
-    from ..engines import ENGINES
-    from .runner import engine_status
-
     rows = []
     for engine in ENGINES:
         path = paths.engine_status(engine, quick)
