@@ -47,6 +47,47 @@ DRUM_KINDS = ("circle", "polygon/rigid", "polygon/along-face")
 MEMBER_INERTIA = {"sphere": 2.0 / 5.0, "disk": 1.0 / 2.0}
 
 
+class _Appendable:
+    """Array fields that grow by appending in amortised linear time.
+
+    :meth:`_extend` appends rows to array fields as ``np.concatenate`` would (the same values, dtype
+    and shape), but into a buffer of spare capacity that doubles when full, so that K appends of k
+    rows cost O(K k), not O(K^2 k). Each field stays a plain (n, ...) C-contiguous array: a view of
+    the first n rows of its buffer. A field assigned anew (any array) is taken over as it is at the
+    next append. Copies and pickles carry the fields only, never the buffers (a copy that appends
+    allocates its own). An array read before an append stays valid; writing into it afterwards
+    writes into the field's first rows, as the field and the array then share them.
+    """
+
+    def _extend(self, **rows) -> None:
+        buffers = self.__dict__.setdefault("_buffers", {})
+        for name, new in rows.items():
+            cur = getattr(self, name)
+            new = np.asarray(new)
+            n, k = len(cur), len(new)
+            dtype = np.result_type(cur, new)
+            held = buffers.get(name)
+            if new.shape[1:] != cur.shape[1:] or cur.ndim == 0:
+                setattr(self, name, np.concatenate([cur, new]))  # as before: the same result or error
+                buffers.pop(name, None)
+                continue
+            if held is None or held[1] is not cur or held[0].dtype != dtype or len(held[0]) < n + k:
+                cap = n + k if held is None or held[1] is not cur else max(n + k, 2 * len(held[0]))
+                buf = np.empty((cap,) + cur.shape[1:], dtype)
+                buf[:n] = cur
+            else:
+                buf = held[0]
+            buf[n:n + k] = new
+            view = buf[:n + k]
+            buffers[name] = (buf, view)
+            setattr(self, name, view)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_buffers", None)
+        return state
+
+
 def _vec2(name, value, n=None):
     a = np.array(value, dtype=float)
     if n is None:
@@ -72,7 +113,7 @@ def check_dt(dt, limit: float) -> float:
 
 
 @dataclass
-class Spheres:
+class Spheres(_Appendable):
     """All spheres of a scene, as arrays over the n spheres.
 
     Attributes
@@ -123,20 +164,15 @@ class Spheres:
         vel = np.broadcast_to(np.asarray(velocity, float), (k, 2))
         w = np.zeros(k) if angular_velocity is None else np.broadcast_to(angular_velocity, (k,))
         start = self.n
-        self.position = np.vstack([self.position, pos])
-        self.velocity = np.vstack([self.velocity, vel])
-        self.angular_velocity = np.concatenate([self.angular_velocity, w])
-        self.radius = np.concatenate([self.radius, np.broadcast_to(radius, (k,))])
-        self.mass = np.concatenate([self.mass, np.broadcast_to(mass, (k,))])
-        self.inertia = np.concatenate([self.inertia, np.broadcast_to(inertia, (k,))])
-        self.fixed = np.concatenate([self.fixed, np.broadcast_to(np.asarray(fixed, bool), (k,))])
-        self.angle = np.concatenate([self.angle, np.zeros(k)])
-        self.pinned = np.concatenate([self.pinned, np.zeros(k, bool)])
+        self._extend(position=pos, velocity=vel, angular_velocity=w, radius=np.broadcast_to(radius, (k,)),
+                     mass=np.broadcast_to(mass, (k,)), inertia=np.broadcast_to(inertia, (k,)),
+                     fixed=np.broadcast_to(np.asarray(fixed, bool), (k,)), angle=np.zeros(k),
+                     pinned=np.zeros(k, bool))
         return np.arange(start, start + k)
 
 
 @dataclass
-class Bonds:
+class Bonds(_Appendable):
     """Linear springs between sphere centres (the CFF model, Sec. 2.3.2), arrays over the bonds.
 
     The force on sphere i is ``F = [k (l - rest_length) + damping * dl/dt] * e_ij`` with l the
@@ -169,11 +205,9 @@ class Bonds:
     def append(self, i, j, stiffness, rest_length, damping=0.0) -> None:
         i = np.atleast_1d(np.asarray(i, np.int64))
         k = len(i)
-        self.i = np.concatenate([self.i, i])
-        self.j = np.concatenate([self.j, np.atleast_1d(np.asarray(j, np.int64))])
-        for name in ("stiffness", "rest_length", "damping"):
-            v = {"stiffness": stiffness, "rest_length": rest_length, "damping": damping}[name]
-            setattr(self, name, np.concatenate([getattr(self, name), np.broadcast_to(np.asarray(v, float), (k,))]))
+        self._extend(i=i, j=np.atleast_1d(np.asarray(j, np.int64)),
+                     **{name: np.broadcast_to(np.asarray(v, float), (k,)) for name, v in
+                        (("stiffness", stiffness), ("rest_length", rest_length), ("damping", damping))})
 
 
 @dataclass
@@ -233,7 +267,7 @@ BENDING_MODELS = ("angle", "beam")
 
 
 @dataclass
-class Angles:
+class Angles(_Appendable):
     """Three-body bending springs (the ``angle`` formulation), arrays over the na triplets.
 
     Triplet (i, j, k): sphere j is the middle; theta is the turning angle from the bond vector
@@ -268,15 +302,13 @@ class Angles:
     def append(self, i, j, k, stiffness, rest_angle=0.0) -> None:
         i = np.atleast_1d(np.asarray(i, np.int64))
         n = len(i)
-        self.i = np.concatenate([self.i, i])
-        self.j = np.concatenate([self.j, np.atleast_1d(np.asarray(j, np.int64))])
-        self.k = np.concatenate([self.k, np.atleast_1d(np.asarray(k, np.int64))])
-        self.stiffness = np.concatenate([self.stiffness, np.broadcast_to(np.asarray(stiffness, float), (n,))])
-        self.rest_angle = np.concatenate([self.rest_angle, np.broadcast_to(np.asarray(rest_angle, float), (n,))])
+        self._extend(i=i, j=np.atleast_1d(np.asarray(j, np.int64)), k=np.atleast_1d(np.asarray(k, np.int64)),
+                     stiffness=np.broadcast_to(np.asarray(stiffness, float), (n,)),
+                     rest_angle=np.broadcast_to(np.asarray(rest_angle, float), (n,)))
 
 
 @dataclass
-class Beams:
+class Beams(_Appendable):
     """Bonds that carry a moment (the ``beam`` formulation), arrays over the nm beam bonds.
 
     Beam bond (i, j), d = x_j - x_i at direction psi, the spheres' orientations phi_i, phi_j
@@ -322,15 +354,14 @@ class Beams:
     def append(self, i, j, bending, shear, length, rest_direction) -> None:
         i = np.atleast_1d(np.asarray(i, np.int64))
         n = len(i)
-        self.i = np.concatenate([self.i, i])
-        self.j = np.concatenate([self.j, np.atleast_1d(np.asarray(j, np.int64))])
-        for name, v in (("bending", bending), ("shear", shear), ("length", length),
-                        ("rest_direction", rest_direction)):
-            setattr(self, name, np.concatenate([getattr(self, name), np.broadcast_to(np.asarray(v, float), (n,))]))
+        self._extend(i=i, j=np.atleast_1d(np.asarray(j, np.int64)),
+                     **{name: np.broadcast_to(np.asarray(v, float), (n,)) for name, v in
+                        (("bending", bending), ("shear", shear), ("length", length),
+                         ("rest_direction", rest_direction))})
 
 
 @dataclass
-class PointLoads:
+class PointLoads(_Appendable):
     """Constant forces of fixed direction on given spheres (a tip load), arrays over the loads.
 
     Attributes: ``sphere`` (nl,) int; ``force`` (nl, 2) float, N. Their potential energy is
@@ -884,8 +915,8 @@ class Scene:
 
     def add_point_load(self, sphere: int, force) -> None:
         """A constant force ``force`` (N, a 2-vector of fixed direction) on sphere ``sphere``."""
-        self.point_loads.sphere = np.concatenate([self.point_loads.sphere, [int(sphere)]]).astype(np.int64)
-        self.point_loads.force = np.vstack([self.point_loads.force, np.asarray(force, float).reshape(1, 2)])
+        self.point_loads._extend(sphere=np.array([int(sphere)], np.int64),
+                                 force=np.asarray(force, float).reshape(1, 2))
 
     def add_wall(self, point, normal) -> Wall:
         n = np.asarray(normal, float)
