@@ -204,11 +204,9 @@ def add_fibers(scene: Scene, n_fibers: int, n_particles: int, diameter: float, p
                             f"region has {area:.4g} m^2", "use fewer or shorter fibers, or a larger region")
 
     sp = scene.spheres
-    placed_x = [sp.position.copy()] if sp.n else []
-    placed_r = [sp.radius.copy()] if sp.n else []
-    boxes = [(sp.position - sp.radius[:, None]).min(0).tolist() + (sp.position + sp.radius[:, None]).max(0).tolist()] \
-        if sp.n else []
-    # per placed group (the scene's spheres, then each fiber): its bounding box, to skip far groups
+    placed = _Placed(longest)
+    if sp.n:
+        placed.add(sp.position.copy(), sp.radius.copy())
     walls = [(np.asarray(w.point, float), np.asarray(w.normal, float)) for w in scene.walls]
     sample_lo, sample_hi = lo + r, hi - r
     if not (sample_hi > sample_lo).all():
@@ -221,7 +219,7 @@ def add_fibers(scene: Scene, n_fibers: int, n_particles: int, diameter: float, p
             c = np.array([rng.uniform(sample_lo[0], sample_hi[0]), rng.uniform(sample_lo[1], sample_hi[1])])
             th = float(rng.uniform(0.0, math.pi)) if angle is None else float(angle)
             x = chain_positions(c, th, m, a)
-            if _fits(scene, x, r, gap, the_box, walls, placed_x, placed_r, boxes):
+            if _fits(scene, x, r, gap, the_box, walls, placed):
                 break
         else:
             covered = float(sum(((counts[:k] - 1) * a * d + math.pi * r * r)))
@@ -230,9 +228,7 @@ def add_fibers(scene: Scene, n_fibers: int, n_particles: int, diameter: float, p
                                 f"{covered / area:.3g} of the region's area)",
                                 "use fewer or shorter fibers, a larger region, or more max_attempts")
         centers[k], angles[k], used[k] = c, th, attempt
-        placed_x.append(x)
-        placed_r.append(np.full(m, r))
-        boxes.append((x - r).min(0).tolist() + (x + r).max(0).tolist())
+        placed.add(x, np.full(m, r))
         if kind == "rigid":
             fibers.append(scene.add_rigid_fiber(c, th, m, d, mass, velocity=velocity, member=member))
         else:
@@ -242,7 +238,54 @@ def add_fibers(scene: Scene, n_fibers: int, n_particles: int, diameter: float, p
     return Placement(fibers, centers, angles, counts.astype(np.int64), used)
 
 
-def _fits(scene, x, r, gap, box, walls, placed_x, placed_r, boxes) -> bool:
+class _Placed:
+    """The placed groups of spheres (the scene's own, then each fiber), each with its bounding box and
+    its largest radius, binned by bounding box into square cells of side ``cell`` (m), so that a
+    candidate meets only the groups of the cells near it: placing K fibers costs O(K), not O(K^2).
+    A group wider than a few cells (the scene's own spheres) is met by every candidate."""
+
+    WIDE = 4  # cells per axis beyond which a group is met by every candidate
+
+    def __init__(self, cell: float):
+        self.cell = float(cell)
+        self.x, self.r, self.boxes, self.r_max = [], [], [], []
+        self.grid: dict = {}
+        self.wide: list = []
+        self.reach_r = 0.0  # the largest radius of all groups
+
+    def _cells(self, lo0, lo1, hi0, hi1):
+        h = self.cell
+        return range(math.floor(lo0 / h), math.floor(hi0 / h) + 1), range(math.floor(lo1 / h), math.floor(hi1 / h) + 1)
+
+    def add(self, x: np.ndarray, r: np.ndarray) -> None:
+        q = len(self.x)
+        b = (x - r[:, None]).min(0).tolist() + (x + r[:, None]).max(0).tolist()
+        self.x.append(x)
+        self.r.append(r)
+        self.boxes.append(b)
+        self.r_max.append(float(r.max()))
+        self.reach_r = max(self.reach_r, self.r_max[-1])
+        ci, cj = self._cells(*b)
+        if len(ci) > self.WIDE or len(cj) > self.WIDE:
+            self.wide.append(q)
+            return
+        for i in ci:
+            for j in cj:
+                self.grid.setdefault((i, j), []).append(q)
+
+    def near(self, lo, hi, reach: float) -> list:
+        """Indices (ascending) of the groups that may lie within ``reach`` (m) of the box [lo, hi]: every
+        group whose bounding box widened by ``reach`` meets the box (and some beyond: the caller tests each)."""
+        reach = reach + 1e-6 * self.cell  # wider than any rounding of the caller's own test
+        ci, cj = self._cells(lo[0] - reach, lo[1] - reach, hi[0] + reach, hi[1] + reach)
+        found = set(self.wide)
+        for i in ci:
+            for j in cj:
+                found.update(self.grid.get((i, j), ()))
+        return sorted(found)
+
+
+def _fits(scene, x, r, gap, box, walls, placed: _Placed) -> bool:
     """Whether spheres of radius ``r`` at ``x`` ((m, 2) m) are inside the region, clear of the walls
     and of every placed group, each by more than ``gap`` + :data:`SEPARATION_RTOL` of the radii."""
     margin = gap + SEPARATION_RTOL * r
@@ -256,8 +299,9 @@ def _fits(scene, x, r, gap, box, walls, placed_x, placed_r, boxes) -> bool:
         if ((x - p) @ n <= r + margin).any():
             return False
     lo_x, hi_x = x.min(0) - r, x.max(0) + r
-    for q, (b, xs, rs) in enumerate(zip(boxes, placed_x, placed_r)):
-        reach = gap + float(rs.max()) * (1 + 2 * SEPARATION_RTOL)
+    for q in placed.near(lo_x, hi_x, gap + placed.reach_r * (1 + 2 * SEPARATION_RTOL)):
+        b, xs, rs = placed.boxes[q], placed.x[q], placed.r[q]
+        reach = gap + placed.r_max[q] * (1 + 2 * SEPARATION_RTOL)
         if b[0] - reach > hi_x[0] or b[2] + reach < lo_x[0] or b[1] - reach > hi_x[1] or b[3] + reach < lo_x[1]:
             continue
         dist = np.linalg.norm(x[:, None, :] - xs[None, :, :], axis=-1)

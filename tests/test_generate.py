@@ -200,3 +200,29 @@ def test_the_example_pile_has_its_fibers_apart_inside_its_walls():
     sf = scenefile.load(ROOT / "examples" / "fiber-pile.toml")
     assert 20 <= len(sf.scene.flexible_fibers) <= 60
     _assert_no_overlap_between_fibers(sf.scene)
+
+
+@pytest.mark.parametrize("where", ["box", "drum"])
+def test_binned_placement_is_the_scan_of_every_group(where, monkeypatch):
+    """The placed groups binned into cells (generate._Placed) accept and refuse exactly the draws that
+    testing every placed group accepts and refuses: the same scene, bit for bit, from the same seed
+    (the reference meets every group, as the placement did before it binned them)."""
+    from fiberdem import generate as gen
+
+    def build():
+        s = Scene()
+        if where == "drum":
+            s.add_drum((0.0, 0.0), 0.1)
+            box = None
+        else:
+            s.add_sphere((0.05, 0.05), 0.01, 1e-3)  # a group of the scene's own
+            box = ((0.0, 0.0), (0.3, 0.3))
+        gen.add_fibers(s, 150 if box else 40, 4, 0.004, 1e-4, n_particles_max=12, stiffness=100.0, seed=7, box=box)
+        return s
+
+    binned = build()
+    monkeypatch.setattr(gen._Placed, "near", lambda self, lo, hi, reach: range(len(self.x)))
+    scanned = build()
+    for name in ("position", "radius", "mass"):
+        a, b = getattr(binned.spheres, name), getattr(scanned.spheres, name)
+        assert a.tobytes() == b.tobytes() and a.shape == b.shape, name
