@@ -98,7 +98,8 @@ _POSITIVE = POSITIVE
 RUN = (
     _f("duration", "s", None, "simulated time (steps = ceil(duration / dt)); give duration or steps", **_POSITIVE),
     _i("steps", None, "number of steps; give duration or steps", low=0),
-    _f("dt", "s", None, "time step; refused beyond the scene's stability limit omega_max dt = 2", **_POSITIVE),
+    _f("dt", "s", None, "time step; refused beyond the scene's stability limit (`Scene.stable_dt`: docs/speed.md)",
+       **_POSITIVE),
     _f("dt_fraction", "", 0.1, "time step as a fraction of the scene's smallest period (paper: 1/10), "
        "used when dt is unset", low=0.0, low_open=True, high=1 / math.pi,
        allowed="0 < dt_fraction <= 1/pi (the stability limit)"),
