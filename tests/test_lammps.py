@@ -175,6 +175,51 @@ def test_cantilever_static_agrees_with_native_to_the_cosine_term():
     assert diffs[0] / diffs[1] > 50, diffs
 
 
+def _bent_touching_fibers(angle_law: str) -> dict:
+    """The LAMMPS row of ``fiberdem compare examples/touching-fibers.toml --conventions engine`` with
+    angle bending EI = 1e-3 N m^2 in both fibers, at the engine option ``angle_law``."""
+    from fiberdem import compare, scenefile
+
+    root = Path(__file__).resolve().parent.parent
+    sf = scenefile.load(root / "examples" / "touching-fibers.toml",
+                        ["fibers[0].bending_stiffness=1e-3", "fibers[1].bending_stiffness=1e-3"])
+    rows = compare.compare(sf, engines=["lammps"], tolerance=1e-9, conventions="engine",
+                           options={"angle_law": angle_law})
+    return rows[1]
+
+
+def test_bent_touching_fibers_agree_with_native_at_the_exact_angle_law():
+    """Two touching-bead fibers with angle bending falling on each other (contacts, friction, a wall),
+    LAMMPS against native velocity Verlet at LAMMPS' conventions. ``angle_law = exact`` (angle_style
+    lepton: the scene's 1/2 k_b theta^2, LAMMPS' clamp of 1/sin theta_L at 0.001 undone) is the native
+    force to rounding: measured 1.1e-11 L over the run (the scene does not diverge), held at the
+    comparison's tolerance 1e-9 L. The default ``cosine``, k_b (1 - cos theta), is the scene's energy
+    less k_b theta^4/24, a relative moment theta^2/6 (2.7e-4 at the 0.04 rad these fibers bend):
+    measured 2.4e-4 L, held above 1e-5 L, so the quartic term is what the exact law removes."""
+    exact = _bent_touching_fibers("exact")
+    assert exact["status"] == "ok" and not exact["chaotic"], exact["reason"]
+    assert exact["max_position_difference_rel"] <= 1e-9
+    cosine = _bent_touching_fibers("cosine")
+    assert cosine["max_position_difference_rel"] > 1e-5
+
+
+def test_exact_angle_law_deck():
+    """``angle_law = exact``: ``angle_style lepton`` and one ``t 0 E`` coefficient per stiffness, E the
+    energy of :meth:`Lammps.angle_expression` (no spaces: one field of the data file); the default
+    stays ``cosine`` with K = k_b; any other law is refused in one line naming the option."""
+    b = get_benchmark("cantilever-modes")
+    scene = b.build(b.resolve({"n_particles": 6}))
+    kb = float(scene.bending.angles.stiffness[0])
+    deck = dict((c, a) for c, a in lammps.build_deck(scene, 1e-4, 10, 1, angle_law="exact") if c != "#")
+    assert deck["angle_style"] == "lepton"
+    expr = lammps.Lammps.angle_expression(kb)
+    assert " " not in expr and f"0.5*{kb!r}*" in expr
+    assert f"Angle Coeffs\n\n1 0 {expr}\n" in lammps.data_text(scene, "exact")
+    assert dict(lammps.build_deck(scene, 1e-4, 10, 1))["angle_style"] == "cosine"
+    with pytest.raises(ParameterError, match="angle_law"):
+        get_engine("lammps").check_options({"angle_law": "harmonic"})
+
+
 # -- MPI ------------------------------------------------------------------------------------------
 def test_two_ranks_equal_one_rank():
     """A 1000-sphere string (bonds across the two ranks' boundary) and the rigid impact (contacts):

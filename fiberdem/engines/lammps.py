@@ -33,14 +33,21 @@ How the scene maps to LAMMPS (units ``si``: nothing is converted):
   smooths, both off). r0 is the length at the bond's first evaluation: as for beams, a prestressed
   fiber's bonds get their rest lengths from a ``run 0`` at :meth:`rest_positions`. Dashpots with the
   beam formulation (``bpm/rotational``'s own dampers are another law) are refused.
-- **Bending** (the ``angle`` formulation). ``atom_style hybrid sphere angle``, ``angle_style
+- **Bending** (the ``angle`` formulation). ``atom_style hybrid sphere angle``; the engine option
+  ``angle_law`` (:data:`ANGLE_LAWS`) chooses the angle style. ``cosine`` (the default): ``angle_style
   cosine`` with **K = k_b** (:meth:`angle_coeffs`: E = K (1 - cos theta), 1/2 k_b theta^2 near
-  straight). Not ``harmonic``, whose force divides by max(sin theta_L, 0.001): measured on the
-  cantilever (N = 13), its period is 3.7 times the native one at A = 1e-4 L and 1.3 % off at
-  1e-2 L; with cosine the periods agree to 3.5e-11 (cantilever) and 3.0e-12 (stiff string) at
-  A = 1e-4 L, and to 1.4e-6 at A = 1e-3 L in mode 3 (cosine's theta^4/24, quadratic in A); the
-  settled cantilever-static tip deflection to 1.33e-4 at P L^2/EI = 1 and 1.8e-6 at 0.1 (the same
-  term, quadratic in the load).
+  straight, less k_b theta^4/24: a relative moment of theta^2/6). Measured on the cantilever (N = 13),
+  the periods agree to 3.5e-11 (cantilever) and 3.0e-12 (stiff string) at A = 1e-4 L, and to 1.4e-6
+  at A = 1e-3 L in mode 3 (the theta^4/24, quadratic in A); the settled cantilever-static tip
+  deflection to 1.33e-4 at P L^2/EI = 1 and 1.8e-6 at 0.1 (the same term, quadratic in the load). A
+  pile of fibers bends by 0.1 rad where the fibers land and its contacts amplify the term: 1.07e-3 L
+  before its divergence time. ``exact``: ``angle_style lepton`` with the energy of
+  :meth:`angle_expression`, the scene's 1/2 k_b theta^2 with the clamp of LAMMPS' force undone: the
+  native force to rounding (the pile: 7.6e-11 L before its divergence time), at about 1 ms per step
+  (Lepton parses and differentiates the expression at every step: the cantilever's 13 spheres take
+  1.05 ms/step, 1.7 us with ``cosine``). Not ``harmonic``: its K (theta_L - theta0)^2 is the scene's
+  energy, but its force divides by max(sin theta_L, 0.001), wrong by the factor 1000 |theta| below
+  1e-3 rad (the cantilever's period 3.7 times the native one at A = 1e-4 L).
 - **Bending** (the ``beam`` formulation, :meth:`beam_bonds`). ``atom_style bpm/sphere`` (orientation
   quaternions), every bond one ``bond_style bpm/rotational`` bond (LAMMPS cannot hybridise BPM with
   other bond styles) with **Kr = k, Ks = k_s, Kb = k_r** (checked on one bond against
@@ -121,8 +128,13 @@ LIBMPI = "libmpi.so.12"
 
 #: Bending formulations the deck maps (:meth:`angle_coeffs`, :meth:`beam_bonds`).
 BENDING_MODELS = ("angle", "beam")
-#: LAMMPS' angle style for the angle formulation (see :meth:`angle_coeffs`).
-ANGLE_STYLE = "cosine"
+#: The engine option ``angle_law``: LAMMPS' angle style of each law of the angle formulation
+#: (:meth:`angle_coeffs`, :meth:`angle_expression`); the first is the default.
+ANGLE_LAWS = {"cosine": "cosine", "exact": "lepton"}
+#: LAMMPS' angle style for the angle formulation by default.
+ANGLE_STYLE = ANGLE_LAWS["cosine"]
+#: LAMMPS' floor on sin(theta_L) in the force of its angle styles harmonic, lepton and table (SMALL).
+ANGLE_SIN_FLOOR = 0.001
 
 CAPABILITIES = Capabilities(
     integrators=supported_integrators, tensile=("tail", "cutoff"), bonds=True, bond_damping=True,
@@ -131,7 +143,7 @@ CAPABILITIES = Capabilities(
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=BENDING_MODELS, point_loads=True, drag=True,
-    why={"bending": "angle_style cosine maps the angle formulation (straight at rest), bond_style bpm/rotational "
+    why={"bending": "angle_style cosine (or lepton: angle_law = exact) maps the angle formulation (straight at rest), bond_style bpm/rotational "
                     "the beam formulation (stress-free at the run's start, spheres of inertia 2/5 or 1/2 m r^2, "
                     "no three-body terms beside it)",
          "drum": "the adapter builds the exact circle (a turning cylinder region, fix wall/gran/region); a "
@@ -237,21 +249,49 @@ class Lammps(ExternalEngine):
 
     @staticmethod
     def angle_coeffs(scene: Scene):
-        """(type per angle (na,) int from 1, [K of each type]) of the scene's angle springs, for
-        ``angle_style cosine``: E = K (1 + cos theta_L) with theta_L the interior angle (pi for a straight
-        fiber), i.e. K (1 - cos theta) in the turning angle theta, which is 1/2 K theta^2 near straight:
-        **K = k_b**, the same linear stiffness as the scene's 1/2 k_b theta^2 (the two differ by
-        k_b theta^4/24: a relative moment of theta^2/6). Not ``harmonic``: its K (theta_L - theta0)^2
-        is the scene's energy exactly, but its force divides by max(sin theta_L, 0.001)
-        (angle_harmonic.cpp, SMALL), which is wrong by the factor 1000 |theta| for a turning angle
-        below 1e-3 rad, as in every small vibration of a straight fiber. A spring with a rest angle
-        other than straight is refused (cosine's minimum is theta_L = pi)."""
+        """(type per angle (na,) int from 1, [k_b of each type]) of the scene's angle springs. With
+        ``angle_law`` cosine each type's ``angle_coeff`` is ``t K`` for ``angle_style cosine``: E = K (1 +
+        cos theta_L) with theta_L the interior angle (pi for a straight fiber), i.e. K (1 - cos theta) in
+        the turning angle theta, 1/2 K theta^2 near straight: **K = k_b** (the two differ by k_b
+        theta^4/24: a relative moment of theta^2/6). With ``exact`` it is ``t 0 E``, E =
+        :meth:`angle_expression` (k_b). A spring with a rest angle other than straight is refused:
+        LAMMPS' interior angle theta_L in [0, pi] has no sign, so only the straight rest state (where the
+        signed turning angle's energy depends on |theta| alone) maps."""
         an = scene.bending.angles
         if an.n and np.any(an.rest_angle != 0):
             raise SceneError("angles.rest_angle", float(np.abs(an.rest_angle).max()),
-                             f"0 for LAMMPS (angle_style {ANGLE_STYLE}: straight at rest)")
+                             "0 for LAMMPS (its angle styles take the unsigned interior angle: straight at rest)")
         values, types = np.unique(an.stiffness, return_inverse=True)
         return types.astype(np.int64) + 1, [float(v) for v in values]
+
+    @staticmethod
+    def angle_expression(stiffness: float) -> str:
+        """The ``angle_style lepton`` energy (theta0 = 0, so Lepton's ``theta`` is LAMMPS' interior angle
+        theta_L in [0, pi]) whose force is :func:`fiberdem.physics.angle_forces` (energy 1/2 k_b u^2 of
+        the turning angle u = pi - theta_L, rest straight), ``stiffness`` k_b (N m); no spaces (a data
+        file's field).
+
+        ``angle_lepton.cpp`` (AngleLepton::eval) applies f_1 = E'(theta_L) / max(s, SMALL) grad_1 cos
+        theta_L with s = sin theta_L and SMALL = :data:`ANGLE_SIN_FLOOR`: the exact force -E' grad theta_L
+        where s >= SMALL, the exact one times s / SMALL below it. So
+
+        - s >= SMALL, or u >= pi/2 (a fold: there the clamp is LAMMPS' own, within 1e-3 rad of pi):
+          E = 1/2 k_b u^2;
+        - s < SMALL and u < pi/2: E = k_b SMALL (u + u^3/18 + 7 u^5/1800), whose dE/du = k_b SMALL u / sin u
+          (the series of u / sin u, 1 + u^2/6 + 7 u^4/360, cut where the next term, 31 u^6/15120, is
+          2e-21 at u = 1e-3): the clamped force is then k_b u grad u, the exact one. Written with
+          grad cos theta_L, it is k_b (u / sin u) times the ``cosine`` style's force: no division by a
+          small sine, its rounding that of ``cosine``.
+
+        The energy LAMMPS would report is the scene's only where s >= SMALL (fiberdem does not read it).
+        u is written pi - theta from the double nearest pi (acos(-1) in the C library), so u >= 0 on every
+        angle LAMMPS computes."""
+        k = _num(stiffness)
+        u = "(3.141592653589793-theta)"
+        exact = f"0.5*{k}*{u}^2"
+        floor = _num(ANGLE_SIN_FLOOR)
+        small = f"{k}*{floor}*({u}+{u}^3/18+7*{u}^5/1800)"
+        return f"select(step(sin({u})-{floor})+step({u}-1.5707963267948966),{exact},{small})"
 
     @staticmethod
     def beam_bonds(scene: Scene):
@@ -449,10 +489,11 @@ class Lammps(ExternalEngine):
     # -- the deck as data ----------------------------------------------------------------------------
     @staticmethod
     def build_deck(scene: Scene, dt: float, steps: int, record_every: int, ranks: int = 1,
-                   checked: bool = False) -> list[tuple[str, str]]:
+                   checked: bool = False, angle_law: str = "cosine") -> list[tuple[str, str]]:
         """The LAMMPS input deck of ``scene`` as ordered ``(command, args)`` stages (comments are
         ``("#", text)``). ``dt`` (s), ``steps``, ``record_every`` (0: first and last state only),
-        ``ranks`` (MPI ranks: only the processor grid depends on it)."""
+        ``ranks`` (MPI ranks: only the processor grid depends on it), ``angle_law`` (a key of
+        :data:`ANGLE_LAWS`: the angle style of angle springs)."""
         if not checked:  # a run's Engine.prepare has checked both
             scene.validate()
             ENGINE.refuse_unsupported(scene)
@@ -484,7 +525,7 @@ class Lammps(ExternalEngine):
             if not bpm:  # a BPM bond style needs the box: after read_data, with its coefficients
                 deck.append(("bond_style", "harmonic"))
             if scene.bending.angles.n:
-                deck.append(("angle_style", ANGLE_STYLE))
+                deck.append(("angle_style", ANGLE_LAWS[angle_law]))
             if pair or bpm:  # BPM bonds require these weights (1-2 pairs excluded, 1-3 and 1-4 kept)
                 deck.append(("special_bonds", "lj/coul 0.0 1.0 1.0"))
         deck.append(("pair_style", "granular" if pair else "none"))
@@ -571,7 +612,7 @@ class Lammps(ExternalEngine):
         return deck
 
     @staticmethod
-    def data_text(scene: Scene) -> str:
+    def data_text(scene: Scene, angle_law: str = "cosine") -> str:
         """The LAMMPS data file of ``scene``. Atoms: ``id type diameter density x y z`` (sphere) or
         ``id type x y z diameter density molecule`` (hybrid sphere bond); Velocities ``id vx vy vz wx wy
         wz``; Bond Coeffs ``type K r0`` with K = k/2; Bonds."""
@@ -640,7 +681,10 @@ class Lammps(ExternalEngine):
                 out.append(f"{q + 1} {int(types[q])} {int(b.i[q]) + 1} {int(b.j[q]) + 1}")
         if an.n:
             out += ["", "Angle Coeffs", ""]
-            out += [f"{t} {_num(k)}" for t, k in enumerate(angle_k, start=1)]  # cosine: K = k_b
+            if angle_law == "exact":
+                out += [f"{t} 0 {Lammps.angle_expression(k)}" for t, k in enumerate(angle_k, start=1)]
+            else:
+                out += [f"{t} {_num(k)}" for t, k in enumerate(angle_k, start=1)]  # cosine: K = k_b
             out += ["", "Angles", ""]
             out += [f"{q + 1} {int(angle_types[q])} {int(an.i[q]) + 1} {int(an.j[q]) + 1} {int(an.k[q]) + 1}"
                     for q in range(an.n)]
@@ -656,11 +700,12 @@ class Lammps(ExternalEngine):
 
     @staticmethod
     def _write_inputs(scene: Scene, folder, dt: float, steps: int, record_every: int, ranks: int = 1,
-                      checked: bool = False) -> dict:
+                      checked: bool = False, angle_law: str = "cosine") -> dict:
         """Write the deck (:data:`DECK`), the data file (:data:`DATA`) and, with rigid fibers, the
         bodies' file (:data:`RIGID`) into ``folder``; return their paths."""
-        return _deck.write_files(folder, Lammps.build_deck(scene, dt, steps, record_every, ranks, checked),
-                                 Lammps.data_text(scene),
+        return _deck.write_files(folder, Lammps.build_deck(scene, dt, steps, record_every, ranks, checked,
+                                                           angle_law),
+                                 Lammps.data_text(scene, angle_law),
                                  Lammps.rigid_text(scene) if scene.rigid_fibers else None)
 
     # -- reading the output --------------------------------------------------------------------------
@@ -686,7 +731,16 @@ class Lammps(ExternalEngine):
     default_integrator = default_integrator
     default_tensile = default_tensile
     style = {"color": "C4", "marker": "P", "label": "LAMMPS"}
-    options = {"ranks": (_ranks, "an integer >= 1 (MPI ranks on this machine)")}
+    @staticmethod
+    def _angle_law(value) -> str:
+        if value not in ANGLE_LAWS:
+            raise ValueError(value)
+        return str(value)
+
+    options = {"ranks": (_ranks, "an integer >= 1 (MPI ranks on this machine)"),
+               "angle_law": (_angle_law, " or ".join(map(repr, ANGLE_LAWS)) + " (the angle formulation's law: "
+                             "cosine, k_b (1 - cos theta), fast; exact, 1/2 k_b theta^2 by angle_style lepton, "
+                             "about 1 ms per step)")}
     #: measured 17 us/step at N = 1000 and 171 at N = 10 000 (string, one rank); start-up above
     cost = (2e-5, 5e-6)
 
@@ -757,7 +811,8 @@ class Lammps(ExternalEngine):
 
     def write_inputs(self, scene, folder, dt, steps, record_every, ranks: int = 1, checked: bool = False,
                      **options) -> dict:
-        paths = Lammps._write_inputs(scene, folder, dt, steps, record_every, ranks, checked)
+        paths = Lammps._write_inputs(scene, folder, dt, steps, record_every, ranks, checked,
+                                     options.get("angle_law", "cosine"))
         _deck.clear_outputs(folder)
         return paths
 
