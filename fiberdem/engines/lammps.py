@@ -143,8 +143,8 @@ CAPABILITIES = Capabilities(
     free_inertia=("sphere",), walls="axis-aligned",
     bonds_with_contacts=True,
     rigid_fibers=True, member_inertia=("sphere", "disk"), bending=BENDING_MODELS, point_loads=True, drag=True,
-    why={"bending": "angle_style cosine (or lepton: angle_law = exact) maps the angle formulation (straight at rest), bond_style bpm/rotational "
-                    "the beam formulation (stress-free at the run's start, spheres of inertia 2/5 or 1/2 m r^2, "
+    why={"bending": "angle_style cosine (or lepton: angle_law = exact) maps the angle formulation (straight at "
+                    "rest), bond_style bpm/rotational the beam formulation (stress-free at the run's start, spheres of inertia 2/5 or 1/2 m r^2, "
                     "no three-body terms beside it)",
          "drum": "the adapter builds the exact circle (a turning cylinder region, fix wall/gran/region); a "
                  "polygon of facets is the drum of LIGGGHTS (along-face) and YADE (rigid)",
