@@ -57,13 +57,9 @@ def run_file(sf: SceneFile, engine, integrator: str | None = None, keep_run=None
 
 def trajectory_table(result):
     """The tidy table ``t, sphere, x, y, vx, vy, w`` of a run (one row per record and sphere)."""
-    import pandas as pd
+    import pandas as pd  # here: the CSV and npz outputs do without pandas (its import costs start-up)
 
-    n_rec, n = result.x.shape[:2]
-    return pd.DataFrame({
-        "t": np.repeat(result.t, n), "sphere": np.tile(np.arange(n), n_rec),
-        "x": result.x[:, :, 0].ravel(), "y": result.x[:, :, 1].ravel(),
-        "vx": result.v[:, :, 0].ravel(), "vy": result.v[:, :, 1].ravel(), "w": result.w.ravel()})
+    return pd.DataFrame(trajectory_columns(result))
 
 
 def check_out(out) -> Path:
@@ -92,16 +88,41 @@ def check_outputs(out, sf: SceneFile, engine: str) -> tuple[Path, Path]:
     return traj, info
 
 
+def trajectory_columns(result) -> dict:
+    """The columns of :func:`trajectory_table` as arrays (name -> (records * spheres,) array)."""
+    n_rec, n = result.x.shape[:2]
+    return {"t": np.repeat(result.t, n), "sphere": np.tile(np.arange(n), n_rec),
+            "x": result.x[:, :, 0].ravel(), "y": result.x[:, :, 1].ravel(),
+            "vx": result.v[:, :, 0].ravel(), "vy": result.v[:, :, 1].ravel(), "w": result.w.ravel()}
+
+
+def _write_csv(columns: dict, out: Path) -> bool:
+    """Write ``columns`` as the CSV that pandas' ``to_csv(index=False, float_format="%.17g")`` writes
+    (the same bytes: a header line, then per row each float as ``%.17g`` and each integer in decimal,
+    joined by commas, lines ending in ``\n``), without pandas' per-value formatting. Returns False,
+    writing nothing, for a column pandas would write differently (a NaN is an empty field there)."""
+    kinds = [c.dtype.kind for c in columns.values()]
+    floats = [c for c in columns.values() if c.dtype.kind == "f"]
+    if any(k not in "fi" for k in kinds) or not all(np.isfinite(c).all() for c in floats):
+        return False
+    row = ",".join("%.17g" if k == "f" else "%d" for k in kinds) + "\n"
+    rows = zip(*(c.tolist() for c in columns.values()))
+    with open(out, "w", newline="") as f:
+        f.write(",".join(columns) + "\n")
+        f.writelines(row % r for r in rows)
+    return True
+
+
 def write_trajectory(result, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
-    table = trajectory_table(result)
     suffix = out.suffix.lower()
     if suffix == ".csv":
-        table.to_csv(out, index=False, float_format="%.17g")
+        if not _write_csv(trajectory_columns(result), out):
+            trajectory_table(result).to_csv(out, index=False, float_format="%.17g")
     elif suffix == ".npz":
-        np.savez(out, **{c: table[c].to_numpy() for c in table.columns})
+        np.savez(out, **trajectory_columns(result))
     else:
-        table.to_parquet(out, index=False)
+        trajectory_table(result).to_parquet(out, index=False)
     return out
 
 
@@ -173,5 +194,5 @@ def add_cli(sub) -> None:
     p.set_defaults(func=cmd_simulate)
 
 
-__all__ = ["add_cli", "check_outputs", "cmd_simulate", "run_file", "summary", "trajectory_table",
+__all__ = ["add_cli", "check_outputs", "cmd_simulate", "run_file", "summary", "trajectory_columns", "trajectory_table",
            "write_trajectory"]

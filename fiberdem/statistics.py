@@ -27,9 +27,24 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats as _stats
 
 from .errors import ParameterError
+
+
+def _t_ppf(p: float, df: float) -> float:
+    """Student's t quantile (scipy.stats.t.ppf), scipy.stats imported here: it costs a second of every
+    command line's start-up that imports this module and never judges."""
+    from scipy import stats
+
+    return stats.t.ppf(p, df)
+
+
+def _norm_ppf(p: float) -> float:
+    """The normal quantile (scipy.stats.norm.ppf), scipy.stats imported here as in :func:`_t_ppf`."""
+    from scipy import stats
+
+    return stats.norm.ppf(p)
+
 
 #: Lags below which a negative autocorrelation does not end the sum (pymbar's ``mintime``).
 MINTIME = 3
@@ -168,7 +183,7 @@ class Estimate:
             return 0.0
         if df <= 0.0:
             return math.inf
-        return float(_stats.t.ppf(0.5 + level / 2.0, df)) * self.error
+        return float(_t_ppf(0.5 + level / 2.0, df)) * self.error
 
     def interval(self, level: float = 0.95) -> tuple[float, float]:
         """(low, high): the ``level`` confidence interval of the mean (:meth:`half_width`)."""
@@ -249,12 +264,12 @@ def compare(a: Estimate, b: Estimate, level: float = 0.95) -> Verdict:
     err = math.sqrt(va + vb)
     if err == 0.0:
         z = 0.0 if d == 0.0 else math.copysign(math.inf, d)
-        return Verdict(d, 0.0, z, math.inf, level, float(_stats.norm.ppf(0.5 + level / 2.0)), d == 0.0)
+        return Verdict(d, 0.0, z, math.inf, level, float(_norm_ppf(0.5 + level / 2.0)), d == 0.0)
     terms = [v * v / (e.n_effective - 1.0) for v, e in ((va, a), (vb, b)) if v > 0.0]
     if any(e.n_effective <= 1.0 for v, e in ((va, a), (vb, b)) if v > 0.0):
         df = 0.0
     else:
         df = (va + vb) ** 2 / sum(terms)
-    crit = float(_stats.t.ppf(0.5 + level / 2.0, df)) if df > 0.0 else math.inf
+    crit = float(_t_ppf(0.5 + level / 2.0, df)) if df > 0.0 else math.inf
     z = d / err
     return Verdict(d, err, z, df, level, crit, bool(abs(z) <= crit))

@@ -22,10 +22,8 @@ import sys
 
 from .. import paths
 from ..engines import ENGINES
-from .reports import render, report_names
 from .runner import engine_status, missing_line, run_sweep
 from .sweeps import load, sweep_names
-from .tables import build, table_names
 
 
 def _quick(p):
@@ -78,6 +76,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_tables(args) -> int:
+    from .tables import build, table_names  # here: pandas, which the runner and the other commands do without
+
     for name in args.names or table_names():
         df = build(name, args.quick)
         print(f"{paths.table(name, args.quick)}: {len(df)} rows")
@@ -97,6 +97,8 @@ def cmd_figures(args) -> int:
 
 
 def cmd_report(args) -> int:
+    from .reports import render, report_names  # here, as cmd_tables' tables
+
     for name in args.names or report_names():
         print(render(name, args.quick))
     return 0

@@ -1,0 +1,51 @@
+"""A small run's start-up: the command line imports neither pandas nor scipy.stats (together about a
+second of every command's start-up, measured in docs/speed.md), and ``fiberdem simulate``'s CSV
+trajectory, written without pandas, is byte for byte what pandas' ``to_csv(index=False,
+float_format="%.17g")`` writes (the reference)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import types
+
+import numpy as np
+
+from fiberdem import simulate
+
+
+def test_the_command_line_imports_neither_pandas_nor_scipy_stats():
+    code = ("import sys, fiberdem.cli; print(sorted(m for m in ('pandas', 'scipy.stats', 'matplotlib') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def _result(rng, n_rec=6, n=5):
+    x = rng.normal(size=(n_rec, n, 2)) * 10.0 ** rng.integers(-300, 300, size=(n_rec, n, 2))
+    x[0, :, 0] = [-0.0, 2.0, 1e20, 5e-324, 0.1]
+    x[1, :, 1] = [1e16, 123456789012345678.0, -1.5, 1 / 3, 0.0]
+    return types.SimpleNamespace(t=np.linspace(0.0, 0.25, n_rec), x=x, v=rng.normal(size=(n_rec, n, 2)),
+                                 w=rng.normal(size=(n_rec, n)))
+
+
+def test_csv_trajectory_is_the_bytes_pandas_writes(tmp_path):
+    res = _result(np.random.default_rng(5))
+    for case in ("finite", "nan"):
+        if case == "nan":
+            res.v[2, 3, 1] = np.nan  # pandas writes an empty field: the writer leaves it to pandas
+        mine, ref = tmp_path / f"{case}.csv", tmp_path / f"{case}-pandas.csv"
+        simulate.write_trajectory(res, mine)
+        simulate.trajectory_table(res).to_csv(ref, index=False, float_format="%.17g")
+        assert mine.read_bytes() == ref.read_bytes(), case
+
+
+def test_npz_trajectory_holds_the_table_columns(tmp_path):
+    res = _result(np.random.default_rng(6))
+    simulate.write_trajectory(res, tmp_path / "r.npz")
+    table = simulate.trajectory_table(res)
+    with np.load(tmp_path / "r.npz") as z:
+        assert list(z.files) == list(table.columns)
+        for c in table.columns:
+            ref = table[c].to_numpy()
+            assert z[c].dtype == ref.dtype and z[c].tobytes() == ref.tobytes(), c
