@@ -220,6 +220,26 @@ def test_exact_angle_law_deck():
         get_engine("lammps").check_options({"angle_law": "harmonic"})
 
 
+def test_exact_angle_law_raises_the_time_limit(monkeypatch):
+    """Under ``angle_law`` exact the estimated time limit grows by SAFETY x steps x angle types x
+    ``exact_angle_step_s`` (Lepton's measured 1.05 to 1.35 ms per step and type, held at 1.5 ms); the
+    default law and a limit given by the caller are left as they are."""
+    from fiberdem.engines import base
+
+    seen = []
+    monkeypatch.setattr(base.ExternalEngine, "run_checked", lambda self, scene, **kw: seen.append(kw["time_limit"]))
+    monkeypatch.delenv(base.TIME_LIMIT_ENV, raising=False)
+    eng = get_engine("lammps")
+    b = get_benchmark("cantilever-modes")
+    scene = b.build(b.resolve({"n_particles": 6}))
+    run = dict(dt=1e-4, steps=1000, integrator="velocity-verlet", record_every=10)
+    eng.run_checked(scene, angle_law="exact", **run)
+    eng.run_checked(scene, **run)
+    eng.run_checked(scene, angle_law="exact", time_limit=5.0, **run)
+    assert seen[0] == pytest.approx(eng.time_limit(scene, 1000) + base.SAFETY * 1000 * 1.5e-3, rel=1e-12)
+    assert seen[1] is None and seen[2] == 5.0
+
+
 # -- MPI ------------------------------------------------------------------------------------------
 def test_two_ranks_equal_one_rank():
     """A 1000-sphere string (bonds across the two ranks' boundary) and the rigid impact (contacts):

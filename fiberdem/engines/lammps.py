@@ -107,7 +107,8 @@ from ..scene import Scene
 from . import _deck
 from ._deck import (  # noqa: F401 - the run folder's files, the deck's text and the dump reader: the family's
     DATA, DECK, DUMP, DUMP_COLUMNS, LOG, MASSES, RIGID, SCREEN, deck_text, read_dump, rigid_bodies)
-from .base import Capabilities, ExternalEngine, RunResult, _inertia_kind, beam_start_miss, probe
+from .base import (SAFETY, TIME_LIMIT_ENV, Capabilities, ExternalEngine, RunResult, _inertia_kind,
+                   beam_start_miss, probe)
 
 NAME = "lammps"
 #: The exact install command (``make setup`` installs the project's ``engines`` extra).
@@ -743,6 +744,23 @@ class Lammps(ExternalEngine):
                              "about 1 ms per step)")}
     #: measured 17 us/step at N = 1000 and 171 at N = 10 000 (string, one rank); start-up above
     cost = (2e-5, 5e-6)
+    #: the cost (s) per step and angle type of ``angle_law`` exact beyond ``cosine``'s: Lepton parses
+    #: and differentiates each type's expression at every step (measured 1.05 ms, the cantilever's one
+    #: type; 1.35 ms, the fiber pile's, on the shared machine)
+    exact_angle_step_s = 1.5e-3
+
+    def run_checked(self, scene, *, dt, steps, integrator, record_every, run_dir=None, keep_run=None,
+                    time_limit=None, **options) -> RunResult:
+        """:meth:`ExternalEngine.run_checked`, with the time limit's estimate (when neither ``time_limit``
+        nor ``$FIBERDEM_TIME_LIMIT`` gives it) raised by :attr:`exact_angle_step_s` per step and angle
+        type under ``angle_law`` exact."""
+        if (time_limit is None and options.get("angle_law") == "exact" and scene.bending.angles.n
+                and not os.environ.get(TIME_LIMIT_ENV, "").strip()):
+            n_types = len(np.unique(scene.bending.angles.stiffness))
+            time_limit = (self.time_limit(scene, int(steps))
+                          + SAFETY * max(int(steps), 1) * n_types * self.exact_angle_step_s)
+        return super().run_checked(scene, dt=dt, steps=steps, integrator=integrator, record_every=record_every,
+                                   run_dir=run_dir, keep_run=keep_run, time_limit=time_limit, **options)
 
     def _missing(self, scene, integrator=None):
         """The contract's checks, then those of the beam formulation (:meth:`beam_bonds`)."""
