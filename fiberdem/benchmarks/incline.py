@@ -36,7 +36,8 @@ body sticks or rolls, the creep of a one-degree-of-freedom spring-block started 
 (:func:`fiberdem.analytic.stick_slip_creep`: 2F/K, or L/K + L (2F - L)/(2K (L - F)) when the
 overshoot slips), with the fiber's load F = M g sin a on its n springs K = n k_s with the limit
 L = mu M g cos a, and the rolling sphere's F = 2/7 m g sin a (the friction rolling needs) on
-K = k_s with L = mu m g cos a (a flexible fiber: n such spheres); while it slides, the slip of the exact motion over the run,
+K = k_s with L = mu m g cos a (a flexible fiber: n such spheres);
+while it slides, the slip of the exact motion over the run,
 1/2 a_slip t^2 (:func:`fiberdem.analytic.incline_slip_rate`). ``reference_discrete`` is the same.
 
 Errors. ``acceleration`` relative to |a_ref|, or to g sin a (the pull the friction holds) where
