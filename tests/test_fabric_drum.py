@@ -153,8 +153,27 @@ def test_the_pairs_judged():
         ("yade", "native"), ("yade", "native-yade"), ("native-yade", "native")]
 
 
+def test_a_fiber_of_fixed_thickness_overlaps_its_spheres():
+    """fiber_diameter d: M spheres (L - d) / (M - 1) apart, the fiber's end-to-end length L, the
+    bonds' stiffness EA over that spacing."""
+    p = BENCH.resolve({"fiber_diameter": 0.04 / 6, "n_particles": 12, "n_fibers": 2})
+    scene = BENCH.build(p)
+    a = (0.04 - 0.04 / 6) / 11
+    fiber = scene.flexible_fibers[0]
+    x = scene.spheres.position[fiber.particles]
+    np.testing.assert_allclose(np.linalg.norm(np.diff(x, axis=0), axis=1), a, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(x[-1] - x[0]) + 0.04 / 6, 0.04, rtol=1e-12)
+    np.testing.assert_allclose(scene.bonds.stiffness, 2000.0 / a, rtol=1e-12)
+    np.testing.assert_allclose(scene.spheres.radius, 0.04 / 12, rtol=1e-12)
+
+
 def test_bad_input_is_one_line():
     with pytest.raises(ParameterError, match="fiber_length"):
         BENCH.resolve({"fiber_length": 0.25})
+    with pytest.raises(ParameterError, match="fiber_diameter.*rigid fiber's spheres touch"):
+        BENCH.resolve({"model": "rigid", "fiber_diameter": 0.005})
+    # a fiber 4 cm long and 1 cm thick needs at least 4 spheres to touch or overlap
+    with pytest.raises(ParameterError, match="at least L / d = 4 spheres"):
+        BENCH.resolve({"fiber_diameter": 0.01, "n_particles": 3})
     with pytest.raises(ParameterError, match="settle_revolutions"):
         run_case("fabric-drum", engine="native", n_fibers=2, revolutions=0.5, settle_revolutions=0.5)

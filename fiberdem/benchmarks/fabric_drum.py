@@ -10,12 +10,15 @@ an ensemble (``seed``): the study compares engines by the ensemble's means and c
 Scene. A drum (:class:`fiberdem.scene.Drum`) of radius R = ``drum_radius`` centred at the origin,
 turning counter-clockwise at omega = sqrt(Fr g / R) from the start, Fr = ``froude`` = omega^2 R / g;
 gravity g along -y. ``n_fibers`` K straight fibers of ``n_particles`` M touching spheres each
-(diameter d = L / M for the fiber's length L = ``fiber_length`` end to end; each sphere of mass
+(diameter d = L / M for the fiber's length L = ``fiber_length`` end to end, or the fiber's thickness
+``fiber_diameter`` with the spheres overlapping (L - d) / (M - 1) apart; each sphere of mass
 ``fiber_mass`` / M), placed without overlap anywhere in the drum from ``seed``
 (:func:`fiberdem.generate.add_fibers`), at rest; they fall, and the bed settles into its regime.
-``model``: ``rigid`` (RF), ``flexible`` (CFF: bonds of stiffness EA / d) or ``bending`` (PFF: bonds and
-bending of stiffness EI = ``bending_stiffness`` in ``bending_model``'s formulation). The fiber's
-length, mass, EA and EI stay fixed as M changes, so the observables converge in M.
+``model``: ``rigid`` (RF), ``flexible`` (CFF: bonds of stiffness EA / a, a the spacing) or ``bending``
+(PFF: bonds and bending of stiffness EI = ``bending_stiffness`` in ``bending_model``'s formulation).
+The fiber's length, mass, EA and EI stay fixed as M changes; with ``fiber_diameter`` its thickness
+too (touching spheres make a fiber thinner as M grows, and the bed with it: at fixed K the spheres'
+area falls as 1 / M), so that the observables can converge in M.
 
 Contact law (Eq. 2-8, every contact: sphere-sphere between fibers, and the drum's wall). k_n from the
 overlap of one sphere striking at the drum's speed scale sqrt(g R): k_n = m_p g R / (``max_overlap`` r)^2
@@ -42,7 +45,7 @@ the same Fr reached with another g and omega gives the same values):
   rigid fiber excluded) times 2 over the spheres; the drum's wall not counted;
 - ``above_axis``: the fraction of spheres above the drum's axis (centrifuging spheres are carried
   over the top);
-- ``end_to_end``: the fibers' mean end-to-end distance over (M - 1) d (1 for a rigid fiber).
+- ``end_to_end``: the fibers' mean end-to-end distance over (M - 1) a (1 for a rigid fiber).
 
 The energy balance. Over the window, the mean power in equals the mean power dissipated by the
 dashpots and friction plus the change of the mechanical energy E (:meth:`fiberdem.scene.Scene.energy`)
@@ -101,6 +104,9 @@ class FabricDrum(Benchmark):
         Param("n_fibers", 12, "", "fibers in the drum K", int, low=1, high=10000),
         Param("n_particles", 6, "", "spheres per fiber M", int, low=2, high=1000),
         Param("fiber_length", 0.04, "m", "a fiber's length end to end L = M d", low=1e-5, high=10.0),
+        Param("fiber_diameter", None, "m", "the fiber's thickness d; its M spheres then overlap, (L - d) / (M - 1) "
+              "apart (a smooth fiber of the same shape at every M); unset: touching spheres, d = L / M", low=1e-6,
+              high=1.0, optional=True),
         Param("fiber_mass", 2e-3, "kg", "a fiber's mass (each sphere fiber_mass / M)", low=1e-12, high=1e3),
         Param("axial_stiffness", 2000.0, "N", "EA of a flexible fiber (bond stiffness EA / d)", low=0.0, high=1e12,
               low_open=True),
@@ -139,7 +145,16 @@ class FabricDrum(Benchmark):
 
     # -- scales ---------------------------------------------------------------------------------------
     def diameter(self, p) -> float:
+        """The spheres' diameter d: ``fiber_diameter``, else L / M (touching spheres)."""
+        if p["fiber_diameter"] is not None:
+            return p["fiber_diameter"]
         return p["fiber_length"] / p["n_particles"]
+
+    def spacing(self, p) -> float:
+        """The centre distance a of neighbours: (L - d) / (M - 1) (d when the spheres touch)."""
+        if p["fiber_diameter"] is None:
+            return self.diameter(p)
+        return (p["fiber_length"] - p["fiber_diameter"]) / (p["n_particles"] - 1)
 
     def omega(self, p) -> float:
         """omega = sqrt(Fr g / R) (rad/s)."""
@@ -153,6 +168,15 @@ class FabricDrum(Benchmark):
         if p["model"] == "bending" and p["bending_model"] == "angle" and p["n_particles"] < 3:
             raise ParameterError("n_particles", p["n_particles"], "at least 3 for angle bending (or bending_model = "
                                  "'beam')")
+        if p["fiber_diameter"] is not None:
+            a, d, M = self.spacing(p), p["fiber_diameter"], p["n_particles"]
+            if p["model"] == "rigid":
+                raise ParameterError("fiber_diameter", d, "unset for model = 'rigid' (a rigid fiber's spheres touch, "
+                                     "Eq. 9: d = L / M)")
+            if not 0 < a <= d * (1 + 1e-12):
+                raise ParameterError("n_particles", M, f"at least L / d = {p['fiber_length'] / d:.4g} spheres for a "
+                                     f"fiber of thickness d = {d:g} m (neighbours (L - d) / (M - 1) = {a:.4g} m apart "
+                                     f"must touch or overlap)")
         if p["fiber_length"] >= 2 * p["drum_radius"]:
             raise ParameterError("fiber_length", p["fiber_length"], f"a fiber shorter than the drum's diameter "
                                  f"2 R = {2 * p['drum_radius']:g} m")
@@ -174,7 +198,7 @@ class FabricDrum(Benchmark):
         kind = "rigid" if p["model"] == "rigid" else "flexible"
         extra = {}
         if kind == "flexible":
-            extra = dict(stiffness=p["axial_stiffness"] / d)
+            extra = dict(stiffness=p["axial_stiffness"] / self.spacing(p), spacing=self.spacing(p))
             if p["model"] == "bending":
                 extra.update(bending_stiffness=p["bending_stiffness"], bending_model=p["bending_model"])
         add_fibers(scene, p["n_fibers"], M, d, p["fiber_mass"] / M, kind=kind, seed=p["seed"],
@@ -208,7 +232,7 @@ class FabricDrum(Benchmark):
         t_gravity = total * (com[:, 0] * grav[1] - com[:, 1] * grav[0])
         ke = observables.kinetic_energy(scene, result)
         energy = scene.energy(x, v, w, angle=result.angle)
-        chord = (p["n_particles"] - 1) * self.diameter(p)
+        chord = (p["n_particles"] - 1) * self.spacing(p)
         return {
             "t": np.asarray(result.t, float),
             "bed_angle": np.arctan2(com[:, 0], -com[:, 1]),
@@ -274,7 +298,8 @@ def _from(estimate, start: int):
 # -- ensembles and verdicts (the study's tables of this benchmark) ------------------------------------
 #: the parameters that make two variants' cases the same drum and the same run (the conventions, the
 #: integrator, the end of a contact, the drum's facets and the seed are what may differ)
-SCENE_KEYS = ("model", "bending_model", "n_fibers", "n_particles", "fiber_length", "fiber_mass", "axial_stiffness",
+SCENE_KEYS = ("model", "bending_model", "n_fibers", "n_particles", "fiber_length", "fiber_diameter", "fiber_mass",
+              "axial_stiffness",
               "bending_stiffness", "drum_radius", "froude", "gravity", "restitution", "friction", "tangential_ratio",
               "max_overlap", "revolutions", "settle_revolutions", "dt_fraction")
 
