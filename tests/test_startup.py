@@ -49,3 +49,13 @@ def test_npz_trajectory_holds_the_table_columns(tmp_path):
         for c in table.columns:
             ref = table[c].to_numpy()
             assert z[c].dtype == ref.dtype and z[c].tobytes() == ref.tobytes(), c
+
+
+def test_one_benchmark_starts_without_the_others():
+    """``fiberdem run taut-string`` finds its benchmark in its own module: neither pandas nor scipy.stats
+    (which other benchmarks import) is imported, and the registry built later holds the same object."""
+    code = ("import sys; from fiberdem.benchmarks import get_benchmark, benchmark_names, _registry; "
+            "b = get_benchmark('taut-string'); heavy = sorted(m for m in ('pandas', 'scipy.stats') if m in sys.modules); "
+            "benchmark_names(); print(heavy, _registry()['taut-string'] is b)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[] True"

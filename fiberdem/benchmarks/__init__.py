@@ -283,7 +283,31 @@ def _registry() -> dict:
                                    f"and {module.__name__}")
             found[cls.name] = cls
     ordered = sorted(found.values(), key=lambda cls: (cls.order, cls.name))
-    return {cls.name: cls() for cls in ordered}
+    return {cls.name: _alone.get(cls.name) or cls() for cls in ordered}
+
+
+#: Benchmarks found alone (:func:`_find_alone`) before the registry was built: the registry keeps them.
+_alone: dict = {}
+
+
+def _find_alone(name: str) -> Benchmark | None:
+    """The benchmark ``name`` from the module named after it (``stiff-string``: ``stiff_string.py``), without
+    importing every other module (a command that runs one benchmark then starts without the others'
+    imports: scipy.stats, pandas); None where that module does not define it (the registry then looks
+    in every module)."""
+    import importlib
+    import importlib.util
+
+    if name in _alone:
+        return _alone[name]
+    module_name = f"{__name__}.{name.replace('-', '_')}"
+    if not re.fullmatch(r"[a-z][a-z0-9-]*", name) or importlib.util.find_spec(module_name) is None:
+        return None
+    classes = [cls for cls in _benchmark_classes(importlib.import_module(module_name)) if cls.name == name]
+    if len(classes) != 1:
+        return None
+    _alone[name] = classes[0]()
+    return _alone[name]
 
 
 def benchmark_names() -> tuple[str, ...]:
@@ -299,6 +323,10 @@ def __getattr__(name):
 
 
 def get_benchmark(name: str) -> Benchmark:
+    if _registry.cache_info().currsize == 0:  # not yet discovered: the benchmark's own module first
+        found = _find_alone(name)
+        if found is not None:
+            return found
     reg = _registry()
     if name not in reg:
         raise UnknownNameError("benchmark", name, reg)

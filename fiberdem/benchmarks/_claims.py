@@ -8,7 +8,10 @@ A claims row holds ``benchmark, variant, engine, integrator, condition, claim, m
 
 from __future__ import annotations
 
-import pandas as pd
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # in annotations only: a benchmark's module imports without pandas
+    import pandas as pd
 
 COLUMNS = ["benchmark", "variant", "engine", "integrator", "condition", "claim", "measured", "holds", "cases",
            "failed"]
