@@ -13,7 +13,7 @@ import argparse
 import json
 import sys
 
-from . import compare, paths, simulate, stability, tradeoff, warmup
+from . import compare, interrupt, paths, simulate, stability, tradeoff, warmup
 from .benchmarks import COMMON, benchmark_names, get_benchmark, run_case, write_reference_inputs
 from .draw import add_cli as add_draw_cli
 from .engines import ENGINES, get_engine
@@ -184,7 +184,13 @@ def _stop_on_sigterm():
         raise Terminated()
 
     signal.signal(signal.SIGTERM, on_sigterm)
-    return lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    interrupt.arm()  # and during a long compiled call, which holds the main thread (fiberdem.interrupt)
+
+    def restore():
+        interrupt.disarm()
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+    return restore
 
 
 if __name__ == "__main__":

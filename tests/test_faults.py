@@ -428,3 +428,24 @@ def test_a_dump_larger_than_its_records_is_not_read(tmp_path):
     with pytest.raises(OutputError, match="more than its 1 records of 5 atoms"):
         base.check_dump_size(dump, 1, 5, 6, "LIGGGHTS")
     base.check_dump_size(dump, 10000, 5, 6, "LIGGGHTS")  # 10000 records may be that large
+
+
+# --- SIGTERM during a long compiled call ----------------------------------------------------------------
+
+#: a native run whose stepping kernel lasts minutes (3.7e7 steps of 100 spheres; its exact reference,
+#: which would take longer still, is let through by --allow-large): the kernel holds the main thread.
+#: It is inside the kernel 8 s after its start on the loaded 2-core machine: without the C handler of
+#: fiberdem.interrupt it was still running 5.8 s after a SIGTERM sent then (5 s: still before it)
+LONG_NATIVE = ("run", "hanging-chain", "--set", "length=0.0001", "--set", "n_particles=100", "--allow-large")
+
+
+def test_sigterm_stops_a_native_run_inside_its_kernel_within_2_s(world):
+    proc = _start(world, *LONG_NATIVE)
+    time.sleep(10.0)  # imports (3 s), the scene and its stable step, the cached kernel: inside the kernel
+    assert proc.poll() is None, proc.communicate()
+    t0 = time.monotonic()
+    os.kill(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    took = time.monotonic() - t0
+    assert took < 2.0, (took, err)
+    assert proc.returncode == 143 and "terminated (SIGTERM)" in _one_line(err), (proc.returncode, err)

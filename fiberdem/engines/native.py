@@ -17,7 +17,7 @@ import time
 import numba
 import numpy as np
 
-from .. import __version__, physics
+from .. import __version__, interrupt, physics
 from ..errors import EngineError, InstabilityError
 from ..scene import Scene
 from . import _kernels as K
@@ -199,18 +199,19 @@ class Native(Engine):
         else:
             into = records
         t_loop = time.perf_counter()
-        if kernel == "chain":
-            status, step = K.run_chain(s.model, runs, s.contacts, stepping, into, s.counters)
-        elif kernel == "rigid":
-            status, step = K.run_rigid(s.model, stepping, into, s.counters)
-        elif kernel == "bending":
-            angles = np.zeros((n_rec, n))
-            angles[0] = s.bending.angle
-            s.bending = s.bending._replace(angle_records=angles if record_every else angles[-1:])
-            status, step = K.run_bending(s.model, s.bending, s.contacts, s.loads, stepping, into, s.counters)
-            s.bending = s.bending._replace(angle_records=angles)
-        else:
-            status, step = K.run_general(s.model, s.contacts, s.loads, stepping, into, s.counters)
+        with interrupt.compiled_call():  # SIGTERM stops the process during the kernel too
+            if kernel == "chain":
+                status, step = K.run_chain(s.model, runs, s.contacts, stepping, into, s.counters)
+            elif kernel == "rigid":
+                status, step = K.run_rigid(s.model, stepping, into, s.counters)
+            elif kernel == "bending":
+                angles = np.zeros((n_rec, n))
+                angles[0] = s.bending.angle
+                s.bending = s.bending._replace(angle_records=angles if record_every else angles[-1:])
+                status, step = K.run_bending(s.model, s.bending, s.contacts, s.loads, stepping, into, s.counters)
+                s.bending = s.bending._replace(angle_records=angles)
+            else:
+                status, step = K.run_general(s.model, s.contacts, s.loads, stepping, into, s.counters)
         return status, step, records, time.perf_counter() - t_loop
 
     name = NAME
