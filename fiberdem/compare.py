@@ -166,6 +166,7 @@ def compare(sf, engines=None, tolerance: float = TOLERANCE, log=None, convention
             continue
         integrator = eng.choose_integrator(wanted, strict=False)[0]
         row["integrator"] = integrator
+        row["options"] = options_for(eng, options)  # the engine options it ran with (LAMMPS' angle_law, ...)
         if integrator != wanted:
             row["integrator_note"] = f"{name} has no {wanted}: compared with native {integrator}"
         scn = scene

@@ -198,6 +198,7 @@ def test_bent_touching_fibers_agree_with_native_at_the_exact_angle_law():
     measured 2.4e-4 L, held above 1e-5 L, so the quartic term is what the exact law removes."""
     exact = _bent_touching_fibers("exact")
     assert exact["status"] == "ok" and not exact["chaotic"], exact["reason"]
+    assert exact["options"] == {"angle_law": "exact"}  # the row says which law it ran
     assert exact["max_position_difference_rel"] <= 1e-9
     cosine = _bent_touching_fibers("cosine")
     assert cosine["max_position_difference_rel"] > 1e-5
