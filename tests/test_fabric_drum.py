@@ -175,5 +175,8 @@ def test_bad_input_is_one_line():
     # a fiber 4 cm long and 1 cm thick needs at least 4 spheres to touch or overlap
     with pytest.raises(ParameterError, match="at least L / d = 4 spheres"):
         BENCH.resolve({"fiber_diameter": 0.01, "n_particles": 3})
+    # (L - d) / (M - 1) at M = 11 is d / 2: spheres two apart would touch the contact law
+    with pytest.raises(ParameterError, match="at most 10 spheres"):
+        BENCH.resolve({"fiber_diameter": 0.04 / 6, "n_particles": 11})
     with pytest.raises(ParameterError, match="settle_revolutions"):
         run_case("fabric-drum", engine="native", n_fibers=2, revolutions=0.5, settle_revolutions=0.5)

@@ -177,6 +177,12 @@ class FabricDrum(Benchmark):
                 raise ParameterError("n_particles", M, f"at least L / d = {p['fiber_length'] / d:.4g} spheres for a "
                                      f"fiber of thickness d = {d:g} m (neighbours (L - d) / (M - 1) = {a:.4g} m apart "
                                      f"must touch or overlap)")
+            if 2 * a <= d:
+                # only bonded neighbours are kept out of the contact law: spheres two apart would overlap
+                raise ParameterError("n_particles", M, f"at most {math.ceil(2 * (p['fiber_length'] - d) / d) :d} "
+                                     f"spheres for a fiber of thickness d = {d:g} m: spheres two apart ((L - d) / (M - 1) "
+                                     f"= {a:.4g} m, twice that within d) would overlap, and only bonded neighbours are "
+                                     "kept out of contact")
         if p["fiber_length"] >= 2 * p["drum_radius"]:
             raise ParameterError("fiber_length", p["fiber_length"], f"a fiber shorter than the drum's diameter "
                                  f"2 R = {2 * p['drum_radius']:g} m")
