@@ -108,7 +108,7 @@ def write_dump(path, scene: Scene, result) -> Path:
             out.write("ITEM: BOX BOUNDS ff ff pp\n" + "".join(f"{a!r} {b!r}\n" for a, b in box.tolist()))
             out.write("ITEM: ATOMS " + " ".join(COLUMNS) + "\n")
             rows = np.column_stack([head, x[k, :, 0], x[k, :, 1], r, v[k, :, 0], v[k, :, 1], w[k]])
-            np.savetxt(out, rows, fmt=fmt)
+            out.write("".join([fmt % tuple(row) + "\n" for row in rows.tolist()]))  # np.savetxt's text, faster
     return path
 
 

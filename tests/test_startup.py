@@ -59,3 +59,29 @@ def test_one_benchmark_starts_without_the_others():
             "benchmark_names(); print(heavy, _registry()['taut-string'] is b)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[] True"
+
+
+def test_dump_atoms_are_the_text_np_savetxt_writes(tmp_path):
+    """The dump's atom lines (written without np.savetxt, which formats row by row) are, frame by frame,
+    np.savetxt's text of the same rows (the reference)."""
+    import io
+
+    from fiberdem import trajectory
+    from fiberdem.scene import Scene
+
+    s = Scene()
+    s.add_flexible_fiber([[0.0, 0.0], [0.002, 0.0], [0.004, 0.0]], 1e-3, 1e-4, 10.0, 0.002)
+    s.add_sphere((0.01, 0.01), 1.5e-3, 2e-4)
+    s.add_sphere((0.02, 0.01), 1.5e-3, 2e-4)
+    res = _result(np.random.default_rng(7), n_rec=3, n=5)
+    res.dt = 0.125
+    path = trajectory.write_dump(tmp_path / "r.dump", s, res)
+    frames = path.read_text().split("ITEM: TIME\n")[1:]
+    assert len(frames) == 3
+    head = np.stack([np.arange(1, 6), trajectory.fiber_ids(s), trajectory.sphere_types(s)], 1)
+    for k, frame in enumerate(frames):
+        rows = np.column_stack([head, res.x[k, :, 0], res.x[k, :, 1], s.spheres.radius, res.v[k, :, 0],
+                                res.v[k, :, 1], res.w[k]])
+        ref = io.StringIO()
+        np.savetxt(ref, rows, fmt="%d %d %d %.17g %.17g 0 %.17g %.17g %.17g 0 %.17g")
+        assert frame.split("\n", 10)[-1] == ref.getvalue(), k
