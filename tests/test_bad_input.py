@@ -19,6 +19,7 @@ import pytest
 
 from fiberdem import paths
 from fiberdem.cli import main
+from fiberdem.errors import ParameterError
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -132,6 +133,11 @@ CLI = [
     ("compare examples/two-spheres.toml --engines ,", "--engines"),
     ("stability --quick --engines ", "--engines"),
     ("tradeoff run --quick --engines ", "--engines"),
+    # the exact chain solve's cost, counted before the run (fiberdem/benchmarks/_budget.py): axial modes
+    # 9.2e4 (length), 2.9e4 (gravity) and 2.9e7 (linear_density) times faster than the mode followed
+    ("run hanging-chain --set length=0.0001", "reference solve"),
+    ("run hanging-chain --set gravity=0.01", "reference solve"),
+    ("run hanging-chain --set linear_density=1e-09", "reference solve"),
 ]
 
 #: sweep files ``fiberdem/sweeps/bad.toml``, each a change of :data:`SWEEP` (a valid tiny sweep):
@@ -460,6 +466,23 @@ def test_the_cost_budget_has_an_opt_in(results, monkeypatch, capsys):
     monkeypatch.delenv("FIBERDEM_MAX_STEPS")
     line = _refused(["run", "taut-string"], capsys)
     assert "`memory`" in line and "half this machine's RAM" in line
+
+
+def test_the_reference_solve_budget_has_an_opt_in_and_counts_the_measured_solve():
+    from fiberdem.benchmarks import _budget, get_benchmark
+
+    bench = get_benchmark("hanging-chain")
+    p = bench.resolve({"length": 1e-4})
+    scene = bench.build(p)
+    period = bench.reference_linear(p)["period"]
+    with pytest.raises(ParameterError, match="reference solve"):
+        _budget.check_chain_solve(scene, period, p["cycles"], {"length": 1e-4})
+    assert _budget.check_chain_solve(scene, period, p["cycles"], allow_large=True) > _budget.MAX_CHAIN_SOLVE_WORK
+    # the default case's estimate bounds its solve from above: measured 1.27e5 right-hand sides a period
+    # (N = 25, 24 free particles; chain_signal's nfev), 1.27e5 x 10.5 x 24 = 3.2e7
+    p = bench.resolve({})
+    work = _budget.chain_solve_work(bench.build(p), bench.reference_linear(p)["period"], p["cycles"])
+    assert 3.2e7 <= work <= 3 * 3.2e7
 
 
 def test_valid_values_are_not_reinterpreted():

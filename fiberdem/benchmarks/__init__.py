@@ -210,6 +210,10 @@ class Benchmark:
     def check(self, p: dict) -> None:
         """Cross-parameter checks (after each parameter's own range)."""
 
+    def check_reference(self, scene, p: dict, given: dict | None = None, allow_large: bool | None = None) -> None:
+        """The cost of the references, checked before the run (a benchmark whose exact reference is
+        a long solve refuses it here, in one line, as the run's own cost is refused); default: none."""
+
     def build(self, p: dict):
         raise NotImplementedError
 
@@ -342,6 +346,7 @@ def run_case(benchmark: str, engine: str = "native", run_dir=None, check_stabili
     p = bench.resolve(overrides, engine=eng)
     scene = bench.build(p)
     steps = bench.plan(scene, p)
+    bench.check_reference(scene, p, given=overrides, allow_large=allow_large)
     options = {k: p[k] for k in eng.options if k in p}
     plan = make_plan(scene, eng, dt=steps["dt"], steps=steps["steps"], record_every=steps["record_every"],
                      integrator=p["integrator"], check_stability=check_stability, options=options)

@@ -34,7 +34,9 @@ import tempfile
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..paths import reference_cache
+from ..run import ALLOW_LARGE_ENV
 from ._signal import period_from_zero_crossings
 
 #: bump when the reference solve or its sampling changes (invalidates the disk cache)
@@ -126,6 +128,60 @@ def exact_periods(scene, plan: dict | None, projection, axis: int, period: float
 
 
 _READ: dict = {}
+
+
+#: DOP853 right-hand sides per radian of the chain's fastest mode over the solve, an upper bound of
+#: what :func:`fiberdem.references.chain_signal` spends at rtol 1e-12: measured on the hanging chain
+#: of N = 25 over one period, 22 at L = 1 m, 25 at 0.1 m, 29 at 1e-2 m, 33 at 1e-3 m (about 4 more a
+#: decade as the axial modes stiffen against the mode followed)
+EVALUATIONS_PER_RADIAN = 40.0
+#: the budget of one exact chain solve, in right-hand sides times free particles (the cost of one
+#: right-hand side grows with them): one to two minutes here (N = 25 at L = 1e-3 m, 6.0e6 x 24 =
+#: 1.4e8 over a period, took 16 s on the loaded machine; the hanging chain of N = 97 over 10 periods,
+#: 4.7e6 x 96 = 4.5e8, 15 s on a quiet one). The study's largest solve, the hanging chain of N = 97
+#: in mode 1, is estimated at 9.2e8
+MAX_CHAIN_SOLVE_WORK = 1e9
+
+
+def chain_solve_work(scene, period: float, cycles: float) -> float:
+    """The estimated work of the exact chain solve of :func:`_chain_signal` (right-hand sides times
+    free particles): :data:`EVALUATIONS_PER_RADIAN` x omega_max x t_end x free particles, omega_max
+    = 2 sqrt(max k_b / min m_p) (Gershgorin's bound on the chain's highest angular frequency, rad/s),
+    t_end = (``cycles`` + :data:`EXTRA_CYCLES`) ``period`` (s). Counts only, nothing solved."""
+    sp, bo = scene.spheres, scene.bonds
+    free = ~np.asarray(sp.fixed, bool)
+    if not bo.n or not free.any():
+        return 0.0
+    omega_max = 2.0 * np.sqrt(float(np.max(bo.stiffness)) / float(np.min(np.asarray(sp.mass)[free])))
+    t_end = (cycles + EXTRA_CYCLES) * period
+    return float(EVALUATIONS_PER_RADIAN * omega_max * t_end * int(free.sum()))
+
+
+def check_chain_solve(scene, period: float, cycles: float, given: dict | None = None,
+                      allow_large: bool | None = None) -> float:
+    """:func:`chain_solve_work`, refused before the run (:class:`~fiberdem.errors.ParameterError`,
+    one line naming the estimate, the budget and the parameters ``given``) beyond
+    :data:`MAX_CHAIN_SOLVE_WORK`, unless ``allow_large`` (default ``$FIBERDEM_ALLOW_LARGE`` = 1), as
+    :func:`fiberdem.run.check_cost` does for the run."""
+    work = chain_solve_work(scene, period, cycles)
+    if allow_large is None:
+        allow_large = os.environ.get(ALLOW_LARGE_ENV, "").strip().lower() in ("1", "yes", "true", "on")
+    if allow_large or work <= MAX_CHAIN_SOLVE_WORK:
+        return work
+    given = ", ".join(f"{k} = {v}" for k, v in (given or {}).items()) or "the defaults"
+    raise ParameterError("reference solve", float(f"{work:.3g}"),
+                         f"at most {MAX_CHAIN_SOLVE_WORK:.3g} right-hand sides x free particles (one to two minutes)",
+                         f"this case ({given}) follows axial modes {omega_max_ratio(scene, period):.3g} times "
+                         f"faster than its mode: a shorter run, a softer or longer chain, or opt in with "
+                         f"--allow-large (${ALLOW_LARGE_ENV}=1)")
+
+
+def omega_max_ratio(scene, period: float) -> float:
+    """omega_max (:func:`chain_solve_work`) over the mode's angular frequency 2 pi / ``period``."""
+    sp, bo = scene.spheres, scene.bonds
+    free = ~np.asarray(sp.fixed, bool)
+    omega_max = 2.0 * np.sqrt(float(np.max(bo.stiffness)) / float(np.min(np.asarray(sp.mass)[free])))
+    return omega_max * period / (2 * np.pi)
 
 
 def chain_signal(scene, projection, axis: int, period: float, cycles: float, amplitude: float):
