@@ -71,7 +71,9 @@ class StiffString(Benchmark):
         Param("length", 1.0, "m", "string length L", low=1e-4, high=1e4),
         Param("linear_density", 0.01, "kg/m", "mass per length rho", low=1e-9, high=1e6),
         Param("tension", 10.0, "N", "prestress T0", low=1e-9, high=1e9),
-        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched)", low=1e-9, high=1e12),
+        Param("axial_stiffness", 200.0, "N", "axial rigidity EA (unstretched; at most 1e9: the bending kernel's "
+              "1 us a step follows the axial modes, 3e7 steps at 1e9, 9.6e7 and 97 s at 1e10, 9.6e8 at 1e12)",
+              low=1e-9, high=1e9),
         Param("bending_stiffness", 0.01, "N m^2", "bending stiffness EI (B = pi^2 EI / (T0 L^2))",
               low=0.0, high=1e9, low_open=True),
         Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=("angle", "beam")),
