@@ -95,7 +95,8 @@ class CantileverModes(Benchmark):
         Param("amplitude", 1e-4, "L", "free-end displacement amplitude of the start, as a fraction of L",
               low=0.0, high=0.05, low_open=True),
         Param("bending_model", "angle", "", "formulation of the bending stiffness", str, choices=BENDING_MODELS),
-        Param("cycles", 10.0, "", "run length in periods of the mode", low=2.0, high=1e4),
+        Param("cycles", 10.0, "", "run length in periods of the mode (at most 2000: 1.36e4 steps a period at "
+              "about 1 us each, 1000 periods took 13 s; 1e4 ran past 120 s)", low=2.0, high=2000.0),
     )
 
     def check(self, p):
