@@ -578,6 +578,7 @@ def fabric_drum_ensembles(t: Tables):
     ens = ensembles(ok)
     variants = _variants(ok)
     models = list(dict.fromkeys(ok["model"]))
+    labelled = set()
     for ax, q in zip(axes, OBSERVABLES):
         for k, (variant, engine, integ) in enumerate(variants):
             st = style(variant, engine)
@@ -597,7 +598,8 @@ def fabric_drum_ensembles(t: Tables):
                                 [float(e["high"].iloc[0]) - mean]], fmt="none", ecolor=st.get("color"), lw=1.4,
                                 capsize=2)
                     ax.plot([x0 + 0.03], [mean], ls="none", ms=5,
-                            label=_label(variant, engine, integ) if (j == 0 and q == OBSERVABLES[0]) else None, **st)
+                            label=_label(variant, engine, integ) if variant not in labelled else None, **st)
+                    labelled.add(variant)
         ax.set_xticks(range(len(models)))
         ax.set_xticklabels(models)
         ax.set_title(q, fontsize=9)
