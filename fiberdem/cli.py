@@ -75,6 +75,10 @@ def cmd_run(args) -> int:
               f"{case['integrator']}, dt = {case['dt']:.4g} s, {case['steps']} steps, "
               f"{case['wall_s']:.2f} s")
         for k, v in case["measured"].items():
+            if not all(isinstance((case[d] or {}).get(k), (int, float)) for d in ("reference", "rel_error",
+                                                                               "rel_error_discrete")):
+                print(f"  {k:<24} {v:+.8g}")  # a statistical benchmark's time average: no reference per case
+                continue
             print(f"  {k:<24} {v:+.8g}   reference {case['reference'][k]:+.8g}   "
                   f"rel. error {case['rel_error'][k]:+.3e}   vs discrete model {case['rel_error_discrete'][k]:+.3e}")
     return 0
