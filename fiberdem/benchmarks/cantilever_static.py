@@ -53,7 +53,9 @@ class CantileverStatic(Benchmark):
     order = 12
     bench_case = None
     params = (
-        Param("n_particles", 25, "", "spheres including the clamped ones", int, low=5, high=2000),
+        Param("n_particles", 25, "", "spheres including the clamped ones (at most 300: steps grow as N^2 and "
+              "a step's cost as N, 193 in the sweep; 200 took 12 s of run, 300 37 s, 2000 ran past 120 s)", int,
+              low=5, high=300),
         Param("length", 1.0, "m", "cantilever length L from the clamp to the loaded sphere", low=1e-4, high=1e4),
         Param("linear_density", 0.01, "kg/m", "mass per length rho", low=1e-9, high=1e6),
         Param("bending_stiffness", 1e-3, "N m^2", "bending stiffness EI", low=1e-12, high=1e9),
