@@ -186,6 +186,16 @@ class FabricDrum(Benchmark):
         if p["fiber_length"] >= 2 * p["drum_radius"]:
             raise ParameterError("fiber_length", p["fiber_length"], f"a fiber shorter than the drum's diameter "
                                  f"2 R = {2 * p['drum_radius']:g} m")
+        if p["facets"]:
+            # a sphere of radius r overlapping a face by delta = max_overlap r reaches along the wall over a
+            # chord of 2 r sqrt(2 max_overlap); the native kernel keeps the contacts of two faces, so a face
+            # must be longer than two such chords (facets = 100000 touched three at once at step 7546)
+            r, R, N = self.diameter(p) / 2, p["drum_radius"], p["facets"]
+            face, chord = 2 * R * math.sin(math.pi / N), 2 * r * math.sqrt(2 * p["max_overlap"])
+            if face < 2 * chord:
+                raise ParameterError("facets", N, f"faces longer than two contact chords 2 r sqrt(2 max_overlap) = "
+                                     f"{chord:.3g} m (here {face:.3g} m: a sphere would touch three faces)",
+                                     "use fewer facets or a smaller max_overlap")
 
     def contact_law(self, p) -> ContactLaw:
         r = self.diameter(p) / 2
