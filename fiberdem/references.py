@@ -50,8 +50,6 @@ import numpy as np
 from scipy import integrate, interpolate
 from scipy.integrate._ivp import dop853_coefficients as _T
 
-from . import interrupt
-
 __all__ = ["RTOL", "Signal", "chain_signal", "rigid_wall_impact"]
 
 #: relative tolerance of every solve (the absolute ones are this times each variable's scale)
@@ -367,10 +365,9 @@ def chain_signal(position, mass, fixed, bond_i, bond_j, stiffness, rest_length, 
     elif solver == "compiled":
         d0 = np.ascontiguousarray(x0[bj] - x0[bi])
         cb = (d0[:, 0] ** 2 + d0[:, 1] ** 2) - l0**2
-        with interrupt.compiled_call():  # SIGTERM stops the process during the solve too
-            ys, fs, nfev, status = _solve_chain(y0, d0, cb, n, free.astype(np.int64), 1.0 / m, bi, bj, k, l0, g,
-                                                atol, float(rtol), float(sample_dt), n_samples,
-                                                float(sample_dt) / 100, 10**9)
+        ys, fs, nfev, status = _solve_chain(y0, d0, cb, n, free.astype(np.int64), 1.0 / m, bi, bj, k, l0, g, atol,
+                                     float(rtol), float(sample_dt), n_samples, float(sample_dt) / 100,
+                                     10**9)
         if status != 0:
             raise RuntimeError("the chain's reference solve took more than 1e9 steps")
     else:

@@ -34,6 +34,7 @@ import tempfile
 
 import numpy as np
 
+from .. import interrupt
 from ..errors import ParameterError
 from ..paths import reference_cache
 from ..run import ALLOW_LARGE_ENV
@@ -211,9 +212,10 @@ def _chain_signal(scene, projection, axis: int, period: float, cycles: float, am
     sig, hit = _load(key)
     if hit:
         return sig, 0.0, key
-    sig = references.chain_signal(sp.position, sp.mass, sp.fixed, bo.i, bo.j, bo.stiffness, bo.rest_length,
-                                  projection=projection, axis=axis, t_end=t_end, sample_dt=sample_dt,
-                                  gravity=gravity, velocity=sp.velocity, amplitude=amplitude)
+    with interrupt.compiled_call():  # SIGTERM stops the process during the compiled solve too
+        sig = references.chain_signal(sp.position, sp.mass, sp.fixed, bo.i, bo.j, bo.stiffness, bo.rest_length,
+                                      projection=projection, axis=axis, t_end=t_end, sample_dt=sample_dt,
+                                      gravity=gravity, velocity=sp.velocity, amplitude=amplitude)
     _store(key, sig)
     return sig, sig.cpu_s, key
 
