@@ -440,6 +440,8 @@ LONG_NATIVE = ("run", "hanging-chain", "--set", "length=0.0001", "--set", "n_par
 
 
 def test_sigterm_stops_a_native_run_inside_its_kernel_within_2_s(world):
+    rc, _, err, _ = _run(world, "run", "hanging-chain", "--set", "n_particles=5", "--set", "cycles=2")
+    assert rc == 0, err  # the chain kernel compiled (on a fresh numba cache) and cached before the timing
     proc = _start(world, *LONG_NATIVE)
     time.sleep(10.0)  # imports (3 s), the scene and its stable step, the cached kernel: inside the kernel
     assert proc.poll() is None, proc.communicate()
