@@ -134,9 +134,8 @@ CLI = [
     ("stability --quick --engines ", "--engines"),
     ("tradeoff run --quick --engines ", "--engines"),
     # the exact chain solve's cost, counted before the run (fiberdem/benchmarks/_budget.py): axial modes
-    # 9.2e4 (length), 2.9e4 (gravity) and 2.9e7 (linear_density) times faster than the mode followed
+    # 9.2e4 (length) and 2.9e7 (linear_density) times faster than the mode followed
     ("run hanging-chain --set length=0.0001", "reference solve"),
-    ("run hanging-chain --set gravity=0.01", "reference solve"),
     ("run hanging-chain --set linear_density=1e-09", "reference solve"),
 ]
 

@@ -139,9 +139,9 @@ EVALUATIONS_PER_RADIAN = 40.0
 #: the budget of one exact chain solve, in right-hand sides times free particles (the cost of one
 #: right-hand side grows with them): one to two minutes here (N = 25 at L = 1e-3 m, 6.0e6 x 24 =
 #: 1.4e8 over a period, took 16 s on the loaded machine; the hanging chain of N = 97 over 10 periods,
-#: 4.7e6 x 96 = 4.5e8, 15 s on a quiet one). The study's largest solve, the hanging chain of N = 97
-#: in mode 1, is estimated at 9.2e8
-MAX_CHAIN_SOLVE_WORK = 1e9
+#: 4.7e6 x 96 = 4.5e8, 15 s on a quiet one). The study's largest solves: the stability study's
+#: hanging chain of N = 193 over 3 periods, estimated at 1.22e9; the sweep's N = 97 in mode 1, 9.2e8
+MAX_CHAIN_SOLVE_WORK = 2e9
 
 
 def chain_solve_work(scene, period: float, cycles: float) -> float:
