@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help setup engines test test-fast mutation study bench clean-results reference-inputs
+.PHONY: help setup engines test test-fast test-bounds mutation study bench clean-results reference-inputs
 
 help:  ## list the targets
 	@grep -hE '^[a-zA-Z0-9_.-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | sort
@@ -30,8 +30,11 @@ engines:  ## install LIGGGHTS and YADE from Debian when missing (as root)
 PYTEST_JOBS ?= $(NPROC)
 PYTEST_N = $(if $(filter-out 0 1,$(PYTEST_JOBS)),-n $(PYTEST_JOBS) --dist loadgroup --no-loadscope-reorder)
 
-test: setup  ## run the whole test suite (engine tests included; PYTEST_JOBS=N workers, default one per core)
-	$(PY) -m pytest -q $(PYTEST_N)
+test: setup  ## run the whole test suite (engine tests included; PYTEST_JOBS=N workers, default one per core; the bounds' sweep: make test-bounds)
+	$(PY) -m pytest -q $(PYTEST_N) -m "not bounds"
+
+test-bounds: setup  ## every documented bound of every benchmark run once (about 20 min)
+	$(PY) -m pytest -q $(PYTEST_N) -m bounds
 
 test-fast: $(STAMP)  ## the native-engine tests only
 	$(PY) -m pytest -q -m "not liggghts and not yade and not lammps and not slow"

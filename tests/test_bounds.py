@@ -4,8 +4,8 @@ For each benchmark and each numeric parameter with a ``low`` or ``high`` (``fibe
 them), the default case with that one parameter at its bound is run by the command line: it must end
 within its time (exit 0), or be refused before the run in one line (exit 2: an open bound, a
 cross-parameter check, the cost budget of the run or of its exact reference), never with a
-traceback, another exit status or a hang. Slow (about 5 s a case, some 200 cases): the study runs it,
-CI does not.
+traceback, another exit status or a hang. Slow (about 5 s a case, some 200 cases): ``make test-bounds``
+runs it (marker ``bounds``); ``make test`` and CI leave it out.
 
 Left out: ``fabric-drum``'s bounds that only make the run long (``n_fibers``, ``n_particles``,
 ``revolutions``, ``settle_revolutions``, ``drum_radius``, ``fiber_length``: hours of a
@@ -48,6 +48,7 @@ BOUNDS = _bounds()
 
 
 @pytest.mark.slow
+@pytest.mark.bounds
 @pytest.mark.parametrize("benchmark, name, side, value, is_open", BOUNDS,
                          ids=[f"{b}-{n}={v}" for b, n, _, v, _ in BOUNDS])
 def test_a_documented_bound_runs_or_is_refused_in_one_line(benchmark, name, side, value, is_open, tmp_path):

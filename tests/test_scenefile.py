@@ -2,6 +2,7 @@
 builders and the parameter rules, ``--set``, ``fiberdem simulate``'s outputs, the schema reference
 in docs/scene-files.md, and the corpus of bad files (one line naming file and key, exit 2, nothing written)."""
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -76,8 +77,9 @@ def _arrays_equal(a: Scene, b: Scene):
         pa, pb = a, b
         for name in part.split("."):
             pa, pb = getattr(pa, name), getattr(pb, name)
-        for key, value in vars(pa).items():
-            other = getattr(pb, key)
+        for field in dataclasses.fields(pa):  # the arrays (not the builders' spare capacity)
+            key = field.name
+            value, other = getattr(pa, key), getattr(pb, key)
             assert value.dtype == other.dtype, (part, key)
             np.testing.assert_array_equal(value, other, err_msg=f"{part}.{key}")
     assert a.to_dict() == b.to_dict()
