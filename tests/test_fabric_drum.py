@@ -156,15 +156,15 @@ def test_the_pairs_judged():
 def test_a_fiber_of_fixed_thickness_overlaps_its_spheres():
     """fiber_diameter d: M spheres (L - d) / (M - 1) apart, the fiber's end-to-end length L, the
     bonds' stiffness EA over that spacing."""
-    p = BENCH.resolve({"fiber_diameter": 0.04 / 6, "n_particles": 12, "n_fibers": 2})
+    p = BENCH.resolve({"fiber_diameter": 0.04 / 6, "n_particles": 9, "n_fibers": 2})
     scene = BENCH.build(p)
-    a = (0.04 - 0.04 / 6) / 11
+    a = (0.04 - 0.04 / 6) / 8
     fiber = scene.flexible_fibers[0]
     x = scene.spheres.position[fiber.particles]
     np.testing.assert_allclose(np.linalg.norm(np.diff(x, axis=0), axis=1), a, rtol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(x[-1] - x[0]) + 0.04 / 6, 0.04, rtol=1e-12)
     np.testing.assert_allclose(scene.bonds.stiffness, 2000.0 / a, rtol=1e-12)
-    np.testing.assert_allclose(scene.spheres.radius, 0.04 / 12, rtol=1e-12)
+    np.testing.assert_allclose(scene.spheres.radius, 0.04 / 12, rtol=1e-12)  # d / 2
 
 
 def test_bad_input_is_one_line():

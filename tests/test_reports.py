@@ -179,8 +179,9 @@ def test_every_claim_is_visible_in_the_overview_and_the_index(study):
             os.environ["FIBERDEM_RESULTS"] = old
     assert len(allc)
     for name, text in pages.items():
+        shown = html.unescape(text)  # the text a reader sees (nbconvert writes an apostrophe as it is)
         for claim in allc["claim"].unique():
-            assert html.escape(claim) in text, (name, claim)
+            assert claim in shown, (name, claim)
 
 
 def test_reports_open_with_their_findings(study):

@@ -193,12 +193,10 @@ def test_failing_case_is_recorded_with_its_message(root):
 
 
 def test_instability_during_a_run_is_recorded_not_raised(root, monkeypatch):
-    import fiberdem.benchmarks
-
     def unstable(*a, **kw):
         raise InstabilityError(dt=1e-3, dt_stable=1e-4, step=17, reason="energy grew 1e6-fold")
 
-    monkeypatch.setattr(fiberdem.benchmarks, "run_case", unstable)
+    monkeypatch.setattr(runner, "run_case", unstable)  # where the runner looks it up
     s = runner.run_sweep("tiny")
     assert (s["ran"], s["failed"]) == (2, 2)
     for f in _files():
@@ -208,10 +206,8 @@ def test_instability_during_a_run_is_recorded_not_raised(root, monkeypatch):
 
 
 def test_a_bug_is_an_error_record_and_is_retried(root, monkeypatch):
-    import fiberdem.benchmarks
-
     with monkeypatch.context() as m:
-        m.setattr(fiberdem.benchmarks, "run_case", lambda *a, **kw: 1 / 0)
+        m.setattr(runner, "run_case", lambda *a, **kw: 1 / 0)
         s = runner.run_sweep("tiny")
     assert s["errors"] == 2
     rec = json.loads(_files()[0].read_text())
@@ -231,7 +227,7 @@ def test_non_finite_measurement_is_a_failure(root, monkeypatch):
         case["measured"]["period"] = float("nan")
         return case
 
-    monkeypatch.setattr(fiberdem.benchmarks, "run_case", nan_period)
+    monkeypatch.setattr(runner, "run_case", nan_period)
     runner.run_sweep("tiny")
     rec = json.loads(_files()[0].read_text())
     assert rec["status"] == "failed" and "non-finite" in rec["message"]
