@@ -137,10 +137,6 @@ class TautString(Benchmark):
                                                  cycles=p["cycles"], amplitude=p["amplitude"] * p["length"])
         return {"period": read}, cpu, exact
 
-    def check_reference(self, scene, p, given=None, allow_large=None):
-        """The exact solve's cost (:func:`fiberdem.benchmarks._budget.check_chain_solve`), before the run."""
-        _budget.check_chain_solve(scene, self.reference_paper(p)["period"], p["cycles"], given, allow_large)
-
     def references(self, p):
         """``(Eq. 17, the exact discrete model at the case's amplitude)``."""
         return self.reference_paper(p), self.reference_exact(p)[0]
