@@ -161,11 +161,14 @@ def agreement_table(quick: bool = False) -> pd.DataFrame:
     measured - measured of native, in the observable's unit; ``motion_scale`` and ``scale_of``: the
     scale of the motion the observable measures and what it is
     (:meth:`~fiberdem.benchmarks.Benchmark.motion_scale`); ``scaled_difference`` = abs_difference /
-    motion_scale, the difference stated on that scale."""
+    motion_scale, the difference stated on that scale. Sweeps of a benchmark judged by statistics
+    (``Benchmark.statistical``) are left out."""
     out = []
     for sweep in sweep_names():
         path = paths.table(sweep, quick)
-        if not path.exists():
+        # a benchmark judged by statistics has no reference per case: its engines are compared by their
+        # ensembles (the benchmark's claims), not case by case
+        if not path.exists() or get_benchmark(load(sweep).benchmark).statistical:
             continue
         df = pd.read_csv(path, keep_default_na=False, na_values=[""])
         m = agreement_rows(df)
